@@ -12,16 +12,23 @@ add_library(pmon::hmm_core ALIAS pmon_hmm_core)
 # not have the plugin's calls bound to that copy by the dynamic linker.
 set_target_properties(pmon_hmm_core PROPERTIES CXX_VISIBILITY_PRESET hidden
                                                VISIBILITY_INLINES_HIDDEN ON)
-# The dense Baum–Welch kernels once more for AVX2+FMA, selected at run time from the CPU
-# (src/kernels.h). A shared library with hidden visibility, so its Eigen instances stay apart
-# from the baseline build's.
+# The dense Baum–Welch kernels once more for AVX2+FMA and for AVX-512, selected at run time from
+# the CPU (src/kernels.h). Shared libraries with hidden visibility, so their Eigen instances stay
+# apart from the baseline build's.
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   add_library(pmon_hmm_avx2 SHARED src/kernels_avx2.cc)
-  set_target_properties(pmon_hmm_avx2 PROPERTIES CXX_VISIBILITY_PRESET hidden
-                                                 VISIBILITY_INLINES_HIDDEN ON)
-  target_link_libraries(pmon_hmm_avx2 PRIVATE Eigen3::Eigen pmon::flags)
+  add_library(pmon_hmm_avx512 SHARED src/kernels_avx512.cc)
+  foreach(lib pmon_hmm_avx2 pmon_hmm_avx512)
+    set_target_properties(${lib} PROPERTIES CXX_VISIBILITY_PRESET hidden
+                                            VISIBILITY_INLINES_HIDDEN ON)
+    target_link_libraries(${lib} PRIVATE Eigen3::Eigen pmon::flags)
+    target_link_libraries(pmon_hmm_core PUBLIC ${lib})
+  endforeach()
   target_compile_options(pmon_hmm_avx2 PRIVATE -mavx2 -mfma)
-  target_link_libraries(pmon_hmm_core PUBLIC pmon_hmm_avx2)
+  target_compile_options(pmon_hmm_avx512 PRIVATE -mavx2 -mfma -mavx512f -mavx512cd -mavx512bw
+                                                 -mavx512dq -mavx512vl
+                                                 # GCC 12 false positive inside Eigen's AVX-512 predux.
+                                                 -Wno-maybe-uninitialized)
   target_compile_definitions(pmon_hmm_core PRIVATE PMON_HMM_HAVE_AVX2)
 endif()
 target_include_directories(pmon_hmm_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -75,7 +75,7 @@ struct BaumWelch::Impl {
     // Statistics of this block.
     Vector occupancy, start, end;
     Matrix first;        // D × N: Σ γ_j x
-    Matrix second_all;   // D × N·D, block j: Σ γ_j x xᵀ
+    Matrix second_all;   // N·D × D, rows j·D…: Σ γ_j x xᵀ
     Matrix second_diag;  // D × N: Σ γ_j x², diagonal covariance only
     Matrix xi_raw;
     double log_lik = 0.0;
@@ -106,7 +106,7 @@ struct BaumWelch::Impl {
       b.start.resize(n);
       b.end.resize(n);
       b.first.resize(dim, n);
-      b.second_all.resize(dim, static_cast<Eigen::Index>(n) * dim);
+      b.second_all.resize(static_cast<Eigen::Index>(n) * dim, dim);
       b.second_diag.resize(dim, n);
       b.xi_raw.resize(n, n);
     }
@@ -322,7 +322,7 @@ absl::StatusOr<IterationReport> BaumWelch::Step(GaussianHmm& model) {
     if (diagonal)
       second_diag += b.second_diag;
     else
-      for (int j = 0; j < n; ++j) second[j] += b.second_all.middleCols(j * d, d);
+      for (int j = 0; j < n; ++j) second[j] += b.second_all.middleRows(j * d, d);
   }
   if (report.impossible_sequences == im.num_sequences()) {
     return absl::FailedPreconditionError(

@@ -22,9 +22,11 @@ constexpr double kMaxExponent = 700.0;
 constexpr double kSymmetryTolerance = 1e-9;
 
 // One forward step. p: predicted mass (π, or α̂_{t−1}ᵀA), lb: log b_j(x_t). Writes the
-// normalised α̂_t into alpha and b̃_t(j) = exp(lb_j − m_t) into b (may alias lb). Returns
-// m_t + log c_t (the log-likelihood increment), −inf when the frame is impossible.
-double ForwardStep(const double* p, const double* lb, int n, double* alpha, double* b) {
+// normalised α̂_t into alpha and b̃_t(j) = exp(lb_j − m_t) into b (may alias lb), the normaliser
+// c_t = Σ_j p_j b̃_t(j) into *c_out. Returns the shift m_t (the log-likelihood increment is
+// m_t + log c_t), −inf when the frame is impossible.
+double ForwardStep(const double* p, const double* lb, int n, double* alpha, double* b,
+                   double* c_out) {
   double m = kNegInf;
   for (int j = 0; j < n; ++j) {
     if (p[j] > 0.0 && lb[j] > m) m = lb[j];
@@ -61,7 +63,8 @@ double ForwardStep(const double* p, const double* lb, int n, double* alpha, doub
   }
   const double inv = 1.0 / c;
   for (int j = 0; j < n; ++j) alpha[j] *= inv;
-  return m + std::log(c);
+  *c_out = c;
+  return m;
 }
 
 std::string Idx(std::string_view field, int i) {
@@ -270,9 +273,10 @@ double CompiledHmm::ScoreFrames(const double* x, int frames, bool complete) cons
       }
       lb[j] = log_norm_[j] - 0.5 * Eigen::Map<const Vector>(z, d).squaredNorm();
     }
-    const double inc = ForwardStep(p, lb, n, alpha, lb);
-    if (inc == kNegInf) return kNegInf;
-    log_lik += inc;
+    double c = 0.0;
+    const double m = ForwardStep(p, lb, n, alpha, lb, &c);
+    if (m == kNegInf) return kNegInf;
+    log_lik += m + std::log(c);
   }
   if (complete && model_.has_final()) {
     double c = 0.0;
@@ -324,9 +328,10 @@ double CompiledHmm::ScaledForward(const Eigen::Ref<const Matrix>& log_b) const {
         p[j] = s;
       }
     }
-    const double inc = ForwardStep(p, log_b.col(t).data(), n, alpha, b);
-    if (inc == kNegInf) return kNegInf;
-    log_lik += inc;
+    double c = 0.0;
+    const double m = ForwardStep(p, log_b.col(t).data(), n, alpha, b, &c);
+    if (m == kNegInf) return kNegInf;
+    log_lik += m + std::log(c);
   }
   if (model_.has_final()) {
     double c = 0.0;
@@ -343,8 +348,20 @@ double CompiledHmm::ScaledForwardBackward(Eigen::Ref<Matrix> log_b, Eigen::Ref<M
   const int n = n_, frames = static_cast<int>(log_b.cols());
   alignas(16) double p[kMaxStates], beta[kMaxStates], w[kMaxStates];
   const Matrix& a = model_.transitions;
-  double log_lik = 0.0;
-  // Forward: column t of gamma holds α̂_t, column t of log_b becomes b̃_t, scale[t] = c_t.
+  // Pass 1, all frames at once (vectorised exponentials): gamma(:, t) = exp(lb_t − m_t) with
+  // m_t = max_j lb_t(j) over all states, m_t kept in scale[t] until the forward pass replaces it
+  // by c_t.
+  if (log_b.outerStride() == n && gamma.outerStride() == n) {
+    ActiveKernels().shift_exp(n, frames, log_b.data(), gamma.data(), scale.data());
+  } else {
+    for (int t = 0; t < frames; ++t) {
+      const double m = log_b.col(t).maxCoeff();
+      scale[t] = m;
+      gamma.col(t) = (log_b.col(t).array() - (m == kNegInf ? 0.0 : m)).exp().matrix();
+    }
+  }
+  // Forward: column t of gamma becomes α̂_t, column t of log_b becomes b̃_t, scale[t] = c_t.
+  double shift_sum = 0.0;
   for (int t = 0; t < frames; ++t) {
     if (t == 0) {
       for (int j = 0; j < n; ++j) p[j] = model_.start[j];
@@ -356,15 +373,30 @@ double CompiledHmm::ScaledForwardBackward(Eigen::Ref<Matrix> log_b, Eigen::Ref<M
         p[j] = s;
       }
     }
-    double* bt = log_b.col(t).data();
-    const double inc = ForwardStep(p, bt, n, gamma.col(t).data(), bt);
-    if (inc == kNegInf) return kNegInf;
-    // c_t = Σ_j p_j b̃_j, whichever shift ForwardStep chose.
+    double* lbt = log_b.col(t).data();
+    double* gt = gamma.col(t).data();  // b̃_t on entry, α̂_t on exit
     double c = 0.0;
-    for (int j = 0; j < n; ++j) c += p[j] * bt[j];
+    for (int j = 0; j < n; ++j) c += p[j] * gt[j];
+    double m = scale[t];
+    if (c >= kMinScale) {
+      const double inv = 1.0 / c;
+      for (int j = 0; j < n; ++j) {
+        // b̃ of an unreachable state is 0, as in ForwardStep: the backward pass then never
+        // multiplies a growing β of a dead state by a zero a_ij (0·inf).
+        lbt[j] = p[j] > 0.0 ? gt[j] : 0.0;
+        gt[j] = p[j] * gt[j] * inv;
+      }
+    } else {
+      // Rare: the reachable states emit ≥ ~645 nats below the best unreachable one, or their
+      // predicted mass is tiny. Redo the frame with ForwardStep's shift over the reachable states
+      // and its fallback (lb_t is still intact).
+      m = ForwardStep(p, lbt, n, gt, lbt, &c);
+      if (m == kNegInf) return kNegInf;
+    }
     scale[t] = c;
-    log_lik += inc;
+    shift_sum += m;
   }
+  double log_lik = shift_sum + scale.head(frames).array().log().sum();
   double c_end = 1.0;
   if (model_.has_final()) {
     c_end = 0.0;

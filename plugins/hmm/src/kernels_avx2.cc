@@ -2,6 +2,7 @@
 // hidden-visibility shared library pmon_hmm_avx2. Called only after the CPU was checked.
 #include <Eigen/Core>
 #include <cstddef>
+#include <limits>
 
 #include "kernels.h"
 
@@ -12,6 +13,7 @@ namespace pmon::hmm::kernels_avx2 {
 extern "C" __attribute__((visibility("default"))) const pmon::hmm::Kernels*
 pmon_hmm_avx2_kernels() {
   static const pmon::hmm::Kernels k{"avx2+fma", &pmon::hmm::kernels_avx2::Emission,
-                                    &pmon::hmm::kernels_avx2::Moments};
+                                    &pmon::hmm::kernels_avx2::Moments,
+                                    &pmon::hmm::kernels_avx2::ShiftExp};
   return &k;
 }
