@@ -10,26 +10,34 @@
 // Layouts: x is D × c column-major (a frame per column), log_b and gamma are N × c with leading
 // dimension ld.
 //
-// The two heavy kernels are one dense matrix product each over all states at once (the N inverse
-// Cholesky factors stacked into one N·D × D matrix; the second moments of all states as one D × N·D
-// product), not N triangular ones: that doubles the multiply–adds (the factors' upper triangles
-// are zeros) but packs the frames once and keeps Eigen's GEMM kernel on its full-width path, and
-// measured faster on this machine (docs/hmm.md).
-// Threading: pure functions of their arguments. Allocation: none beyond Eigen's blocking
-// workspace for products (per call, not per frame).
+// The emission is two dense products over all states at once, in the transposed orientation
+// (frames are the long side of the micro-kernel): with H = ⌊D/2⌋ and each L_j⁻¹ split as
+// [[A_j, 0], [B_j, C_j]] (A_j H × H, C_j (D−H) × (D−H)), zᵀ = x_{0:H}ᵀ·[A; B]ᵀ + x_{H:D}ᵀ·Cᵀ −
+// (L⁻¹μ)ᵀ with the A_j, B_j, C_j of all states stacked. That skips the upper-right zero block of
+// every factor (¾ of the multiply–adds of a full stacked N·D × D product) while keeping two large
+// GEMMs, and the squared norms then run down contiguous columns. The second moments of all states
+// are one product k·xᵀ (N·D × D). Measured on this machine (docs/hmm.md). Threading: pure functions
+// of their arguments. Allocation: none beyond Eigen's blocking workspace for products (per call,
+// not per frame).
 
 namespace pmon::hmm {
 
 struct KernelModel {
   int states = 0, dim = 0;
-  const double* stacked_inv_chol = nullptr;     // N·D × D: the L_j⁻¹ one under the other
-  const double* stacked_inv_chol_mu = nullptr;  // N·D: the L_j⁻¹μ_j one under the other
-  const double* log_norm = nullptr;             // N
+  int split = 0;  // H = ⌊D/2⌋
+  // N·D × H: rows j·H… are A_j (the first H rows of L_j⁻¹, first H columns), rows N·H + j·(D−H)…
+  // are B_j (its last D−H rows, first H columns).
+  const double* left = nullptr;
+  // N·(D−H) × (D−H): rows j·(D−H)… are C_j (last D−H rows and columns of L_j⁻¹).
+  const double* right = nullptr;
+  const double* inv_chol_mu = nullptr;  // N·D: L_j⁻¹μ_j, rows in the order of `left`
+  const double* log_norm = nullptr;     // N
 };
 
 struct Kernels {
   const char* isa;  // "x86-64-v2", "avx2+fma" or "avx512"
-  // log_b(j, t) = log_norm[j] − ½‖L_j⁻¹x_t − L_j⁻¹μ_j‖² for the c columns of x; work is N·D × c.
+  // log_b(j, t) = log_norm[j] − ½‖L_j⁻¹x_t − L_j⁻¹μ_j‖² for the c columns of x (D × c,
+  // contiguous); work holds N·D·c doubles.
   void (*emission)(const KernelModel& m, const double* x, int c, double* log_b, int ld_log_b,
                    double* work);
   // first (D × N) += x·γᵀ; second (N·D × D; rows j·D… are state j's D × D block) +=

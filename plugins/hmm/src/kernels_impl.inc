@@ -3,21 +3,35 @@
 
 inline void Emission(const KernelModel& m, const double* x, int c, double* log_b, int ld_log_b,
                      double* work) {
-  const int d = m.dim, nd = m.states * m.dim;
+  const int n = m.states, d = m.dim, h = m.split, r = d - h, nd = n * d;
   const Eigen::Map<const Eigen::MatrixXd> xm(x, d, c);
-  const Eigen::Map<const Eigen::MatrixXd> u(m.stacked_inv_chol, nd, d);
-  const Eigen::Map<const Eigen::VectorXd> um(m.stacked_inv_chol_mu, nd);
-  Eigen::Map<Eigen::MatrixXd> z(work, nd, c);
-  // z = U·x − Uμ: the broadcast of −Uμ is the product's initial value (Eigen would otherwise clear
-  // z before accumulating, and a second pass would subtract).
-  z.colwise() = -um;
-  z.noalias() += u * xm;
-  for (int t = 0; t < c; ++t) {
-    double* out = log_b + static_cast<std::ptrdiff_t>(t) * ld_log_b;
-    const double* zt = work + static_cast<std::ptrdiff_t>(t) * nd;
-    for (int j = 0; j < m.states; ++j) {
-      out[j] = m.log_norm[j] - 0.5 * Eigen::Map<const Eigen::VectorXd>(zt + j * d, d).squaredNorm();
+  const Eigen::Map<const Eigen::MatrixXd> left(m.left, nd, h);
+  const Eigen::Map<const Eigen::MatrixXd> right(m.right, static_cast<Eigen::Index>(n) * r, r);
+  const Eigen::Map<const Eigen::RowVectorXd> um(m.inv_chol_mu, nd);
+  // zᵀ (c × N·D) = xᵀ·(L⁻¹)ᵀ − (L⁻¹μ)ᵀ; the broadcast of −(L⁻¹μ)ᵀ is the products' initial value
+  // (Eigen would otherwise clear zᵀ before accumulating).
+  Eigen::Map<Eigen::MatrixXd> zt(work, c, nd);
+  zt.rowwise() = -um;
+  if (h > 0) zt.noalias() += xm.topRows(h).transpose() * left.transpose();
+  zt.rightCols(static_cast<Eigen::Index>(n) * r).noalias() +=
+      xm.bottomRows(r).transpose() * right.transpose();
+  // Squared norms down the columns (in place: column j·H, or N·H + j·(D−H) when H = 0, becomes
+  // the sum for state j).
+  for (int j = 0; j < n; ++j) {
+    const Eigen::Index first = h > 0 ? static_cast<Eigen::Index>(j) * h
+                                     : static_cast<Eigen::Index>(n) * h + static_cast<Eigen::Index>(j) * r;
+    auto acc = zt.col(first).array();
+    acc = acc.square();
+    for (int i = 1; i < h; ++i) acc += zt.col(static_cast<Eigen::Index>(j) * h + i).array().square();
+    for (int i = h > 0 ? 0 : 1; i < r; ++i) {
+      acc += zt.col(static_cast<Eigen::Index>(n) * h + static_cast<Eigen::Index>(j) * r + i)
+                 .array()
+                 .square();
     }
+    double* out = log_b + j;
+    const double* sq = zt.col(first).data();
+    const double ln = m.log_norm[j];
+    for (int t = 0; t < c; ++t) out[static_cast<std::ptrdiff_t>(t) * ld_log_b] = ln - 0.5 * sq[t];
   }
 }
 

@@ -135,8 +135,9 @@ class CompiledHmm {
   std::vector<Matrix> inv_chol_;     // L_j⁻¹, lower triangular
   std::vector<Vector> inv_chol_mu_;  // L_j⁻¹ μ_j
   std::vector<double> packed_;       // per state: L_j⁻¹ rows packed (row i has i+1 entries)
-  Matrix stacked_;                   // N·D × D: the L_j⁻¹ one under the other
-  Vector stacked_mu_;                // N·D: the L_j⁻¹μ_j one under the other
+  int split_ = 0;                    // the emission kernel's layout (src/kernels.h)
+  Matrix left_, right_;              // N·D × H and N·(D−H) × (D−H) blocks of the L_j⁻¹
+  Vector left_mu_;                   // N·D: the L_j⁻¹μ_j in the row order of left_
   Vector log_norm_;                  // −Σ log L_ii − (D/2) log 2π, per state
   Matrix log_a_;                     // log A (−inf where a_ij = 0)
   Vector log_start_, log_final_;     // log π, log δ (0 when no δ)
