@@ -50,4 +50,8 @@ if(PMON_BUILD_TESTS)
     PMON_HMM_PLUGIN_DIR="${PMON_PLUGIN_OUTPUT_DIRECTORY}"
     PMON_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../..")
   add_dependencies(hmm_test pmon_hmm)
+  # `pmon hmm fit/score` through the real CLI binary (defined in tools/; resolved at generate time).
+  pmon_add_test(hmm_cli_test test/hmm_cli_test.cc LIBS pmon::hmm_core)
+  target_compile_definitions(hmm_cli_test PRIVATE PMON_CLI="$<TARGET_FILE:pmon>")
+  add_dependencies(hmm_cli_test pmon)
 endif()
