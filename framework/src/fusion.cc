@@ -633,8 +633,113 @@ absl::StatusOr<FusionModel> FusionModel::FromJson(std::string_view text, const T
   }
 }
 
+absl::StatusOr<Policy> ParsePolicy(std::string_view name, std::span<const std::string> monitors) {
+  Policy p;
+  if (AllowedKind(name, &p.kind)) return p;
+  for (int j = 0; j < static_cast<int>(monitors.size()); ++j) {
+    if (monitors[j] == name) return Policy{PolicyKind::kSingle, j};
+  }
+  std::string allowed =
+      "one of product, calibrated_product, majority, highest_confidence, fixed_order, "
+      "controller";
+  for (const auto& m : monitors) allowed += ", " + m;
+  allowed += " (a monitor's name: that monitor alone)";
+  return InvalidField("policy", "'" + std::string(name) + "'", allowed);
+}
+
+absl::StatusOr<FusionOptions> ParseFusionOptions(std::string_view text,
+                                                 std::span<const std::string> monitors) {
+  FusionOptions o;
+  if (text.empty()) return o;
+  const Json j = Json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_object())
+    return InvalidField("fusion options", std::string(text.substr(0, 60)), "a JSON object");
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const std::string& k = it.key();
+    const Json& v = it.value();
+    const bool number = v.is_number();
+    if (k == "comment") continue;
+    if (k == "confidence_bins" || k == "posterior_grid") {
+      if (!v.is_number_integer()) return InvalidField("fusion." + k, v.dump(), "an integer");
+      (k == "confidence_bins" ? o.confidence_bins : o.posterior_grid) = v.get<int>();
+    } else if (k == "laplace" || k == "lambda_us" || k == "tau") {
+      if (!number) return InvalidField("fusion." + k, v.dump(), "a number");
+      (k == "laplace" ? o.laplace : k == "lambda_us" ? o.lambda_us : o.tau) = v.get<double>();
+    } else if (k == "order") {
+      if (!v.is_array()) return InvalidField("fusion.order", v.dump(), "a list of monitor names");
+      for (const Json& n : v) {
+        const auto m = n.is_string()
+                           ? std::find(monitors.begin(), monitors.end(), n.get<std::string>())
+                           : monitors.end();
+        if (m == monitors.end())
+          return InvalidField("fusion.order", n.dump(), "names of the loaded monitors");
+        const int idx = static_cast<int>(m - monitors.begin());
+        if (std::find(o.order.begin(), o.order.end(), idx) != o.order.end())
+          return InvalidField("fusion.order", n.dump(), "each monitor once");
+        o.order.push_back(idx);
+      }
+      if (!o.order.empty() && o.order.size() != monitors.size())
+        return InvalidField("fusion.order", v.dump(), "every monitor, once each");
+    } else {
+      return InvalidField("fusion." + k, v.dump(),
+                          "a known key (confidence_bins, laplace, posterior_grid, lambda_us, "
+                          "tau, order)");
+    }
+  }
+  return o;
+}
+
+int FusionModel::admissible_size(int state) const {
+  return state >= 0 && state < num_states() ? states_[state].k : 0;
+}
+
+int FusionModel::max_admissible_size() const {
+  int k = 0;
+  for (const auto& st : states_) k = std::max(k, st.k);
+  return k;
+}
+
 PolicyFusion::PolicyFusion(std::shared_ptr<const FusionModel> model, Policy policy)
-    : model_(std::move(model)), policy_(policy) {}
+    : model_(std::move(model)), policy_(policy) {
+  const int m = static_cast<int>(model_->monitors().size());
+  set_index_.resize(m);
+  std::iota(set_index_.begin(), set_index_.end(), 0);
+  answers_.resize(m);
+  for (auto& a : answers_) a.log_scores.reserve(model_->max_admissible_size());
+}
+
+absl::StatusOr<PolicyFusion> PolicyFusion::Create(std::shared_ptr<const FusionModel> model,
+                                                  Policy policy,
+                                                  std::span<const std::string> set_monitors) {
+  if (!model) return absl::InvalidArgumentError("fusion model: null");
+  const auto& names = model->monitors();
+  if (policy.kind == PolicyKind::kSingle &&
+      (policy.monitor < 0 || policy.monitor >= static_cast<int>(names.size())))
+    return InvalidField("policy.monitor", policy.monitor, "an index into the model's monitors");
+  auto list = [](std::span<const std::string> v) {
+    std::string s;
+    for (const auto& n : v) s += (s.empty() ? "" : ", ") + n;
+    return "[" + s + "]";
+  };
+  for (const auto& n : set_monitors) {
+    if (std::find(names.begin(), names.end(), n) == names.end())
+      return absl::FailedPreconditionError(
+          "monitor '" + n +
+          "' is loaded but the fusion model does not know it (the model was "
+          "calibrated for " +
+          list(names) + "); calibrate a model that includes it or unload it");
+  }
+  PolicyFusion f(std::move(model), policy);
+  for (std::size_t j = 0; j < names.size(); ++j) {
+    const auto it = std::find(set_monitors.begin(), set_monitors.end(), names[j]);
+    if (it == set_monitors.end())
+      return absl::FailedPreconditionError("the fusion model's monitor '" + names[j] +
+                                           "' is not loaded (loaded: " + list(set_monitors) +
+                                           "); load it or calibrate a model without it");
+    f.set_index_[j] = static_cast<int>(it - set_monitors.begin());
+  }
+  return f;
+}
 
 std::string PolicyFusion::name() const { return policy_.Name(model_->monitors()); }
 
@@ -643,14 +748,27 @@ bool PolicyFusion::sequential() const {
          policy_.kind == PolicyKind::kSingle;
 }
 
-MonitorAnswer PolicyFusion::Convert(int m, const MonitorOutput& o) const {
-  Recognition r;
-  std::vector<double> scores(o.log_scores.begin(), o.log_scores.end());
-  r.log_scores = scores;
-  r.best = ArgmaxConfidence(scores, &r.confidence);
-  const bool named =
-      m < static_cast<int>(model_->monitors().size()) && o.name == model_->monitors()[m];
-  return MakeAnswer(named ? o.code : RecognizeCode::kBadInput, r, 0.0);
+const MonitorAnswer& PolicyFusion::NoAnswer(int j) const {
+  MonitorAnswer& a = answers_[j];
+  a.ok = false;
+  a.best = -1;
+  a.confidence = 0.0;
+  a.log_scores.clear();
+  a.compute_us = 0.0;
+  return a;
+}
+
+const MonitorAnswer& PolicyFusion::Convert(int j, const MonitorOutput& o) const {
+  if (o.name != model_->monitors()[j]) return NoAnswer(j);
+  MonitorAnswer& a = answers_[j];
+  a.log_scores.assign(o.log_scores.begin(), o.log_scores.end());  // within the reserved size
+  double confidence = 0.0;
+  const int best = ArgmaxConfidence(o.log_scores, &confidence);
+  a.compute_us = 0.0;
+  a.ok = o.code == RecognizeCode::kOk && best >= 0 && best < static_cast<int>(o.log_scores.size());
+  a.best = a.ok ? best : -1;
+  a.confidence = a.ok ? confidence : 0.0;
+  return a;
 }
 
 void PolicyFusion::Fuse(std::span<const MonitorOutput> outputs, FusedVerdict& out) const {
@@ -677,24 +795,34 @@ void Fill(const FusionModel& model, int state, const Decision& d,
 void PolicyFusion::FuseInState(int state, std::span<const MonitorOutput> outputs,
                                FusedVerdict& out) const {
   const int m = static_cast<int>(model_->monitors().size());
-  std::vector<MonitorAnswer> answers(m);
-  for (int j = 0; j < m && j < static_cast<int>(outputs.size()); ++j)
-    answers[j] = Convert(j, outputs[j]);
+  for (int j = 0; j < m; ++j) {
+    const int i = set_index_[j];
+    if (i < static_cast<int>(outputs.size()))
+      Convert(j, outputs[i]);
+    else
+      NoAnswer(j);
+  }
   const Decision d =
-      model_->Decide(policy_, state, [&](int j) -> const MonitorAnswer& { return answers[j]; });
-  Fill(*model_, state, d, answers, out);
+      model_->Decide(policy_, state, [this](int j) -> const MonitorAnswer& { return answers_[j]; });
+  Fill(*model_, state, d, answers_, out);
 }
 
 void PolicyFusion::Decide(int state, int num_monitors,
                           const std::function<const MonitorOutput&(int monitor)>& run,
                           FusedVerdict& out) const {
   const int m = static_cast<int>(model_->monitors().size());
-  std::vector<MonitorAnswer> answers(m);
-  const Decision d = model_->Decide(policy_, state, [&](int j) -> const MonitorAnswer& {
-    if (j < num_monitors) answers[j] = Convert(j, run(j));
-    return answers[j];
+  for (int j = 0; j < m; ++j) NoAnswer(j);  // monitors not run are "no answer" in Fill
+  struct Ctx {
+    const PolicyFusion* self;
+    const std::function<const MonitorOutput&(int)>* run;
+    int num_monitors;
+  } ctx{this, &run, num_monitors};
+  const Decision d = model_->Decide(policy_, state, [c = &ctx](int j) -> const MonitorAnswer& {
+    const int i = c->self->set_index_[j];
+    if (i >= c->num_monitors) return c->self->NoAnswer(j);
+    return c->self->Convert(j, (*c->run)(i));
   });
-  Fill(*model_, state, d, answers, out);
+  Fill(*model_, state, d, answers_, out);
 }
 
 }  // namespace pmon

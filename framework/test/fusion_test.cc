@@ -3,11 +3,31 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <memory>
+#include <new>
 #include <string>
 #include <vector>
 
 #include "pmon/framework/task_model.h"
+
+// Counts this thread's heap allocations while `g_counting` is set (the allocation-free contract
+// of PolicyFusion::Convert is checked exactly). Replaces the global operator new of this binary.
+namespace {
+thread_local bool g_counting = false;
+thread_local long g_allocations = 0;
+void* CountedAlloc(std::size_t n) {
+  if (g_counting) ++g_allocations;
+  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+}  // namespace
+void* operator new(std::size_t n) { return CountedAlloc(n); }
+void* operator new[](std::size_t n) { return CountedAlloc(n); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 namespace pmon {
 namespace {
@@ -311,6 +331,103 @@ TEST_F(FusionToy, PolicyFusionIsSequentialInThePipelineInterface) {
   cal.FuseInState(g2_, outs, v);
   EXPECT_EQ(v.best, 0);  // A says 1 (9:2), B says 0 (1:11)
   EXPECT_NEAR(v.confidence, 22.0 / 31, kExact);
+}
+
+// The server's monitor set is alphabetical, the model's order is its calibration order: Create
+// maps them by name, once.
+TEST_F(FusionToy, PolicyFusionMapsTheSetOrderOntoTheModelOrder) {
+  auto model = std::make_shared<const FusionModel>(Make(80));  // monitors A, B
+  const std::vector<std::string> set = {"B", "A"};             // the pipeline's order
+  auto ctl = PolicyFusion::Create(model, {PolicyKind::kController}, set);
+  ASSERT_TRUE(ctl.ok()) << ctl.status();
+  EXPECT_EQ(ctl->set_index(), std::vector<int>({1, 0}));
+  const std::vector<double> says1 = {-3.0, 0.0}, says0 = {0.0, -3.0};
+  // Set index 0 is B, 1 is A.
+  std::vector<MonitorOutput> outs = {{"B", RecognizeCode::kOk, says0},
+                                     {"A", RecognizeCode::kOk, says1}};
+  std::vector<int> asked;
+  FusedVerdict v;
+  v.log_posterior.assign(2, 0.0);
+  ctl->Decide(
+      g2_, 2,
+      [&](int i) -> const MonitorOutput& {
+        asked.push_back(i);
+        return outs[i];
+      },
+      v);
+  EXPECT_EQ(asked, std::vector<int>({1}));  // the model's A (cheap, first) is the set's 1
+  EXPECT_EQ(v.best, 1);
+  EXPECT_EQ(v.monitors_used, 1);
+  EXPECT_NEAR(std::exp(v.log_posterior[1]), 9.0 / 11, kExact);
+  // Batch policy through the same mapping: A says 1 (9:2), B says 0 (1:11) → 0, as in the
+  // model-order test above.
+  auto cal = PolicyFusion::Create(model, {PolicyKind::kCalibratedProduct}, set);
+  ASSERT_TRUE(cal.ok()) << cal.status();
+  cal->FuseInState(g2_, outs, v);
+  EXPECT_EQ(v.best, 0);
+  EXPECT_NEAR(v.confidence, 22.0 / 31, kExact);
+  // A pipeline with fewer monitors than the mapping expects: the missing one is "no answer".
+  asked.clear();
+  ctl->Decide(
+      g2_, 1,
+      [&](int i) -> const MonitorOutput& {
+        asked.push_back(i);
+        return outs[i];
+      },
+      v);
+  EXPECT_EQ(asked, std::vector<int>({0}));  // A (set index 1) is absent, so B runs
+  EXPECT_EQ(v.best, 0);
+}
+
+TEST_F(FusionToy, PolicyFusionRejectsMonitorSetsThatDoNotMatchTheModel) {
+  auto model = std::make_shared<const FusionModel>(Make(80));
+  const std::vector<std::string> extra = {"A", "B", "energy"};
+  auto a = PolicyFusion::Create(model, {PolicyKind::kController}, extra);
+  ASSERT_FALSE(a.ok());
+  EXPECT_EQ(a.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_NE(a.status().message().find("'energy'"), std::string::npos) << a.status();
+  const std::vector<std::string> missing = {"B"};
+  auto b = PolicyFusion::Create(model, {PolicyKind::kController}, missing);
+  ASSERT_FALSE(b.ok());
+  EXPECT_EQ(b.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_NE(b.status().message().find("'A'"), std::string::npos) << b.status();
+  auto c = PolicyFusion::Create(nullptr, {PolicyKind::kController}, missing);
+  EXPECT_EQ(c.status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST_F(FusionToy, ParsePolicyKnowsEveryNameAndNamesABadOne) {
+  const FusionModel model = Make(80);
+  for (const Policy& p : model.Policies()) {
+    auto q = ParsePolicy(p.Name(model.monitors()), model.monitors());
+    ASSERT_TRUE(q.ok()) << q.status();
+    EXPECT_EQ(q->kind, p.kind);
+    EXPECT_EQ(q->monitor, p.monitor);
+  }
+  auto bad = ParsePolicy("controler", model.monitors());
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(bad.status().message().find("policy = 'controler'"), std::string::npos) << bad.status();
+}
+
+TEST_F(FusionToy, ConvertDoesNotAllocate) {
+  auto model = std::make_shared<const FusionModel>(Make(80));
+  PolicyFusion f(model, {PolicyKind::kController});
+  // The largest admissible set of the L-shape, so the buffer's reserved size is what is used.
+  std::vector<double> scores(model->max_admissible_size(), -2.0);
+  scores[0] = 0.0;
+  const MonitorOutput out{"A", RecognizeCode::kOk, scores};
+  g_allocations = 0;
+  g_counting = true;
+  const MonitorAnswer& a = f.Convert(0, out);
+  const MonitorAnswer& b = f.Convert(1, {"B", RecognizeCode::kOk, scores});
+  const MonitorAnswer& c = f.Convert(0, {"not_A", RecognizeCode::kOk, scores});
+  g_counting = false;
+  EXPECT_EQ(g_allocations, 0);
+  EXPECT_FALSE(c.ok);  // misnamed: no answer (and a is the same buffer as c)
+  EXPECT_EQ(&a, &c);
+  EXPECT_TRUE(b.ok);
+  EXPECT_EQ(b.best, 0);
+  EXPECT_EQ(b.log_scores.size(), scores.size());
 }
 
 }  // namespace

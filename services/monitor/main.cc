@@ -31,7 +31,7 @@ int main(int argc, char** argv) {
   ServerConfig defaults;
   defaults.plugin_dirs = {DefaultPluginDir()};
 
-  std::string config_file, listen, model_dir, task, features, detector;
+  std::string config_file, listen, model_dir, task, features, detector, fusion, policy;
   std::vector<std::string> plugin_dirs, plugins, plugin_configs;
   double rate = 0;
   int max_streams = 0, max_message = 0, max_queued = 0;
@@ -39,7 +39,7 @@ int main(int argc, char** argv) {
                  "JSON config file: {\"listen\", \"plugin_dirs\":[..], \"model_dir\", \"task\", "
                  "\"features\":{..}, \"detector\":{..}, \"sample_rate_hz\", "
                  "\"plugins\":[{\"name\",\"config\":{..}}], \"max_streams\", "
-                 "\"max_message_bytes\", \"max_queued_responses\"}")
+                 "\"max_message_bytes\", \"max_queued_responses\", \"fusion\", \"policy\"}")
       ->check(CLI::ExistingFile);
   auto* o_listen = app.add_option(
       "--listen", listen,
@@ -81,6 +81,15 @@ int main(int argc, char** argv) {
                                  "Per-stream response queue; beyond it the server stops reading "
                                  "that stream (default " +
                                      std::to_string(defaults.max_queued_responses) + ")");
+  auto* o_fusion = app.add_option(
+      "--fusion", fusion,
+      "Calibrated fusion model (JSON, e.g. from `pmon eval --fusion-out` or the Train RPC's "
+      "calibration with save_model) to fuse the verdicts with; its monitors must be exactly the "
+      "--plugin set (default: the plain product rule)");
+  auto* o_policy = app.add_option(
+      "--policy", policy,
+      "Fusion policy with --fusion: controller (default), calibrated_product, fixed_order, "
+      "majority, highest_confidence, product, or a plugin's name (that monitor alone)");
   CLI11_PARSE(app, argc, argv);
 
   ServerConfig config = defaults;
@@ -102,6 +111,8 @@ int main(int argc, char** argv) {
   if (o_streams->count()) config.max_streams = max_streams;
   if (o_msg->count()) config.max_message_bytes = max_message;
   if (o_queue->count()) config.max_queued_responses = max_queued;
+  if (o_fusion->count()) config.fusion_file = fusion;
+  if (o_policy->count()) config.fusion_policy = policy;
   if (o_pconf->count() && plugin_configs.size() > plugins.size()) {
     std::cerr << "pmon-monitor: --plugin-config given " << plugin_configs.size() << " times for "
               << plugins.size() << " --plugin\n";

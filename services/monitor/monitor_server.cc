@@ -14,10 +14,12 @@
 #include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <regex>
 #include <thread>
 
 #include "pmon/framework/dataset.h"
+#include "pmon/framework/fusion.h"
 #include "pmon/framework/pipeline.h"
 #include "pmon/framework/plugin_loader.h"
 #include "pmon/framework/status.h"
@@ -72,6 +74,18 @@ absl::Status WriteFileAtomically(const fs::path& path, std::string_view bytes) {
   fs::rename(tmp, path, ec);
   if (ec) return absl::UnavailableError("rename " + tmp.string() + ": " + ec.message());
   return absl::OkStatus();
+}
+
+double ThreadCpuUs() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e6 + ts.tv_nsec * 1e-3;
+}
+
+std::string JoinNames(std::span<const std::string> v) {
+  std::string s;
+  for (const auto& n : v) s += (s.empty() ? "" : ", ") + n;
+  return "[" + s + "]";
 }
 
 absl::StatusOr<std::string> ReadFile(const fs::path& path) {
@@ -167,6 +181,10 @@ absl::StatusOr<ServerConfig> ReadServerConfig(const fs::path& path, ServerConfig
         c.max_message_bytes = v.get<int>();
       } else if (k == "max_queued_responses") {
         c.max_queued_responses = v.get<int>();
+      } else if (k == "fusion") {
+        c.fusion_file = v.get<std::string>();
+      } else if (k == "policy") {
+        c.fusion_policy = v.get<std::string>();
       } else {
         return InvalidField(field, v.dump(), "a known key (see pmon-monitor --help)");
       }
@@ -176,6 +194,53 @@ absl::StatusOr<ServerConfig> ReadServerConfig(const fs::path& path, ServerConfig
   }
   return c;
 }
+
+// ---------------------------------------------------------------------------------------------
+// Fusion as installed in the host (immutable once built) and as each stream runs it.
+
+struct InstalledFusion {
+  std::shared_ptr<const FusionModel> model;  // null: the plain product rule
+  std::optional<PolicyFusion> fusion;        // resolved against the monitor set; copied per user
+  std::string source;                        // where the model came from
+  std::string message;                       // e.g. why the product rule is in use
+  std::string Policy() const { return fusion ? fusion->name() : "product"; }
+};
+
+// The fusion one stream (or one Recognize call) uses: its own copy of the installed PolicyFusion
+// (PolicyFusion is not thread-safe: it writes its scratch), or the product rule. Not thread-safe;
+// Refresh between windows.
+class HostFusion final : public Fusion {
+ public:
+  void Refresh(const std::shared_ptr<const InstalledFusion>& f) {
+    if (f == installed_) return;
+    installed_ = f;
+    policy_.reset();
+    if (f && f->fusion) policy_.emplace(*f->fusion);  // allocates its scratch, once per install
+  }
+  std::string name() const override { return policy_ ? policy_->name() : product_.name(); }
+  void Fuse(std::span<const MonitorOutput> outputs, FusedVerdict& out) const override {
+    product_.Fuse(outputs, out);
+  }
+  void FuseInState(int state, std::span<const MonitorOutput> outputs,
+                   FusedVerdict& out) const override {
+    if (policy_) {
+      policy_->FuseInState(state, outputs, out);
+    } else {
+      product_.Fuse(outputs, out);
+    }
+  }
+  bool sequential() const override { return policy_ && policy_->sequential(); }
+  void Decide(int state, int num_monitors,
+              const std::function<const MonitorOutput&(int monitor)>& run,
+              FusedVerdict& out) const override {
+    if (policy_) policy_->Decide(state, num_monitors, run, out);
+  }
+
+ private:
+  std::shared_ptr<const InstalledFusion> installed_;
+  std::optional<PolicyFusion> policy_;
+  ProductFusion product_;
+};
 
 // ---------------------------------------------------------------------------------------------
 // The host: task, plugins, models, counters. Internally synchronised.
@@ -207,12 +272,20 @@ class MonitorHost {
         detector_(detector),
         loader_(config_.plugin_dirs),
         set_(std::make_shared<MonitorSet>()),
-        started_ns_(NowNs()) {}
+        fusion_(std::make_shared<InstalledFusion>()),
+        started_ns_(NowNs()) {
+    auto f = std::make_shared<InstalledFusion>();
+    f->message = "the plain product rule (no calibrated fusion model installed)";
+    fusion_ = std::move(f);
+  }
 
   const ServerConfig& config() const { return config_; }
   const TaskModel& task() const { return task_; }
   const DetectorConfig& detector() const { return detector_; }
-  const Fusion& fusion() const { return fusion_; }
+  std::shared_ptr<const InstalledFusion> CurrentFusion() const {
+    std::lock_guard<std::mutex> l(mu_);
+    return fusion_;
+  }
   void set_health(grpc::HealthCheckServiceInterface* h) {
     health_ = h;
     UpdateHealth();
@@ -239,6 +312,14 @@ class MonitorHost {
       std::lock_guard<std::mutex> l(mu_);
       if (plugins_.count(name)) {
         return absl::AlreadyExistsError("plugin '" + name + "' is already loaded");
+      }
+      if (const auto& m = fusion_->model;
+          m && std::find(m->monitors().begin(), m->monitors().end(), name) == m->monitors().end()) {
+        return absl::FailedPreconditionError(
+            "plugin '" + name + "' is not a monitor of the installed fusion model (policy " +
+            fusion_->Policy() + ", monitors " + JoinNames(m->monitors()) +
+            "): switch to the product rule first (Train with fusion_policy \"product\"), then "
+            "load it and calibrate again");
       }
     }
     PMON_ASSIGN_OR_RETURN(LoadedPlugin lp, loader_.LoadByName(name));
@@ -273,7 +354,15 @@ class MonitorHost {
     std::lock_guard<std::mutex> admin(admin_mu_);
     {
       std::lock_guard<std::mutex> l(mu_);
-      if (!plugins_.erase(name)) return absl::NotFoundError("plugin '" + name + "' is not loaded");
+      if (!plugins_.count(name)) return absl::NotFoundError("plugin '" + name + "' is not loaded");
+      if (const auto& m = fusion_->model;
+          m && std::find(m->monitors().begin(), m->monitors().end(), name) != m->monitors().end()) {
+        return absl::FailedPreconditionError(
+            "plugin '" + name + "' is a monitor of the installed fusion model (policy " +
+            fusion_->Policy() + ", monitors " + JoinNames(m->monitors()) +
+            "): switch to the product rule first (Train with fusion_policy \"product\")");
+      }
+      plugins_.erase(name);
       RebuildSetLocked();
     }
     UpdateHealth();
@@ -393,6 +482,208 @@ class MonitorHost {
     return Status(*h);
   }
 
+  // ---- Fusion.
+
+  // Installs a calibrated model with a policy, or (model null, policy "product") the plain product
+  // rule. The model's monitors are mapped onto the loaded plugins by name here, once. Returns the
+  // description (TrainProgress.fusion). Errors: INVALID_ARGUMENT for an unknown policy name,
+  // FAILED_PRECONDITION naming a monitor that the model and the loaded plugins do not share.
+  absl::StatusOr<std::string> InstallFusion(std::shared_ptr<const FusionModel> model,
+                                            std::string_view policy_name, std::string source,
+                                            std::string message = "") {
+    std::lock_guard<std::mutex> admin(admin_mu_);
+    return InstallFusionLocked(std::move(model), policy_name, std::move(source),
+                               std::move(message));
+  }
+
+  // The checks of a Train call's fusion fields, before anything is trained (so a bad request
+  // changes nothing). `plugin` is the plugin the call trains ("" none).
+  absl::Status CheckFusionRequest(const v1::TrainStart& start) const {
+    std::vector<std::string> names;
+    std::shared_ptr<const InstalledFusion> installed;
+    {
+      std::lock_guard<std::mutex> l(mu_);
+      names = NamesLocked();
+      installed = fusion_;
+    }
+    if (!start.fusion_policy().empty()) {
+      if (auto p = ParsePolicy(start.fusion_policy(), names); !p.ok()) {
+        return absl::InvalidArgumentError("fusion_policy: " + std::string(p.status().message()));
+      }
+    }
+    if (auto o = ParseFusionOptions(start.fusion_config_json(), names); !o.ok()) {
+      return absl::InvalidArgumentError("fusion_config_json: " + std::string(o.status().message()));
+    }
+    if (start.calibration_dataset_path().empty()) {
+      if (!start.fusion_policy().empty() && start.fusion_policy() != "product" &&
+          !installed->model) {
+        return absl::FailedPreconditionError(
+            "fusion_policy = '" + start.fusion_policy() +
+            "' needs a calibrated fusion model: give calibration_dataset_path (or start the "
+            "server with --fusion FILE)");
+      }
+      if (!start.fusion_config_json().empty()) {
+        return absl::InvalidArgumentError(
+            "fusion_config_json is given without calibration_dataset_path: the options apply to "
+            "a calibration");
+      }
+      return absl::OkStatus();
+    }
+    if (names.empty()) return absl::FailedPreconditionError("calibration: no plugin loaded");
+    if (names.size() > static_cast<std::size_t>(kMaxFusionMonitors)) {
+      return absl::FailedPreconditionError("calibration: " + std::to_string(names.size()) +
+                                           " plugins loaded, the fusion takes at most " +
+                                           std::to_string(kMaxFusionMonitors));
+    }
+    for (const auto& n : names) {
+      if (n == start.plugin()) continue;  // trained by this call first
+      PMON_ASSIGN_OR_RETURN(std::shared_ptr<HostedPlugin> h, Find(n));
+      std::shared_ptr<MonitorPlugin> plugin;
+      {
+        std::lock_guard<std::mutex> l(mu_);
+        plugin = h->plugin;
+      }
+      if (!GuardedMonitor(plugin).trained()) {
+        return absl::FailedPreconditionError(
+            "calibration needs every loaded plugin trained; plugin '" + n +
+            "' has no trained model (train it first, or unload it)");
+      }
+    }
+    return absl::OkStatus();
+  }
+
+  // After a Train call's training: calibrates on `calibration` (when given) and installs the
+  // chosen policy, or switches policy on the installed model, or leaves the fusion as it is.
+  // Returns the description of the fusion now in effect.
+  absl::StatusOr<std::string> ApplyFusion(const v1::TrainStart& start, const Dataset* calibration,
+                                          bool trained,
+                                          const std::function<void(v1::TrainProgress)>& progress) {
+    std::lock_guard<std::mutex> admin(admin_mu_);
+    std::shared_ptr<const InstalledFusion> installed;
+    {
+      std::lock_guard<std::mutex> l(mu_);
+      installed = fusion_;
+    }
+    if (calibration == nullptr) {
+      if (start.fusion_policy().empty()) {
+        if (!installed->model) {
+          return std::string("product: the plain product rule (no calibration set given)");
+        }
+        // Keep the installed calibration, but say that it predates the model just trained.
+        std::string msg = installed->message;
+        if (trained) {
+          msg = "kept; its calibration predates the model of '" + start.plugin() +
+                "' trained by this call (give calibration_dataset_path to recalibrate)";
+        }
+        auto f = std::make_shared<InstalledFusion>(*installed);
+        f->message = msg;
+        {
+          std::lock_guard<std::mutex> l(mu_);
+          fusion_ = f;
+        }
+        return Describe(*f);
+      }
+      if (start.fusion_policy() == "product") {
+        return InstallFusionLocked(nullptr, "product", "",
+                                   "the plain product rule (switched by Train: fusion_policy "
+                                   "\"product\")");
+      }
+      return InstallFusionLocked(installed->model, start.fusion_policy(), installed->source,
+                                 "policy switched by Train, calibration kept");
+    }
+    PMON_ASSIGN_OR_RETURN(std::shared_ptr<const MonitorSet> set, TrainedSet());
+    std::vector<std::string> names;
+    for (const auto& e : set->monitors) names.push_back(e.name);
+    PMON_ASSIGN_OR_RETURN(FusionOptions options,
+                          ParseFusionOptions(start.fusion_config_json(), names));
+    if (std::abs(calibration->header.sample_rate_hz() - config_.sample_rate_hz) >
+        1e-9 * config_.sample_rate_hz) {
+      return absl::FailedPreconditionError("calibration dataset sample_rate_hz = " +
+                                           std::to_string(calibration->header.sample_rate_hz()) +
+                                           " but the server runs at " +
+                                           std::to_string(config_.sample_rate_hz) + " Hz");
+    }
+    PMON_ASSIGN_OR_RETURN(std::unique_ptr<FeatureStage> stage, MakeStage());
+    PMON_ASSIGN_OR_RETURN(WindowSet windows,
+                          BuildWindows(*calibration, task_, *stage, detector_.pretrigger_samples));
+    {
+      v1::TrainProgress p;
+      p.set_stage("calibrating");
+      p.set_examples(static_cast<int>(windows.windows.size()));
+      p.set_message("calibrating the fusion of " + JoinNames(names) + " on " +
+                    std::to_string(windows.windows.size()) + " windows of " +
+                    start.calibration_dataset_path());
+      progress(p);
+    }
+    const int m = static_cast<int>(names.size());
+    std::vector<GuardedMonitor> guards;
+    for (const auto& e : set->monitors) guards.emplace_back(e.plugin);
+    std::vector<CalibrationExample> examples;
+    std::vector<double> cost(m, 0.0);
+    std::vector<int> right(m, 0);
+    std::vector<double> scores;
+    for (const LabelledWindow& w : windows.windows) {
+      CalibrationExample ex;
+      ex.state = task_.event_from(w.event);
+      const std::span<const int> adm = task_.Admissible(ex.state);
+      ex.truth = static_cast<int>(std::find(adm.begin(), adm.end(), w.event) - adm.begin());
+      if (ex.truth >= static_cast<int>(adm.size())) continue;  // not admissible: cannot happen
+      for (int j = 0; j < m; ++j) {
+        scores.assign(adm.size(), -std::numeric_limits<double>::infinity());
+        Recognition r;
+        r.log_scores = scores;
+        const double t0 = ThreadCpuUs();
+        const RecognizeCode code = guards[j].Recognize(w.window, adm, r);
+        const double us = ThreadCpuUs() - t0;
+        cost[j] += us;
+        ex.answers.push_back(MakeAnswer(code, r, us));
+        if (ex.answers.back().ok && ex.answers.back().best == ex.truth) ++right[j];
+      }
+      examples.push_back(std::move(ex));
+    }
+    if (examples.empty()) {
+      return InvalidField("calibration_dataset_path", "'" + start.calibration_dataset_path() + "'",
+                          "a dataset with at least one labelled event window");
+    }
+    for (double& c : cost) c /= static_cast<double>(examples.size());
+    PMON_ASSIGN_OR_RETURN(FusionModel model,
+                          FusionModel::Calibrate(task_, names, cost, examples, options));
+    std::string summary;
+    for (int j = 0; j < m; ++j) {
+      char buf[96];
+      std::snprintf(buf, sizeof buf, "%s%s %.1f %% at %.1f us", j ? ", " : "", names[j].c_str(),
+                    100.0 * right[j] / examples.size(), cost[j]);
+      summary += buf;
+    }
+    const std::string policy = start.fusion_policy().empty() ? "controller" : start.fusion_policy();
+    auto shared = std::make_shared<const FusionModel>(std::move(model));
+    if (start.save_model() && !config_.model_dir.empty()) {
+      std::error_code ec;
+      fs::create_directories(config_.model_dir, ec);
+      PMON_RETURN_IF_ERROR(
+          WriteFileAtomically(config_.model_dir / "fusion.json", shared->ToJson()));
+      summary += "; model saved to " + (config_.model_dir / "fusion.json").string();
+    }
+    return InstallFusionLocked(std::move(shared), policy,
+                               "Train: calibration on " + start.calibration_dataset_path() + " (" +
+                                   std::to_string(examples.size()) + " windows)",
+                               "monitors alone on the calibration set: " + summary);
+  }
+
+  v1::FusionStatus FusionStatusProto() const {
+    std::shared_ptr<const InstalledFusion> f = CurrentFusion();
+    v1::FusionStatus s;
+    s.set_policy(f->Policy());
+    s.set_calibrated(f->model != nullptr);
+    s.set_source(f->source);
+    s.set_message(f->message);
+    if (f->model) {
+      for (const auto& n : f->model->monitors()) s.add_monitors(n);
+      for (double c : f->model->cost_us()) s.add_mean_compute_us(c);
+    }
+    return s;
+  }
+
   // FAILED_PRECONDITION unless some plugin is loaded and all are trained.
   absl::Status ReadyToRecognize() const {
     std::lock_guard<std::mutex> l(mu_);
@@ -403,6 +694,12 @@ class MonitorHost {
       }
     }
     return absl::OkStatus();
+  }
+
+  // The current monitor set when every plugin in it is trained, else FAILED_PRECONDITION.
+  absl::StatusOr<std::shared_ptr<const MonitorSet>> TrainedSet() const {
+    PMON_RETURN_IF_ERROR(ReadyToRecognize());
+    return Current();
   }
 
   v1::PluginStatus Status(const HostedPlugin& h) const {
@@ -505,6 +802,7 @@ class MonitorHost {
         st->set_queued_responses(c->queued);
       }
     }
+    *s.mutable_fusion() = FusionStatusProto();
     s.set_verdicts_total(verdicts_total_.load());
     s.set_events_total(events_total_.load());
     for (auto& p : ListLoaded()) *s.add_plugins() = std::move(p);
@@ -534,6 +832,53 @@ class MonitorHost {
   }
 
  private:
+  std::vector<std::string> NamesLocked() const {  // mu_ held; the monitor set's order
+    std::vector<std::string> names;
+    for (const auto& [n, h] : plugins_) names.push_back(n);
+    return names;
+  }
+
+  static std::string Describe(const InstalledFusion& f) {
+    std::string d = f.Policy();
+    if (!f.source.empty()) d += ": " + f.source;
+    if (!f.message.empty()) d += (f.source.empty() ? ": " : "; ") + f.message;
+    return d;
+  }
+
+  absl::StatusOr<std::string> InstallFusionLocked(std::shared_ptr<const FusionModel> model,
+                                                  std::string_view policy_name, std::string source,
+                                                  std::string message) {
+    auto f = std::make_shared<InstalledFusion>();
+    if (!model) {
+      if (policy_name != "product") {
+        return absl::FailedPreconditionError("policy '" + std::string(policy_name) +
+                                             "' needs a calibrated fusion model");
+      }
+      f->message = message.empty() ? "the plain product rule" : std::move(message);
+    } else {
+      auto policy = ParsePolicy(policy_name, model->monitors());
+      if (!policy.ok()) {
+        return absl::InvalidArgumentError("fusion_policy: " +
+                                          std::string(policy.status().message()));
+      }
+      std::vector<std::string> names;
+      {
+        std::lock_guard<std::mutex> l(mu_);
+        names = NamesLocked();
+      }
+      PMON_ASSIGN_OR_RETURN(PolicyFusion pf, PolicyFusion::Create(model, *policy, names));
+      f->model = std::move(model);
+      f->fusion.emplace(std::move(pf));
+      f->source = std::move(source);
+      f->message = std::move(message);
+    }
+    {
+      std::lock_guard<std::mutex> l(mu_);
+      fusion_ = f;
+    }
+    return Describe(*f);
+  }
+
   void RebuildSetLocked() {
     auto s = std::make_shared<MonitorSet>();
     for (const auto& [n, h] : plugins_) s->monitors.push_back({n, h->plugin});
@@ -544,12 +889,12 @@ class MonitorHost {
   TaskModel task_;
   DetectorConfig detector_;
   PluginLoader loader_;
-  ProductFusion fusion_;
   grpc::HealthCheckServiceInterface* health_ = nullptr;
   std::mutex admin_mu_;  // serialises Load / Unload / Train / PutModel
   mutable std::mutex mu_;
   std::map<std::string, std::shared_ptr<HostedPlugin>> plugins_;
   std::shared_ptr<const MonitorSet> set_;
+  std::shared_ptr<const InstalledFusion> fusion_;  // under mu_; never null
   std::vector<std::int64_t> latencies_;
   std::size_t latency_next_ = 0;
   std::atomic<std::uint64_t> events_total_{0}, verdicts_total_{0};
@@ -613,12 +958,13 @@ class MonitorStream final
       return;
     }
     auto stage = host_->MakeStage();
+    fusion_.Refresh(host_->CurrentFusion());
     absl::StatusOr<std::unique_ptr<Pipeline>> p =
-        stage.ok() ? Pipeline::Create(
-                         &host_->task(), host_->detector(), std::move(*stage),
-                         [h = host_] { return h->Current(); }, &host_->fusion(),
-                         host_->task().initial_state())
-                   : absl::StatusOr<std::unique_ptr<Pipeline>>(stage.status());
+        stage.ok()
+            ? Pipeline::Create(
+                  &host_->task(), host_->detector(), std::move(*stage),
+                  [h = host_] { return h->Current(); }, &fusion_, host_->task().initial_state())
+            : absl::StatusOr<std::unique_ptr<Pipeline>>(stage.status());
     if (!p.ok()) {
       Finish(ToGrpcStatus(p.status()));
       return;
@@ -729,6 +1075,8 @@ class MonitorStream final
     last_stamp_ns_ = b.stamp_ns(b.stamp_ns_size() - 1);
     BatchToSamples(b, &samples_);
     counters_->samples.fetch_add(samples_.size());
+    // A newly installed fusion takes effect between batches (the pipeline reads it per window).
+    if (!pipeline_->window_open()) fusion_.Refresh(host_->CurrentFusion());
     pipeline_->Push(samples_, sink_);
     counters_->state = pipeline_->state();
     counters_->gaps = pipeline_->gaps();
@@ -760,6 +1108,7 @@ class MonitorStream final
 
   MonitorHost* host_;
   std::shared_ptr<StreamCounters> counters_;
+  HostFusion fusion_;  // before pipeline_, which points to it
   std::unique_ptr<Pipeline> pipeline_;
   Pipeline::Sink sink_;
   v1::MonitorRequest request_;
@@ -811,7 +1160,41 @@ class MonitorServiceImpl final
                           "Train: the first request must be a TrainStart");
     }
     const v1::TrainStart start = req.start();
-    if (auto h = host_->Find(start.plugin()); !h.ok()) return ToGrpcStatus(h.status());
+    const bool train = !start.plugin().empty();
+    const bool calibrate = !start.calibration_dataset_path().empty();
+    if (!train && !calibrate && start.fusion_policy().empty()) {
+      return ToGrpcStatus(InvalidField(
+          "TrainStart.plugin", "''",
+          "a loaded plugin (or, to calibrate only, calibration_dataset_path / fusion_policy)"));
+    }
+    if (train) {
+      if (auto h = host_->Find(start.plugin()); !h.ok()) return ToGrpcStatus(h.status());
+    }
+    // Fusion fields are checked before anything is trained: a bad request changes nothing.
+    if (absl::Status s = host_->CheckFusionRequest(start); !s.ok()) return ToGrpcStatus(s);
+    std::optional<Dataset> calibration;
+    if (calibrate) {
+      auto d = ReadDataset(start.calibration_dataset_path());
+      if (!d.ok()) {
+        return ToGrpcStatus(absl::Status(
+            d.status().code(), "calibration_dataset_path: " + std::string(d.status().message())));
+      }
+      calibration = std::move(*d);
+    }
+    auto progress = [&](v1::TrainProgress p) { stream->Write(p); };
+    if (!train) {  // calibrate / switch policy only
+      auto fusion =
+          host_->ApplyFusion(start, calibration ? &*calibration : nullptr, false, progress);
+      if (!fusion.ok()) return ToGrpcStatus(fusion.status());
+      v1::TrainProgress done;
+      done.set_stage("done");
+      done.set_examples(calibration ? static_cast<int>(calibration->examples.size()) : 0);
+      done.set_message("fusion: " + *fusion);
+      done.set_fusion(*fusion);
+      done.set_done(true);
+      stream->Write(done);
+      return grpc::Status::OK;
+    }
     Dataset dataset;
     if (!start.dataset_path().empty()) {
       auto d = ReadDataset(start.dataset_path());
@@ -845,10 +1228,17 @@ class MonitorServiceImpl final
     received.set_examples(static_cast<int>(dataset.examples.size()));
     received.set_message(std::to_string(dataset.examples.size()) + " examples");
     stream->Write(received);
-    auto done = host_->Train(
-        start.plugin(), dataset, start.save_model(), [&](v1::TrainProgress p) { stream->Write(p); },
-        [ctx] { return ctx->IsCancelled(); });
+    auto done = host_->Train(start.plugin(), dataset, start.save_model(), progress,
+                             [ctx] { return ctx->IsCancelled(); });
     if (!done.ok()) return ToGrpcStatus(done.status());
+    auto fusion = host_->ApplyFusion(start, calibration ? &*calibration : nullptr, true, progress);
+    if (!fusion.ok()) {
+      return ToGrpcStatus(absl::Status(fusion.status().code(),
+                                       "plugin '" + start.plugin() +
+                                           "' was trained and swapped in, but the fusion failed: " +
+                                           std::string(fusion.status().message())));
+    }
+    done->set_fusion(*fusion);
     stream->Write(*done);
     return grpc::Status::OK;
   }
@@ -902,8 +1292,10 @@ class MonitorServiceImpl final
     }
     std::vector<double> features(static_cast<std::size_t>((*stage)->frames()) * (*stage)->dim());
     PipelineVerdict v;
+    HostFusion fusion;  // this call's own scratch
+    fusion.Refresh(host_->CurrentFusion());
     RecognizeWindow(task, state, samples, req->onset_index(), host_->config().sample_rate_hz,
-                    **stage, guards, host_->fusion(), features, v);
+                    **stage, guards, fusion, features, v);
     const std::int64_t server_ns = NowNs() - t0;
     host_->Record(v, server_ns);
     ToProto(task, v, server_ns, out);
@@ -955,6 +1347,31 @@ absl::StatusOr<std::unique_ptr<MonitorServer>> MonitorServer::Start(const Server
       return absl::Status(s.status().code(),
                           "--plugin " + p.name + ": " + std::string(s.status().message()));
     }
+  }
+  if (!config.fusion_file.empty()) {
+    auto text = ReadFile(config.fusion_file);
+    if (!text.ok()) {
+      return absl::Status(text.status().code(),
+                          "--fusion: " + std::string(text.status().message()));
+    }
+    auto model = FusionModel::FromJson(*text, server->host_->task());
+    if (!model.ok()) {
+      return absl::Status(model.status().code(), "--fusion " + config.fusion_file.string() + ": " +
+                                                     std::string(model.status().message()));
+    }
+    auto installed = server->host_->InstallFusion(
+        std::make_shared<const FusionModel>(std::move(*model)),
+        config.fusion_policy.empty() ? "controller" : config.fusion_policy,
+        "--fusion " + config.fusion_file.string());
+    if (!installed.ok()) {
+      return absl::Status(installed.status().code(), "--fusion " + config.fusion_file.string() +
+                                                         " --policy " + config.fusion_policy +
+                                                         ": " +
+                                                         std::string(installed.status().message()));
+    }
+  } else if (!config.fusion_policy.empty() && config.fusion_policy != "product") {
+    return InvalidField("--policy", "'" + config.fusion_policy + "'",
+                        "\"product\" unless --fusion FILE gives a calibrated model");
   }
   server->service_ = std::make_unique<MonitorServiceImpl>(server->host_.get());
 

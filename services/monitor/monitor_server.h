@@ -15,6 +15,18 @@
 // model until their next window. Models live in <model_dir>/<plugin>.pmodel, written to a
 // temporary file and renamed (atomic on POSIX), and are loaded with the plugin when present.
 //
+// Fusion (docs/monitor.md, docs/fusion.md). Verdicts fuse the monitors with the plain product rule
+// until a calibrated fusion model (framework/fusion.h) is installed: at start from a JSON file
+// (--fusion FILE --policy NAME, e.g. written by `pmon eval --fusion-out`), or by a Train call with
+// a calibration dataset (TrainStart.calibration_dataset_path, fusion_policy). The model's
+// monitors are mapped onto the server's (alphabetical) monitor set by name once, at install; a
+// loaded plugin the model does not know, or a model monitor that is not loaded, is
+// FAILED_PRECONDITION naming it, and while a model is installed LoadPlugin/UnloadPlugin calls that
+// would break that match are refused the same way (switch to "product" first). Sequential policies
+// (controller, fixed_order, a single monitor) run only the monitors they ask for. Each stream
+// keeps its own PolicyFusion (its scratch) and picks up a newly installed model between batches.
+// GetStats reports the fusion in use (Stats.fusion).
+//
 // Health (grpc.health.v1, service "" and "pmon.v1.MonitorService"): NOT_SERVING until at least
 // one plugin is loaded and every loaded plugin is trained.
 //
@@ -49,12 +61,15 @@ struct ServerConfig {
   int max_streams = 1024;           // concurrent Monitor streams; more get RESOURCE_EXHAUSTED
   int max_message_bytes = 64 << 20;
   int max_queued_responses = 64;  // per stream; beyond it the server stops reading that stream
+  // Calibrated fusion model (JSON, framework/fusion.h) installed at start; empty: product rule.
+  std::filesystem::path fusion_file;
+  std::string fusion_policy;  // policy name; "" = "controller" with a fusion_file, else "product"
 };
 
 // Reads a JSON config file: {"listen", "plugin_dirs":[..], "model_dir", "task", "features":{..},
 // "detector":{..}, "sample_rate_hz", "plugins":[{"name", "config":{..}}], "max_streams",
-// "max_message_bytes", "max_queued_responses"}. Fields absent keep `base`. Unknown keys and bad
-// values are INVALID_ARGUMENT naming the key.
+// "max_message_bytes", "max_queued_responses", "fusion", "policy"}. Fields absent keep `base`.
+// Unknown keys and bad values are INVALID_ARGUMENT naming the key.
 absl::StatusOr<ServerConfig> ReadServerConfig(const std::filesystem::path& path, ServerConfig base);
 absl::Status ValidateServerConfig(const ServerConfig& config);
 

@@ -155,6 +155,9 @@ class FusionModel {
   const std::vector<double>& cost_us() const { return cost_us_; }
   const FusionOptions& options() const { return options_; }
   int num_states() const { return static_cast<int>(states_.size()); }
+  // K of state s (its admissible events), 0 when out of range; and the largest K of the task.
+  int admissible_size(int state) const;
+  int max_admissible_size() const;
   std::vector<int> FixedOrder() const;  // options.order, or monitors sorted by cost
 
   std::string ToJson() const;
@@ -187,15 +190,48 @@ class FusionModel {
   std::vector<StateModel> states_;
 };
 
+// The policy a name denotes: a monitor's name (that monitor alone) or one of "product",
+// "calibrated_product", "majority", "highest_confidence", "fixed_order", "controller" (the names
+// Policy::Name gives). INVALID_ARGUMENT naming the value and the allowed names otherwise.
+absl::StatusOr<Policy> ParsePolicy(std::string_view name, std::span<const std::string> monitors);
+
+// Fusion options from JSON: {"confidence_bins", "laplace", "posterior_grid", "lambda_us", "tau",
+// "order":[monitor names]} (every key optional, absent keys keep the defaults above; "" = {}).
+// `order` names are resolved against `monitors`. Unknown keys, wrong types and unknown or repeated
+// names are INVALID_ARGUMENT naming the key; the values' ranges are checked by Calibrate.
+absl::StatusOr<FusionOptions> ParseFusionOptions(std::string_view json,
+                                                 std::span<const std::string> monitors);
+
 // A FusionModel policy behind the pipeline's Fusion interface, so a Pipeline (and the monitor
-// server) can run it. The pipeline's monitor set must list the model's monitors in the model's
-// order (an output whose name differs from the model's monitor m counts as "no answer" for m).
+// server) can run it.
+//
+// Monitor order. The pipeline indexes its monitors in its monitor set's order (the server's is
+// alphabetical), the model in its own (calibration) order. Create resolves the mapping model
+// monitor j → set index once, by name; the two-argument constructor assumes the set lists the
+// model's monitors in the model's order. At run time an output whose name is not the model's
+// monitor j, or a set index beyond the pipeline's num_monitors, counts as "no answer" for j (a
+// set that changed under a running window degrades to fewer monitors, never to a wrong mapping).
+//
 // kController, kFixedOrder and kSingle are sequential (the pipeline runs only what Decide asks
-// for); the others run every monitor and fuse in FuseInState. Fuse without a state is the plain
-// product. The model is shared and immutable; thread-safe like FusionModel::Decide.
+// for, so the controller saves the compute of the monitors it does not need); the others run
+// every monitor and fuse in FuseInState. Fuse without a state is the plain product.
+//
+// Threading: NOT thread-safe. Fuse/FuseInState/Decide write this instance's scratch (one answer
+// buffer per model monitor, sized at construction to the largest admissible set of the task), so
+// use one instance per pipeline (per stream) or per call; instances share the immutable model.
+// Allocation: the conversion of the monitors' outputs (Convert) writes into that scratch and does
+// not allocate; FusionModel::Decide itself still allocates its few small per-call vectors (see
+// FusionModel's allocation note).
 class PolicyFusion final : public Fusion {
  public:
   PolicyFusion(std::shared_ptr<const FusionModel> model, Policy policy);
+  // `set_monitors[i]` names the pipeline's monitor i. FAILED_PRECONDITION, naming the monitor,
+  // when the set has a monitor the model does not know or lacks one of the model's monitors;
+  // INVALID_ARGUMENT when the model is null or a kSingle policy's monitor is out of range.
+  static absl::StatusOr<PolicyFusion> Create(std::shared_ptr<const FusionModel> model,
+                                             Policy policy,
+                                             std::span<const std::string> set_monitors);
+
   std::string name() const override;
   void Fuse(std::span<const MonitorOutput> outputs, FusedVerdict& out) const override;
   void FuseInState(int state, std::span<const MonitorOutput> outputs,
@@ -205,11 +241,24 @@ class PolicyFusion final : public Fusion {
               const std::function<const MonitorOutput&(int monitor)>& run,
               FusedVerdict& out) const override;
 
+  const FusionModel& model() const { return *model_; }
+  const Policy& policy() const { return policy_; }
+  // set_index()[j]: the pipeline's index of the model's monitor j.
+  const std::vector<int>& set_index() const { return set_index_; }
+
+  // Converts the pipeline's output for the model's monitor j into this instance's answer buffer
+  // j and returns it (valid until the next call for j). Does not allocate: the buffer was sized at
+  // construction to the task's largest admissible set. An output named otherwise than the
+  // model's monitor j is "no answer".
+  const MonitorAnswer& Convert(int j, const MonitorOutput& o) const;
+
  private:
-  MonitorAnswer Convert(int m, const MonitorOutput& o) const;
+  const MonitorAnswer& NoAnswer(int j) const;
   std::shared_ptr<const FusionModel> model_;
   Policy policy_;
   ProductFusion product_;
+  std::vector<int> set_index_;
+  mutable std::vector<MonitorAnswer> answers_;  // scratch, one per model monitor
 };
 
 }  // namespace pmon
