@@ -12,6 +12,7 @@ endif()
 add_library(pmon_sim STATIC
   src/cell.cc
   src/contact_map.cc
+  src/chain.cc
   src/generator.cc
   src/pictures.cc)
 add_library(pmon::sim ALIAS pmon_sim)

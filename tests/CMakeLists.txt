@@ -1,13 +1,10 @@
 # End-to-end tests: the whole cell (pmon demo → pmon-scorbot, pmon-monitor, pmon-dec as separate
-# processes on 127.0.0.1). Built when the demo's parts exist.
-#
-# OFF by default for now: the closed loop does not yet reach g10 on the simulated cell (see
-# docs/demo.md, "Status"), so this test fails today; it must not turn CI red for everyone. Turn it
-# on with -DPMON_E2E_TESTS=ON.
-option(PMON_E2E_TESTS "Register the end-to-end demo test (fails until the DEC reaches g10)" OFF)
+# processes on 127.0.0.1). Built when the demo's parts exist; on by default (CI runs it).
+option(PMON_E2E_TESTS "Register the end-to-end demo test" ON)
 if(PMON_E2E_TESTS AND TARGET pmon-dec AND TARGET pmon-scorbot AND TARGET pmon-monitor
    AND TARGET pmon_hmm AND TARGET pmon_sim)
   pmon_add_test(demo_e2e_test demo_e2e_test.cc LIBS nlohmann_json::nlohmann_json)
   target_compile_definitions(demo_e2e_test PRIVATE PMON_CLI="$<TARGET_FILE:pmon>")
   add_dependencies(demo_e2e_test pmon pmon-dec pmon-scorbot pmon-monitor pmon_hmm)
+  set_tests_properties(demo_e2e_test PROPERTIES TIMEOUT 600)
 endif()

@@ -1,4 +1,4 @@
-// End to end: `pmon demo` with a small training set and two nominal trials, the three services
+// End to end: `pmon demo` (its default training set, 20 per event) and three nominal trials, the three services
 // as separate processes on 127.0.0.1. Asserts that every trial reaches the goal (g10) and that
 // the on-line recognition rate against MuJoCo's ground truth is at least kMinOnlineRate.
 #include <sys/wait.h>
@@ -13,18 +13,18 @@
 
 namespace {
 
-// 2 trials × 7 events: one wrong verdict of 14 still passes (0.93 > 0.9), two do not. The demo's
-// own target (0.97) is measured over its ≥ 10 trials; with 6 training examples per event (for
-// speed) the bound here is lower.
+// 3 trials × ≥ 7 events: one wrong verdict of 21 still passes (0.95 > 0.9), three do not. The
+// demo's own target (0.97) is measured over its ≥ 10 trials (docs/demo.md); over 3 trials one
+// wrong verdict is 5 points, so the bound here is lower.
 constexpr double kMinOnlineRate = 0.9;
 // The window (0.512 s) + 10 ms: the target for the real-time-equivalent event-to-verdict latency.
 constexpr double kMaxLatencyP99Ms = 522.0;
 
-TEST(DemoE2E, TwoTrialsReachTheGoalWithOnlineRecognition) {
+TEST(DemoE2E, ThreeTrialsReachTheGoalWithOnlineRecognition) {
   const auto out = std::filesystem::temp_directory_path() / "pmon_demo_e2e";
   std::filesystem::remove_all(out);
   const std::string cmd = std::string(PMON_CLI) +
-                          " demo --trials 2 --examples-per-event 6 --no-disturbances --pace 0 "
+                          " demo --trials 3 --no-disturbances --pace 0 "
                           "--quiet --json --out " +
                           out.string();
   FILE* p = popen(cmd.c_str(), "r");
@@ -36,9 +36,10 @@ TEST(DemoE2E, TwoTrialsReachTheGoalWithOnlineRecognition) {
   ASSERT_TRUE(WIFEXITED(status)) << text;
   ASSERT_EQ(WEXITSTATUS(status), 0) << text;
   const auto j = nlohmann::json::parse(text);
-  EXPECT_EQ(j.at("trials").get<int>(), 2);
-  EXPECT_EQ(j.at("reached_goal").get<int>(), 2) << text;
-  EXPECT_GE(j.at("events").get<int>(), 14) << text;
+  EXPECT_EQ(j.at("trials").get<int>(), 3);
+  // Reached = the DEC's outcome and MuJoCo's final contact state is g10.
+  EXPECT_EQ(j.at("reached_goal").get<int>(), 3) << text;
+  EXPECT_GE(j.at("events").get<int>(), 21) << text;
   EXPECT_GE(j.at("online_recognition_rate").get<double>(), kMinOnlineRate) << text;
   EXPECT_LE(j.at("latency_ms_p99").get<double>(), kMaxLatencyP99Ms) << text;
   EXPECT_TRUE(std::filesystem::exists(out / "report.md"));

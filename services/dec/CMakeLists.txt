@@ -3,7 +3,7 @@ add_library(pmon_dec STATIC src/controller.cc)
 add_library(pmon::dec ALIAS pmon_dec)
 target_include_directories(pmon_dec PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(pmon_dec
-  PUBLIC pmon::framework pmon::grpc_controller pmon::grpc_monitor pmon::grpc_scorbot
+  PUBLIC pmon::framework pmon::sim pmon::grpc_controller pmon::grpc_monitor pmon::grpc_scorbot
          gRPC::grpc++ gRPC::grpc++_reflection absl::strings Threads::Threads
   PRIVATE pmon::flags)
 

@@ -6,6 +6,7 @@
 #include "pmon/framework/dataset.h"
 #include "pmon/framework/event_detector.h"
 #include "pmon/sim/cell.h"
+#include "pmon/sim/chain.h"
 #include "pmon/sim/contact_map.h"
 #include "pmon/sim/generator.h"
 
@@ -238,6 +239,51 @@ TEST(GeneratorTest, SlidingRecordStaysInItsStateAndCalibrates) {
   EXPECT_GT(fy / 200, 5.0);
   EXPECT_GT(fx / fy, 0.15);
   EXPECT_LT(fx / fy, 0.45);
+}
+
+TEST(ChainTest, TrajectoryWithTransfersReachesTheGoalInGroundTruth) {
+  // The task's trajectory e1 e5 e8 e10 e14 e19 e22, primitive after primitive, a transfer to each
+  // start pose in between, MuJoCo's labels as the trigger: every step provokes its event and the
+  // part ends in g10, for two friction/stiffness scenarios.
+  const TaskModel& task = Task();
+  const std::vector<int> plan(task.trajectory().begin(), task.trajectory().end());
+  for (const auto& [friction, stiffness] : {std::pair{0.25, 0.8}, std::pair{0.35, 1.25}}) {
+    auto params = Nominal(11);
+    params.set_friction(friction);
+    params.set_stiffness_scale(stiffness);
+    auto cell = Cell::Create(task, params);
+    ASSERT_TRUE(cell.ok()) << cell.status();
+    Pose2 start = PrimitiveStartPose(task, plan.front());
+    start.y += 0.005;
+    auto r = RunChain(**cell, plan, start, params, ChainOptions{});
+    ASSERT_TRUE(r.ok()) << r.status();
+    ASSERT_EQ(r->steps.size(), plan.size()) << r->steps.back().failure;
+    for (const auto& s : r->steps) {
+      EXPECT_EQ(s.event, s.desired) << task.event(s.desired).name() << ": " << s.failure;
+      EXPECT_TRUE(s.transfer_changes.empty()) << task.event(s.desired).name();
+    }
+    EXPECT_TRUE(r->reached);
+    EXPECT_EQ(task.state(r->final_state).name(), "g10");
+  }
+}
+
+TEST(ChainTest, TransferTwistPointsAtTheTargetAndPresses) {
+  const TaskModel& task = Task();
+  auto mapper = ContactMapper::FromTask(task);
+  ASSERT_TRUE(mapper.ok());
+  TransferOptions o;
+  const Pose2 now{-0.03, 0.0, 0.0}, target{-0.02, 0.0, 0.0};
+  // Free space (g1): pure servo, saturated at max_speed along +x, no rotation.
+  const Twist2 free = TransferTwist(*mapper, task, task.StateIndex("g1"), now, target, o);
+  EXPECT_NEAR(free.vx, o.max_speed, 1e-12);
+  EXPECT_NEAR(free.vy, 0.0, 1e-12);
+  EXPECT_NEAR(free.wz, 0.0, 1e-12);
+  // Flat on the top (g3): the same plus the press, straight down.
+  const Twist2 g3 = TransferTwist(*mapper, task, task.StateIndex("g3"), now, target, o);
+  EXPECT_NEAR(g3.vx, o.max_speed, 1e-12);
+  EXPECT_NEAR(g3.vy, -o.press, 1e-12);
+  EXPECT_TRUE(TransferArrived(target, target, o));
+  EXPECT_FALSE(TransferArrived(now, target, o));
 }
 
 }  // namespace

@@ -34,6 +34,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
 #include "commands.h"
 #include "grpcpp/grpcpp.h"
 #include "pmon/framework/dataset.h"
@@ -162,18 +163,23 @@ class Child {
 
 struct DemoArgs {
   int trials = 10;
-  int per_event = 12;
+  int per_event = 20;
   std::uint64_t seed = 1;
   std::string task = "tasks/l_shape_planar.textproto";
   std::string out = "demo_report";
   bool disturbances = true;
   bool json = false;
   bool quiet = false;
-  double pace = 1.0;
+  double pace = 0.0;
+  int chunk = 4;
   double min_confidence = 0.6;
-  std::string detector = R"({"delta_f": 45.0})";
+  // ΔF = 20 N/s (the sliding calibration gives ≈ 24; a little below it catches the soft events
+  // e5 and e10), hold-off 340 samples (the window plus a margin).
+  std::string detector = R"({"delta_f": 20.0, "holdoff_samples": 340})";
   std::string plugin_config = "";
   std::string after_trigger = "translate";
+  double ramp_s = 0.0;
+  double transfer_speed = 0.01;
 };
 
 std::chrono::system_clock::time_point Deadline(double s) {
@@ -371,6 +377,12 @@ int RunDemo(const DemoArgs& a) {
                                     absl::StrCat(a.min_confidence)};
   dargv.push_back("--after-trigger");
   dargv.push_back(a.after_trigger);
+  dargv.push_back("--chunk");
+  dargv.push_back(absl::StrCat(a.chunk));
+  dargv.push_back("--ramp");
+  dargv.push_back(absl::StrCat(a.ramp_s));
+  dargv.push_back("--transfer-speed");
+  dargv.push_back(absl::StrCat(a.transfer_speed));
   if (auto st = dec.Start(dargv, out / "pmon-dec.log", 20); !st.ok()) {
     std::cerr << "pmon demo: " << st.message() << "\n";
     return 1;
@@ -425,7 +437,7 @@ int RunDemo(const DemoArgs& a) {
     sc->set_stiffness_scale(stf(rng));
     sc->set_noise_scale(1.0);
     sc->set_seed(t.request.seed());
-    t.request.set_record_samples(i == 0);
+    t.request.set_record_samples(true);
     plan.push_back(std::move(t));
   }
   if (a.disturbances) {
@@ -466,7 +478,14 @@ int RunDemo(const DemoArgs& a) {
             s.recognised_event().empty() ? "-" : s.recognised_event(), " (",
             absl::StrFormat("%.3f", s.confidence()), ") truth ",
             s.truth_event().empty() ? "-" : s.truth_event(), ", ",
-            v1::StepOutcome_Name(s.outcome()), s.note().empty() ? "" : ": " + s.note()));
+            v1::StepOutcome_Name(s.outcome()), s.note().empty() ? "" : ": " + s.note(),
+            s.timings().transfer_s() > 0
+                ? absl::StrFormat(" [transfer %.2f s, %d triggers%s]", s.timings().transfer_s(),
+                                  s.transfer_triggers(),
+                                  s.transfer_truth_changes().empty()
+                                      ? ""
+                                      : ", truth " + absl::StrJoin(s.transfer_truth_changes(), " "))
+                : ""));
       }
       if (p.done()) t.final_msg = p;
     }
@@ -483,24 +502,36 @@ int RunDemo(const DemoArgs& a) {
   // 5. Figures.
   std::map<std::string, std::pair<int, int>> per_event;  // truth event → correct, total
   int events = 0, correct = 0, reached = 0, recoveries = 0, safe_stops = 0, nominal_reached = 0;
+  int dec_reached = 0;
+  const std::string goal_name = task->state(task->goal_state()).name();
   std::vector<double> lat, lat_server;
   auto score = [&](const TrialResult& t) {
     for (const auto& s : t.steps) {
-      if (s.trigger_ns() == 0 || s.truth_event().empty()) continue;
+      // Every verdict is scored. A verdict before any ground-truth change in its step is a
+      // trigger on no event (the commanded motion's start, a transient): wrong, listed as "none".
+      if (s.trigger_ns() == 0) continue;
       ++events;
-      auto& pe = per_event[s.truth_event()];
+      auto& pe = per_event[s.truth_event().empty() ? std::string("none") : s.truth_event()];
       ++pe.second;
       if (s.recognised_event() == s.truth_event()) ++correct, ++pe.first;
       lat.push_back(s.timings().latency_ms());
       lat_server.push_back(s.timings().server_ms());
     }
-    if (t.final_msg.outcome() == v1::TASK_OUTCOME_REACHED_GOAL) ++reached;
+    // Reached = the DEC says so (its verdicts) and MuJoCo's final contact state is the goal.
+    if (t.final_msg.outcome() == v1::TASK_OUTCOME_REACHED_GOAL) ++dec_reached;
+    if (t.final_msg.outcome() == v1::TASK_OUTCOME_REACHED_GOAL &&
+        t.final_msg.final_truth_state() == goal_name) {
+      ++reached;
+    }
     if (t.final_msg.outcome() == v1::TASK_OUTCOME_SAFE_STOP) ++safe_stops;
     recoveries += t.final_msg.recoveries();
   };
   for (const auto& t : results) score(t);
   for (int i = 0; i < a.trials && i < static_cast<int>(results.size()); ++i) {
-    if (results[i].final_msg.outcome() == v1::TASK_OUTCOME_REACHED_GOAL) ++nominal_reached;
+    if (results[i].final_msg.outcome() == v1::TASK_OUTCOME_REACHED_GOAL &&
+        results[i].final_msg.final_truth_state() == goal_name) {
+      ++nominal_reached;
+    }
   }
   const double rate = events > 0 ? static_cast<double>(correct) / events : 0.0;
   const double p50 = Percentile(lat, 0.5), p99 = Percentile(lat, 0.99);
@@ -510,6 +541,7 @@ int RunDemo(const DemoArgs& a) {
   md << "# pmon demo report\n\n"
      << "Command: `pmon demo --trials " << a.trials << " --examples-per-event " << a.per_event
      << " --seed " << a.seed << (a.disturbances ? "" : " --no-disturbances") << " --pace " << a.pace
+     << " --chunk " << a.chunk
      << "`  \nTask: `" << a.task << "` (" << task->name() << "), trajectory";
   for (int k : task->trajectory()) md << " " << task->event(k).name();
   md << ", goal " << task->state(task->goal_state()).name() << ".\n\n"
@@ -521,7 +553,8 @@ int RunDemo(const DemoArgs& a) {
      << "| | value |\n|---|---|\n"
      << "| trials (nominal + disturbed) | " << results.size() << " (" << a.trials << " + "
      << results.size() - static_cast<std::size_t>(a.trials) << ") |\n"
-     << "| reached the goal | " << reached << " (nominal " << nominal_reached << "/" << a.trials
+     << "| reached the goal (the DEC's belief and MuJoCo's final state) | " << reached
+     << " (nominal " << nominal_reached << "/" << a.trials << "; the DEC believed " << dec_reached
      << ") |\n"
      << "| safe stops | " << safe_stops << " |\n"
      << "| events with a verdict (scored against MuJoCo's ground truth) | " << events << " |\n"
@@ -546,20 +579,43 @@ int RunDemo(const DemoArgs& a) {
     md << "### " << t.name << "\n\n"
        << "Outcome: **" << v1::TaskOutcome_Name(t.final_msg.outcome()) << "**"
        << (t.final_msg.reason().empty() ? "" : " — " + t.final_msg.reason()) << "; final state "
-       << t.final_msg.final_state() << ", " << t.final_msg.steps() << " steps, "
+       << t.final_msg.final_state() << " (MuJoCo: " << t.final_msg.final_truth_state() << "), " << t.final_msg.steps() << " steps, "
        << t.final_msg.mismatches() << " mismatches, " << t.final_msg.recoveries()
        << " recoveries. Scenario: friction "
        << absl::StrFormat("%.3f", t.request.scenario().friction()) << ", stiffness × "
        << absl::StrFormat("%.2f", t.request.scenario().stiffness_scale()) << ", seed "
        << t.request.seed() << ".\n\n"
-       << "| step | from | desired | verdict | conf. | truth | outcome | latency ms | note |\n"
-          "|---|---|---|---|---|---|---|---|---|\n";
+       << "| step | from | desired | verdict | conf. | truth | outcome | trigger s | truth onset s | "
+          "latency ms | note |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|\n";
+    const double t0 = t.final_msg.samples().stamp_ns_size() > 0
+                          ? static_cast<double>(t.final_msg.samples().stamp_ns(0))
+                          : 0.0;
+    auto rel = [&](std::int64_t ns) {
+      return ns > 0 ? absl::StrFormat("%.3f", (static_cast<double>(ns) - t0) * 1e-9)
+                    : std::string();
+    };
     for (const auto& s : t.steps) {
       md << "| " << s.step() << " | " << s.from_state() << " | " << s.desired_event() << " | "
          << s.recognised_event() << " | " << absl::StrFormat("%.3f", s.confidence()) << " | "
          << s.truth_event() << " | " << v1::StepOutcome_Name(s.outcome()).substr(13) << " | "
+         << rel(s.trigger_ns()) << " | " << rel(s.truth_onset_ns()) << " | "
          << absl::StrFormat("%.1f", s.timings().latency_ms()) << " | "
          << (s.disturbance().empty() ? "" : "**" + s.disturbance() + "** ") << s.note() << " |\n";
+    }
+    if (const auto& rs = t.final_msg.samples(); rs.stamp_ns_size() > 0) {
+      // The trial's trace as CSV (F/T, pose, MuJoCo's state) for a closer look.
+      std::ofstream csv(out / absl::StrCat("trial_", fig_i + 1, ".csv"));
+      csv << "t_s,fx,fy,tz,x,y,theta,truth_state\n";
+      for (int i = 0; i < rs.stamp_ns_size(); ++i) {
+        csv << absl::StrFormat("%.3f,%.3f,%.3f,%.4f,%.5f,%.5f,%.4f,%s\n",
+                               (rs.stamp_ns(i) - rs.stamp_ns(0)) * 1e-9, rs.fx(i), rs.fy(i),
+                               rs.tz(i), i < rs.x_size() ? rs.x(i) : NAN,
+                               i < rs.y_size() ? rs.y(i) : NAN,
+                               i < rs.theta_size() ? rs.theta(i) : NAN,
+                               i < t.final_msg.truth_state_size() ? t.final_msg.truth_state(i)
+                                                                  : std::string());
+      }
     }
     if (t.final_msg.samples().stamp_ns_size() > 0) {
       const std::string svg = absl::StrCat("trial_", ++fig_i, ".svg");
@@ -582,6 +638,8 @@ int RunDemo(const DemoArgs& a) {
     j["trials"] = results.size();
     j["nominal_trials"] = a.trials;
     j["reached_goal"] = reached;
+    j["nominal_reached_goal"] = nominal_reached;
+    j["dec_reached_goal"] = dec_reached;
     j["safe_stops"] = safe_stops;
     j["events"] = events;
     j["online_recognition_rate"] = rate;
@@ -639,6 +697,14 @@ void AddDemoCommands(CLI::App& app) {
   sub->add_option("--plugin-config", a->plugin_config, "the hmm plugin's config JSON");
   sub->add_option("--after-trigger", a->after_trigger,
                   "the DEC's motion from trigger to verdict: continue, translate or stop")
+      ->capture_default_str();
+  sub->add_option("--chunk", a->chunk,
+                  "the DEC's control period in samples (one sensor batch; 4 = 8 ms)")
+      ->capture_default_str();
+  sub->add_option("--ramp", a->ramp_s, "the DEC's ramp-up time of each primitive's twist, s")
+      ->capture_default_str();
+  sub->add_option("--transfer-speed", a->transfer_speed,
+                  "the DEC's transfer speed to each primitive's start pose, m/s (0: no transfers)")
       ->capture_default_str();
   sub->add_flag("--json", a->json, "print the figures as JSON");
   sub->add_flag("--quiet", a->quiet, "no progress on stderr");

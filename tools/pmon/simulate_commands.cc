@@ -16,6 +16,7 @@
 #include "commands.h"
 #include "pmon/framework/dataset.h"
 #include "pmon/framework/event_detector.h"
+#include "pmon/sim/chain.h"
 #include "pmon/sim/generator.h"
 #include "pmon/sim/pictures.h"
 
@@ -57,7 +58,68 @@ struct SimArgs {
   double duration = 5.0;
   std::string pictures;
   bool quiet = false;
+  bool chain = false;
+  int trials = 5;
+  double transfer_speed = 0.01, transfer_rate = 0.3, after_trigger = 0.512;
+  bool keep_rotation = false;
 };
+
+// pmon simulate --chain: the task's trajectory (or --events, a path) run primitive after primitive
+// with transfers (sim/chain.h) and MuJoCo's labelled events as the trigger: is the plan physically
+// feasible, before any monitor is involved?
+int RunChainCommand(const TaskModel& task, const SimArgs& a, const std::vector<int>& events) {
+  std::vector<int> plan = events;
+  if (plan.empty()) plan.assign(task.trajectory().begin(), task.trajectory().end());
+  sim::ChainOptions co;
+  co.transfer.max_speed = a.transfer_speed;
+  co.transfer.max_rate = a.transfer_rate;
+  co.after_trigger_s = a.after_trigger;
+  co.keep_rotation = a.keep_rotation;
+  sim::GeneratorOptions go;
+  go.seed = a.seed;
+  go.noise_scale = a.noise_scale;
+  go.approach_angle_rad = 0;
+  go.angle_jitter_rad = 0;
+  if (!ParseRange(a.vary_friction, &go.friction, "--vary-friction") ||
+      !ParseRange(a.vary_speed, &go.speed, "--vary-speed") ||
+      !ParseRange(a.vary_stiffness, &go.stiffness, "--vary-stiffness")) {
+    return 2;
+  }
+  auto cell = sim::Cell::Create(task, sim::DrawScenario(go, 0, 0, 0));
+  if (!cell.ok()) {
+    std::cerr << "pmon simulate --chain: " << cell.status().message() << "\n";
+    return 1;
+  }
+  int reached = 0;
+  std::printf("%-5s %-4s %-7s %-5s %-8s %-5s %7s %7s  %s\n", "trial", "step", "desired", "from",
+              "provoked", "to", "xfer_s", "onset_s", "transfer changes / failure");
+  for (int t = 0; t < a.trials; ++t) {
+    auto params = sim::DrawScenario(go, 0, t, 0);
+    params.set_speed_scale(1.0);
+    sim::Pose2 start = sim::PrimitiveStartPose(task, plan.front());
+    start.y += 0.005;
+    auto r = sim::RunChain(**cell, plan, start, params, co);
+    if (!r.ok()) {
+      std::cerr << "pmon simulate --chain: " << r.status().message() << "\n";
+      return 1;
+    }
+    for (std::size_t i = 0; i < r->steps.size(); ++i) {
+      const auto& s = r->steps[i];
+      std::string changes;
+      for (const auto& c : s.transfer_changes) changes += c + " ";
+      if (!s.failure.empty()) changes += "FAIL: " + s.failure;
+      auto st = [&](int k) { return k >= 0 ? task.state(k).name() : std::string("?"); };
+      std::printf("%-5d %-4zu %-7s %-5s %-8s %-5s %7.2f %7.2f  %s\n", t, i,
+                  task.event(s.desired).name().c_str(), st(s.from_state).c_str(),
+                  s.event >= 0 ? task.event(s.event).name().c_str() : "-",
+                  st(s.to_state).c_str(), s.transfer_s, s.onset_s, changes.c_str());
+    }
+    reached += r->reached ? 1 : 0;
+  }
+  std::printf("%d / %d trials reached %s (oracle triggers, MuJoCo ground truth)\n", reached,
+              a.trials, task.state(task.event_to(plan.back())).name().c_str());
+  return reached == a.trials ? 0 : 1;
+}
 
 int RunSliding(const TaskModel& task, const SimArgs& a) {
   sim::SlidingOptions so;
@@ -117,6 +179,20 @@ void AddSimulateCommands(CLI::App& app) {
   sub->add_option("--duration", a->duration, "Sliding record length, s")->capture_default_str();
   sub->add_option("--pictures", a->pictures, "Write the realism pictures (SVG) into this folder");
   sub->add_flag("--quiet", a->quiet, "No progress line");
+  sub->add_flag("--chain", a->chain,
+                "Run the task's trajectory (or --events, a path) primitive after primitive with "
+                "transfers to each start pose, MuJoCo's labels as the trigger; prints each step");
+  sub->add_option("--trials", a->trials, "--chain: trials (scenarios from --seed)")
+      ->capture_default_str();
+  sub->add_option("--transfer-speed", a->transfer_speed, "--chain: transfer speed limit, m/s")
+      ->capture_default_str();
+  sub->add_option("--transfer-rate", a->transfer_rate, "--chain: transfer rate limit, rad/s")
+      ->capture_default_str();
+  sub->add_option("--after-trigger", a->after_trigger,
+                  "--chain: seconds the primitive's translation continues after the event")
+      ->capture_default_str();
+  sub->add_flag("--keep-rotation", a->keep_rotation,
+                "--chain: keep the whole primitive (with its rotation) after the event");
   OnRun(sub, [a]() {
     auto task = TaskModel::FromTextFile(a->task);
     if (!task.ok()) {
@@ -147,6 +223,7 @@ void AddSimulateCommands(CLI::App& app) {
         o.events.push_back(k);
       }
     }
+    if (a->chain) return RunChainCommand(*task, *a, o.events);
     if (!a->pictures.empty()) {
       auto st = sim::WritePictures(*task, a->pictures, o.seed);
       if (!st.ok()) {

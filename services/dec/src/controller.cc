@@ -8,6 +8,7 @@
 #include <condition_variable>
 #include <deque>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <optional>
 #include <thread>
@@ -16,6 +17,7 @@
 #include "absl/strings/str_join.h"
 #include "grpcpp/ext/proto_server_reflection_plugin.h"
 #include "grpcpp/health_check_service_interface.h"
+#include "pmon/sim/generator.h"
 
 namespace pmon::dec {
 namespace {
@@ -192,8 +194,8 @@ Decision Decide(const TaskModel& task, int from, int desired, int goal, int reco
   return d;
 }
 
-Controller::Controller(ControllerOptions options, TaskModel task)
-    : options_(std::move(options)), task_(std::move(task)) {
+Controller::Controller(ControllerOptions options, TaskModel task, pmon::sim::ContactMapper mapper)
+    : options_(std::move(options)), task_(std::move(task)), mapper_(std::move(mapper)) {
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(64 << 20);
   args.SetMaxSendMessageSize(64 << 20);
@@ -222,9 +224,16 @@ absl::StatusOr<std::unique_ptr<Controller>> Controller::Create(const ControllerO
   if (!(o.ramp_s >= 0)) return bad("ramp_s", o.ramp_s, ">= 0");
   if (!(o.event_timeout_factor > 0))
     return bad("event_timeout_factor", o.event_timeout_factor, "> 0");
+  if (!(o.transfer.max_speed >= 0)) return bad("transfer.max_speed", o.transfer.max_speed, ">= 0");
+  if (!(o.transfer.max_rate > 0)) return bad("transfer.max_rate", o.transfer.max_rate, "> 0");
+  if (!(o.transfer.press >= 0)) return bad("transfer.press", o.transfer.press, ">= 0");
+  if (!(o.transfer.hold_s >= 0)) return bad("transfer.hold_s", o.transfer.hold_s, ">= 0");
+  if (!(o.quiet_s >= 0)) return bad("quiet_s", o.quiet_s, ">= 0");
   auto task = TaskModel::FromTextFile(o.task);
   if (!task.ok()) return task.status();
-  return std::unique_ptr<Controller>(new Controller(o, std::move(*task)));
+  auto mapper = pmon::sim::ContactMapper::FromTask(*task);
+  if (!mapper.ok()) return mapper.status();
+  return std::unique_ptr<Controller>(new Controller(o, std::move(*task), std::move(*mapper)));
 }
 
 bool Controller::Abort(const std::string& reason) {
@@ -298,6 +307,8 @@ absl::Status Controller::RunTask(const v1::RunTaskRequest& req,
   std::vector<std::string> recording_truth;
   int steps = 0, mismatches = 0, recoveries = 0;
   int belief = task.event_from(plan.front());
+  int truth_state = -1;  // evaluation only: the driver's ground truth
+  pmon::sim::Pose2 pose;  // the workpiece pose of the last sample received
   bool cancelled = false;
 
   auto finish = [&](v1::TaskOutcome outcome, const std::string& reason) -> absl::Status {
@@ -311,6 +322,7 @@ absl::Status Controller::RunTask(const v1::RunTaskRequest& req,
     final_msg.set_outcome(outcome);
     final_msg.set_reason(reason);
     final_msg.set_final_state(StateName(task, belief));
+    final_msg.set_final_truth_state(StateName(task, truth_state));
     final_msg.set_steps(steps);
     final_msg.set_mismatches(mismatches);
     final_msg.set_recoveries(recoveries);
@@ -415,13 +427,14 @@ absl::Status Controller::RunTask(const v1::RunTaskRequest& req,
     Clock::time_point sent;
   };
   std::deque<SentBatch> sent;
-  int truth_state = st.contact_state().empty() ? -1 : task.StateIndex(st.contact_state());
+  truth_state = st.contact_state().empty() ? -1 : task.StateIndex(st.contact_state());
   // Ground-truth transitions seen (evaluation only): stamp, from, to.
   struct Transition {
     std::int64_t stamp;
     int from, to;
   };
   std::vector<Transition> transitions;
+  int truth_prev = -2;  // the last sample's ground-truth state (-2: none yet)
 
   // Streams `n` samples holding `twist` (nullptr: at rest) and forwards them to the monitor.
   // `stop_when` is polled after each chunk with the responses received; true ends early.
@@ -440,12 +453,21 @@ absl::Status Controller::RunTask(const v1::RunTaskRequest& req,
       for (auto& t : *batch->mutable_stamp_ns()) t += stamp_offset;
       const int m = batch->stamp_ns_size();
       if (m == 0) continue;
-      for (const auto& tr : b.transitions()) {
-        transitions.push_back(
-            {tr.stamp_ns() + stamp_offset, task.StateIndex(tr.from()), task.StateIndex(tr.to())});
+      // Ground-truth transitions from the per-sample states, across chunks (the driver's own
+      // `transitions` restart with each StreamSensors call, so a change on a chunk's first sample
+      // would be lost).
+      for (int i = 0; i < b.contact_state_size() && i < m; ++i) {
+        const int now = b.contact_state(i);
+        if (truth_prev != -2 && now != truth_prev) {
+          transitions.push_back({batch->stamp_ns(i), truth_prev, now});
+        }
+        truth_prev = now;
       }
       if (b.contact_state_size() > 0) truth_state = b.contact_state(b.contact_state_size() - 1);
       last_stamp = batch->stamp_ns(m - 1);
+      if (batch->x_size() == m && batch->y_size() == m && batch->theta_size() == m) {
+        pose = {batch->x(m - 1), batch->y(m - 1), batch->theta(m - 1)};
+      }
       sim_elapsed_ns += static_cast<std::int64_t>(m) * kSampleNs;
       if (req.record_samples()) {
         auto* rec = &recording;
@@ -562,6 +584,82 @@ absl::Status Controller::RunTask(const v1::RunTaskRequest& req,
         }
       }
     }
+    // --- Transfer to the primitive's start pose, then hold (not before the first primitive: the
+    // trial starts above it).
+    if (steps > 0 && options_.transfer.max_speed > 0) {
+      const std::size_t tr0 = transitions.size();
+      const pmon::sim::Pose2 target = pmon::sim::PrimitiveStartPose(task, desired);
+      const std::int64_t t0 = last_stamp;
+      std::int64_t last_trigger = std::numeric_limits<std::int64_t>::min() / 2;
+      std::int64_t hold_from = 0;
+      int pending = 0;
+      bool arrived = false;
+      const auto ns = [](double s) { return static_cast<std::int64_t>(s * 1e9); };
+      std::string err;
+      while (true) {
+        std::string why;
+        if (aborted(&why)) {
+          link.Close();
+          return finish(v1::TASK_OUTCOME_ABORTED_BY_USER, why);
+        }
+        if (!arrived && pmon::sim::TransferArrived(pose, target, options_.transfer)) {
+          arrived = true;
+          hold_from = last_stamp;
+        }
+        pmon::sim::Twist2 t;
+        if (!arrived) {
+          if (last_stamp - t0 > ns(options_.transfer.timeout_s)) {
+            err = absl::StrCat("transfer: did not reach ", EventName(task, desired),
+                               "'s start pose within ", options_.transfer.timeout_s, " s");
+          }
+          t = pmon::sim::TransferTwist(mapper_, task, belief, pose, target, options_.transfer);
+        } else {
+          const pmon::sim::Vec2 d = pmon::sim::PressDirection(mapper_, task, belief, pose);
+          t = {options_.transfer.press * d.x, options_.transfer.press * d.y, 0.0};
+        }
+        v1::Twist2 cmd;
+        cmd.set_vx(t.vx);
+        cmd.set_vy(t.vy);
+        cmd.set_wz(t.wz);
+        if (err.empty() && !run_chunk(&cmd, options_.chunk_samples, &err) && err.empty()) {
+          err = "driver: stream failed during the transfer";
+        }
+        if (!err.empty()) {
+          link.Close();
+          sp.set_outcome(err.rfind("transfer", 0) == 0 ? v1::STEP_OUTCOME_TIMEOUT
+                                                       : v1::STEP_OUTCOME_FAULT);
+          sp.set_note(err);
+          v1::TaskProgress m;
+          *m.mutable_step() = sp;
+          if (!emit(m)) cancelled = true;
+          return finish(v1::TASK_OUTCOME_SAFE_STOP, err);
+        }
+        for (auto& item : link.Drain()) {
+          if (item.response.has_event()) {
+            ++pending;
+            sp.set_transfer_triggers(sp.transfer_triggers() + 1);
+            last_trigger = item.response.event().trigger_stamp_ns();
+          }
+          if (item.response.has_verdict()) pending = std::max(0, pending - 1);
+        }
+        if (arrived && last_stamp - hold_from >= ns(options_.transfer.hold_s) &&
+            last_stamp - last_trigger >= ns(options_.quiet_s) &&
+            (pending == 0 || last_stamp - last_trigger > ns(0.512 + kVerdictGraceS))) {
+          break;
+        }
+      }
+      for (std::size_t i = tr0; i < transitions.size(); ++i) {
+        if (transitions[i].from == transitions[i].to) continue;
+        sp.add_transfer_truth_changes(absl::StrCat(StateName(task, transitions[i].from), "->",
+                                                   StateName(task, transitions[i].to)));
+      }
+      sp.mutable_timings()->set_transfer_s(static_cast<double>(last_stamp - t0) * 1e-9);
+      if (sp.transfer_triggers() > 0) {  // the monitor may have moved its state on those verdicts
+        v1::MonitorRequest m;
+        m.mutable_state()->set_state(StateName(task, belief));
+        link.Write(m);
+      }
+    }
     const std::size_t transitions_before = transitions.size();
     v1::Twist2 twist;
     twist.set_vx(prim.vx());
@@ -583,7 +681,11 @@ absl::Status Controller::RunTask(const v1::RunTaskRequest& req,
       }
       v1::Twist2 cmd = twist;
       if (triggered) {
-        if (options_.after_trigger == "translate") cmd.set_wz(0.0);
+        if (options_.after_trigger == "translate" &&
+            static_cast<double>(last_stamp + kSampleNs - trigger_ns) * 1e-9 >=
+                options_.keep_rotation_s) {
+          cmd.set_wz(0.0);
+        }
       } else if (options_.ramp_s > 0) {
         const double k =
             std::min(1.0, (static_cast<double>(last_stamp + kSampleNs - step_start) * 1e-9 +
@@ -605,7 +707,9 @@ absl::Status Controller::RunTask(const v1::RunTaskRequest& req,
       }
       for (auto& item : link.Drain()) {
         const auto& r = item.response;
-        if (r.has_event() && !triggered) {
+        // A trigger from before the primitive's first sample (the transfer's hold; its message
+        // can arrive after the hold ended) is no event of this primitive.
+        if (r.has_event() && !triggered && r.event().trigger_stamp_ns() >= step_start) {
           triggered = true;
           event_id = r.event().event_id();
           trigger_ns = r.event().trigger_stamp_ns();
@@ -720,30 +824,6 @@ absl::Status Controller::RunTask(const v1::RunTaskRequest& req,
       v1::MonitorRequest m;
       m.mutable_state()->set_state(StateName(task, belief));
       link.Write(m);
-    }
-    if (!plan.empty() && options_.dwell_s > 0) {
-      // Dwell pressing down; wait out any trigger that comes meanwhile (at most 3 rounds).
-      v1::Twist2 press;
-      press.set_vy(-options_.press_mps);
-      int pending = 0;
-      for (int round = 0; round < 3; ++round) {
-        const int n = static_cast<int>(std::lround(options_.dwell_s * kSampleRateHz));
-        for (int done = 0; done < n || pending > 0; done += options_.chunk_samples) {
-          if (done > 2 * n + 400) break;  // a verdict that never comes: stop waiting
-          if (!run_chunk(&press, options_.chunk_samples, &err)) {
-            link.Close();
-            return finish(v1::TASK_OUTCOME_SAFE_STOP, err);
-          }
-          for (auto& item : link.Drain()) {
-            if (item.response.has_event()) ++pending;
-            if (item.response.has_verdict()) pending = std::max(0, pending - 1);
-          }
-        }
-        v1::MonitorRequest m;
-        m.mutable_state()->set_state(StateName(task, belief));
-        link.Write(m);
-        if (pending == 0) break;
-      }
     }
     v1::TaskProgress m;
     *m.mutable_step() = sp;

@@ -14,7 +14,9 @@ int main(int argc, char** argv) {
       "event's motion primitive to pmon-scorbot (started with --clock on-demand), streams the\n"
       "sensor batches into pmon-monitor's Monitor stream, waits for the verdict, and on a\n"
       "mismatch replans the shortest path to the goal; a low-confidence verdict brings a safe\n"
-      "hold and a re-check, a timeout or driver fault a safe stop. Abort stops a running task.\n"
+      "hold and a re-check, a timeout or driver fault a safe stop. Before every primitive but the\n"
+      "first it transfers the part, compliantly, to the primitive's start pose and holds there.\n"
+      "Abort stops a running task.\n"
       "Prints 'listening on HOST:PORT' once it serves; stops on SIGINT/SIGTERM."};
   app.add_option("--listen", listen, "HOST:PORT to serve on; port 0 picks a free one")
       ->capture_default_str();
@@ -45,11 +47,29 @@ int main(int argc, char** argv) {
                  "(the primitive without rotation) or stop (zero velocity)")
       ->check(CLI::IsMember({"continue", "translate", "stop"}))
       ->capture_default_str();
-  app.add_option("--dwell", o.dwell_s,
-                 "after each verdict, press down this long before the next primitive, s")
+  app.add_option("--keep-rotation", o.keep_rotation_s,
+                 "with --after-trigger translate: keep the rotation this long after the trigger, s")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
-  app.add_option("--press", o.press_mps, "downward press during the dwell, m/s")
+  app.add_option("--transfer-speed", o.transfer.max_speed,
+                 "speed limit of the transfer to each primitive's start pose, m/s (0: no "
+                 "transfers, primitives chained where the previous one ended)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option("--transfer-rate", o.transfer.max_rate, "rate limit of the transfer, rad/s")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--press", o.transfer.press,
+                 "press into the believed state's contacts during transfers and holds, m/s")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option("--hold", o.transfer.hold_s,
+                 "hold at the start pose before each primitive (the training examples' hold), s")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option("--quiet", o.quiet_s,
+                 "a primitive starts only this long after the last (ignored) trigger of its "
+                 "transfer, s")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   app.add_option("--ramp", o.ramp_s, "ramp-up time of each primitive's twist, s")

@@ -37,6 +37,7 @@
 #include "absl/status/statusor.h"
 #include "grpcpp/grpcpp.h"
 #include "pmon/framework/task_model.h"
+#include "pmon/sim/chain.h"
 #include "pmon/v1/controller.grpc.pb.h"
 #include "pmon/v1/monitor.grpc.pb.h"
 #include "pmon/v1/scorbot.grpc.pb.h"
@@ -62,16 +63,25 @@ struct ControllerOptions {
   // "translate" (the primitive without its rotation: a rotation "until contact" ends at the
   // contact) or "stop" (zero velocity).
   std::string after_trigger = "translate";
+  // "translate" keeps the primitive's rotation this long after the trigger: a trigger often comes
+  // at the start of the rotation (the commanded motion loads the contact), before the event itself
+  // (e5: ~0.4 s later), while a rotation kept to the verdict overshoots the next contact (e22
+  // seats the tip: g11 ~0.45 s after its trigger). Measured with `pmon simulate --chain` and
+  // `pmon demo` (docs/demo.md).
+  double keep_rotation_s = 0.35;
   // Each primitive's twist ramps up linearly over this time, so that the change of command is no
   // force step the detector would take for an event.
-  double ramp_s = 0.2;
-  // After each verdict the DEC dwells this long pressing down at `press_mps` (a zero command would
-  // let the accommodation back off the contact) before the next primitive. The detector's ΔT
-  // history still holds the previous event's force ramp when its hold-off ends; a trigger that
-  // comes during the dwell is no commanded event: its verdict is ignored and the belief re-sent.
-  double dwell_s = 0.0;  // 0: off. Tried 0.4 s: pressing, the next rotation (e5) never made the
-                         // tip flat; at zero press the accommodation lifted off (docs/demo.md)
-  double press_mps = 0.003;
+  double ramp_s = 0.0;
+  // Before every primitive but the first, a transfer (pmon/sim/chain.h): a slow compliant pose
+  // servo of the measured workpiece pose (the batches' x, y, theta) to the primitive's start pose,
+  // pressing into the believed state's contacts, then a hold there (transfer.hold_s) — so that each
+  // primitive starts where its training examples start, and the detector's ΔT history holds the
+  // quiet, loaded contact when the primitive begins. Triggers during a transfer are counted and
+  // their verdicts ignored (no commanded event); the hold lasts until `quiet_s` have passed since
+  // the last such trigger, so the detector is armed (not in its hold-off) when the primitive
+  // starts. transfer.max_speed = 0 turns transfers off (primitives chained as they end).
+  pmon::sim::TransferOptions transfer;
+  double quiet_s = 0.9;  // > hold-off (0.68 s at 340 samples) + ΔT/2: detector re-armed, history fresh
   int max_replans = 4;
   double min_confidence = 0.6;
   double event_timeout_factor = 1.5;
@@ -114,10 +124,11 @@ class Controller {
   const TaskModel& task() const { return task_; }
 
  private:
-  Controller(ControllerOptions options, TaskModel task);
+  Controller(ControllerOptions options, TaskModel task, pmon::sim::ContactMapper mapper);
 
   ControllerOptions options_;
   TaskModel task_;
+  pmon::sim::ContactMapper mapper_;  // the task's geometry (press directions of transfers)
   std::unique_ptr<pmon::v1::ScorbotService::Stub> scorbot_;
   std::unique_ptr<pmon::v1::MonitorService::Stub> monitor_;
   std::mutex run_mu_;
