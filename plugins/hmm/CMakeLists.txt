@@ -55,3 +55,36 @@ if(PMON_BUILD_TESTS)
   target_compile_definitions(hmm_cli_test PRIVATE PMON_CLI="$<TARGET_FILE:pmon>")
   add_dependencies(hmm_cli_test pmon)
 endif()
+
+# `pmon hmm anytime` end to end on two tiny simulated e4/e5 sets (4 examples per event, seeds 101
+# and 303) made by `pmon simulate` as a ctest fixture. Deferred to the end of the top-level
+# directory, because sim/ (pmon_sim, needed by `pmon simulate`) is added after plugins/.
+function(pmon_hmm_anytime_tests)
+  if(NOT (PMON_BUILD_TESTS AND TARGET pmon_sim AND TARGET pmon))
+    return()
+  endif()
+  set(data ${CMAKE_BINARY_DIR}/hmm_anytime_data)
+  file(MAKE_DIRECTORY ${data})
+  foreach(seed 101 303)
+    add_test(NAME hmm_anytime_data_${seed}
+      COMMAND $<TARGET_FILE:pmon> simulate --task ${CMAKE_SOURCE_DIR}/tasks/l_shape_planar.textproto
+              --events e4,e5 --examples-per-event 4 --seed ${seed} --quiet
+              --out ${data}/s${seed}.pmds)
+    set_tests_properties(hmm_anytime_data_${seed} PROPERTIES FIXTURES_SETUP hmm_anytime_data)
+  endforeach()
+  # One point per feature frame t = 1 … 4, each over the 8 test windows (keys in JSON order).
+  add_test(NAME hmm_cli_anytime_json
+    COMMAND $<TARGET_FILE:pmon> hmm anytime --train ${data}/s101.pmds --test ${data}/s303.pmds
+            --task ${CMAKE_SOURCE_DIR}/tasks/l_shape_planar.textproto
+            --plugin-dir ${PMON_PLUGIN_OUTPUT_DIRECTORY} --json)
+  set(point "\\{\"accuracy\":[0-9.e+-]+,\"correct\":[0-8],\"mean_confidence\":[0-9.e+-]+,\"mean_recognize_cpu_us\":[0-9.e+-]+,\"n\":8,\"t\":")
+  set_tests_properties(hmm_cli_anytime_json PROPERTIES FIXTURES_REQUIRED hmm_anytime_data
+    PASS_REGULAR_EXPRESSION "\"points\":\\[${point}1\\},${point}2\\},${point}3\\},${point}4\\}\\]"
+    FAIL_REGULAR_EXPRESSION "pmon hmm anytime:")
+  add_test(NAME hmm_cli_anytime_missing_file
+    COMMAND $<TARGET_FILE:pmon> hmm anytime --train ${data}/absent.pmds --test ${data}/s303.pmds
+            --task ${CMAKE_SOURCE_DIR}/tasks/l_shape_planar.textproto)
+  set_tests_properties(hmm_cli_anytime_missing_file PROPERTIES
+    PASS_REGULAR_EXPRESSION "pmon hmm anytime: [^\n]*absent.pmds")
+endfunction()
+cmake_language(DEFER DIRECTORY ${CMAKE_SOURCE_DIR} CALL pmon_hmm_anytime_tests)

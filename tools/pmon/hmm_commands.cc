@@ -4,17 +4,169 @@
 //                [--covariance-floor X] [--threads N] --out MODEL.json
 //   pmon hmm score --model MODEL.json --data SEQS.csv
 //   pmon hmm sample --model M.json --sequences S --length T --seed X --out SEQS.csv
+//   pmon hmm anytime --train A.pmds --test B.pmds [--task FILE] [--config FILE] [--json]
+// `anytime` trains the "hmm" plugin on every window of A (loaded through the PluginLoader, with the
+// feature stage, pretrigger and hmm configuration of an eval configuration file, the same path as
+// `pmon eval --train/--test`: eval::LoadSimEvalConfig, MakeFeatureStage, BuildWindows), then
+// recognises every window of B from its first t of T feature frames (the plugin's
+// "anytime_frames" = t; terminal weights only at t = T) and prints the accuracy for t = 1 … T.
 // With --covariance-floor 0 and --tolerance 0 fit is plain maximum-likelihood EM for exactly K
 // iterations (full covariance, every parameter re-estimated, δ too when "final" is given).
+#include <time.h>
+
 #include <cstdio>
+#include <cstdlib>
+#include <filesystem>
 #include <iostream>
+#include <nlohmann/json.hpp>
 
 #include "commands.h"
+#include "pmon/eval/sim_eval.h"
+#include "pmon/framework/dataset.h"
+#include "pmon/framework/features.h"
+#include "pmon/framework/plugin_loader.h"
+#include "pmon/framework/task_model.h"
 #include "pmon/hmm/baum_welch.h"
 #include "pmon/hmm/gaussian_hmm.h"
 #include "pmon/hmm/model_io.h"
 
 namespace pmon::cli {
+namespace {
+
+struct AnytimeArgs {
+  std::string train, test, task = "tasks/l_shape_planar.textproto", config;
+  std::vector<std::string> plugin_dirs;
+  bool json = false;
+};
+
+struct AnytimePoint {
+  int frames = 0, n = 0, correct = 0;
+  double confidence_sum = 0, cpu_us_sum = 0;
+};
+
+double ThreadCpuUs() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e6 + ts.tv_nsec * 1e-3;
+}
+
+std::vector<std::filesystem::path> AnytimePluginDirs(const AnytimeArgs& a) {
+  if (!a.plugin_dirs.empty()) return {a.plugin_dirs.begin(), a.plugin_dirs.end()};
+  if (const char* env = std::getenv("PMON_PLUGIN_DIR"); env && *env) return SplitPathList(env);
+  std::error_code ec;
+  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (ec) return {"plugins"};
+  return {exe.parent_path().parent_path() / "plugins"};
+}
+
+// Returns the process exit code: 0 ok, 1 training/recognition failed, 2 bad input.
+int RunAnytime(const AnytimeArgs& a) {
+  auto fail = [](int code, const absl::Status& s) {
+    std::cerr << "pmon hmm anytime: " << s.message() << "\n";
+    return code;
+  };
+  eval::SimEvalConfig cfg;
+  if (!a.config.empty()) {
+    auto c = eval::LoadSimEvalConfig(a.config);
+    if (!c.ok()) return fail(2, c.status());
+    cfg = *c;
+  }
+  auto task = TaskModel::FromTextFile(a.task);
+  if (!task.ok()) return fail(2, task.status());
+  auto train_data = ReadDataset(a.train);
+  if (!train_data.ok()) return fail(2, train_data.status());
+  auto test_data = ReadDataset(a.test);
+  if (!test_data.ok()) return fail(2, test_data.status());
+  auto stage = MakeFeatureStage(cfg.features_json, train_data->header.sample_rate_hz());
+  if (!stage.ok()) return fail(2, stage.status());
+  auto train = BuildWindows(*train_data, *task, **stage, cfg.pretrigger);
+  if (!train.ok()) return fail(2, train.status());
+  auto test = BuildWindows(*test_data, *task, **stage, cfg.pretrigger);
+  if (!test.ok()) return fail(2, test.status());
+  const int frames = (*stage)->frames();
+
+  PluginLoader loader(AnytimePluginDirs(a));
+  auto loaded = loader.LoadByName("hmm");
+  if (!loaded.ok()) return fail(2, loaded.status());
+  GuardedMonitor mon(loaded->plugin);
+  const auto it = cfg.monitor_config.find("hmm");
+  nlohmann::json conf = nlohmann::json::parse(
+      it == cfg.monitor_config.end() ? std::string("{}") : it->second, nullptr, false);
+  if (!conf.is_object())
+    return fail(2, absl::InvalidArgumentError("hmm configuration: not a JSON object"));
+  if (auto s = mon.Configure(conf.dump(), *task); !s.ok()) return fail(2, s);
+  auto report = mon.Train(TrainingSet{train->windows});
+  if (!report.ok()) return fail(1, report.status());
+  auto blob = mon.SaveModel();
+  if (!blob.ok()) return fail(1, blob.status());
+
+  std::vector<AnytimePoint> points;
+  std::vector<double> scores;
+  for (int t = 1; t <= frames; ++t) {
+    conf["anytime_frames"] = t;
+    if (auto s = mon.Configure(conf.dump(), *task); !s.ok()) return fail(1, s);
+    if (auto s = mon.LoadModel(*blob); !s.ok()) return fail(1, s);
+    AnytimePoint p;
+    p.frames = t;
+    for (const LabelledWindow& w : test->windows) {
+      const auto adm = task->Admissible(task->event_from(w.event));
+      scores.assign(adm.size(), 0.0);
+      Recognition r;
+      r.log_scores = scores;
+      const double t0 = ThreadCpuUs();
+      const RecognizeCode code = mon.Recognize(w.window, adm, r);
+      p.cpu_us_sum += ThreadCpuUs() - t0;
+      if (code != RecognizeCode::kOk) {
+        return fail(1, absl::InternalError(std::string("Recognize: ") + RecognizeCodeName(code)));
+      }
+      ++p.n;
+      if (r.best >= 0) {
+        p.correct += adm[r.best] == w.event;
+        p.confidence_sum += r.confidence;
+      }
+    }
+    points.push_back(p);
+  }
+
+  const double rate = train_data->header.sample_rate_hz();
+  // The feature frames are consecutive windows of samples_needed / T samples after the onset.
+  const double ms_per_frame = 1e3 * (*stage)->samples_needed() / frames / rate;
+  if (a.json) {
+    nlohmann::json j;
+    j["train"] = a.train;
+    j["test"] = a.test;
+    j["train_windows"] = train->windows.size();
+    j["test_windows"] = test->windows.size();
+    j["frames"] = frames;
+    j["ms_per_frame"] = ms_per_frame;
+    j["config"] = cfg.source;
+    j["hmm"] = conf;
+    j["hmm"].erase("anytime_frames");
+    for (const AnytimePoint& p : points) {
+      j["points"].push_back({{"t", p.frames},
+                             {"n", p.n},
+                             {"correct", p.correct},
+                             {"accuracy", static_cast<double>(p.correct) / p.n},
+                             {"mean_confidence", p.confidence_sum / p.n},
+                             {"mean_recognize_cpu_us", p.cpu_us_sum / p.n}});
+    }
+    std::cout << j.dump() << "\n";
+    return 0;
+  }
+  std::printf("hmm plugin, anytime recognition: trained on %s (%zu windows), tested on %s (%zu)\n",
+              a.train.c_str(), train->windows.size(), a.test.c_str(), test->windows.size());
+  std::printf("configuration: %s; %s\n", cfg.source.c_str(), report->summary.c_str());
+  std::printf("%3s %10s %10s %9s %11s %12s\n", "t", "data (ms)", "accuracy", "correct",
+              "confidence", "cpu us/win");
+  for (const AnytimePoint& p : points) {
+    std::printf("%3d %10.0f %9.1f%% %4d/%-4d %11.3f %12.1f\n", p.frames, p.frames * ms_per_frame,
+                100.0 * p.correct / p.n, p.correct, p.n, p.confidence_sum / p.n,
+                p.cpu_us_sum / p.n);
+  }
+  return 0;
+}
+
+}  // namespace
 
 void AddHmmCommands(CLI::App& app) {
   CLI::App* hmm = app.add_subcommand("hmm", "Gaussian HMMs: Baum-Welch fit, scoring, sampling");
@@ -147,6 +299,21 @@ void AddHmmCommands(CLI::App& app) {
     }
     return 0;
   });
+
+  auto aa = std::make_shared<AnytimeArgs>();
+  CLI::App* anytime = hmm->add_subcommand(
+      "anytime", "Accuracy of the hmm plugin from the first t of T feature frames, t = 1 … T");
+  anytime->add_option("--train", aa->train, "Training dataset (.pmds)")->required();
+  anytime->add_option("--test", aa->test, "Test dataset (.pmds, other seeds)")->required();
+  anytime->add_option("--task", aa->task, "Task file")->capture_default_str();
+  anytime->add_option("--config", aa->config,
+                      "Evaluation configuration (eval/configs/sim_*.json): features, pretrigger, "
+                      "hmm configuration; default: eval's built-in defaults");
+  anytime->add_option(
+      "--plugin-dir", aa->plugin_dirs,
+      "Plugin directory (repeatable; default PMON_PLUGIN_DIR or <pmon>/../plugins)");
+  anytime->add_flag("--json", aa->json, "One JSON object instead of the table");
+  OnRun(anytime, [aa]() { return RunAnytime(*aa); });
 }
 
 PMON_REGISTER_COMMANDS(AddHmmCommands, 30)
