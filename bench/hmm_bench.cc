@@ -264,6 +264,7 @@ void PaperSizeCheck() {
 int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  std::printf("Baum-Welch kernels: %s\n", pmon::hmm::KernelIsa());
   pmon::hmm::PaperSizeCheck();
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

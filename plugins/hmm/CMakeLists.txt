@@ -50,6 +50,14 @@ if(PMON_BUILD_TESTS)
     PMON_HMM_PLUGIN_DIR="${PMON_PLUGIN_OUTPUT_DIRECTORY}"
     PMON_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../..")
   add_dependencies(hmm_test pmon_hmm)
+  # The numerics tests again with the kernels capped at AVX2+FMA and at the baseline ISA (the
+  # default run above uses the best the CPU has), so every kernel build is exercised.
+  foreach(isa avx2 baseline)
+    add_test(NAME hmm_test_isa_${isa}
+      COMMAND hmm_test --gtest_filter=ForwardBackward*:BaumWelch*:ModelIo*
+      WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+    set_tests_properties(hmm_test_isa_${isa} PROPERTIES ENVIRONMENT "PMON_HMM_ISA=${isa}")
+  endforeach()
   # `pmon hmm fit/score` through the real CLI binary (defined in tools/; resolved at generate time).
   pmon_add_test(hmm_cli_test test/hmm_cli_test.cc LIBS pmon::hmm_core)
   target_compile_definitions(hmm_cli_test PRIVATE PMON_CLI="$<TARGET_FILE:pmon>")

@@ -5,7 +5,9 @@
 // the same Eigen source (kernels_impl.inc). The AVX2 and AVX-512 copies live in their own shared
 // libraries built with hidden visibility (pmon_hmm_avx2, pmon_hmm_avx512), so their Eigen template
 // instances can never be merged with the baseline ones by the linker; only one C symbol is
-// exported from each.
+// exported from each, pmon_hmm_<isa>_kernels_v<N>. N is bumped whenever Kernels or KernelModel
+// change, so a stale kernel library beside a rebuilt core fails to load (undefined symbol) instead
+// of being called with the wrong layout.
 //
 // Layouts: x is D × c column-major (a frame per column), log_b and gamma are N × c with leading
 // dimension ld.
