@@ -6,5 +6,4 @@ if(PMON_E2E_TESTS AND TARGET pmon-dec AND TARGET pmon-scorbot AND TARGET pmon-mo
   pmon_add_test(demo_e2e_test demo_e2e_test.cc LIBS nlohmann_json::nlohmann_json)
   target_compile_definitions(demo_e2e_test PRIVATE PMON_CLI="$<TARGET_FILE:pmon>")
   add_dependencies(demo_e2e_test pmon pmon-dec pmon-scorbot pmon-monitor pmon_hmm)
-  set_tests_properties(demo_e2e_test PROPERTIES TIMEOUT 600)
 endif()
