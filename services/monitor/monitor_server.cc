@@ -1359,14 +1359,13 @@ absl::StatusOr<std::unique_ptr<MonitorServer>> MonitorServer::Start(const Server
       return absl::Status(model.status().code(), "--fusion " + config.fusion_file.string() + ": " +
                                                      std::string(model.status().message()));
     }
-    auto installed = server->host_->InstallFusion(
-        std::make_shared<const FusionModel>(std::move(*model)),
-        config.fusion_policy.empty() ? "controller" : config.fusion_policy,
-        "--fusion " + config.fusion_file.string());
+    const std::string policy = config.fusion_policy.empty() ? "controller" : config.fusion_policy;
+    auto installed =
+        server->host_->InstallFusion(std::make_shared<const FusionModel>(std::move(*model)), policy,
+                                     "--fusion " + config.fusion_file.string());
     if (!installed.ok()) {
       return absl::Status(installed.status().code(), "--fusion " + config.fusion_file.string() +
-                                                         " --policy " + config.fusion_policy +
-                                                         ": " +
+                                                         " --policy " + policy + ": " +
                                                          std::string(installed.status().message()));
     }
   } else if (!config.fusion_policy.empty() && config.fusion_policy != "product") {
