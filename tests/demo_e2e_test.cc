@@ -1,6 +1,7 @@
-// End to end: `pmon demo` (its default training set, 20 per event) and three nominal trials, the three services
-// as separate processes on 127.0.0.1. Asserts that every trial reaches the goal (g10) and that
-// the on-line recognition rate against MuJoCo's ground truth is at least kMinOnlineRate.
+// End to end: `pmon demo` (its default training set, 20 per event) and three nominal trials, the
+// three services as separate processes on 127.0.0.1. Asserts that every trial reaches the goal
+// (g10) and that the on-line recognition rate against MuJoCo's ground truth is at least
+// kMinOnlineRate.
 #include <sys/wait.h>
 
 #include <array>

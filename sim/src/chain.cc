@@ -11,9 +11,7 @@
 namespace pmon::sim {
 namespace {
 
-double WrapAngle(double a) {
-  return std::remainder(a, 2.0 * std::numbers::pi);
-}
+double WrapAngle(double a) { return std::remainder(a, 2.0 * std::numbers::pi); }
 
 constexpr int kControlSamples = 10;  // control period: 10 samples = 20 ms (the DEC's chunk)
 
@@ -35,7 +33,8 @@ Twist2 TransferTwist(const ContactMapper& mapper, const TaskModel& task, int sta
   double vx = o.gain * (target.x - now.x), vy = o.gain * (target.y - now.y);
   const double v = std::hypot(vx, vy);
   if (v > o.max_speed) vx *= o.max_speed / v, vy *= o.max_speed / v;
-  const double w = std::clamp(o.gain * WrapAngle(target.theta - now.theta), -o.max_rate, o.max_rate);
+  const double w =
+      std::clamp(o.gain * WrapAngle(target.theta - now.theta), -o.max_rate, o.max_rate);
   // Body-origin twist → grasp-point twist: v_g = v_o + ω × (R(θ)·grasp).
   const auto& g = task.proto().workpiece().grasp();
   const double c = std::cos(now.theta), s = std::sin(now.theta);
@@ -83,8 +82,8 @@ absl::StatusOr<ChainResult> RunChain(Cell& cell, const std::vector<int>& plan, c
         step.failure = "transfer timeout";
         break;
       }
-      const Twist2 t = TransferTwist(cell.mapper(), task, state, cell.workpiece_pose(), target,
-                                     o.transfer);
+      const Twist2 t =
+          TransferTwist(cell.mapper(), task, state, cell.workpiece_pose(), target, o.transfer);
       PMON_RETURN_IF_ERROR(run(t, kControlSamples, &changes));
     }
     const Vec2 d = PressDirection(cell.mapper(), task, state, cell.workpiece_pose());
@@ -129,8 +128,8 @@ absl::StatusOr<ChainResult> RunChain(Cell& cell, const std::vector<int>& plan, c
     PMON_RETURN_IF_ERROR(run({}, kControlSamples, &later));
     step.to_state = cell.contact_state();
     if (step.event != desired) {
-      step.failure = absl::StrCat("provoked ", StateName(task, ev->from), "->",
-                                  StateName(task, ev->to));
+      step.failure =
+          absl::StrCat("provoked ", StateName(task, ev->from), "->", StateName(task, ev->to));
     } else if (step.to_state != task.event_to(desired)) {
       step.failure = "left " + StateName(task, task.event_to(desired)) + " for " +
                      StateName(task, step.to_state) + " after the event";

@@ -541,8 +541,8 @@ int RunDemo(const DemoArgs& a) {
   md << "# pmon demo report\n\n"
      << "Command: `pmon demo --trials " << a.trials << " --examples-per-event " << a.per_event
      << " --seed " << a.seed << (a.disturbances ? "" : " --no-disturbances") << " --pace " << a.pace
-     << " --chunk " << a.chunk
-     << "`  \nTask: `" << a.task << "` (" << task->name() << "), trajectory";
+     << " --chunk " << a.chunk << "`  \nTask: `" << a.task << "` (" << task->name()
+     << "), trajectory";
   for (int k : task->trajectory()) md << " " << task->event(k).name();
   md << ", goal " << task->state(task->goal_state()).name() << ".\n\n"
      << "Training set: " << ds->examples.size() << " simulated examples (" << a.per_event
@@ -579,13 +579,14 @@ int RunDemo(const DemoArgs& a) {
     md << "### " << t.name << "\n\n"
        << "Outcome: **" << v1::TaskOutcome_Name(t.final_msg.outcome()) << "**"
        << (t.final_msg.reason().empty() ? "" : " — " + t.final_msg.reason()) << "; final state "
-       << t.final_msg.final_state() << " (MuJoCo: " << t.final_msg.final_truth_state() << "), " << t.final_msg.steps() << " steps, "
-       << t.final_msg.mismatches() << " mismatches, " << t.final_msg.recoveries()
-       << " recoveries. Scenario: friction "
+       << t.final_msg.final_state() << " (MuJoCo: " << t.final_msg.final_truth_state() << "), "
+       << t.final_msg.steps() << " steps, " << t.final_msg.mismatches() << " mismatches, "
+       << t.final_msg.recoveries() << " recoveries. Scenario: friction "
        << absl::StrFormat("%.3f", t.request.scenario().friction()) << ", stiffness × "
        << absl::StrFormat("%.2f", t.request.scenario().stiffness_scale()) << ", seed "
        << t.request.seed() << ".\n\n"
-       << "| step | from | desired | verdict | conf. | truth | outcome | trigger s | truth onset s | "
+       << "| step | from | desired | verdict | conf. | truth | outcome | trigger s | truth onset s "
+          "| "
           "latency ms | note |\n"
           "|---|---|---|---|---|---|---|---|---|---|---|\n";
     const double t0 = t.final_msg.samples().stamp_ns_size() > 0
@@ -608,13 +609,11 @@ int RunDemo(const DemoArgs& a) {
       std::ofstream csv(out / absl::StrCat("trial_", fig_i + 1, ".csv"));
       csv << "t_s,fx,fy,tz,x,y,theta,truth_state\n";
       for (int i = 0; i < rs.stamp_ns_size(); ++i) {
-        csv << absl::StrFormat("%.3f,%.3f,%.3f,%.4f,%.5f,%.5f,%.4f,%s\n",
-                               (rs.stamp_ns(i) - rs.stamp_ns(0)) * 1e-9, rs.fx(i), rs.fy(i),
-                               rs.tz(i), i < rs.x_size() ? rs.x(i) : NAN,
-                               i < rs.y_size() ? rs.y(i) : NAN,
-                               i < rs.theta_size() ? rs.theta(i) : NAN,
-                               i < t.final_msg.truth_state_size() ? t.final_msg.truth_state(i)
-                                                                  : std::string());
+        csv << absl::StrFormat(
+            "%.3f,%.3f,%.3f,%.4f,%.5f,%.5f,%.4f,%s\n", (rs.stamp_ns(i) - rs.stamp_ns(0)) * 1e-9,
+            rs.fx(i), rs.fy(i), rs.tz(i), i < rs.x_size() ? rs.x(i) : NAN,
+            i < rs.y_size() ? rs.y(i) : NAN, i < rs.theta_size() ? rs.theta(i) : NAN,
+            i < t.final_msg.truth_state_size() ? t.final_msg.truth_state(i) : std::string());
       }
     }
     if (t.final_msg.samples().stamp_ns_size() > 0) {

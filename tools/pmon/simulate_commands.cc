@@ -111,8 +111,8 @@ int RunChainCommand(const TaskModel& task, const SimArgs& a, const std::vector<i
       auto st = [&](int k) { return k >= 0 ? task.state(k).name() : std::string("?"); };
       std::printf("%-5d %-4zu %-7s %-5s %-8s %-5s %7.2f %7.2f  %s\n", t, i,
                   task.event(s.desired).name().c_str(), st(s.from_state).c_str(),
-                  s.event >= 0 ? task.event(s.event).name().c_str() : "-",
-                  st(s.to_state).c_str(), s.transfer_s, s.onset_s, changes.c_str());
+                  s.event >= 0 ? task.event(s.event).name().c_str() : "-", st(s.to_state).c_str(),
+                  s.transfer_s, s.onset_s, changes.c_str());
     }
     reached += r->reached ? 1 : 0;
   }

@@ -307,7 +307,7 @@ absl::Status Controller::RunTask(const v1::RunTaskRequest& req,
   std::vector<std::string> recording_truth;
   int steps = 0, mismatches = 0, recoveries = 0;
   int belief = task.event_from(plan.front());
-  int truth_state = -1;  // evaluation only: the driver's ground truth
+  int truth_state = -1;   // evaluation only: the driver's ground truth
   pmon::sim::Pose2 pose;  // the workpiece pose of the last sample received
   bool cancelled = false;
 
@@ -523,6 +523,17 @@ absl::Status Controller::RunTask(const v1::RunTaskRequest& req,
     }
     return true;
   };
+  // A step that cannot go on: its progress message with `outcome` and the reason, then a safe
+  // stop (the caller has closed the Monitor stream).
+  auto fail_step = [&](v1::StepProgress& sp, v1::StepOutcome outcome,
+                       const std::string& err) -> absl::Status {
+    sp.set_outcome(outcome);
+    sp.set_note(err);
+    v1::TaskProgress m;
+    *m.mutable_step() = sp;
+    if (!emit(m)) cancelled = true;
+    return finish(v1::TASK_OUTCOME_SAFE_STOP, err);
+  };
   auto aborted = [&](std::string* reason) {
     if (!abort_) return false;
     std::lock_guard<std::mutex> l(abort_mu_);
@@ -626,13 +637,9 @@ absl::Status Controller::RunTask(const v1::RunTaskRequest& req,
         }
         if (!err.empty()) {
           link.Close();
-          sp.set_outcome(err.rfind("transfer", 0) == 0 ? v1::STEP_OUTCOME_TIMEOUT
-                                                       : v1::STEP_OUTCOME_FAULT);
-          sp.set_note(err);
-          v1::TaskProgress m;
-          *m.mutable_step() = sp;
-          if (!emit(m)) cancelled = true;
-          return finish(v1::TASK_OUTCOME_SAFE_STOP, err);
+          return fail_step(
+              sp, err.rfind("transfer", 0) == 0 ? v1::STEP_OUTCOME_TIMEOUT : v1::STEP_OUTCOME_FAULT,
+              err);
         }
         for (auto& item : link.Drain()) {
           if (item.response.has_event()) {
@@ -698,12 +705,7 @@ absl::Status Controller::RunTask(const v1::RunTaskRequest& req,
       const bool moving = !(triggered && options_.after_trigger == "stop");
       if (!run_chunk(moving ? &cmd : nullptr, options_.chunk_samples, &err)) {
         link.Close();
-        sp.set_outcome(v1::STEP_OUTCOME_FAULT);
-        sp.set_note(err);
-        v1::TaskProgress m;
-        *m.mutable_step() = sp;
-        if (!emit(m)) cancelled = true;
-        return finish(v1::TASK_OUTCOME_SAFE_STOP, err);
+        return fail_step(sp, v1::STEP_OUTCOME_FAULT, err);
       }
       for (auto& item : link.Drain()) {
         const auto& r = item.response;
@@ -730,13 +732,9 @@ absl::Status Controller::RunTask(const v1::RunTaskRequest& req,
       }
       if (!err.empty()) {
         link.Close();
-        sp.set_outcome(err.rfind("timeout", 0) == 0 ? v1::STEP_OUTCOME_TIMEOUT
-                                                    : v1::STEP_OUTCOME_FAULT);
-        sp.set_note(err);
-        v1::TaskProgress m;
-        *m.mutable_step() = sp;
-        if (!emit(m)) cancelled = true;
-        return finish(v1::TASK_OUTCOME_SAFE_STOP, err);
+        return fail_step(
+            sp, err.rfind("timeout", 0) == 0 ? v1::STEP_OUTCOME_TIMEOUT : v1::STEP_OUTCOME_FAULT,
+            err);
       }
     }
     // --- Verdict → decision.

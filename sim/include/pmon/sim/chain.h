@@ -30,11 +30,11 @@
 namespace pmon::sim {
 
 struct TransferOptions {
-  double gain = 4.0;          // 1/s: pose error → velocity of the body origin
-  double max_speed = 0.01;    // m/s, of the body origin (slow: contact forces stay ≤ ~|v|/A)
-  double max_rate = 0.3;      // rad/s
-  double press = 0.008;       // m/s along the state's contact normals (the generator's hold)
-  double tolerance_m = 3e-4;  // arrived: |position error| below this…
+  double gain = 4.0;            // 1/s: pose error → velocity of the body origin
+  double max_speed = 0.01;      // m/s, of the body origin (slow: contact forces stay ≤ ~|v|/A)
+  double max_rate = 0.3;        // rad/s
+  double press = 0.008;         // m/s along the state's contact normals (the generator's hold)
+  double tolerance_m = 3e-4;    // arrived: |position error| below this…
   double tolerance_rad = 5e-3;  // …and |angle error| below this
   double timeout_s = 6.0;       // a transfer that does not arrive is a failure
   double hold_s = 0.7;          // pressed, at the start pose, after arriving (generator hold_s)
@@ -58,7 +58,7 @@ struct ChainOptions {
   // After the (oracle) trigger: keep the primitive's translation for this long (the DEC waits for
   // the verdict: the observation window), then stop.
   double after_trigger_s = 0.512;
-  bool keep_rotation = false;  // true: the whole primitive after the trigger (DEC "continue")
+  bool keep_rotation = false;   // true: the whole primitive after the trigger (DEC "continue")
   double timeout_factor = 1.5;  // × the primitive's timeout_s
 };
 

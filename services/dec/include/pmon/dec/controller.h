@@ -81,7 +81,8 @@ struct ControllerOptions {
   // the last such trigger, so the detector is armed (not in its hold-off) when the primitive
   // starts. transfer.max_speed = 0 turns transfers off (primitives chained as they end).
   pmon::sim::TransferOptions transfer;
-  double quiet_s = 0.9;  // > hold-off (0.68 s at 340 samples) + ΔT/2: detector re-armed, history fresh
+  double quiet_s =
+      0.9;  // > hold-off (0.68 s at 340 samples) + ΔT/2: detector re-armed, history fresh
   int max_replans = 4;
   double min_confidence = 0.6;
   double event_timeout_factor = 1.5;
