@@ -1,6 +1,7 @@
 #include "pmon/framework/fusion.h"
 
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <cmath>
 #include <limits>
@@ -66,11 +67,31 @@ std::uint64_t GridKey(std::span<const int> n, int g) {
   return key;
 }
 
-// Largest-remainder rounding of g·p onto the grid (Σ n = g).
-void Snap(std::span<const double> p, int g, std::vector<int>& n) {
+// Per-call buffers of K values that live on the stack up to kInlineEvents admissible events (so
+// Decide does not allocate) and on the heap beyond.
+constexpr int kInlineEvents = 16;
+template <typename T>
+class SmallBuffer {
+ public:
+  explicit SmallBuffer(int n, T fill = T()) : n_(n) {
+    if (n > kInlineEvents) heap_.assign(n, fill);
+    std::fill(data(), data() + n, fill);
+  }
+  T* data() { return n_ > kInlineEvents ? heap_.data() : inline_.data(); }
+  std::span<T> span() { return {data(), static_cast<std::size_t>(n_)}; }
+  T& operator[](int i) { return data()[i]; }
+
+ private:
+  int n_;
+  std::array<T, kInlineEvents> inline_{};
+  std::vector<T> heap_;
+};
+
+// Largest-remainder rounding of g·p onto the grid (Σ n = g). `n` and `rem` have p.size() entries;
+// no allocation (an insertion sort: K is a handful, and it is stable as the ties need).
+void Snap(std::span<const double> p, int g, std::span<int> n,
+          std::span<std::pair<double, int>> rem) {
   const int k = static_cast<int>(p.size());
-  n.assign(k, 0);
-  std::vector<std::pair<double, int>> rem(k);
   int total = 0;
   for (int i = 0; i < k; ++i) {
     const double x = std::clamp(p[i], 0.0, 1.0) * g;
@@ -78,12 +99,23 @@ void Snap(std::span<const double> p, int g, std::vector<int>& n) {
     total += n[i];
     rem[i] = {x - n[i], i};
   }
-  std::stable_sort(rem.begin(), rem.end(), [](auto& a, auto& b) { return a.first > b.first; });
+  for (int i = 1; i < k; ++i) {  // descending by remainder, stable
+    const auto v = rem[i];
+    int j = i;
+    for (; j > 0 && rem[j - 1].first < v.first; --j) rem[j] = rem[j - 1];
+    rem[j] = v;
+  }
   for (int j = 0; total < g; ++j, ++total) ++n[rem[j % k].second];
   for (int j = 0; total > g; ++j) {  // only when p does not sum to 1 (rounding)
     int& v = n[rem[k - 1 - (j % k)].second];
     if (v > 0) --v, --total;
   }
+}
+
+void Snap(std::span<const double> p, int g, std::vector<int>& n) {
+  n.assign(p.size(), 0);
+  std::vector<std::pair<double, int>> rem(p.size());
+  Snap(p, g, n, rem);
 }
 
 bool AllowedKind(std::string_view s, PolicyKind* k) {
@@ -235,6 +267,7 @@ absl::StatusOr<FusionModel> FusionModel::Calibrate(const TaskModel& task,
       }
     }
   }
+  f.CacheFixedOrder();
   PMON_RETURN_IF_ERROR(f.SolvePolicy(options.lambda_us));
   return f;
 }
@@ -321,23 +354,32 @@ double FusionModel::LogLikelihood(int state, int monitor, int event, int symbol)
 
 void FusionModel::LogPosterior(int state, std::uint32_t ran, std::span<const MonitorAnswer> answers,
                                std::span<double> log_posterior) const {
+  const MonitorAnswer* ptr[kMaxFusionMonitors] = {};
+  const int m = std::min<int>(monitors_.size(), kMaxFusionMonitors);
+  for (int j = 0; j < m && j < static_cast<int>(answers.size()); ++j) ptr[j] = &answers[j];
+  LogPosteriorOf(state, ran, ptr, log_posterior);
+}
+
+void FusionModel::LogPosteriorOf(int state, std::uint32_t ran, const MonitorAnswer* const* answers,
+                                 std::span<double> log_posterior) const {
   const StateModel& st = states_.at(state);
   const int sym = Symbols(st);
   for (int e = 0; e < st.k; ++e) log_posterior[e] = st.log_prior[e];
   for (int j = 0; j < static_cast<int>(monitors_.size()); ++j) {
-    if (!(ran & (1u << j))) continue;
-    const int o = OutputSymbol(answers[j], st.k, options_.confidence_bins);
+    if (!(ran & (1u << j)) || answers[j] == nullptr) continue;
+    const int o = OutputSymbol(*answers[j], st.k, options_.confidence_bins);
     for (int e = 0; e < st.k; ++e) log_posterior[e] += st.log_lik[j][e * sym + o];
   }
   Normalise(log_posterior.subspan(0, st.k));
 }
 
 int FusionModel::GridIndex(const StateModel& st, std::span<const double> log_posterior) const {
-  std::vector<double> p(st.k);
+  SmallBuffer<double> p(st.k);
+  SmallBuffer<int> n(st.k);
+  SmallBuffer<std::pair<double, int>> rem(st.k);
   for (int e = 0; e < st.k; ++e) p[e] = std::exp(log_posterior[e]);
-  std::vector<int> n;
-  Snap(p, options_.posterior_grid, n);
-  return st.grid_index.at(GridKey(n, options_.posterior_grid));
+  Snap(p.span(), options_.posterior_grid, n.span(), rem.span());
+  return st.grid_index.at(GridKey(n.span(), options_.posterior_grid));
 }
 
 int FusionModel::NextMonitor(int state, std::uint32_t ran,
@@ -353,13 +395,17 @@ double FusionModel::ExpectedCost(int state) const {
   return st.value0[GridIndex(st, st.log_prior)];
 }
 
-std::vector<int> FusionModel::FixedOrder() const {
-  if (!options_.order.empty()) return options_.order;
-  std::vector<int> order(monitors_.size());
-  std::iota(order.begin(), order.end(), 0);
-  std::stable_sort(order.begin(), order.end(),
+std::vector<int> FusionModel::FixedOrder() const { return fixed_order_; }
+
+void FusionModel::CacheFixedOrder() {
+  if (!options_.order.empty()) {
+    fixed_order_ = options_.order;
+    return;
+  }
+  fixed_order_.resize(monitors_.size());
+  std::iota(fixed_order_.begin(), fixed_order_.end(), 0);
+  std::stable_sort(fixed_order_.begin(), fixed_order_.end(),
                    [&](int a, int b) { return cost_us_[a] < cost_us_[b]; });
-  return order;
 }
 
 std::vector<Policy> FusionModel::Policies() const {
@@ -385,16 +431,18 @@ Decision FusionModel::Decide(const Policy& policy, int state,
     return d;
   }
   const int m = static_cast<int>(monitors_.size());
-  std::vector<MonitorAnswer> answers(m);
+  // The answers as run(j) returned them (references valid until Decide returns), no copies.
+  const MonitorAnswer* answers[kMaxFusionMonitors] = {};
   auto call = [&](int j) -> const MonitorAnswer& {
     if (!(d.ran & (1u << j))) {
-      answers[j] = run(j);
+      answers[j] = &run(j);
       d.ran |= 1u << j;
-      d.compute_us += answers[j].compute_us;
+      d.compute_us += answers[j]->compute_us;
     }
-    return answers[j];
+    return *answers[j];
   };
-  std::vector<double> lp(st.k);
+  SmallBuffer<double> lp_buf(st.k);
+  const std::span<double> lp = lp_buf.span();
   auto finish = [&]() {
     d.best = Argmax(lp);
     d.confidence = d.best >= 0 ? std::exp(lp[d.best]) : 0.0;
@@ -432,13 +480,13 @@ Decision FusionModel::Decide(const Policy& policy, int state,
     }
     case PolicyKind::kCalibratedProduct: {
       for (int j = 0; j < m; ++j) call(j);
-      LogPosterior(state, d.ran, answers, lp);
+      LogPosteriorOf(state, d.ran, answers, lp);
       finish();
       return d;
     }
     case PolicyKind::kMajority: {
-      std::vector<int> votes(st.k, 0);
-      std::vector<double> conf(st.k, 0.0);
+      SmallBuffer<int> votes(st.k, 0);
+      SmallBuffer<double> conf(st.k, 0.0);
       for (int j = 0; j < m; ++j) {
         const auto& a = call(j);
         if (!a.ok) continue;
@@ -467,9 +515,9 @@ Decision FusionModel::Decide(const Policy& policy, int state,
       return d;
     }
     case PolicyKind::kFixedOrder: {
-      for (int j : FixedOrder()) {
+      for (int j : fixed_order_) {
         call(j);
-        LogPosterior(state, d.ran, answers, lp);
+        LogPosteriorOf(state, d.ran, answers, lp);
         if (std::exp(*std::max_element(lp.begin(), lp.end())) >= options_.tau) break;
       }
       finish();
@@ -481,7 +529,7 @@ Decision FusionModel::Decide(const Policy& policy, int state,
         const int j = NextMonitor(state, d.ran, lp);
         if (j < 0 || (d.ran & (1u << j))) break;
         call(j);
-        LogPosterior(state, d.ran, answers, lp);
+        LogPosteriorOf(state, d.ran, answers, lp);
       }
       finish();
       return d;

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <functional>
 #include <memory>
 #include <new>
 #include <string>
@@ -428,6 +429,37 @@ TEST_F(FusionToy, ConvertDoesNotAllocate) {
   EXPECT_TRUE(b.ok);
   EXPECT_EQ(b.best, 0);
   EXPECT_EQ(b.log_scores.size(), scores.size());
+}
+
+// The hot path of a verdict: converting the outputs and deciding, sequential or batch, allocates
+// nothing once the instance exists (the std::function and the verdict buffer are the caller's).
+TEST_F(FusionToy, PolicyDecisionsDoNotAllocate) {
+  auto model = std::make_shared<const FusionModel>(Make(200));  // λ = 200: A then B
+  const std::vector<double> says1 = {-3.0, 0.0}, says0 = {0.0, -3.0};
+  const std::vector<MonitorOutput> outs = {{"A", RecognizeCode::kOk, says1},
+                                           {"B", RecognizeCode::kOk, says0}};
+  const std::function<const MonitorOutput&(int)> run = [&](int m) -> const MonitorOutput& {
+    return outs[m];
+  };
+  FusedVerdict v;
+  v.log_posterior.assign(2, 0.0);
+  for (const Policy& p : model->Policies()) {
+    PolicyFusion f(model, p);
+    g_allocations = 0;
+    g_counting = true;
+    if (f.sequential()) {
+      f.Decide(g2_, 2, run, v);
+    } else {
+      f.FuseInState(g2_, outs, v);
+    }
+    g_counting = false;
+    EXPECT_EQ(g_allocations, 0) << p.Name(model->monitors());
+    EXPECT_GE(v.best, 0) << p.Name(model->monitors());
+  }
+  // The controller ran both here (λ = 200), so the grid lookups were exercised too.
+  PolicyFusion ctl(model, {PolicyKind::kController});
+  ctl.Decide(g2_, 2, run, v);
+  EXPECT_EQ(v.monitors_used, 2);
 }
 
 }  // namespace

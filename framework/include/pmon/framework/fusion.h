@@ -32,7 +32,8 @@
 //
 // Threading: a FusionModel is immutable after Calibrate/FromJson (SolvePolicy mutates it: call it
 // before sharing); Decide and the const methods may be called from several threads at once.
-// Allocation: Decide allocates a few small vectors per call (K ≤ a handful of doubles).
+// Allocation: Decide, LogPosterior, NextMonitor and ExpectedCost do not allocate for states of up
+// to 16 admissible events (their per-call buffers live on the stack; larger K uses the heap).
 
 #include <cstdint>
 #include <functional>
@@ -143,7 +144,9 @@ class FusionModel {
   double ExpectedCost(int state) const;
 
   // Runs a policy in state `state`. `run(m)` runs monitor m (once; the policy never asks twice) and
-  // returns its answer; sequential policies call it only for the monitors they need.
+  // returns its answer, which must stay valid until Decide returns (it is read, not copied);
+  // sequential policies call it only for the monitors they need. Does not allocate for states of
+  // up to 16 admissible events (per-call buffers on the stack), beyond what `run` does.
   Decision Decide(const Policy& policy, int state,
                   const std::function<const MonitorAnswer&(int)>& run) const;
 
@@ -183,10 +186,15 @@ class FusionModel {
   int Symbols(const StateModel& s) const { return 1 + s.k * options_.confidence_bins; }
   int GridIndex(const StateModel& s, std::span<const double> log_posterior) const;
   void Solve(StateModel& s) const;
+  // LogPosterior over answers[j] (null: not available), j < number of monitors.
+  void LogPosteriorOf(int state, std::uint32_t ran, const MonitorAnswer* const* answers,
+                      std::span<double> log_posterior) const;
+  void CacheFixedOrder();
 
   std::vector<std::string> monitors_;
   std::vector<double> cost_us_;
   FusionOptions options_;
+  std::vector<int> fixed_order_;  // FixedOrder(), cached by Calibrate
   std::vector<StateModel> states_;
 };
 
@@ -219,9 +227,9 @@ absl::StatusOr<FusionOptions> ParseFusionOptions(std::string_view json,
 // Threading: NOT thread-safe. Fuse/FuseInState/Decide write this instance's scratch (one answer
 // buffer per model monitor, sized at construction to the largest admissible set of the task), so
 // use one instance per pipeline (per stream) or per call; instances share the immutable model.
-// Allocation: the conversion of the monitors' outputs (Convert) writes into that scratch and does
-// not allocate; FusionModel::Decide itself still allocates its few small per-call vectors (see
-// FusionModel's allocation note).
+// Allocation: Convert writes the monitors' outputs into that scratch, and FuseInState / Decide
+// (with FusionModel::Decide under them) do not allocate for states of up to 16 admissible events;
+// `out.log_posterior` must be sized by the caller (the pipeline does).
 class PolicyFusion final : public Fusion {
  public:
   PolicyFusion(std::shared_ptr<const FusionModel> model, Policy policy);
