@@ -752,7 +752,20 @@ PolicyFusion::PolicyFusion(std::shared_ptr<const FusionModel> model, Policy poli
   const int m = static_cast<int>(model_->monitors().size());
   set_index_.resize(m);
   std::iota(set_index_.begin(), set_index_.end(), 0);
-  answers_.resize(m);
+  AllocateScratch();
+}
+
+PolicyFusion::PolicyFusion(const PolicyFusion& other)
+    : Fusion(other),
+      model_(other.model_),
+      policy_(other.policy_),
+      product_(other.product_),
+      set_index_(other.set_index_) {
+  AllocateScratch();
+}
+
+void PolicyFusion::AllocateScratch() {
+  answers_.assign(model_->monitors().size(), MonitorAnswer());
   for (auto& a : answers_) a.log_scores.reserve(model_->max_admissible_size());
 }
 

@@ -456,6 +456,15 @@ TEST_F(FusionToy, PolicyDecisionsDoNotAllocate) {
     EXPECT_EQ(g_allocations, 0) << p.Name(model->monitors());
     EXPECT_GE(v.best, 0) << p.Name(model->monitors());
   }
+  // A copy (the server gives each stream one) has its own, fully reserved scratch.
+  const PolicyFusion original(model, {PolicyKind::kController});
+  const PolicyFusion copy(original);
+  std::vector<double> wide(model->max_admissible_size(), -1.0);
+  g_allocations = 0;
+  g_counting = true;
+  copy.Convert(0, {"A", RecognizeCode::kOk, wide});
+  g_counting = false;
+  EXPECT_EQ(g_allocations, 0);
   // The controller ran both here (λ = 200), so the grid lookups were exercised too.
   PolicyFusion ctl(model, {PolicyKind::kController});
   ctl.Decide(g2_, 2, run, v);

@@ -233,6 +233,11 @@ absl::StatusOr<FusionOptions> ParseFusionOptions(std::string_view json,
 class PolicyFusion final : public Fusion {
  public:
   PolicyFusion(std::shared_ptr<const FusionModel> model, Policy policy);
+  // A copy shares the model and the mapping and gets its own scratch, sized like the original's.
+  PolicyFusion(const PolicyFusion& other);
+  PolicyFusion(PolicyFusion&&) = default;
+  PolicyFusion& operator=(const PolicyFusion&) = delete;
+  PolicyFusion& operator=(PolicyFusion&&) = default;
   // `set_monitors[i]` names the pipeline's monitor i. FAILED_PRECONDITION, naming the monitor,
   // when the set has a monitor the model does not know or lacks one of the model's monitors;
   // INVALID_ARGUMENT when the model is null or a kSingle policy's monitor is out of range.
@@ -262,6 +267,7 @@ class PolicyFusion final : public Fusion {
 
  private:
   const MonitorAnswer& NoAnswer(int j) const;
+  void AllocateScratch();
   std::shared_ptr<const FusionModel> model_;
   Policy policy_;
   ProductFusion product_;
