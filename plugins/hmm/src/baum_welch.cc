@@ -352,7 +352,9 @@ absl::StatusOr<IterationReport> BaumWelch::Step(GaussianHmm& model) {
     if (diagonal) {
       covs[j] = Matrix((second_diag.col(j) / occ[j] - mus[j].cwiseAbs2()).asDiagonal());
     } else {
-      covs[j] = 0.5 * (second[j] + second[j].transpose()) / occ[j];
+      // The moments kernel guarantees the lower triangle only (kernels.h).
+      covs[j] = second[j].selfadjointView<Eigen::Lower>();
+      covs[j] /= occ[j];
       covs[j].noalias() -= mus[j] * mus[j].transpose();
     }
   }

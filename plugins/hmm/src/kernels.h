@@ -43,7 +43,8 @@ struct Kernels {
   void (*emission)(const KernelModel& m, const double* x, int c, double* log_b, int ld_log_b,
                    double* work);
   // first (D × N) += x·γᵀ; second (N·D × D; rows j·D… are state j's D × D block) +=
-  // diag(γ_j)-weighted x·xᵀ per state; work is N·D × c.
+  // diag(γ_j)-weighted x·xᵀ per state — at least its lower triangle: the AVX-512 build leaves
+  // parts of the strict upper triangle untouched, so callers read the lower one; work is N·D × c.
   void (*moments)(int states, int dim, const double* x, int c, const double* gamma, int ld_gamma,
                   double* first, double* second, double* work);
   // For each of the c columns of the contiguous N × c block log_b: shift[t] = max_j log_b(j, t)

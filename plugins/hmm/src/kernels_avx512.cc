@@ -1,7 +1,10 @@
 // The AVX-512 build of the Baum–Welch kernels (kernels.h): AVX-512 F/CD/BW/DQ/VL + AVX2 + FMA
 // (the x86-64-v4 set), 8 doubles per fused multiply-add, in the hidden-visibility shared library
 // pmon_hmm_avx512. Called only after the CPU was checked.
+#include <immintrin.h>
+
 #include <Eigen/Core>
+#include <algorithm>
 #include <cstddef>
 #include <limits>
 

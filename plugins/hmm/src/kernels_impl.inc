@@ -35,6 +35,42 @@ inline void Emission(const KernelModel& m, const double* x, int c, double* log_b
   }
 }
 
+#if defined(__AVX512F__)
+// Σ_t γ_t,j0+s · x_t[r0 : r0+8] · x_t[c0 + k] for s < G states and k < 4 columns, over the c frames,
+// added into `second`. Rows past D are masked off; columns past D repeat column D−1 (in bounds)
+// and are not stored. The 4·G accumulators stay in registers for the whole pass.
+template <int G>
+inline void MomentTile(int dim, int nd, const double* x, int c, const double* gamma, int ld_gamma,
+                       int j0, int r0, int c0, double* second) {
+  const __mmask8 rows = static_cast<__mmask8>((1u << std::min(8, dim - r0)) - 1u);
+  int col[4];
+  for (int k = 0; k < 4; ++k) col[k] = std::min(c0 + k, dim - 1);
+  __m512d acc[G][4];
+  for (int g = 0; g < G; ++g)
+    for (int k = 0; k < 4; ++k) acc[g][k] = _mm512_setzero_pd();
+  for (int t = 0; t < c; ++t) {
+    const double* xt = x + static_cast<std::ptrdiff_t>(t) * dim;
+    const double* gt = gamma + static_cast<std::ptrdiff_t>(t) * ld_gamma + j0;
+    const __m512d xr = _mm512_maskz_loadu_pd(rows, xt + r0);
+    __m512d b[4];
+    for (int k = 0; k < 4; ++k) b[k] = _mm512_set1_pd(xt[col[k]]);
+    for (int g = 0; g < G; ++g) {
+      const __m512d p = _mm512_mul_pd(xr, _mm512_set1_pd(gt[g]));
+      for (int k = 0; k < 4; ++k) acc[g][k] = _mm512_fmadd_pd(p, b[k], acc[g][k]);
+    }
+  }
+  const int cols = std::min(4, dim - c0);
+  for (int g = 0; g < G; ++g) {
+    for (int k = 0; k < cols; ++k) {
+      double* out = second + static_cast<std::ptrdiff_t>(c0 + k) * nd +
+                    static_cast<std::ptrdiff_t>(j0 + g) * dim + r0;
+      _mm512_mask_storeu_pd(out, rows,
+                            _mm512_add_pd(_mm512_maskz_loadu_pd(rows, out), acc[g][k]));
+    }
+  }
+}
+#endif
+
 inline void Moments(int states, int dim, const double* x, int c, const double* gamma, int ld_gamma,
                     double* first, double* second, double* work) {
   const int nd = states * dim;
@@ -43,6 +79,33 @@ inline void Moments(int states, int dim, const double* x, int c, const double* g
                                                                      Eigen::OuterStride<>(ld_gamma));
   Eigen::Map<Eigen::MatrixXd> f(first, dim, states);
   f.noalias() += xm * g.transpose();
+#if defined(__AVX512F__)
+  // Register-tiled, lower triangle only (8-row tiles × 4 columns up to the tile's last row, up to
+  // 4 states at a time), straight from x and γ: no weighted copy k, no packing, ~30 % fewer
+  // multiply–adds than the full product. Measured faster than Eigen's k·xᵀ (docs/hmm.md).
+  (void)work;
+  for (int r0 = 0; r0 < dim; r0 += 8) {
+    const int last = std::min(dim, r0 + 8);  // columns 0 … last−1 reach the diagonal
+    for (int c0 = 0; c0 < last; c0 += 4) {
+      for (int j0 = 0; j0 < states; j0 += 4) {
+        switch (std::min(4, states - j0)) {
+          case 4:
+            MomentTile<4>(dim, nd, x, c, gamma, ld_gamma, j0, r0, c0, second);
+            break;
+          case 3:
+            MomentTile<3>(dim, nd, x, c, gamma, ld_gamma, j0, r0, c0, second);
+            break;
+          case 2:
+            MomentTile<2>(dim, nd, x, c, gamma, ld_gamma, j0, r0, c0, second);
+            break;
+          default:
+            MomentTile<1>(dim, nd, x, c, gamma, ld_gamma, j0, r0, c0, second);
+            break;
+        }
+      }
+    }
+  }
+#else
   // Column t of k is [γ_0t·x_t; γ_1t·x_t; …]; second (N·D × D) += k·xᵀ. This orientation (N·D rows
   // for the micro-kernel's long side, D = 30 columns) measured ~25 % faster than x·kᵀ, whose 30
   // rows leave a ragged remainder of the 12- or 24-row register block.
@@ -56,6 +119,7 @@ inline void Moments(int states, int dim, const double* x, int c, const double* g
   const Eigen::Map<const Eigen::MatrixXd> k(work, nd, c);
   Eigen::Map<Eigen::MatrixXd> s(second, nd, dim);
   s.noalias() += k * xm.transpose();
+#endif
 }
 
 inline void ShiftExp(int states, int c, const double* log_b, double* out, double* shift) {
