@@ -217,6 +217,7 @@ absl::StatusOr<CompiledHmm> CompiledHmm::Compile(const GaussianHmm& model) {
   c.left_.resize(static_cast<Eigen::Index>(n) * d, h);
   c.right_.resize(static_cast<Eigen::Index>(n) * r, r);
   c.left_mu_.resize(static_cast<Eigen::Index>(n) * d);
+  c.packed_mu_.resize(static_cast<Eigen::Index>(n) * d);
   const Eigen::Index bottom = static_cast<Eigen::Index>(n) * h;
   for (int j = 0; j < n; ++j) {
     const Matrix& u = c.inv_chol_[j];
@@ -225,6 +226,7 @@ absl::StatusOr<CompiledHmm> CompiledHmm::Compile(const GaussianHmm& model) {
     c.right_.middleRows(static_cast<Eigen::Index>(j) * r, r) = u.bottomRightCorner(r, r);
     c.left_mu_.segment(static_cast<Eigen::Index>(j) * h, h) = c.inv_chol_mu_[j].head(h);
     c.left_mu_.segment(bottom + static_cast<Eigen::Index>(j) * r, r) = c.inv_chol_mu_[j].tail(r);
+    c.packed_mu_.segment(static_cast<Eigen::Index>(j) * d, d) = c.inv_chol_mu_[j];
   }
   c.log_a_ = model.transitions.array().log();
   c.log_start_ = model.start.array().log();
@@ -236,8 +238,15 @@ absl::StatusOr<CompiledHmm> CompiledHmm::Compile(const GaussianHmm& model) {
 void CompiledHmm::EmissionLogDensities(const Eigen::Ref<const Matrix>& x, Eigen::Ref<Matrix> log_b,
                                        Eigen::Ref<Matrix> work) const {
   const int c = static_cast<int>(x.cols());
-  const KernelModel km{
-      n_, d_, split_, left_.data(), right_.data(), left_mu_.data(), log_norm_.data()};
+  const KernelModel km{n_,
+                       d_,
+                       split_,
+                       left_.data(),
+                       right_.data(),
+                       left_mu_.data(),
+                       log_norm_.data(),
+                       packed_.data(),
+                       packed_mu_.data()};
   if (x.outerStride() == d_ && work.size() >= static_cast<Eigen::Index>(n_) * d_ * c) {
     ActiveKernels().emission(km, x.data(), c, log_b.data(), static_cast<int>(log_b.outerStride()),
                              work.data());

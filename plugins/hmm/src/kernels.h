@@ -34,6 +34,10 @@ struct KernelModel {
   const double* right = nullptr;
   const double* inv_chol_mu = nullptr;  // N·D: L_j⁻¹μ_j, rows in the order of `left`
   const double* log_norm = nullptr;     // N
+  // The same factors row-packed per state (row i of L_j⁻¹ has i+1 entries, state j at
+  // j·D(D+1)/2) and L_j⁻¹μ_j in natural order (N·D): the AVX-512 emission kernel's layout.
+  const double* packed = nullptr;
+  const double* packed_mu = nullptr;
 };
 
 struct Kernels {

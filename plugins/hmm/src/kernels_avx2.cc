@@ -11,7 +11,7 @@ namespace pmon::hmm::kernels_avx2 {
 }  // namespace pmon::hmm::kernels_avx2
 
 extern "C" __attribute__((visibility("default"))) const pmon::hmm::Kernels*
-pmon_hmm_avx2_kernels_v2() {
+pmon_hmm_avx2_kernels_v3() {
   static const pmon::hmm::Kernels k{"avx2+fma", &pmon::hmm::kernels_avx2::Emission,
                                     &pmon::hmm::kernels_avx2::Moments,
                                     &pmon::hmm::kernels_avx2::ShiftExp};

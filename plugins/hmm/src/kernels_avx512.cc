@@ -15,7 +15,7 @@ namespace pmon::hmm::kernels_avx512 {
 }  // namespace pmon::hmm::kernels_avx512
 
 extern "C" __attribute__((visibility("default"))) const pmon::hmm::Kernels*
-pmon_hmm_avx512_kernels_v2() {
+pmon_hmm_avx512_kernels_v3() {
   static const pmon::hmm::Kernels k{"avx512", &pmon::hmm::kernels_avx512::Emission,
                                     &pmon::hmm::kernels_avx512::Moments,
                                     &pmon::hmm::kernels_avx512::ShiftExp};

@@ -7,8 +7,8 @@
 #include "kernels.h"
 
 #ifdef PMON_HMM_HAVE_AVX2
-extern "C" const pmon::hmm::Kernels* pmon_hmm_avx2_kernels_v2();
-extern "C" const pmon::hmm::Kernels* pmon_hmm_avx512_kernels_v2();
+extern "C" const pmon::hmm::Kernels* pmon_hmm_avx2_kernels_v3();
+extern "C" const pmon::hmm::Kernels* pmon_hmm_avx512_kernels_v3();
 #endif
 
 namespace pmon::hmm {
@@ -30,8 +30,8 @@ const Kernels& ActiveKernels() {
     const bool avx512 = avx2 && __builtin_cpu_supports("avx512f") &&
                         __builtin_cpu_supports("avx512cd") && __builtin_cpu_supports("avx512bw") &&
                         __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512vl");
-    if (cap != "baseline" && cap != "avx2" && avx512) return pmon_hmm_avx512_kernels_v2();
-    if (cap != "baseline" && avx2) return pmon_hmm_avx2_kernels_v2();
+    if (cap != "baseline" && cap != "avx2" && avx512) return pmon_hmm_avx512_kernels_v3();
+    if (cap != "baseline" && avx2) return pmon_hmm_avx2_kernels_v3();
 #endif
     return &baseline;
   }();

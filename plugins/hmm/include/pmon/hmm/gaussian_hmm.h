@@ -138,6 +138,7 @@ class CompiledHmm {
   int split_ = 0;                    // the emission kernel's layout (src/kernels.h)
   Matrix left_, right_;              // N·D × H and N·(D−H) × (D−H) blocks of the L_j⁻¹
   Vector left_mu_;                   // N·D: the L_j⁻¹μ_j in the row order of left_
+  Vector packed_mu_;                 // N·D: the L_j⁻¹μ_j one after the other
   Vector log_norm_;                  // −Σ log L_ii − (D/2) log 2π, per state
   Matrix log_a_;                     // log A (−inf where a_ij = 0)
   Vector log_start_, log_final_;     // log π, log δ (0 when no δ)
