@@ -2,7 +2,7 @@
 // The dense kernels of a Baum–Welch iteration, compiled three times: for the baseline ISA of the
 // build (x86-64-v2: SSE4.2, 2 doubles per instruction, no FMA), for AVX2+FMA (4 doubles per fused
 // multiply-add) and for AVX-512 (8), chosen once at run time from the CPU (ActiveKernels). All are
-// the same Eigen source (kernels_impl.inc). The AVX2 and AVX-512 copies live in their own shared
+// the same source (kernels_impl.inc). The AVX2 and AVX-512 copies live in their own shared
 // libraries built with hidden visibility (pmon_hmm_avx2, pmon_hmm_avx512), so their Eigen template
 // instances can never be merged with the baseline ones by the linker; only one C symbol is
 // exported from each, pmon_hmm_<isa>_kernels_v<N>. N is bumped whenever Kernels or KernelModel
@@ -18,9 +18,12 @@
 // (L⁻¹μ)ᵀ with the A_j, B_j, C_j of all states stacked. That skips the upper-right zero block of
 // every factor (¾ of the multiply–adds of a full stacked N·D × D product) while keeping two large
 // GEMMs, and the squared norms then run down contiguous columns. The second moments of all states
-// are one product k·xᵀ (N·D × D). Measured on this machine (docs/hmm.md). Threading: pure functions
-// of their arguments. Allocation: none beyond Eigen's blocking workspace for products (per call,
-// not per frame).
+// are one product k·xᵀ (N·D × D). That is the Eigen path of the baseline and AVX2 builds; the
+// AVX-512 build replaces both with its own intrinsics kernels (frames in the vector lanes for the
+// emission, register tiles on the lower triangle for the moments; kernels_impl.inc), so `second`
+// is only guaranteed in its lower triangle. Measured on this machine (docs/hmm.md).
+// Threading: pure functions of their arguments. Allocation: none beyond Eigen's blocking workspace
+// for products (per call, not per frame).
 
 namespace pmon::hmm {
 
