@@ -74,22 +74,23 @@ def read_csv(path):
     return seqs
 
 
-def run_pmon(pmon, model, data, iterations, out):
+def run_pmon(pmon, model, data, iterations, out, threads):
     r = subprocess.run([pmon, "hmm", "fit", "--model", model, "--data", data,
                         "--iterations", str(iterations), "--tolerance", "0",
-                        "--covariance-floor", "0", "--threads", "1", "--out", out],
+                        "--covariance-floor", "0", "--threads", str(threads), "--out", out],
                        capture_output=True, text=True)
     if r.returncode != 0:
         sys.exit("pmon hmm fit failed: " + r.stderr)
-    ll = []
+    ll, ms = [], []
     for line in r.stdout.splitlines():
         f = line.split()
-        assert f[0] == "iteration" and f[2] == "loglik", line
+        assert f[0] == "iteration" and f[2] == "loglik" and f[4] == "ms", line
         ll.append(float(f[3]))
-    return ll
+        ms.append(float(f[5]))
+    return ll, ms
 
 
-def run_pomegranate(init, seqs, iterations):
+def run_pomegranate(init, seqs, iterations, threads):
     from pomegranate import HiddenMarkovModel, MultivariateGaussianDistribution, State
     from pomegranate.callbacks import Callback
 
@@ -112,12 +113,13 @@ def run_pomegranate(init, seqs, iterations):
 
     class Record(Callback):
         def __init__(self):
-            self.ll = []
+            self.ll, self.ms = [], []
 
         def on_epoch_end(self, logs):
             if not self.ll:
                 self.ll.append(logs["initial_log_probability"])
             self.ll.append(logs["log_probability"])
+            self.ms.append(1e3 * logs["duration"])
 
     rec = Record()
     # pomegranate's fit() (hmm.pyx) does max_iterations + 1 M-steps and scores the models entering
@@ -127,13 +129,13 @@ def run_pomegranate(init, seqs, iterations):
               min_iterations=iterations - 1,
               stop_threshold=-math.inf, pseudocount=0, transition_pseudocount=0,
               use_pseudocount=False, edge_inertia=0.0, distribution_inertia=0.0, verbose=False,
-              n_jobs=1, callbacks=[rec], multiple_check_input=False)
+              n_jobs=threads, callbacks=[rec], multiple_check_input=False)
     dense = model.dense_transition_matrix()
     start = np.array([dense[model.start_index, k] for k in order])
     trans = np.array([[dense[a, b] for b in order] for a in order])
     means = [np.array(model.states[k].distribution.parameters[0]) for k in order]
     covs = [np.array(model.states[k].distribution.parameters[1]) for k in order]
-    return rec.ll[:iterations], start, trans, means, covs
+    return rec.ll[:iterations], rec.ms, start, trans, means, covs
 
 
 def max_rel(a, b):
@@ -150,6 +152,8 @@ def main():
     ap.add_argument("--iterations", type=int, default=10)
     ap.add_argument("--seed", type=int, default=5)
     ap.add_argument("--rtol", type=float, default=1e-9)
+    ap.add_argument("--threads", type=int, default=1,
+                    help="E-step threads of both (pmon --threads, pomegranate n_jobs)")
     args = ap.parse_args()
     if args.iterations < 2:
         sys.exit("--iterations must be >= 2 (pomegranate reports no epoch for a single one)")
@@ -175,10 +179,12 @@ def main():
     seqs = read_csv(data_path)
 
     ours_path = os.path.join(tmp, "ours.json")
-    ours_ll = run_pmon(args.pmon, model_path, data_path, args.iterations, ours_path)
+    ours_ll, ours_ms = run_pmon(args.pmon, model_path, data_path, args.iterations, ours_path,
+                                args.threads)
     with open(ours_path) as f:
         ours = json.load(f)
-    pg_ll, start, trans, means, covs = run_pomegranate(init, seqs, args.iterations)
+    pg_ll, pg_ms, start, trans, means, covs = run_pomegranate(init, seqs, args.iterations,
+                                                              args.threads)
 
     print("model %s, data %s: %d sequences, %d frames, N=%d, D=%d, %d iterations" %
           (model_path, data_path, len(seqs), sum(len(s) for s in seqs), init["states"],
@@ -197,6 +203,11 @@ def main():
     }
     for name, v in diffs.items():
         print("max relative difference of %-12s %.2e" % (name, v))
+    # Wall time per iteration as each reports it (pmon: E- and M-step; pomegranate: its epoch,
+    # one E-step and one M-step), median over the iterations after the first of each.
+    print("ms per iteration (median, %d thread(s)): pmon %.1f, pomegranate %.1f" %
+          (args.threads, float(np.median(ours_ms[1:] or ours_ms)),
+           float(np.median(pg_ms or [math.nan]))))
     worst = max(max(diffs.values()), worst_ll)
     print("largest relative difference %.2e (%s --rtol %.0e)" %
           (worst, "within" if worst <= args.rtol else "OUTSIDE", args.rtol))
