@@ -176,10 +176,19 @@ struct DemoArgs {
   // ΔF = 20 N/s (the sliding calibration gives ≈ 24; a little below it catches the soft events
   // e5 and e10), hold-off 340 samples (the window plus a margin).
   std::string detector = R"({"delta_f": 20.0, "holdoff_samples": 340})";
-  std::string plugin_config = "";
+  // "" = the server's and the plugin's defaults (spectral Fx Fy Mz, the hmm plugin's shrinkage
+  // covariance). The off-line evaluation's choice (eval/configs/sim_default.json: Fx Fy Tx Ty Tz,
+  // covariance floor 0.1) is better on windows aligned at the labelled onset but worse on-line,
+  // where windows start at the detector's trigger (docs/demo.md).
+  std::string plugin_config;
+  std::string features;
   std::string after_trigger = "translate";
   double ramp_s = 0.0;
   double transfer_speed = 0.01;
+  // Monitors the server hosts (plugins), and the fusion policy: with more than one monitor the
+  // server is calibrated on a separate simulated set and fuses with this policy.
+  std::string monitors = "hmm";
+  std::string fusion = "controller";
 };
 
 std::chrono::system_clock::time_point Deadline(double s) {
@@ -282,6 +291,19 @@ int RunDemo(const DemoArgs& a) {
     std::cerr << "pmon demo: --task: " << task.status().message() << "\n";
     return 2;
   }
+  std::vector<std::string> monitors;
+  {
+    std::stringstream ss(a.monitors);
+    std::string m;
+    while (std::getline(ss, m, ',')) {
+      if (!m.empty()) monitors.push_back(m);
+    }
+    if (monitors.empty()) {
+      std::cerr << "pmon demo: --monitors = '" << a.monitors
+                << "'. Violated constraint: a comma-separated list of plugins, e.g. hmm,energy\n";
+      return 2;
+    }
+  }
   const fs::path out = fs::absolute(a.out, ec);
   fs::create_directories(out, ec);
   if (ec) {
@@ -342,11 +364,17 @@ int RunDemo(const DemoArgs& a) {
                                     task_path.string(),
                                     "--plugin-dir",
                                     plugins.string(),
-                                    "--plugin",
-                                    "hmm",
                                     "--detector",
                                     a.detector};
-  if (!a.plugin_config.empty()) {
+  if (!a.features.empty()) {
+    margv.push_back("--features");
+    margv.push_back(a.features);
+  }
+  for (const auto& m : monitors) {
+    margv.push_back("--plugin");
+    margv.push_back(m);
+  }
+  if (!a.plugin_config.empty()) {  // the first monitor's (configs pair with plugins by position)
     margv.push_back("--plugin-config");
     margv.push_back(a.plugin_config);
   }
@@ -396,30 +424,63 @@ int RunDemo(const DemoArgs& a) {
   auto mon = v1::MonitorService::NewStub(
       grpc::CreateCustomChannel(monitor.address(), grpc::InsecureChannelCredentials(), args));
   double train_s = 0;
-  {
-    const auto t0 = Clock::now();
+  // One Train call; `plugin` "" with a calibration set calibrates only.
+  auto train = [&](const std::string& plugin, const fs::path& calibration) -> bool {
     grpc::ClientContext c;
     c.set_deadline(Deadline(240));
     auto stream = mon->Train(&c);
     v1::TrainRequest r;
-    r.mutable_start()->set_plugin("hmm");
-    r.mutable_start()->set_dataset_path(train_path.string());
+    r.mutable_start()->set_plugin(plugin);
+    if (!plugin.empty()) r.mutable_start()->set_dataset_path(train_path.string());
+    if (!calibration.empty()) {
+      r.mutable_start()->set_calibration_dataset_path(calibration.string());
+      r.mutable_start()->set_fusion_policy(a.fusion);
+    }
     stream->Write(r);
     stream->WritesDone();
     v1::TrainProgress p;
     bool done = false;
     while (stream->Read(&p)) {
-      progress(absl::StrCat("  train: ", p.stage(), " ", p.message()));
+      progress(absl::StrCat("  train ", plugin.empty() ? "(fusion)" : plugin, ": ", p.stage(), " ",
+                            p.message(), p.fusion().empty() ? "" : " — fusion: " + p.fusion()));
       done = done || p.done();
     }
     grpc::Status s = stream->Finish();
     if (!s.ok() || !done) {
-      std::cerr << "pmon demo: Train failed: " << s.error_message() << "\n";
-      return 1;
+      std::cerr << "pmon demo: Train " << plugin << " failed: " << s.error_message() << "\n";
+      return false;
+    }
+    return true;
+  };
+  {
+    const auto t0 = Clock::now();
+    for (const auto& m : monitors) {
+      if (!train(m, {})) return 1;
     }
     train_s = std::chrono::duration<double>(Clock::now() - t0).count();
   }
-  progress(absl::StrCat("trained the hmm monitor in ", train_s, " s"));
+  progress(absl::StrCat("trained ", a.monitors, " in ", train_s, " s"));
+  std::string fusion_note = monitors.size() == 1 ? "none (one monitor)" : "";
+  if (monitors.size() > 1) {
+    // The calibration set: another seed, the same size as the training set.
+    progress(absl::StrCat("simulating the calibration set (seed ", a.seed + 500, ")"));
+    sim::GeneratorOptions co = go;
+    co.seed = a.seed + 500;
+    co.progress = nullptr;
+    auto cal = sim::GenerateDataset(*task, co);
+    if (!cal.ok()) {
+      std::cerr << "pmon demo: simulating the calibration set: " << cal.status().message() << "\n";
+      return 1;
+    }
+    const fs::path cal_path = out / "calibration.pmds";
+    if (auto st = WriteDataset(cal_path, *cal); !st.ok()) {
+      std::cerr << "pmon demo: " << st.message() << "\n";
+      return 1;
+    }
+    if (!train("", cal_path)) return 1;
+    fusion_note = absl::StrCat(a.fusion, ", calibrated on ", cal->examples.size(),
+                               " simulated examples (seed ", a.seed + 500, ")");
+  }
 
   // 4. Trials.
   auto ctl = v1::ControllerService::NewStub(
@@ -541,14 +602,17 @@ int RunDemo(const DemoArgs& a) {
   md << "# pmon demo report\n\n"
      << "Command: `pmon demo --trials " << a.trials << " --examples-per-event " << a.per_event
      << " --seed " << a.seed << (a.disturbances ? "" : " --no-disturbances") << " --pace " << a.pace
-     << " --chunk " << a.chunk << "`  \nTask: `" << a.task << "` (" << task->name()
-     << "), trajectory";
+     << " --chunk " << a.chunk << " --monitors " << a.monitors
+     << (monitors.size() > 1 ? " --fusion " + a.fusion : std::string()) << "`  \nTask: `" << a.task
+     << "` (" << task->name() << "), trajectory";
   for (int k : task->trajectory()) md << " " << task->event(k).name();
   md << ", goal " << task->state(task->goal_state()).name() << ".\n\n"
      << "Training set: " << ds->examples.size() << " simulated examples (" << a.per_event
-     << " per event, MuJoCo), generated in " << absl::StrFormat("%.1f", sim_wall)
-     << " s; hmm monitor trained through the Train RPC in " << absl::StrFormat("%.1f", train_s)
-     << " s. Detector: `" << a.detector << "`.\n\n"
+     << " per event, MuJoCo), generated in " << absl::StrFormat("%.1f", sim_wall) << " s; monitors "
+     << a.monitors << " trained through the Train RPC in " << absl::StrFormat("%.1f", train_s)
+     << " s; fusion: " << fusion_note << ". Detector: `" << a.detector << "`; features: `"
+     << (a.features.empty() ? "server default" : a.features) << "`; first plugin's config: `"
+     << (a.plugin_config.empty() ? "plugin default" : a.plugin_config) << "`.\n\n"
      << "## Figures\n\n"
      << "| | value |\n|---|---|\n"
      << "| trials (nominal + disturbed) | " << results.size() << " (" << a.trials << " + "
@@ -645,6 +709,8 @@ int RunDemo(const DemoArgs& a) {
     j["latency_ms_p50"] = p50;
     j["latency_ms_p99"] = p99;
     j["recoveries"] = recoveries;
+    j["monitors"] = a.monitors;
+    j["fusion"] = monitors.size() > 1 ? a.fusion : std::string("none");
     nlohmann::ordered_json pe = nlohmann::ordered_json::object();
     for (const auto& [e, ct] : per_event) {
       pe[e] = {{"correct", ct.first}, {"total", ct.second}};
@@ -693,7 +759,18 @@ void AddDemoCommands(CLI::App& app) {
   sub->add_option("--min-confidence", a->min_confidence, "the DEC's confidence threshold")
       ->capture_default_str();
   sub->add_option("--detector", a->detector, "the monitor's detector JSON")->capture_default_str();
-  sub->add_option("--plugin-config", a->plugin_config, "the hmm plugin's config JSON");
+  sub->add_option("--plugin-config", a->plugin_config, "the first monitor's plugin config JSON")
+      ->capture_default_str();
+  sub->add_option("--features", a->features, "the monitor server's feature stage JSON")
+      ->capture_default_str();
+  sub->add_option("--monitors", a->monitors,
+                  "monitor plugins the server hosts, comma-separated (e.g. hmm,qualitative,energy)")
+      ->capture_default_str();
+  sub->add_option("--fusion", a->fusion,
+                  "with several monitors: the fusion policy, calibrated on a second simulated set "
+                  "(controller, calibrated_product, fixed_order, majority, highest_confidence, "
+                  "product)")
+      ->capture_default_str();
   sub->add_option("--after-trigger", a->after_trigger,
                   "the DEC's motion from trigger to verdict: continue, translate or stop")
       ->capture_default_str();
