@@ -720,14 +720,23 @@ int RunDemo(const DemoArgs& a) {
     j["wall_s"] = elapsed();
     std::cout << j.dump() << std::endl;
   } else {
-    std::cout << "trials " << results.size() << ", reached goal " << reached << ", safe stops "
-              << safe_stops << "\non-line recognition " << correct << "/" << events << " = "
-              << absl::StrFormat("%.4f", rate) << "\nper event:";
-    for (const auto& [e, ct] : per_event)
-      std::cout << " " << e << " " << ct.first << "/" << ct.second;
-    std::cout << "\nevent-to-verdict latency p50 " << absl::StrFormat("%.1f", p50) << " ms, p99 "
-              << absl::StrFormat("%.1f", p99) << " ms\nrecoveries " << recoveries << "\nreport "
-              << (out / "report.md").string() << "\n";
+    std::printf("%-48s %s\n", "figure", "value");
+    std::printf("%-48s %zu (%d nominal + %zu disturbed)\n", "trials", results.size(), a.trials,
+                results.size() - static_cast<std::size_t>(a.trials));
+    std::printf("%-48s %d (nominal %d/%d; the DEC believed %d)\n",
+                "reached the goal (DEC and MuJoCo)", reached, nominal_reached, a.trials,
+                dec_reached);
+    std::printf("%-48s %d\n", "safe stops", safe_stops);
+    std::printf("%-48s %d/%d = %.4f\n", "on-line recognition (vs MuJoCo)", correct, events, rate);
+    std::printf("%-48s %.1f / %.1f ms\n", "event-to-verdict latency p50 / p99", p50, p99);
+    std::printf("%-48s %d\n", "recoveries (replans + re-checks)", recoveries);
+    std::printf("%-48s %.1f s\n", "wall time", elapsed());
+    std::printf("\n%-8s %8s %6s %7s\n", "event", "correct", "total", "rate");
+    for (const auto& [e, ct] : per_event) {
+      std::printf("%-8s %8d %6d %7.3f\n", e.c_str(), ct.first, ct.second,
+                  static_cast<double>(ct.first) / ct.second);
+    }
+    std::printf("\nreport %s\n", (out / "report.md").string().c_str());
   }
   bool all_ok = true;
   for (const auto& t : results) {
