@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <optional>
 #include <sstream>
 
 #include "pmon/framework/status.h"
@@ -114,10 +115,10 @@ absl::Status ValidateBatch(const pmon::v1::SensorBatch& b) {
     const google::protobuf::RepeatedField<double>* values;
     bool required;
   };
-  const Col cols[] = {{"fx", &b.fx(), true},   {"fy", &b.fy(), true},     {"fz", &b.fz(), true},
-                      {"tx", &b.tx(), true},   {"ty", &b.ty(), true},     {"tz", &b.tz(), true},
-                      {"x", &b.x(), false},    {"y", &b.y(), false},      {"theta", &b.theta(), false},
-                      {"vx", &b.vx(), false},  {"vy", &b.vy(), false},    {"wz", &b.wz(), false}};
+  const Col cols[] = {{"fx", &b.fx(), true},  {"fy", &b.fy(), true},  {"fz", &b.fz(), true},
+                      {"tx", &b.tx(), true},  {"ty", &b.ty(), true},  {"tz", &b.tz(), true},
+                      {"x", &b.x(), false},   {"y", &b.y(), false},   {"theta", &b.theta(), false},
+                      {"vx", &b.vx(), false}, {"vy", &b.vy(), false}, {"wz", &b.wz(), false}};
   for (const Col& c : cols) {
     const int m = c.values->size();
     if (m == 0 && !c.required) continue;
@@ -173,13 +174,15 @@ std::vector<Sample> ToSamples(const pmon::v1::SensorBatch& b) {
   const int n = b.stamp_ns_size();
   std::vector<Sample> out(n);
   const google::protobuf::RepeatedField<double>* w[kWrenchAxes] = {&b.fx(), &b.fy(), &b.fz(),
-                                                                    &b.tx(), &b.ty(), &b.tz()};
+                                                                   &b.tx(), &b.ty(), &b.tz()};
   const google::protobuf::RepeatedField<double>* m[kMotionAxes] = {&b.x(),  &b.y(),  &b.theta(),
-                                                                    &b.vx(), &b.vy(), &b.wz()};
+                                                                   &b.vx(), &b.vy(), &b.wz()};
   for (int i = 0; i < n; ++i) {
     out[i].stamp_ns = b.stamp_ns(i);
-    for (int a = 0; a < kWrenchAxes; ++a) out[i].wrench[a] = w[a]->size() == n ? w[a]->Get(i) : kNaN;
-    for (int a = 0; a < kMotionAxes; ++a) out[i].motion[a] = m[a]->size() == n ? m[a]->Get(i) : kNaN;
+    for (int a = 0; a < kWrenchAxes; ++a)
+      out[i].wrench[a] = w[a]->size() == n ? w[a]->Get(i) : kNaN;
+    for (int a = 0; a < kMotionAxes; ++a)
+      out[i].motion[a] = m[a]->size() == n ? m[a]->Get(i) : kNaN;
   }
   return out;
 }
@@ -187,12 +190,12 @@ std::vector<Sample> ToSamples(const pmon::v1::SensorBatch& b) {
 void AppendSamples(std::span<const Sample> samples, pmon::v1::SensorBatch* b) {
   bool motion = false;
   for (const Sample& s : samples) motion = motion || s.has_motion();
-  google::protobuf::RepeatedField<double>* w[kWrenchAxes] = {
-      b->mutable_fx(), b->mutable_fy(), b->mutable_fz(),
-      b->mutable_tx(), b->mutable_ty(), b->mutable_tz()};
-  google::protobuf::RepeatedField<double>* m[kMotionAxes] = {
-      b->mutable_x(),  b->mutable_y(),  b->mutable_theta(),
-      b->mutable_vx(), b->mutable_vy(), b->mutable_wz()};
+  google::protobuf::RepeatedField<double>* w[kWrenchAxes] = {b->mutable_fx(), b->mutable_fy(),
+                                                             b->mutable_fz(), b->mutable_tx(),
+                                                             b->mutable_ty(), b->mutable_tz()};
+  google::protobuf::RepeatedField<double>* m[kMotionAxes] = {b->mutable_x(),     b->mutable_y(),
+                                                             b->mutable_theta(), b->mutable_vx(),
+                                                             b->mutable_vy(),    b->mutable_wz()};
   for (const Sample& s : samples) {
     b->add_stamp_ns(s.stamp_ns);
     for (int a = 0; a < kWrenchAxes; ++a) w[a]->Add(s.wrench[a]);
@@ -227,21 +230,23 @@ absl::StatusOr<SignalRecord> ReadCsv(const fs::path& path, double sample_rate_hz
       names.push_back(tok);
     }
   }
-  static const char* kAll[] = {"stamp_ns", "fx", "fy", "fz", "tx", "ty", "tz",
+  static const char* kAll[] = {"stamp_ns", "fx", "fy",    "fz", "tx", "ty", "tz",
                                "x",        "y",  "theta", "vx", "vy", "wz"};
   std::vector<int> slot(names.size(), -1);
   bool seen[13] = {};
   for (std::size_t c = 0; c < names.size(); ++c) {
     for (int k = 0; k < 13; ++k) {
       if (names[c] == kAll[k]) {
-        if (seen[k]) return absl::InvalidArgumentError(path.string() + ": duplicate column " + names[c]);
+        if (seen[k])
+          return absl::InvalidArgumentError(path.string() + ": duplicate column " + names[c]);
         seen[k] = true;
         slot[c] = k;
       }
     }
     if (slot[c] < 0) {
-      return absl::InvalidArgumentError(path.string() + ": unknown column '" + names[c] +
-                                        "' (expected stamp_ns,fx,fy,fz,tx,ty,tz[,x,y,theta,vx,vy,wz])");
+      return absl::InvalidArgumentError(
+          path.string() + ": unknown column '" + names[c] +
+          "' (expected stamp_ns,fx,fy,fz,tx,ty,tz[,x,y,theta,vx,vy,wz])");
     }
   }
   for (int k = 0; k < 7; ++k) {
@@ -321,6 +326,18 @@ absl::Status WriteCsv(const fs::path& path, const SignalRecord& rec) {
 
 absl::StatusOr<WindowSet> BuildWindows(const Dataset& dataset, const TaskModel& task,
                                        FeatureStage& stage, int pretrigger) {
+  return BuildWindows(dataset, task, stage, pretrigger, WindowPlacement{});
+}
+
+absl::StatusOr<WindowSet> BuildWindows(const Dataset& dataset, const TaskModel& task,
+                                       FeatureStage& stage, int pretrigger,
+                                       const WindowPlacement& placement, int* at_onset) {
+  if (at_onset) *at_onset = 0;
+  std::optional<EventDetector> detector;
+  if (placement.detector != nullptr) {
+    PMON_RETURN_IF_ERROR(ValidateDetectorConfig(*placement.detector));
+    detector.emplace(*placement.detector);
+  }
   WindowSet ws;
   const std::size_t n = dataset.examples.size();
   ws.samples.reserve(n);
@@ -336,16 +353,32 @@ absl::StatusOr<WindowSet> BuildWindows(const Dataset& dataset, const TaskModel& 
                                         task.name() + "'");
     }
     std::vector<Sample> all = ToSamples(e.samples());
-    const int start = std::max(0, e.onset_index() - pretrigger);
-    const int onset = e.onset_index() - start;
-    const int have = static_cast<int>(all.size()) - e.onset_index();
+    int event_start = e.onset_index();
+    if (detector) {
+      detector->Reset();
+      const int lo = e.onset_index() - placement.max_early_samples;
+      const int hi = e.onset_index() + placement.max_late_samples;
+      int found = -1;
+      for (int k = 0; k < static_cast<int>(all.size()) && k <= hi && found < 0; ++k) {
+        if (auto t = detector->Push(all[k]); t && k >= lo) found = k;
+      }
+      if (found >= 0) {
+        event_start = found;
+      } else if (at_onset) {
+        ++*at_onset;
+      }
+    }
+    const int start = std::max(0, event_start - pretrigger);
+    const int onset = event_start - start;
+    const int have = static_cast<int>(all.size()) - event_start;
     if (have < stage.samples_needed()) {
-      return absl::InvalidArgumentError(
-          "example " + std::to_string(i) + " ('" + e.id() + "'): " + std::to_string(have) +
-          " samples from the onset, the feature stage needs " + std::to_string(stage.samples_needed()));
+      return absl::InvalidArgumentError("example " + std::to_string(i) + " ('" + e.id() +
+                                        "'): " + std::to_string(have) +
+                                        " samples from the onset, the feature stage needs " +
+                                        std::to_string(stage.samples_needed()));
     }
     std::vector<Sample> window(all.begin() + start,
-                               all.begin() + e.onset_index() + stage.samples_needed());
+                               all.begin() + event_start + stage.samples_needed());
     FeatureMatrix f = stage.Compute(std::span<const Sample>(window).subspan(onset));
     ws.samples.push_back(std::move(window));
     ws.features.push_back(std::move(f));

@@ -90,6 +90,12 @@ int main(int argc, char** argv) {
       "--policy", policy,
       "Fusion policy with --fusion: controller (default), calibrated_product, fixed_order, "
       "majority, highest_confidence, product, or a plugin's name (that monitor alone)");
+  std::string train_windows;
+  auto* o_train_windows = app.add_option(
+      "--train-windows", train_windows,
+      "Where Train and calibration cut the examples' windows: onset (the labelled onset, as "
+      "pmon eval; default) or trigger (where this server's detector first triggers around the "
+      "onset, as on line)");
   CLI11_PARSE(app, argc, argv);
 
   ServerConfig config = defaults;
@@ -107,6 +113,7 @@ int main(int argc, char** argv) {
   if (o_task->count()) config.task_file = task;
   if (o_features->count()) config.features_json = features;
   if (o_detector->count()) config.detector_json = detector;
+  if (o_train_windows->count()) config.train_windows = train_windows;
   if (o_rate->count()) config.sample_rate_hz = rate;
   if (o_streams->count()) config.max_streams = max_streams;
   if (o_msg->count()) config.max_message_bytes = max_message;

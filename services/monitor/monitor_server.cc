@@ -137,6 +137,9 @@ absl::Status ValidateServerConfig(const ServerConfig& c) {
                         ">= 2 (an event and its verdict)");
   }
   for (const auto& p : c.plugins) PMON_RETURN_IF_ERROR(ValidPluginName(p.name));
+  if (c.train_windows != "onset" && c.train_windows != "trigger") {
+    return InvalidField("train_windows", "'" + c.train_windows + "'", "onset or trigger");
+  }
   return absl::OkStatus();
 }
 
@@ -185,6 +188,8 @@ absl::StatusOr<ServerConfig> ReadServerConfig(const fs::path& path, ServerConfig
         c.fusion_file = v.get<std::string>();
       } else if (k == "policy") {
         c.fusion_policy = v.get<std::string>();
+      } else if (k == "train_windows") {
+        c.train_windows = v.get<std::string>();
       } else {
         return InvalidField(field, v.dump(), "a known key (see pmon-monitor --help)");
       }
@@ -294,6 +299,12 @@ class MonitorHost {
   absl::StatusOr<std::unique_ptr<FeatureStage>> MakeStage() const {
     return MakeFeatureStage(config_.features_json, config_.sample_rate_hz);
   }
+  // Training/calibration windows, cut where config_.train_windows says.
+  absl::StatusOr<WindowSet> Windows(const Dataset& dataset, FeatureStage& stage) const {
+    WindowPlacement placement;
+    if (config_.train_windows == "trigger") placement.detector = &detector_;
+    return BuildWindows(dataset, task_, stage, detector_.pretrigger_samples, placement);
+  }
 
   std::shared_ptr<const MonitorSet> Current() const {
     std::lock_guard<std::mutex> l(mu_);
@@ -391,8 +402,7 @@ class MonitorHost {
           " but the server runs at " + std::to_string(config_.sample_rate_hz) + " Hz");
     }
     PMON_ASSIGN_OR_RETURN(std::unique_ptr<FeatureStage> stage, MakeStage());
-    PMON_ASSIGN_OR_RETURN(WindowSet windows,
-                          BuildWindows(dataset, task_, *stage, detector_.pretrigger_samples));
+    PMON_ASSIGN_OR_RETURN(WindowSet windows, Windows(dataset, *stage));
     v1::TrainProgress p;
     p.set_stage("windows");
     p.set_examples(static_cast<int>(windows.windows.size()));
@@ -604,8 +614,7 @@ class MonitorHost {
                                            std::to_string(config_.sample_rate_hz) + " Hz");
     }
     PMON_ASSIGN_OR_RETURN(std::unique_ptr<FeatureStage> stage, MakeStage());
-    PMON_ASSIGN_OR_RETURN(WindowSet windows,
-                          BuildWindows(*calibration, task_, *stage, detector_.pretrigger_samples));
+    PMON_ASSIGN_OR_RETURN(WindowSet windows, Windows(*calibration, *stage));
     {
       v1::TrainProgress p;
       p.set_stage("calibrating");

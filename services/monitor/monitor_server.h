@@ -64,6 +64,10 @@ struct ServerConfig {
   // Calibrated fusion model (JSON, framework/fusion.h) installed at start; empty: product rule.
   std::filesystem::path fusion_file;
   std::string fusion_policy;  // policy name; "" = "controller" with a fusion_file, else "product"
+  // Where Train and calibration cut their windows: "onset" (the labelled onset, as `pmon eval`)
+  // or "trigger" (where this server's detector first triggers around the onset, as on line;
+  // framework/dataset.h WindowPlacement).
+  std::string train_windows = "onset";
 };
 
 // Reads a JSON config file: {"listen", "plugin_dirs":[..], "model_dir", "task", "features":{..},

@@ -241,6 +241,53 @@ TEST(GeneratorTest, SlidingRecordStaysInItsStateAndCalibrates) {
   EXPECT_LT(fx / fy, 0.45);
 }
 
+TEST(GeneratorTest, WindowsPlacedAtTheDetectorsTrigger) {
+  // e1 (an impact) and e14 (the drop into the slot): BuildWindows with a WindowPlacement starts
+  // each window where the same detector, run over the example from its first sample, triggers —
+  // checked by running that detector again — and within the allowed span around the onset.
+  GeneratorOptions o;
+  o.examples_per_event = 2;
+  o.seed = 9;
+  o.events = {Task().EventIndex("e1"), Task().EventIndex("e14")};
+  auto ds = GenerateDataset(Task(), o);
+  ASSERT_TRUE(ds.ok()) << ds.status();
+  auto stage = MakeFeatureStage(R"({"type":"spectral"})", 500.0);
+  ASSERT_TRUE(stage.ok());
+  DetectorConfig dc;
+  dc.delta_f = 20.0;
+  dc.holdoff_samples = 340;
+  WindowPlacement placement;
+  placement.detector = &dc;
+  int at_onset = -1;
+  auto onset = BuildWindows(*ds, Task(), **stage, 0);
+  auto trig = BuildWindows(*ds, Task(), **stage, 0, placement, &at_onset);
+  ASSERT_TRUE(onset.ok() && trig.ok()) << trig.status();
+  EXPECT_EQ(at_onset, 0);  // both events trigger this detector
+  ASSERT_EQ(trig->windows.size(), ds->examples.size());
+  for (std::size_t i = 0; i < ds->examples.size(); ++i) {
+    const auto& e = ds->examples[i];
+    const std::vector<Sample> all = ToSamples(e.samples());
+    EventDetector d(dc);
+    int first = -1;
+    for (int k = 0; k < static_cast<int>(all.size()) && first < 0; ++k) {
+      if (d.Push(all[k]) && k >= e.onset_index() - placement.max_early_samples) first = k;
+    }
+    ASSERT_GE(first, 0) << e.id();
+    EXPECT_LE(first, e.onset_index() + placement.max_late_samples) << e.id();
+    // The window's first sample is the trigger sample (pretrigger 0).
+    EXPECT_EQ(trig->windows[i].window.samples.front().stamp_ns, all[first].stamp_ns) << e.id();
+    EXPECT_EQ(onset->windows[i].window.samples.front().stamp_ns, all[e.onset_index()].stamp_ns)
+        << e.id();
+  }
+  // A detector that never triggers keeps every window at its onset.
+  DetectorConfig deaf = dc;
+  deaf.delta_f = 1e9;
+  placement.detector = &deaf;
+  auto none = BuildWindows(*ds, Task(), **stage, 0, placement, &at_onset);
+  ASSERT_TRUE(none.ok());
+  EXPECT_EQ(at_onset, static_cast<int>(ds->examples.size()));
+}
+
 TEST(ChainTest, TrajectoryWithTransfersReachesTheGoalInGroundTruth) {
   // The task's trajectory e1 e5 e8 e10 e14 e19 e22, primitive after primitive, a transfer to each
   // start pose in between, MuJoCo's labels as the trigger: every step provokes its event and the

@@ -188,6 +188,7 @@ struct DemoArgs {
   // Monitors the server hosts (plugins), and the fusion policy: with more than one monitor the
   // server is calibrated on a separate simulated set and fuses with this policy.
   std::string monitors = "hmm";
+  std::string train_windows = "onset";  // pmon-monitor --train-windows
   std::string fusion = "controller";
 };
 
@@ -370,6 +371,8 @@ int RunDemo(const DemoArgs& a) {
     margv.push_back("--features");
     margv.push_back(a.features);
   }
+  margv.push_back("--train-windows");
+  margv.push_back(a.train_windows);
   for (const auto& m : monitors) {
     margv.push_back("--plugin");
     margv.push_back(m);
@@ -771,6 +774,11 @@ void AddDemoCommands(CLI::App& app) {
   sub->add_option("--plugin-config", a->plugin_config, "the first monitor's plugin config JSON")
       ->capture_default_str();
   sub->add_option("--features", a->features, "the monitor server's feature stage JSON")
+      ->capture_default_str();
+  sub->add_option("--train-windows", a->train_windows,
+                  "where the monitor cuts training/calibration windows: onset or trigger (where "
+                  "its detector triggers, as on line)")
+      ->check(CLI::IsMember({"onset", "trigger"}))
       ->capture_default_str();
   sub->add_option("--monitors", a->monitors,
                   "monitor plugins the server hosts, comma-separated (e.g. hmm,qualitative,energy)")

@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "pmon/framework/event_detector.h"
 #include "pmon/framework/features.h"
 #include "pmon/framework/monitor_plugin.h"
 #include "pmon/framework/signal.h"
@@ -42,7 +43,7 @@ struct Dataset {
 class DatasetWriter {
  public:
   static absl::StatusOr<std::unique_ptr<DatasetWriter>> Open(const std::filesystem::path& path,
-                                                            pmon::v1::DatasetHeader header);
+                                                             pmon::v1::DatasetHeader header);
   ~DatasetWriter();  // without Close(), the temporary is removed and nothing is published
   absl::Status Append(const pmon::v1::EventExample& example);
   absl::Status Close();
@@ -92,5 +93,21 @@ struct WindowSet {
 };
 absl::StatusOr<WindowSet> BuildWindows(const Dataset& dataset, const TaskModel& task,
                                        FeatureStage& stage, int pretrigger = 0);
+
+// Where the windows of BuildWindows start. Default: at the labelled onset. With a detector: where
+// that detector, run over the example from its first sample, first triggers within
+// [onset − max_early_samples, onset + max_late_samples] — where an on-line monitor running the
+// same detector would start the window (its trigger can precede the labelled onset when the
+// commanded motion loads the contact first, or lag it for a soft contact). An example with no
+// trigger there keeps its onset (counted in `*at_onset`). The window's onset_index is then the
+// trigger's index.
+struct WindowPlacement {
+  const DetectorConfig* detector = nullptr;  // not owned; nullptr = at the labelled onset
+  int max_early_samples = 250;               // 0.5 s at 500 Hz
+  int max_late_samples = 100;                // 0.2 s
+};
+absl::StatusOr<WindowSet> BuildWindows(const Dataset& dataset, const TaskModel& task,
+                                       FeatureStage& stage, int pretrigger,
+                                       const WindowPlacement& placement, int* at_onset = nullptr);
 
 }  // namespace pmon
