@@ -11,7 +11,8 @@ add_library(pmon_framework SHARED
   src/pipeline.cc
   src/plugin_loader.cc
   src/signal.cc
-  src/task_model.cc)
+  src/task_model.cc
+  src/uci.cc)
 add_library(pmon::framework ALIAS pmon_framework)
 target_include_directories(pmon_framework PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

@@ -3,12 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <fstream>
 #include <limits>
-#include <sstream>
 
 #include "pmon/framework/dataset.h"
 #include "pmon/framework/plugin_loader.h"
+#include "pmon/framework/uci.h"
 
 namespace pmon {
 namespace {
@@ -73,30 +72,8 @@ TEST(ParseDetectorConfigTest, NamesBadKeys) {
 }
 
 // Recorded data: UCI "Robot Execution Failures" lp1 (CC BY 4.0, Seabra Lopes & Camarinha-Matos),
-// 88 windows of 15 F/T samples over 315 ms after a failure on an approach to grasp.
-struct UciWindow {
-  std::string label;
-  std::vector<std::array<double, 6>> values;
-};
-
-std::vector<UciWindow> ReadUci(const std::string& path) {
-  std::ifstream in(path);
-  std::vector<UciWindow> out;
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.empty() || line.find_first_not_of(" \t\r") == std::string::npos) continue;
-    if (line[0] != '\t' && line[0] != ' ' && !std::isdigit(line[0]) && line[0] != '-') {
-      out.push_back({line.substr(0, line.find_last_not_of(" \t\r") + 1), {}});
-      continue;
-    }
-    std::istringstream is(line);
-    std::array<double, 6> v;
-    for (double& x : v) is >> x;
-    out.back().values.push_back(v);
-  }
-  return out;
-}
-
+// 88 windows of 15 F/T samples over 315 ms after a failure on an approach to grasp, read with the
+// framework's ParseUciFile (pmon/framework/uci.h).
 constexpr char kUciTask[] = R"pb(
   name: "uci_lp1"
   description: "UCI lp1: the outcome of an approach to grasp"
@@ -119,8 +96,10 @@ constexpr double kUciRateHz = 1e9 / kUciPeriodNs;
 class PipelineTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    uci_ = ReadUci(std::string(PMON_SOURCE_DIR) +
-                   "/../shared/data/uci-robot-execution-failures/lp1.data");
+    auto uci = ParseUciFile(std::string(PMON_SOURCE_DIR) +
+                            "/../shared/data/uci-robot-execution-failures/lp1.data");
+    ASSERT_TRUE(uci.ok()) << uci.status();
+    uci_ = std::move(*uci);
     ASSERT_EQ(uci_.size(), 88u);
     auto t = TaskModel::FromText(kUciTask);
     ASSERT_TRUE(t.ok()) << t.status();
@@ -130,7 +109,7 @@ class PipelineTest : public ::testing::Test {
       for (const auto& v : w.values) {
         Sample s;
         s.stamp_ns = static_cast<std::int64_t>(stream_.size() + 1) * kUciPeriodNs;
-        for (int a = 0; a < 6; ++a) s.wrench[a] = v[a];
+        for (int a = 0; a < kUciChannels; ++a) s.wrench[a] = v[a];
         stream_.push_back(s);
       }
     }
@@ -201,7 +180,7 @@ class PipelineTest : public ::testing::Test {
     return best;
   }
 
-  std::vector<UciWindow> uci_;
+  std::vector<UciInstance> uci_;
   std::unique_ptr<TaskModel> task_;
   std::vector<Sample> stream_;
   std::unique_ptr<FeatureStage> stage_;

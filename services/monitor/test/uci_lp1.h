@@ -3,12 +3,14 @@
 // (CC BY 4.0, L. Seabra Lopes & L. M. Camarinha-Matos), 88 windows of 15 F/T samples recorded
 // over 315 ms (47.6 Hz) after a failure on an approach to grasp, and a small task whose four
 // events are its outcomes. Read from $PMON_SOURCE_DIR/../shared/data (never copied into the repo).
-#include <fstream>
-#include <sstream>
+#include <gtest/gtest.h>
+
+#include <cstdint>
 #include <string>
 #include <vector>
 
 #include "pmon/framework/dataset.h"
+#include "pmon/framework/uci.h"
 
 namespace pmon::monitor::testing {
 
@@ -32,9 +34,10 @@ inline constexpr char kUciTask[] = R"pb(
   goal_state: "normal"
 )pb";
 
-// The 88 windows as a dataset (onset 0), stamped back to back at kUciPeriodNs.
+// The 88 windows as a dataset (onset 0, from_state "approach", ids "lp1-0" …), stamped back to
+// back at kUciPeriodNs, read with the framework's ParseUciFile. A file that does not parse is a
+// test failure naming the line, and an empty dataset.
 inline Dataset ReadUciLp1(const std::string& source_dir) {
-  std::ifstream in(source_dir + "/../shared/data/uci-robot-execution-failures/lp1.data");
   Dataset d;
   d.header.set_format(kDatasetFormat);
   d.header.set_version(1);
@@ -45,23 +48,24 @@ inline Dataset ReadUciLp1(const std::string& source_dir) {
   for (const char* e : {"normal", "collision", "fr_collision", "obstruction"}) {
     d.header.add_event_names(e);
   }
-  std::string line;
+  auto uci = ParseUciFile(source_dir + "/../shared/data/uci-robot-execution-failures/lp1.data");
+  if (!uci.ok()) {
+    ADD_FAILURE() << uci.status();
+    return d;
+  }
   std::int64_t t = 0;
-  while (std::getline(in, line)) {
-    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-    if (std::isalpha(static_cast<unsigned char>(line[0]))) {
-      auto& ex = d.examples.emplace_back();
-      ex.set_event(line.substr(0, line.find_last_not_of(" \t\r") + 1));
-      ex.set_from_state("approach");
-      ex.set_to_state(ex.event());
-      ex.set_id("lp1-" + std::to_string(d.examples.size() - 1));
-      continue;
+  for (const UciInstance& inst : *uci) {
+    auto& ex = d.examples.emplace_back();
+    ex.set_event(inst.label);
+    ex.set_from_state("approach");
+    ex.set_to_state(ex.event());
+    ex.set_id("lp1-" + std::to_string(d.examples.size() - 1));
+    std::vector<Sample> s(kUciSamples);
+    for (int k = 0; k < kUciSamples; ++k) {
+      s[k].stamp_ns = (t += kUciPeriodNs);
+      for (int c = 0; c < kUciChannels; ++c) s[k].wrench[c] = inst.values[k][c];
     }
-    std::istringstream is(line);
-    Sample s;
-    s.stamp_ns = (t += kUciPeriodNs);
-    for (double& x : s.wrench) is >> x;
-    AppendSamples({&s, 1}, d.examples.back().mutable_samples());
+    AppendSamples(s, ex.mutable_samples());
   }
   return d;
 }

@@ -2,12 +2,11 @@
 // The UCI "Robot Execution Failures" set (Seabra Lopes & Camarinha-Matos, UCI Machine Learning
 // Repository 1999, CC BY 4.0, DOI 10.24432/C5M89N) as pmon datasets.
 //
-// File format (lp1.data … lp5.data): ASCII; each instance is a line with the class name followed
-// by 15 lines of 6 tab-separated integers Fx Fy Fz Tx Ty Tz, instances separated by blank lines.
-// The values are the sensor's raw counts: the data gives no units and pmon keeps them as given
-// (a Sample's wrench holds them unscaled, so the SI convention of signal.h does NOT hold for
-// these datasets). The 15 samples span 315 ms after the controller detected a failure: a period of
-// 21 ms (about 47.6 Hz), onset at sample 0.
+// File format (lp1.data … lp5.data): see pmon/framework/uci.h, whose ParseUciFile is the reader
+// (eval re-exports it and its record type here). The values are the sensor's raw counts: the
+// data gives no units and pmon keeps them as given (a Sample's wrench holds them unscaled, so the
+// SI convention of signal.h does NOT hold for these datasets). The 15 samples span 315 ms after the
+// controller detected a failure: a period of 21 ms (about 47.6 Hz), onset at sample 0.
 //
 // De-duplication (the data README's integrity traps): windows whose 90 values are identical are
 // one window. Of a group with one label the first instance is kept; a group with conflicting
@@ -22,27 +21,23 @@
 #include "absl/status/statusor.h"
 #include "pmon/framework/dataset.h"
 #include "pmon/framework/task_model.h"
+#include "pmon/framework/uci.h"
 
 namespace pmon::eval {
 
-inline constexpr int kUciSamples = 15;
-inline constexpr int kUciChannels = 6;
+// The file's record and reader live in the framework (pmon/framework/uci.h); these names keep
+// eval's API.
+using ::pmon::kUciChannels;
+using ::pmon::kUciSamples;
+using ::pmon::ParseUciFile;
+using ::pmon::UciInstance;
+
 inline constexpr double kUciWindowSeconds = 0.315;
 inline constexpr double kUciSampleRateHz = kUciSamples / kUciWindowSeconds;  // 47.619 Hz
 inline constexpr char kUciAttribution[] =
     "Robot Execution Failures, L. Seabra Lopes and L. M. Camarinha-Matos (Universidade Nova de "
     "Lisboa), UCI Machine Learning Repository, 1999. Licence CC BY 4.0, "
     "DOI 10.24432/C5M89N (https://doi.org/10.24432/C5M89N).";
-
-struct UciInstance {
-  int index = 0;  // 1-based position in the file, as the data README counts
-  std::string label;
-  int values[kUciSamples][kUciChannels] = {};  // [sample][Fx Fy Fz Tx Ty Tz], raw counts
-};
-
-// Parses one lpN.data file. Errors (INVALID_ARGUMENT) name the file, the line and what was
-// expected there.
-absl::StatusOr<std::vector<UciInstance>> ParseUciFile(const std::filesystem::path& path);
 
 struct DuplicateReport {
   std::vector<int> indices;  // 1-based file positions of one set of identical windows
