@@ -300,8 +300,7 @@ TEST(ChainTest, TrajectoryWithTransfersReachesTheGoalInGroundTruth) {
     params.set_stiffness_scale(stiffness);
     auto cell = Cell::Create(task, params);
     ASSERT_TRUE(cell.ok()) << cell.status();
-    Pose2 start = PrimitiveStartPose(task, plan.front());
-    start.y += 0.005;
+    const Pose2 start = PrimitiveStartPose(task, plan.front());
     auto r = RunChain(**cell, plan, start, params, ChainOptions{});
     ASSERT_TRUE(r.ok()) << r.status();
     ASSERT_EQ(r->steps.size(), plan.size()) << r->steps.back().failure;

@@ -96,8 +96,7 @@ int RunChainCommand(const TaskModel& task, const SimArgs& a, const std::vector<i
   for (int t = 0; t < a.trials; ++t) {
     auto params = sim::DrawScenario(go, 0, t, 0);
     params.set_speed_scale(1.0);
-    sim::Pose2 start = sim::PrimitiveStartPose(task, plan.front());
-    start.y += 0.005;
+    const sim::Pose2 start = sim::PrimitiveStartPose(task, plan.front());
     auto r = sim::RunChain(**cell, plan, start, params, co);
     if (!r.ok()) {
       std::cerr << "pmon simulate --chain: " << r.status().message() << "\n";

@@ -383,13 +383,14 @@ absl::Status Controller::RunTask(const v1::RunTaskRequest& req,
     }
     if (!st.homed()) return finish(v1::TASK_OUTCOME_SAFE_STOP, "driver: homing did not finish");
   }
-  // Start pose: free space 5 mm above the first primitive's start pose, unless given.
+  // Start pose: the first primitive's start pose, unless given — where its training examples
+  // start (5 mm higher, the free-space approach lasted 0.2 s longer and the first landing, e1,
+  // was taken for e3 in 10 of 11 trials with the training set of seed 2).
   v1::Pose2 start;
   if (req.has_start_pose()) {
     start = req.start_pose();
   } else {
     start = task.event(plan.front()).primitive().start_pose();
-    start.set_y(start.y() + 0.005);
   }
   for (const auto& d : req.disturbances()) {
     if (d.kind() == "fixture") {
