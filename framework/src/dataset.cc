@@ -4,6 +4,7 @@
 #include <google/protobuf/io/zero_copy_stream_impl.h>
 #include <google/protobuf/util/delimited_message_util.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <optional>
@@ -357,7 +358,9 @@ absl::StatusOr<WindowSet> BuildWindows(const Dataset& dataset, const TaskModel& 
     if (detector) {
       detector->Reset();
       const int lo = e.onset_index() - placement.max_early_samples;
-      const int hi = e.onset_index() + placement.max_late_samples;
+      // A later trigger than this would leave the feature stage too few samples.
+      const int hi = std::min(e.onset_index() + placement.max_late_samples,
+                              static_cast<int>(all.size()) - stage.samples_needed());
       int found = -1;
       for (int k = 0; k < static_cast<int>(all.size()) && k <= hi && found < 0; ++k) {
         if (auto t = detector->Push(all[k]); t && k >= lo) found = k;

@@ -279,6 +279,22 @@ TEST(GeneratorTest, WindowsPlacedAtTheDetectorsTrigger) {
     EXPECT_EQ(onset->windows[i].window.samples.front().stamp_ns, all[e.onset_index()].stamp_ns)
         << e.id();
   }
+  // A trigger too late for the feature stage (e19's second trigger, ~0.4 s after its onset, with
+  // 0.7 s recorded after the onset) is not taken: the window stays at the onset, no error.
+  {
+    GeneratorOptions o19 = o;
+    o19.events = {Task().EventIndex("e19")};
+    auto d19 = GenerateDataset(Task(), o19);
+    ASSERT_TRUE(d19.ok()) << d19.status();
+    WindowPlacement late;
+    late.detector = &dc;
+    late.max_early_samples = -150;  // only triggers from 0.3 s after the onset on
+    late.max_late_samples = 10000;
+    int kept = -1;
+    auto w19 = BuildWindows(*d19, Task(), **stage, 0, late, &kept);
+    ASSERT_TRUE(w19.ok()) << w19.status();
+    EXPECT_EQ(kept, static_cast<int>(d19->examples.size()));
+  }
   // A detector that never triggers keeps every window at its onset.
   DetectorConfig deaf = dc;
   deaf.delta_f = 1e9;

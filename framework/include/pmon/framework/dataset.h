@@ -99,8 +99,8 @@ absl::StatusOr<WindowSet> BuildWindows(const Dataset& dataset, const TaskModel& 
 // [onset − max_early_samples, onset + max_late_samples] — where an on-line monitor running the
 // same detector would start the window (its trigger can precede the labelled onset when the
 // commanded motion loads the contact first, or lag it for a soft contact). An example with no
-// trigger there keeps its onset (counted in `*at_onset`). The window's onset_index is then the
-// trigger's index.
+// trigger there keeps its onset (counted in `*at_onset`); triggers so late that the feature stage
+// would run out of samples are not taken. The window's onset_index is then the trigger's index.
 struct WindowPlacement {
   const DetectorConfig* detector = nullptr;  // not owned; nullptr = at the labelled onset
   int max_early_samples = 250;               // 0.5 s at 500 Hz
