@@ -189,6 +189,7 @@ struct DemoArgs {
   // server is calibrated on a separate simulated set and fuses with this policy.
   std::string monitors = "hmm";
   std::string train_windows = "onset";  // pmon-monitor --train-windows
+  double approach_angle = 0.08;         // the training set's nominal approach angles ±this
   std::string fusion = "controller";
 };
 
@@ -331,6 +332,7 @@ int RunDemo(const DemoArgs& a) {
   sim::GeneratorOptions go;
   go.examples_per_event = a.per_event;
   go.seed = a.seed;
+  go.approach_angle_rad = a.approach_angle;
   go.threads = 2;
   std::mutex pm;
   int last_pct = -10;
@@ -774,6 +776,10 @@ void AddDemoCommands(CLI::App& app) {
   sub->add_option("--plugin-config", a->plugin_config, "the first monitor's plugin config JSON")
       ->capture_default_str();
   sub->add_option("--features", a->features, "the monitor server's feature stage JSON")
+      ->capture_default_str();
+  sub->add_option("--approach-angle", a->approach_angle,
+                  "the training set's nominal approach angles ±RAD (pmon simulate "
+                  "--approach-angle; the DEC commands the primitives at 0)")
       ->capture_default_str();
   sub->add_option("--train-windows", a->train_windows,
                   "where the monitor cuts training/calibration windows: onset or trigger (where "
