@@ -74,21 +74,6 @@ TEST(ParseDetectorConfigTest, NamesBadKeys) {
 // Recorded data: UCI "Robot Execution Failures" lp1 (CC BY 4.0, Seabra Lopes & Camarinha-Matos),
 // 88 windows of 15 F/T samples over 315 ms after a failure on an approach to grasp, read with the
 // framework's ParseUciFile (pmon/framework/uci.h).
-constexpr char kUciTask[] = R"pb(
-  name: "uci_lp1"
-  description: "UCI lp1: the outcome of an approach to grasp"
-  states { name: "approach" }
-  states { name: "normal" }
-  states { name: "collision" }
-  states { name: "fr_collision" }
-  states { name: "obstruction" }
-  events { name: "normal" from: "approach" to: "normal" }
-  events { name: "collision" from: "approach" to: "collision" }
-  events { name: "fr_collision" from: "approach" to: "fr_collision" }
-  events { name: "obstruction" from: "approach" to: "obstruction" }
-  initial_state: "approach"
-  goal_state: "normal"
-)pb";
 
 constexpr std::int64_t kUciPeriodNs = 21'000'000;  // 315 ms / 15 samples
 constexpr double kUciRateHz = 1e9 / kUciPeriodNs;
@@ -101,7 +86,7 @@ class PipelineTest : public ::testing::Test {
     ASSERT_TRUE(uci.ok()) << uci.status();
     uci_ = std::move(*uci);
     ASSERT_EQ(uci_.size(), 88u);
-    auto t = TaskModel::FromText(kUciTask);
+    auto t = TaskModel::FromTextFile(std::string(PMON_SOURCE_DIR) + "/tasks/uci_lp1.textproto");
     ASSERT_TRUE(t.ok()) << t.status();
     task_ = std::make_unique<TaskModel>(*t);
     // The stream: every window of lp1 back to back, as one 47.6 Hz record.

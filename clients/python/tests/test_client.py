@@ -27,21 +27,10 @@ WINDOW = 15
 HOLDOFF = 30
 BATCH = 10
 EVENTS = ["normal", "collision", "fr_collision", "obstruction"]
-TASK = """
-name: "uci_lp1"
-description: "UCI lp1: the outcome of an approach to grasp"
-states { name: "approach" }
-states { name: "normal" }
-states { name: "collision" }
-states { name: "fr_collision" }
-states { name: "obstruction" }
-events { name: "normal" from: "approach" to: "normal" }
-events { name: "collision" from: "approach" to: "collision" }
-events { name: "fr_collision" from: "approach" to: "fr_collision" }
-events { name: "obstruction" from: "approach" to: "obstruction" }
-initial_state: "approach"
-goal_state: "normal"
-"""
+# The lp1 task (the same file the C++ tests read).
+with open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..", "tasks",
+                       "uci_lp1.textproto")) as _f:
+    TASK = _f.read()
 ARGS = None
 
 

@@ -30,7 +30,7 @@ TEST(MonitorHmmTest, TrainsAndStreamsWithTheHmmPlugin) {
   const Dataset data = testing::ReadUciLp1(PMON_SOURCE_DIR);
   ASSERT_EQ(data.examples.size(), 88u);
   ASSERT_TRUE(WriteDataset(tmp / "lp1.pmds", data).ok());
-  std::ofstream(tmp / "task.textproto") << testing::kUciTask;
+  std::ofstream(tmp / "task.textproto") << testing::UciTaskText(PMON_SOURCE_DIR);
   ServerConfig config;
   config.plugin_dirs = {PMON_PLUGIN_OUTPUT_DIR};
   config.task_file = tmp / "task.textproto";

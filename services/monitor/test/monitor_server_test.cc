@@ -34,7 +34,7 @@ constexpr int kBatch = 10;
 // Every client call carries a deadline; generous for a loaded CI machine.
 constexpr auto kDeadline = std::chrono::seconds(20);
 
-constexpr const char* kTask = testing::kUciTask;
+const std::string kTask = testing::UciTaskText(PMON_SOURCE_DIR);
 const std::vector<std::string> kEvents = {"normal", "collision", "fr_collision", "obstruction"};
 
 struct Recorded {

@@ -48,7 +48,7 @@ TEST(SdkExampleTest, OutOfTreePluginBuildsAgainstTheInstalledSdkAndServes) {
   const Dataset data = testing::ReadUciLp1(PMON_SOURCE_DIR);
   ASSERT_EQ(data.examples.size(), 88u);
   ASSERT_TRUE(WriteDataset(tmp / "lp1.pmds", data).ok());
-  std::ofstream(tmp / "task.textproto") << testing::kUciTask;
+  std::ofstream(tmp / "task.textproto") << testing::UciTaskText(PMON_SOURCE_DIR);
   ServerConfig config;
   config.listen = "127.0.0.1:0";
   config.plugin_dirs = {tmp / "build/plugins"};

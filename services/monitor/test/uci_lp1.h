@@ -6,6 +6,8 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
+#include <fstream>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -18,21 +20,17 @@ inline constexpr std::int64_t kUciPeriodNs = 21'000'000;  // 315 ms / 15 samples
 inline constexpr double kUciRateHz = 1e9 / kUciPeriodNs;
 inline constexpr int kUciWindow = 15;
 
-inline constexpr char kUciTask[] = R"pb(
-  name: "uci_lp1"
-  description: "UCI lp1: the outcome of an approach to grasp"
-  states { name: "approach" }
-  states { name: "normal" }
-  states { name: "collision" }
-  states { name: "fr_collision" }
-  states { name: "obstruction" }
-  events { name: "normal" from: "approach" to: "normal" }
-  events { name: "collision" from: "approach" to: "collision" }
-  events { name: "fr_collision" from: "approach" to: "fr_collision" }
-  events { name: "obstruction" from: "approach" to: "obstruction" }
-  initial_state: "approach"
-  goal_state: "normal"
-)pb";
+// The task file the lp1 windows belong to (tasks/uci_lp1.textproto), and its text.
+inline std::string UciTaskPath(const std::string& source_dir) {
+  return source_dir + "/tasks/uci_lp1.textproto";
+}
+inline std::string UciTaskText(const std::string& source_dir) {
+  std::ifstream f(UciTaskPath(source_dir));
+  std::stringstream ss;
+  ss << f.rdbuf();
+  EXPECT_FALSE(ss.str().empty()) << UciTaskPath(source_dir);
+  return ss.str();
+}
 
 // The 88 windows as a dataset (onset 0, from_state "approach", ids "lp1-0" …), stamped back to
 // back at kUciPeriodNs, read with the framework's ParseUciFile. A file that does not parse is a
