@@ -168,6 +168,11 @@ absl::Status ValidateExample(const pmon::v1::EventExample& e,
     return InvalidField("onset_index", e.onset_index(),
                         "0 <= onset_index < samples (" + std::to_string(n) + ")");
   }
+  if (e.motion_start_index() < 0 || e.motion_start_index() > e.onset_index()) {
+    return InvalidField("motion_start_index", e.motion_start_index(),
+                        "0 <= motion_start_index <= onset_index (" +
+                            std::to_string(e.onset_index()) + ")");
+  }
   return absl::OkStatus();
 }
 
@@ -330,6 +335,21 @@ absl::StatusOr<WindowSet> BuildWindows(const Dataset& dataset, const TaskModel& 
   return BuildWindows(dataset, task, stage, pretrigger, WindowPlacement{});
 }
 
+int PlaceWindow(const pmon::v1::EventExample& e, std::span<const Sample> all,
+                EventDetector& detector, const WindowPlacement& placement, int samples_needed) {
+  detector.Reset();
+  const int lo = e.onset_index() - placement.max_early_samples;
+  // A later trigger than this would leave the feature stage too few samples.
+  const int hi = std::min(e.onset_index() + placement.max_late_samples,
+                          static_cast<int>(all.size()) - samples_needed);
+  const int motion = e.motion_start_index();
+  for (int k = 0; k < static_cast<int>(all.size()) && k <= hi; ++k) {
+    if (k == motion && motion > 0) detector.ReleaseHoldoff();
+    if (auto t = detector.Push(all[k]); t && k >= lo && k >= motion) return k;
+  }
+  return -1;
+}
+
 absl::StatusOr<WindowSet> BuildWindows(const Dataset& dataset, const TaskModel& task,
                                        FeatureStage& stage, int pretrigger,
                                        const WindowPlacement& placement, int* at_onset) {
@@ -356,15 +376,7 @@ absl::StatusOr<WindowSet> BuildWindows(const Dataset& dataset, const TaskModel& 
     std::vector<Sample> all = ToSamples(e.samples());
     int event_start = e.onset_index();
     if (detector) {
-      detector->Reset();
-      const int lo = e.onset_index() - placement.max_early_samples;
-      // A later trigger than this would leave the feature stage too few samples.
-      const int hi = std::min(e.onset_index() + placement.max_late_samples,
-                              static_cast<int>(all.size()) - stage.samples_needed());
-      int found = -1;
-      for (int k = 0; k < static_cast<int>(all.size()) && k <= hi && found < 0; ++k) {
-        if (auto t = detector->Push(all[k]); t && k >= lo) found = k;
-      }
+      const int found = PlaceWindow(e, all, *detector, placement, stage.samples_needed());
       if (found >= 0) {
         event_start = found;
       } else if (at_onset) {

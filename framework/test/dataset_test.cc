@@ -91,6 +91,56 @@ TEST(DatasetTest, BadExamplesNameTheField) {
             std::string::npos);
 }
 
+TEST(DatasetTest, MotionStartAfterTheOnsetIsRejected) {
+  Dataset d = Small();
+  d.examples[0].set_motion_start_index(2);  // onset_index is 1
+  const auto s = ValidateExample(d.examples[0], d.header);
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("motion_start_index = 2"), std::string::npos) << s.message();
+  d.examples[0].set_motion_start_index(1);
+  EXPECT_TRUE(ValidateExample(d.examples[0], d.header).ok());
+}
+
+// An example with two force steps in Fy: one during the hold (k = 100, before the motion starts at
+// 300) and one at the "event" (k = 400, onset 405).
+pmon::v1::EventExample TwoSteps(int motion_start) {
+  pmon::v1::EventExample e;
+  e.set_event("a");
+  e.set_onset_index(405);
+  e.set_motion_start_index(motion_start);
+  std::vector<Sample> s(800);
+  for (int i = 0; i < 800; ++i) {
+    s[i].stamp_ns = i * 2'000'000LL;
+    s[i].wrench = {0, (i >= 100 ? 10.0 : 0.0) + (i >= 400 ? 10.0 : 0.0), 0, 0, 0, 0};
+  }
+  AppendSamples(s, e.mutable_samples());
+  return e;
+}
+
+TEST(DatasetTest, PlaceWindowIgnoresTriggersBeforeTheMotion) {
+  DetectorConfig c;
+  c.delta_t_s = 0.02;  // 10 samples
+  c.delta_f = 100.0;   // a 10 N step is 500 N/s
+  c.holdoff_samples = 500;
+  EventDetector d(c);
+  WindowPlacement p{&c, 250, 100};
+  // Motion starts at 300: the hold's step (k = 100) is ignored and its hold-off (to 600) ends at
+  // the motion's start, so the event's step triggers at its first sample.
+  pmon::v1::EventExample e = TwoSteps(300);
+  std::vector<Sample> s = ToSamples(e.samples());
+  EXPECT_EQ(PlaceWindow(e, s, d, p, 256), 400);
+  // Without a motion start the hold's step is the first trigger, but it is earlier than
+  // onset − 250 and its hold-off swallows the event's step: no trigger in range.
+  e.set_motion_start_index(0);
+  EXPECT_EQ(PlaceWindow(e, s, d, p, 256), -1);
+  // A wider range takes the hold's step.
+  WindowPlacement wide{&c, 350, 100};
+  EXPECT_EQ(PlaceWindow(e, s, d, wide, 256), 100);
+  // The feature stage's length bounds late triggers: 800 − 450 = 350 < 400.
+  e.set_motion_start_index(300);
+  EXPECT_EQ(PlaceWindow(e, s, d, p, 450), -1);
+}
+
 TEST(DatasetTest, CsvRoundTripAndErrors) {
   const fs::path dir = TempDir();
   SignalRecord rec;

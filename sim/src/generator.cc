@@ -161,15 +161,18 @@ absl::StatusOr<pmon::v1::EventExample> RunExample(Cell& cell, int event,
     if (reason->empty()) *reason = "short";
     return absl::AbortedError("attempt dropped: " + *reason);
   }
+  // First recorded sample: the reset (record_hold) or pre samples before the onset.
+  const std::int64_t first = o.record_hold ? 0 : onset - pre;
   pmon::v1::EventExample ex;
   ex.set_event(ev.name());
   ex.set_from_state(task.state(from).name());
   ex.set_to_state(task.state(to).name());
-  ex.set_onset_index(pre);
+  ex.set_onset_index(static_cast<int>(onset - first));
+  if (hold_n > first) ex.set_motion_start_index(static_cast<int>(hold_n - first));
   *ex.mutable_scenario() = params;
   auto* b = ex.mutable_samples();
   b->set_frame_id("task");
-  AppendSamples(std::span<const Sample>(samples.data() + (onset - pre), pre + post), b);
+  AppendSamples(std::span<const Sample>(samples.data() + first, onset + post - first), b);
   return ex;
 }
 

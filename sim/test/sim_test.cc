@@ -269,8 +269,11 @@ TEST(GeneratorTest, WindowsPlacedAtTheDetectorsTrigger) {
     const std::vector<Sample> all = ToSamples(e.samples());
     EventDetector d(dc);
     int first = -1;
+    const int motion = e.motion_start_index();
     for (int k = 0; k < static_cast<int>(all.size()) && first < 0; ++k) {
-      if (d.Push(all[k]) && k >= e.onset_index() - placement.max_early_samples) first = k;
+      if (k == motion && motion > 0) d.ReleaseHoldoff();
+      if (d.Push(all[k]) && k >= e.onset_index() - placement.max_early_samples && k >= motion)
+        first = k;
     }
     ASSERT_GE(first, 0) << e.id();
     EXPECT_LE(first, e.onset_index() + placement.max_late_samples) << e.id();
@@ -302,6 +305,53 @@ TEST(GeneratorTest, WindowsPlacedAtTheDetectorsTrigger) {
   auto none = BuildWindows(*ds, Task(), **stage, 0, placement, &at_onset);
   ASSERT_TRUE(none.ok());
   EXPECT_EQ(at_onset, static_cast<int>(ds->examples.size()));
+}
+
+TEST(GeneratorTest, RecordHoldKeepsTheResetAndMarksTheMotionStart) {
+  // record_hold: the same simulation (same seeds), recorded from the reset on. The samples from
+  // 0.6 s before the onset are the ones the default record holds; motion_start_index is the first
+  // sample after the hold; a detector that triggers on the reset's transient (ΔF 2 N/s) has that
+  // trigger ignored and its window placed after the motion's start.
+  GeneratorOptions o;
+  o.examples_per_event = 2;
+  o.seed = 13;
+  o.events = {Task().EventIndex("e5"), Task().EventIndex("e14")};
+  GeneratorOptions oh = o;
+  oh.record_hold = true;
+  auto plain = GenerateDataset(Task(), o);
+  auto held = GenerateDataset(Task(), oh);
+  ASSERT_TRUE(plain.ok() && held.ok());
+  ASSERT_EQ(plain->examples.size(), held->examples.size());
+  const int hold_n = static_cast<int>(std::lround(o.hold_s * 500.0));
+  DetectorConfig touchy;
+  touchy.delta_f = 2.0;
+  touchy.holdoff_samples = 340;
+  EventDetector det(touchy);
+  WindowPlacement placement{&touchy, 10000, 150};
+  auto stage = MakeFeatureStage(R"({"type":"spectral"})", 500.0);
+  ASSERT_TRUE(stage.ok());
+  int ignored_hold_triggers = 0;
+  for (std::size_t i = 0; i < held->examples.size(); ++i) {
+    const auto& p = plain->examples[i];
+    const auto& h = held->examples[i];
+    ASSERT_TRUE(ValidateExample(h, held->header).ok()) << h.id();
+    EXPECT_EQ(h.motion_start_index(), hold_n) << h.id();
+    EXPECT_GT(h.onset_index(), h.motion_start_index()) << h.id();
+    EXPECT_GE(h.onset_index(), p.onset_index()) << h.id();
+    const int shift = h.onset_index() - p.onset_index();
+    ASSERT_EQ(h.samples().stamp_ns_size(), p.samples().stamp_ns_size() + shift) << h.id();
+    for (int k = 0; k < p.samples().stamp_ns_size(); k += 37) {
+      EXPECT_EQ(h.samples().fy(k + shift), p.samples().fy(k)) << h.id() << " sample " << k;
+    }
+    const std::vector<Sample> all = ToSamples(h.samples());
+    const int k = PlaceWindow(h, all, det, placement, (*stage)->samples_needed());
+    ASSERT_GE(k, h.motion_start_index()) << h.id();
+    det.Reset();
+    for (int j = 0; j < h.motion_start_index(); ++j) ignored_hold_triggers += det.Push(all[j]) ? 1 : 0;
+  }
+  // The reset's transient does trigger the touchy detector during the hold (else this test would
+  // not test the motion start).
+  EXPECT_GT(ignored_hold_triggers, 0);
 }
 
 TEST(ChainTest, TrajectoryWithTransfersReachesTheGoalInGroundTruth) {

@@ -1,12 +1,18 @@
-// pmon dataset info FILE [--json]; pmon dataset export-csv FILE --example ID --out CSV
+// pmon dataset info FILE [--json]; pmon dataset export-csv FILE --example ID --out CSV;
+// pmon dataset triggers FILE [--detector JSON] [--features JSON] [--json]
+#include <algorithm>
 #include <cmath>
 #include <iostream>
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
 #include "pmon/framework/dataset.h"
+#include "pmon/framework/pipeline.h"
 
 namespace pmon::cli {
+
+void AddTriggersCommand(CLI::App* ds);
 
 void AddDatasetCommands(CLI::App& app) {
   CLI::App* ds = app.add_subcommand("dataset", "Labelled event datasets (.pmds)");
@@ -85,6 +91,112 @@ void AddDatasetCommands(CLI::App& app) {
     std::cout << "wrote " << rec.samples.size() << " samples of " << ex->event() << " (onset at "
               << ex->onset_index() << ") to " << *out << "\n";
     return 0;
+  });
+  AddTriggersCommand(ds);
+}
+
+namespace {
+
+double Quantile(std::vector<double> v, double q) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  return v[static_cast<std::size_t>(std::lround(q * static_cast<double>(v.size() - 1)))];
+}
+
+// pmon dataset triggers: where a detector triggers in each example, relative to the labelled
+// onset — the placement pmon-monitor --train-windows trigger uses (PlaceWindow).
+int RunTriggers(const std::string& file, const std::string& detector_json,
+                const std::string& features_json, bool json) {
+  auto d = ReadDataset(file);
+  if (!d.ok()) {
+    std::cerr << "pmon dataset triggers: " << d.status().message() << "\n";
+    return 2;
+  }
+  DetectorConfig defaults;
+  defaults.sample_rate_hz = d->header.sample_rate_hz();
+  auto dc = ParseDetectorConfig(detector_json, defaults);
+  if (!dc.ok()) {
+    std::cerr << "pmon dataset triggers: --detector: " << dc.status().message() << "\n";
+    return 2;
+  }
+  if (auto st = ValidateDetectorConfig(*dc); !st.ok()) {
+    std::cerr << "pmon dataset triggers: --detector: " << st.message() << "\n";
+    return 2;
+  }
+  auto stage = MakeFeatureStage(features_json, d->header.sample_rate_hz());
+  if (!stage.ok()) {
+    std::cerr << "pmon dataset triggers: --features: " << stage.status().message() << "\n";
+    return 2;
+  }
+  EventDetector det(*dc);
+  const WindowPlacement placement{&*dc};
+  const double ms = 1e3 / d->header.sample_rate_hz();
+  struct PerEvent {
+    int examples = 0, with_motion = 0;
+    std::vector<double> offset_ms, after_motion_ms;
+  };
+  std::map<std::string, PerEvent> per;
+  for (const auto& e : d->examples) {
+    auto& pe = per[e.event()];
+    ++pe.examples;
+    pe.with_motion += e.motion_start_index() > 0;
+    const std::vector<Sample> s = ToSamples(e.samples());
+    const int k = PlaceWindow(e, s, det, placement, (*stage)->samples_needed());
+    if (k < 0) continue;
+    pe.offset_ms.push_back((k - e.onset_index()) * ms);
+    if (e.motion_start_index() > 0) pe.after_motion_ms.push_back((k - e.motion_start_index()) * ms);
+  }
+  if (json) {
+    nlohmann::json j;
+    j["detector"] = nlohmann::json::parse(detector_json.empty() ? "{}" : detector_json);
+    for (const auto& [name, pe] : per) {
+      auto& o = j["per_event"][name];
+      o["examples"] = pe.examples;
+      o["triggered"] = pe.offset_ms.size();
+      o["with_motion_start"] = pe.with_motion;
+      o["offset_ms_p10"] = Quantile(pe.offset_ms, 0.1);
+      o["offset_ms_p50"] = Quantile(pe.offset_ms, 0.5);
+      o["offset_ms_p90"] = Quantile(pe.offset_ms, 0.9);
+      o["after_motion_ms_p50"] = Quantile(pe.after_motion_ms, 0.5);
+    }
+    std::cout << j.dump() << "\n";
+    return 0;
+  }
+  std::printf("%s: trigger − labelled onset (ms), detector %s; window range [−%d, +%d] samples\n",
+              file.c_str(), detector_json.empty() ? "{}" : detector_json.c_str(),
+              placement.max_early_samples, placement.max_late_samples);
+  std::printf("%-8s %8s %9s %8s %8s %8s %14s\n", "event", "examples", "triggered", "p10", "p50",
+              "p90", "after motion");
+  for (const auto& [name, pe] : per) {
+    std::printf("%-8s %8d %9zu %8.0f %8.0f %8.0f %14.0f\n", name.c_str(), pe.examples,
+                pe.offset_ms.size(), Quantile(pe.offset_ms, 0.1), Quantile(pe.offset_ms, 0.5),
+                Quantile(pe.offset_ms, 0.9), Quantile(pe.after_motion_ms, 0.5));
+  }
+  return 0;
+}
+
+}  // namespace
+
+void AddTriggersCommand(CLI::App* ds) {
+  CLI::App* tr = ds->add_subcommand(
+      "triggers",
+      "Where a detector triggers in each example relative to its labelled onset, per event (the "
+      "window placement of pmon-monitor --train-windows trigger)");
+  auto file = std::make_shared<std::string>();
+  auto detector = std::make_shared<std::string>("{}");
+  auto features = std::make_shared<std::string>(R"({"type":"spectral"})");
+  auto json = std::make_shared<bool>(false);
+  tr->add_option("FILE", *file, "Dataset file")->required();
+  tr->add_option("--detector", *detector, "Detector JSON (pmon-monitor --detector)")
+      ->capture_default_str();
+  tr->add_option("--features", *features,
+                 "Feature stage JSON (its window length bounds late triggers)")
+      ->capture_default_str();
+  tr->add_flag("--json", *json,
+               "Print {\"per_event\":{\"e1\":{\"examples\":n,\"triggered\":k,"
+               "\"offset_ms_p10\":…,\"offset_ms_p50\":…,\"offset_ms_p90\":…,…}}}");
+  OnRun(tr, [file, detector, features, json]() {
+    return RunTriggers(*file, *detector, *features, *json);
   });
 }
 

@@ -3,7 +3,8 @@
 //
 //   pmon demo [--trials N] [--examples-per-event K] [--disturbances] [--out DIR] [--json]
 //
-// Starts pmon-scorbot (MuJoCo cell, on-demand clock), pmon-monitor (hmm plugin) and pmon-dec as
+// Starts pmon-scorbot (MuJoCo cell, on-demand clock), pmon-monitor (the hmm, qualitative and
+// energy plugins, fused by the calibrated sensory perception controller) and pmon-dec as
 // child processes on 127.0.0.1 (binaries beside `pmon`), simulates the training set
 // (pmon::sim::GenerateDataset), trains the monitor through its Train RPC, runs the trials through
 // the DEC's RunTask and scores every verdict against MuJoCo's ground truth. The children are
@@ -174,8 +175,10 @@ struct DemoArgs {
   int chunk = 4;
   double min_confidence = 0.6;
   // ΔF = 20 N/s (the sliding calibration gives ≈ 24; a little below it catches the soft events
-  // e5 and e10), hold-off 340 samples (the window plus a margin).
-  std::string detector = R"({"delta_f": 20.0, "holdoff_samples": 340})";
+  // e5 and e10), hold-off 340 samples (the window plus a margin); the window starts 150 samples
+  // (0.3 s) before the trigger, so that it holds the contact before the event for the
+  // qualitative and energy monitors.
+  std::string detector = R"({"delta_f": 20.0, "holdoff_samples": 340, "pretrigger_samples": 150})";
   // "" = the server's and the plugin's defaults (spectral Fx Fy Mz, the hmm plugin's shrinkage
   // covariance). The off-line evaluation's choice (eval/configs/sim_default.json: Fx Fy Tx Ty Tz,
   // covariance floor 0.1) is better on windows aligned at the labelled onset but worse on-line,
@@ -186,10 +189,15 @@ struct DemoArgs {
   double ramp_s = 0.0;
   double transfer_speed = 0.01;
   // Monitors the server hosts (plugins), and the fusion policy: with more than one monitor the
-  // server is calibrated on a separate simulated set and fuses with this policy.
-  std::string monitors = "hmm";
-  std::string train_windows = "onset";  // pmon-monitor --train-windows
+  // server is calibrated on a separate simulated set and fuses with this policy. Training and
+  // calibration windows are placed by the server's detector over records that start at the reset
+  // (record_hold): where the on-line detector places them (docs/demo.md).
+  std::string monitors = "hmm,qualitative,energy";
+  std::string train_windows = "trigger";  // pmon-monitor --train-windows
   double approach_angle = 0.08;         // the training set's nominal approach angles ±this
+  double angle_jitter = 0.02;           // … plus uniform ±this
+  bool record_hold = true;              // training records start at the reset (the hold)
+  double post_s = 1.0;                  // recorded after the onset
   std::string fusion = "controller";
 };
 
@@ -333,6 +341,11 @@ int RunDemo(const DemoArgs& a) {
   go.examples_per_event = a.per_event;
   go.seed = a.seed;
   go.approach_angle_rad = a.approach_angle;
+  go.angle_jitter_rad = a.angle_jitter;
+  go.record_hold = a.record_hold;
+  // 1 s after the onset: a late trigger (a soft separation — e10 triggers up to ~0.27 s after its
+  // onset on line) still has the feature stage's 256 samples behind it in the record.
+  go.post_s = a.post_s;
   go.threads = 2;
   std::mutex pm;
   int last_pct = -10;
@@ -780,6 +793,20 @@ void AddDemoCommands(CLI::App& app) {
   sub->add_option("--approach-angle", a->approach_angle,
                   "the training set's nominal approach angles ±RAD (pmon simulate "
                   "--approach-angle; the DEC commands the primitives at 0)")
+      ->capture_default_str();
+  sub->add_option("--record-hold", a->record_hold,
+                  "training records from the reset (hold + primitive, so --train-windows trigger "
+                  "places windows as the on-line detector would); false: 0.6 s before the onset")
+      ->capture_default_str();
+  sub->add_option("--record-after", a->post_s,
+                  "seconds recorded after each training example's onset (≥ 0.512; late triggers "
+                  "need the window behind them)")
+      ->check(CLI::Range(0.512, 5.0))
+      ->capture_default_str();
+  sub->add_option("--angle-jitter", a->angle_jitter,
+                  "uniform ±RAD on top of the nominal approach angle; "
+                  "--approach-angle A --angle-jitter A draws uniformly in ±2A")
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   sub->add_option("--train-windows", a->train_windows,
                   "where the monitor cuts training/calibration windows: onset or trigger (where "

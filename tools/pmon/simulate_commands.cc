@@ -52,6 +52,8 @@ struct SimArgs {
   std::string vary_friction, vary_speed, vary_stiffness;
   double noise_scale = 1.0;
   double approach = 0.08;
+  double angle_jitter = 0.02;
+  bool record_hold = false;
   std::string events;
   int threads = 2;
   bool sliding = false;
@@ -171,6 +173,14 @@ void AddSimulateCommands(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--approach-angle", a->approach, "Nominal approach angles ±RAD")
       ->capture_default_str();
+  sub->add_option("--angle-jitter", a->angle_jitter,
+                  "Uniform ±RAD on top of the nominal approach angle")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  sub->add_flag("--record-hold", a->record_hold,
+                "Record each example from its reset (the hold, then the primitive) instead of "
+                "0.6 s before the onset; marks the primitive's start (motion_start_index), so "
+                "that window placement by a detector sees what an on-line detector sees");
   sub->add_option("--events", a->events, "Only these events, e.g. e1,e5 (default all)");
   sub->add_option("--threads", a->threads, "Worker threads")->capture_default_str();
   sub->add_flag("--sliding", a->sliding,
@@ -204,6 +214,8 @@ void AddSimulateCommands(CLI::App& app) {
     o.seed = a->seed;
     o.noise_scale = a->noise_scale;
     o.approach_angle_rad = a->approach;
+    o.angle_jitter_rad = a->angle_jitter;
+    o.record_hold = a->record_hold;
     o.threads = a->threads;
     if (!ParseRange(a->vary_friction, &o.friction, "--vary-friction") ||
         !ParseRange(a->vary_speed, &o.speed, "--vary-speed") ||

@@ -101,13 +101,23 @@ absl::StatusOr<WindowSet> BuildWindows(const Dataset& dataset, const TaskModel& 
 // commanded motion loads the contact first, or lag it for a soft contact). An example with no
 // trigger there keeps its onset (counted in `*at_onset`); triggers so late that the feature stage
 // would run out of samples are not taken. The window's onset_index is then the trigger's index.
+// An example whose record holds the start of the commanded motion (motion_start_index > 0, e.g.
+// pmon simulate --record-hold) is treated as the on-line monitor sees it: the samples before the
+// motion fill the detector's history, triggers there are ignored and their hold-off ends at the
+// motion's start (the DEC starts a primitive only once the detector has been quiet).
 struct WindowPlacement {
   const DetectorConfig* detector = nullptr;  // not owned; nullptr = at the labelled onset
   int max_early_samples = 250;               // 0.5 s at 500 Hz
-  int max_late_samples = 100;                // 0.2 s
+  int max_late_samples = 150;                // 0.3 s (a soft landing: e10 triggers up to ~0.25 s late)
 };
 absl::StatusOr<WindowSet> BuildWindows(const Dataset& dataset, const TaskModel& task,
                                        FeatureStage& stage, int pretrigger,
                                        const WindowPlacement& placement, int* at_onset = nullptr);
+
+// The trigger BuildWindows would take for one example (its sample index), or -1 when there is
+// none in the range (the window stays at the onset). `detector` is reset first; `samples` are
+// the example's (ToSamples); `samples_needed` of the feature stage bounds late triggers.
+int PlaceWindow(const pmon::v1::EventExample& example, std::span<const Sample> samples,
+                EventDetector& detector, const WindowPlacement& placement, int samples_needed);
 
 }  // namespace pmon

@@ -48,6 +48,8 @@ class EventDetector {
   // skipped (they neither trigger nor enter the history).
   std::optional<Trigger> Push(const Sample& s);
   void Reset();
+  // Ends a running hold-off (the history is kept): the next sample may trigger.
+  void ReleaseHoldoff() { holdoff_until_ = -1; }
 
   // ΔT in samples (rounded, at least 1).
   int lag_samples() const { return lag_; }

@@ -16,7 +16,8 @@
 //      ("unknown"), no event before p.timeout_s ("timeout"), or an onset earlier than the
 //      pre-onset window ("early") → dropped and retried with the next attempt seed;
 //   4. the F/T stream (500 Hz) from pre_s before to post_s after the onset sample is stored, with
-//      the workpiece pose/twist, onset_index, from/to and the scenario.
+//      the workpiece pose/twist, onset_index, from/to and the scenario (record_hold: from the
+//      reset on); motion_start_index marks the primitive's first sample when the record holds it.
 // Retries are counted per event and reason in GenerationReport.
 //
 // Threading: examples run on `threads` worker threads, each with its own Cell (own mjModel and
@@ -55,6 +56,10 @@ struct GeneratorOptions {
   double pre_s = 0.6;                // recorded before the onset (≥ 0.5 s)
   double post_s = 0.7;               // recorded after the onset (≥ 256 samples at 500 Hz)
   double hold_s = 0.7;               // settle in the source state before the primitive starts
+  // true: the record starts at the reset (the whole hold, then the primitive), not pre_s before
+  // the onset — what an on-line detector has seen when the primitive starts; motion_start_index
+  // marks the primitive's first sample. pre_s stays the minimum before the onset.
+  bool record_hold = false;
   double press = 0.008;              // m/s along the summed contact normals while holding
   int max_attempts = 12;             // per example
   int threads = 2;
