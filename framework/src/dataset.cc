@@ -361,9 +361,10 @@ absl::StatusOr<WindowSet> BuildWindows(const Dataset& dataset, const TaskModel& 
   }
   WindowSet ws;
   const std::size_t n = dataset.examples.size();
-  ws.samples.reserve(n);
-  ws.features.reserve(n);
-  ws.windows.reserve(n);
+  const std::size_t most = n * (1 + placement.extra_offsets.size());
+  ws.samples.reserve(most);
+  ws.features.reserve(most);
+  ws.windows.reserve(most);
   const double rate = dataset.header.sample_rate_hz();
   for (std::size_t i = 0; i < n; ++i) {
     const auto& e = dataset.examples[i];
@@ -384,7 +385,6 @@ absl::StatusOr<WindowSet> BuildWindows(const Dataset& dataset, const TaskModel& 
       }
     }
     const int start = std::max(0, event_start - pretrigger);
-    const int onset = event_start - start;
     const int have = static_cast<int>(all.size()) - event_start;
     if (have < stage.samples_needed()) {
       return absl::InvalidArgumentError("example " + std::to_string(i) + " ('" + e.id() +
@@ -392,19 +392,30 @@ absl::StatusOr<WindowSet> BuildWindows(const Dataset& dataset, const TaskModel& 
                                         " samples from the onset, the feature stage needs " +
                                         std::to_string(stage.samples_needed()));
     }
-    std::vector<Sample> window(all.begin() + start,
-                               all.begin() + event_start + stage.samples_needed());
-    FeatureMatrix f = stage.Compute(std::span<const Sample>(window).subspan(onset));
-    ws.samples.push_back(std::move(window));
-    ws.features.push_back(std::move(f));
-    ws.ids.push_back(e.id());
-    LabelledWindow lw;
-    lw.event = event;
-    lw.window.samples = ws.samples.back();
-    lw.window.onset_index = onset;
-    lw.window.sample_rate_hz = rate;
-    lw.window.features = ws.features.back().view();
-    ws.windows.push_back(lw);
+    auto emit = [&](int from, int first, const std::string& id) {
+      std::vector<Sample> window(all.begin() + first, all.begin() + from + stage.samples_needed());
+      FeatureMatrix f = stage.Compute(std::span<const Sample>(window).subspan(from - first));
+      ws.samples.push_back(std::move(window));
+      ws.features.push_back(std::move(f));
+      ws.ids.push_back(id);
+      LabelledWindow lw;
+      lw.event = event;
+      lw.window.samples = ws.samples.back();
+      lw.window.onset_index = from - first;
+      lw.window.sample_rate_hz = rate;
+      lw.window.features = ws.features.back().view();
+      ws.windows.push_back(lw);
+    };
+    emit(event_start, start, e.id());
+    // Shifted copies (training-set augmentation), where the record holds them whole.
+    for (int off : placement.extra_offsets) {
+      const int from = event_start + off;
+      if (off == 0 || from - pretrigger < 0 ||
+          from + stage.samples_needed() > static_cast<int>(all.size())) {
+        continue;
+      }
+      emit(from, from - pretrigger, e.id() + (off > 0 ? "@+" : "@") + std::to_string(off));
+    }
   }
   return ws;
 }

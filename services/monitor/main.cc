@@ -96,6 +96,13 @@ int main(int argc, char** argv) {
       "Where Train and calibration cut the examples' windows: onset (the labelled onset, as "
       "pmon eval; default) or trigger (where this server's detector first triggers around the "
       "onset, as on line)");
+  std::vector<int> train_offsets;
+  auto* o_train_offsets =
+      app.add_option("--train-window-offsets", train_offsets,
+                     "Train only: one more window per example at each of these offsets (samples, "
+                     "comma-separated, e.g. -25,25,50) from the placed one — augmentation for an "
+                     "on-line trigger whose position varies; calibration windows are not shifted")
+          ->delimiter(',');
   CLI11_PARSE(app, argc, argv);
 
   ServerConfig config = defaults;
@@ -114,6 +121,7 @@ int main(int argc, char** argv) {
   if (o_features->count()) config.features_json = features;
   if (o_detector->count()) config.detector_json = detector;
   if (o_train_windows->count()) config.train_windows = train_windows;
+  if (o_train_offsets->count()) config.train_window_offsets = train_offsets;
   if (o_rate->count()) config.sample_rate_hz = rate;
   if (o_streams->count()) config.max_streams = max_streams;
   if (o_msg->count()) config.max_message_bytes = max_message;

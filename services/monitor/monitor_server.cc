@@ -140,6 +140,11 @@ absl::Status ValidateServerConfig(const ServerConfig& c) {
   if (c.train_windows != "onset" && c.train_windows != "trigger") {
     return InvalidField("train_windows", "'" + c.train_windows + "'", "onset or trigger");
   }
+  for (int off : c.train_window_offsets) {
+    if (off < -500 || off > 500) {
+      return InvalidField("train_window_offsets", off, "-500 <= offset <= 500 samples");
+    }
+  }
   return absl::OkStatus();
 }
 
@@ -190,6 +195,8 @@ absl::StatusOr<ServerConfig> ReadServerConfig(const fs::path& path, ServerConfig
         c.fusion_policy = v.get<std::string>();
       } else if (k == "train_windows") {
         c.train_windows = v.get<std::string>();
+      } else if (k == "train_window_offsets") {
+        c.train_window_offsets = v.get<std::vector<int>>();
       } else {
         return InvalidField(field, v.dump(), "a known key (see pmon-monitor --help)");
       }
@@ -299,10 +306,13 @@ class MonitorHost {
   absl::StatusOr<std::unique_ptr<FeatureStage>> MakeStage() const {
     return MakeFeatureStage(config_.features_json, config_.sample_rate_hz);
   }
-  // Training/calibration windows, cut where config_.train_windows says.
-  absl::StatusOr<WindowSet> Windows(const Dataset& dataset, FeatureStage& stage) const {
+  // Training/calibration windows, cut where config_.train_windows says; training sets get the
+  // shifted copies of config_.train_window_offsets.
+  absl::StatusOr<WindowSet> Windows(const Dataset& dataset, FeatureStage& stage,
+                                    bool training) const {
     WindowPlacement placement;
     if (config_.train_windows == "trigger") placement.detector = &detector_;
+    if (training) placement.extra_offsets = config_.train_window_offsets;
     return BuildWindows(dataset, task_, stage, detector_.pretrigger_samples, placement);
   }
 
@@ -402,7 +412,7 @@ class MonitorHost {
           " but the server runs at " + std::to_string(config_.sample_rate_hz) + " Hz");
     }
     PMON_ASSIGN_OR_RETURN(std::unique_ptr<FeatureStage> stage, MakeStage());
-    PMON_ASSIGN_OR_RETURN(WindowSet windows, Windows(dataset, *stage));
+    PMON_ASSIGN_OR_RETURN(WindowSet windows, Windows(dataset, *stage, /*training=*/true));
     v1::TrainProgress p;
     p.set_stage("windows");
     p.set_examples(static_cast<int>(windows.windows.size()));
@@ -614,7 +624,7 @@ class MonitorHost {
                                            std::to_string(config_.sample_rate_hz) + " Hz");
     }
     PMON_ASSIGN_OR_RETURN(std::unique_ptr<FeatureStage> stage, MakeStage());
-    PMON_ASSIGN_OR_RETURN(WindowSet windows, Windows(*calibration, *stage));
+    PMON_ASSIGN_OR_RETURN(WindowSet windows, Windows(*calibration, *stage, /*training=*/false));
     {
       v1::TrainProgress p;
       p.set_stage("calibrating");

@@ -68,11 +68,15 @@ struct ServerConfig {
   // or "trigger" (where this server's detector first triggers around the onset, as on line;
   // framework/dataset.h WindowPlacement).
   std::string train_windows = "onset";
+  // Train only (not calibration): one more window per example at each offset (samples) from the
+  // placed one — augmentation for an on-line trigger whose position varies (WindowPlacement).
+  std::vector<int> train_window_offsets;
 };
 
 // Reads a JSON config file: {"listen", "plugin_dirs":[..], "model_dir", "task", "features":{..},
 // "detector":{..}, "sample_rate_hz", "plugins":[{"name", "config":{..}}], "max_streams",
-// "max_message_bytes", "max_queued_responses", "fusion", "policy"}. Fields absent keep `base`.
+// "max_message_bytes", "max_queued_responses", "fusion", "policy", "train_windows",
+// "train_window_offsets":[..]}. Fields absent keep `base`.
 // Unknown keys and bad values are INVALID_ARGUMENT naming the key.
 absl::StatusOr<ServerConfig> ReadServerConfig(const std::filesystem::path& path, ServerConfig base);
 absl::Status ValidateServerConfig(const ServerConfig& config);

@@ -282,6 +282,26 @@ TEST(GeneratorTest, WindowsPlacedAtTheDetectorsTrigger) {
     EXPECT_EQ(onset->windows[i].window.samples.front().stamp_ns, all[e.onset_index()].stamp_ns)
         << e.id();
   }
+  // Augmentation: shifted copies of each placed window; an offset the record cannot hold is
+  // skipped.
+  {
+    WindowPlacement aug = placement;
+    aug.extra_offsets = {-25, 50, 100000};
+    auto w = BuildWindows(*ds, Task(), **stage, 0, aug);
+    ASSERT_TRUE(w.ok()) << w.status();
+    ASSERT_EQ(w->windows.size(), 3 * ds->examples.size());
+    for (std::size_t i = 0; i < ds->examples.size(); ++i) {
+      const auto& placed = trig->windows[i].window.samples.front();
+      ASSERT_EQ(w->ids[3 * i], ds->examples[i].id());
+      EXPECT_EQ(w->ids[3 * i + 1], ds->examples[i].id() + "@-25");
+      EXPECT_EQ(w->ids[3 * i + 2], ds->examples[i].id() + "@+50");
+      EXPECT_EQ(w->windows[3 * i + 1].window.samples.front().stamp_ns,
+                placed.stamp_ns - 25 * 2'000'000LL);
+      EXPECT_EQ(w->windows[3 * i + 2].window.samples.front().stamp_ns,
+                placed.stamp_ns + 50 * 2'000'000LL);
+      EXPECT_EQ(w->windows[3 * i + 2].event, trig->windows[i].event);
+    }
+  }
   // A trigger too late for the feature stage (e19's second trigger, ~0.4 s after its onset, with
   // 0.7 s recorded after the onset) is not taken: the window stays at the onset, no error.
   {

@@ -198,6 +198,13 @@ struct DemoArgs {
   double angle_jitter = 0.02;           // … plus uniform ±this
   bool record_hold = true;              // training records start at the reset (the hold)
   double post_s = 1.0;                  // recorded after the onset
+  // The training examples' hold before the primitive (the generator's 0.7 s; 1.2 s, closer to
+  // the on-line press of a transfer + hold, measured worse over seeds 1-3: docs/demo.md).
+  double train_hold_s = 0.7;
+  // pmon-monitor --train-window-offsets: each training window also ±50, ±100 and ±150 ms from
+  // where the detector placed it — the on-line trigger of a soft event (e10: 80–270 ms after its
+  // onset) wanders by about that much (docs/demo.md: ±100 ms gave 0.966 on seed 1).
+  std::string train_window_offsets = "-75,-50,-25,25,50,75";
   std::string fusion = "controller";
 };
 
@@ -346,6 +353,7 @@ int RunDemo(const DemoArgs& a) {
   // 1 s after the onset: a late trigger (a soft separation — e10 triggers up to ~0.27 s after its
   // onset on line) still has the feature stage's 256 samples behind it in the record.
   go.post_s = a.post_s;
+  go.hold_s = a.train_hold_s;
   go.threads = 2;
   std::mutex pm;
   int last_pct = -10;
@@ -388,6 +396,10 @@ int RunDemo(const DemoArgs& a) {
   }
   margv.push_back("--train-windows");
   margv.push_back(a.train_windows);
+  if (!a.train_window_offsets.empty()) {
+    margv.push_back("--train-window-offsets");
+    margv.push_back(a.train_window_offsets);
+  }
   for (const auto& m : monitors) {
     margv.push_back("--plugin");
     margv.push_back(m);
@@ -797,6 +809,15 @@ void AddDemoCommands(CLI::App& app) {
   sub->add_option("--record-hold", a->record_hold,
                   "training records from the reset (hold + primitive, so --train-windows trigger "
                   "places windows as the on-line detector would); false: 0.6 s before the onset")
+      ->capture_default_str();
+  sub->add_option("--train-window-offsets", a->train_window_offsets,
+                  "pmon-monitor --train-window-offsets: shifted copies of each training window "
+                  "(samples, comma-separated)")
+      ->capture_default_str();
+  sub->add_option("--train-hold", a->train_hold_s,
+                  "seconds each training example presses in its source state before the primitive "
+                  "(the generator's hold_s)")
+      ->check(CLI::Range(0.2, 5.0))
       ->capture_default_str();
   sub->add_option("--record-after", a->post_s,
                   "seconds recorded after each training example's onset (≥ 0.512; late triggers "

@@ -721,6 +721,18 @@ TEST(ServerConfigTest, BadConfigNamesTheField) {
   EXPECT_EQ(r->listen, "127.0.0.1:7");
   ASSERT_EQ(r->plugins.size(), 1u);
   EXPECT_EQ(r->plugins[0].config_json, R"({"a":1})");
+  std::ofstream(f) << R"({"train_windows": "trigger", "train_window_offsets": [-25, 50]})";
+  r = ReadServerConfig(f, c);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->train_window_offsets, (std::vector<int>{-25, 50}));
+  r->max_queued_responses = 64;  // `c` carries the bad value tested above
+  EXPECT_TRUE(ValidateServerConfig(*r).ok()) << ValidateServerConfig(*r);
+  r->train_window_offsets = {25, 900};
+  const auto bad = ValidateServerConfig(*r);
+  EXPECT_EQ(bad.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(bad.message().find("train_window_offsets = 900"), std::string::npos) << bad.message();
+  std::ofstream(f) << R"({"train_window_offsets": "25"})";
+  EXPECT_EQ(ReadServerConfig(f, c).status().code(), absl::StatusCode::kInvalidArgument);
   fs::remove(f);
 }
 

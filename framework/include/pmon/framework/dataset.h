@@ -109,6 +109,10 @@ struct WindowPlacement {
   const DetectorConfig* detector = nullptr;  // not owned; nullptr = at the labelled onset
   int max_early_samples = 250;               // 0.5 s at 500 Hz
   int max_late_samples = 150;                // 0.3 s (a soft landing: e10 triggers up to ~0.25 s late)
+  // Augmentation: for each offset (samples, ≠ 0) one more window of the example starting that far
+  // from the placed one (id "<id>@+25"), where the record holds it whole. For training sets: on
+  // line the trigger's position relative to the event varies (e10's by ±70 ms).
+  std::vector<int> extra_offsets;
 };
 absl::StatusOr<WindowSet> BuildWindows(const Dataset& dataset, const TaskModel& task,
                                        FeatureStage& stage, int pretrigger,
