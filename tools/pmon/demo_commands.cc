@@ -633,7 +633,12 @@ int RunDemo(const DemoArgs& a) {
      << "Command: `pmon demo --trials " << a.trials << " --examples-per-event " << a.per_event
      << " --seed " << a.seed << (a.disturbances ? "" : " --no-disturbances") << " --pace " << a.pace
      << " --chunk " << a.chunk << " --monitors " << a.monitors
-     << (monitors.size() > 1 ? " --fusion " + a.fusion : std::string()) << "`  \nTask: `" << a.task
+     << (monitors.size() > 1 ? " --fusion " + a.fusion : std::string()) << " --train-windows "
+     << a.train_windows
+     << (a.train_window_offsets.empty() ? std::string()
+                                        : " --train-window-offsets=" + a.train_window_offsets)
+     << " --record-hold " << (a.record_hold ? "true" : "false") << " --record-after " << a.post_s
+     << " --train-hold " << a.train_hold_s << "`  \nTask: `" << a.task
      << "` (" << task->name() << "), trajectory";
   for (int k : task->trajectory()) md << " " << task->event(k).name();
   md << ", goal " << task->state(task->goal_state()).name() << ".\n\n"
