@@ -21,6 +21,7 @@ set(PMON_PLUGIN_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/plugins)
 
 option(PMON_BUILD_TESTS "Build the tests" ON)
 option(PMON_BUILD_BENCHMARKS "Build the benchmarks" ON)
+option(PMON_BUILD_FUZZERS "Build the libFuzzer targets (clang; scripts/fuzz.sh)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(PmonDependencies)
@@ -35,8 +36,8 @@ add_subdirectory(proto)
 add_subdirectory(framework)
 
 # The remaining rooms are added as they exist, so each component can land on its own.
-foreach(dir report plugins/hmm plugins/qualitative plugins/energy sim eval services tools bench clients/python
-            tests)
+foreach(dir report plugins/hmm plugins/qualitative plugins/energy sim logs eval services tools bench clients/python
+            tests fuzz)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

@@ -1,7 +1,43 @@
 #!/usr/bin/env bash
 # The README's test command: set up, build, and run the whole test suite with ctest.
+# Usage: scripts/test.sh [--sanitize LIST] [ctest args...]
+#   --sanitize address,undefined   the whole suite under ASan+UBSan, built in build-address-undefined/
+#   --sanitize thread              the threaded tests (servers, pipeline, streams) under TSan, built
+#                                  in build-thread/ (the rest of the suite has no threads to check)
+# Other arguments go to ctest (e.g. -R pattern).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-./scripts/build.sh
-cd build
-ctest --output-on-failure -j "${PMON_JOBS:-$(nproc)}" --timeout 600 "$@"
+
+sanitize=""
+if [ "${1:-}" = "--sanitize" ]; then
+  sanitize="${2:?--sanitize takes a list: address,undefined or thread}"
+  shift 2
+fi
+
+if [ -z "$sanitize" ]; then
+  ./scripts/build.sh
+  cd build
+  exec ctest --output-on-failure -j "${PMON_JOBS:-$(nproc)}" --timeout 600 "$@"
+fi
+
+case "$sanitize" in
+  address|undefined|address,undefined|undefined,address|thread) ;;
+  *) echo "test.sh: --sanitize $sanitize: use address,undefined or thread" >&2; exit 2 ;;
+esac
+./scripts/install-deps.sh
+dir="build-${sanitize//,/-}"
+flags="-fsanitize=$sanitize -fno-omit-frame-pointer -fno-sanitize-recover=all"
+cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DCMAKE_C_FLAGS="$flags" -DCMAKE_CXX_FLAGS="$flags" \
+  -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=$sanitize" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=$sanitize" \
+  -DCMAKE_MODULE_LINKER_FLAGS="-fsanitize=$sanitize" >/dev/null
+cmake --build "$dir" -j "${PMON_JOBS:-$(nproc)}"
+export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1"
+export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$PWD/scripts/tsan.supp"
+cd "$dir"
+select=()
+if [ "$sanitize" = "thread" ]; then
+  select=(-R 'Monitor|Pipeline|Server|Stream|Driver|Ring|Registry|Process|Controller')
+fi
+exec ctest --output-on-failure -j "${PMON_JOBS:-$(nproc)}" --timeout 1200 "${select[@]}" "$@"

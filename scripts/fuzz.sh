@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# Builds every libFuzzer target (fuzz/) with clang, ASan and UBSan into build-fuzz/, then runs each
+# for SECONDS (default 60) from its seed corpus in fuzz/corpus/<target>/. New inputs go to
+# build-fuzz/corpus/<target>/ (the repo's corpus is never written); a crash leaves its input in
+# build-fuzz/crashes/ and makes this script exit 1.
+# Usage: scripts/fuzz.sh [SECONDS] [TARGET...]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+seconds="${1:-60}"
+shift || true
+./scripts/install-deps.sh
+jobs="${PMON_JOBS:-$(nproc)}"
+san="-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
+CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DPMON_BUILD_FUZZERS=ON \
+  -DCMAKE_C_FLAGS="$san" -DCMAKE_CXX_FLAGS="$san" >/dev/null
+cmake --build build-fuzz -j "$jobs" --target pmon_fuzzers
+
+targets=("$@")
+if [ ${#targets[@]} -eq 0 ]; then
+  mapfile -t targets < <(ls fuzz/corpus)
+fi
+mkdir -p build-fuzz/crashes
+export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1"
+export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+failed=()
+for t in "${targets[@]}"; do
+  work="build-fuzz/corpus/$t"
+  mkdir -p "$work"
+  echo "fuzz: $t for ${seconds}s"
+  if ! "build-fuzz/bin/$t" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
+      -artifact_prefix="build-fuzz/crashes/$t-" -print_final_stats=1 \
+      "$work" "fuzz/corpus/$t" > "build-fuzz/$t.log" 2>&1; then
+    failed+=("$t")
+    tail -40 "build-fuzz/$t.log"
+  fi
+  grep -E "stat::number_of_executed_units|Done [0-9]+ runs" "build-fuzz/$t.log" | tail -1 || true
+done
+if [ ${#failed[@]} -gt 0 ]; then
+  echo "fuzz: FAILED: ${failed[*]} (inputs in build-fuzz/crashes/)"
+  exit 1
+fi
+echo "fuzz: ${#targets[@]} targets, no crash"
