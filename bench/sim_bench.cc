@@ -62,7 +62,7 @@ int main(int argc, char** argv) {
       std::printf("example %d: friction %.3f speed %.3f angle %.3f: start state %d\n", idx,
                   params.friction(), params.speed_scale(), params.approach_angle_rad(),
                   (*cell)->contact_state());
-      const auto dir = pmon::sim::PressDirection(
+      const auto dir = pmon::geometry::PressDirection(
           (*cell)->mapper(), *task, task->event_from(k),
           {p.start_pose().x(), p.start_pose().y(), p.start_pose().theta()});
       (void)(*cell)->SetCartesianVelocity({o.press * dir.x, o.press * dir.y, 0});

@@ -11,16 +11,16 @@ endif()
 
 add_library(pmon_sim STATIC
   src/cell.cc
-  src/contact_map.cc
   src/chain.cc
   src/generator.cc
   src/pictures.cc)
 add_library(pmon::sim ALIAS pmon_sim)
 target_include_directories(pmon_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(pmon_sim PUBLIC pmon::framework PRIVATE mujoco::mujoco pmon::report pmon::flags
+target_link_libraries(pmon_sim PUBLIC pmon::framework pmon::geometry PRIVATE mujoco::mujoco pmon::report pmon::flags
                                                       Threads::Threads)
 
 if(PMON_BUILD_TESTS)
   pmon_add_test(sim_test test/sim_test.cc LIBS pmon::sim pmon::framework)
   target_compile_definitions(sim_test PRIVATE PMON_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  target_include_directories(sim_test PRIVATE ${CMAKE_SOURCE_DIR}/geometry/test)  # hand_poses.h
 endif()

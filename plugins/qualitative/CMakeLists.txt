@@ -1,11 +1,11 @@
 # The "qualitative" monitor plugin (McCarragher & Asada 1993): its model (pmon_qualitative_core,
-# tested directly) and the plugin. Uses the planar contact geometry of plugins/energy.
+# tested directly) and the plugin. Uses the planar contact geometry of pmon::geometry (geometry/).
 # docs/qualitative.md.
 add_library(pmon_qualitative_core STATIC src/qualitative_model.cc)
 set_target_properties(pmon_qualitative_core PROPERTIES POSITION_INDEPENDENT_CODE ON
                                                        CXX_VISIBILITY_PRESET hidden)
 target_include_directories(pmon_qualitative_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(pmon_qualitative_core PUBLIC pmon::framework pmon_contact_geometry
+target_link_libraries(pmon_qualitative_core PUBLIC pmon::framework pmon::geometry
                                             PRIVATE pmon::flags)
 
 pmon_add_plugin(pmon_qualitative src/qualitative_plugin.cc)

@@ -10,7 +10,7 @@ add_library(pmon_scorbot STATIC
 add_library(pmon::scorbot ALIAS pmon_scorbot)
 target_include_directories(pmon_scorbot PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(pmon_scorbot
-  PUBLIC pmon::framework pmon::grpc_scorbot gRPC::grpc++ gRPC::grpc++_reflection absl::strings
+  PUBLIC pmon::framework pmon::geometry pmon::grpc_scorbot gRPC::grpc++ gRPC::grpc++_reflection absl::strings
          Threads::Threads
   PRIVATE pmon::flags)
 if(TARGET pmon_sim)

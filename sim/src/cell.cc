@@ -259,7 +259,7 @@ std::array<double, 3> Cell::GraspFk(const std::array<double, 3>& q) const {
           p3};
 }
 
-bool Cell::Ik(const Pose2& pose, std::array<double, 3>* q) const {
+bool Cell::Ik(const Pose& pose, std::array<double, 3>* q) const {
   const auto& a = options_.arm;
   const auto& g = task_.proto().workpiece().grasp();
   const double c = std::cos(pose.theta), s = std::sin(pose.theta);
@@ -281,7 +281,7 @@ bool Cell::Ik(const Pose2& pose, std::array<double, 3>* q) const {
   return true;
 }
 
-bool Cell::InWorkspace(const Pose2& pose) const {
+bool Cell::InWorkspace(const Pose& pose) const {
   std::array<double, 3> q;
   return std::isfinite(pose.x) && std::isfinite(pose.y) && std::isfinite(pose.theta) &&
          Ik(pose, &q);
@@ -292,7 +292,7 @@ absl::Status Cell::Home() {
   return Reset({p.x(), p.y(), p.theta()}, params_);
 }
 
-absl::Status Cell::Reset(const Pose2& pose, const pmon::v1::ScenarioParameters& params) {
+absl::Status Cell::Reset(const Pose& pose, const pmon::v1::ScenarioParameters& params) {
   std::array<double, 3> q;
   if (!Ik(pose, &q)) {
     std::ostringstream os;
@@ -355,7 +355,7 @@ absl::Status Cell::Reset(const Pose2& pose, const pmon::v1::ScenarioParameters& 
   return absl::OkStatus();
 }
 
-absl::Status Cell::SetCartesianVelocity(const Twist2& v) {
+absl::Status Cell::SetCartesianVelocity(const Twist& v) {
   if (!std::isfinite(v.vx)) return InvalidField("velocity.vx", v.vx, "finite");
   if (!std::isfinite(v.vy)) return InvalidField("velocity.vy", v.vy, "finite");
   if (!std::isfinite(v.wz)) return InvalidField("velocity.wz", v.wz, "finite");
@@ -381,7 +381,7 @@ std::array<double, 3> Cell::joint_velocities() const {
   return {d_->qvel[dof_q_[0]], d_->qvel[dof_q_[1]], d_->qvel[dof_q_[2]]};
 }
 
-Pose2 Cell::workpiece_pose() const {
+Pose Cell::workpiece_pose() const {
   const double* p = d_->xpos + 3 * wp_body_;
   const double* r = d_->xmat + 9 * wp_body_;
   return {p[0], p[1], std::atan2(r[3], r[0])};
@@ -465,7 +465,7 @@ void Cell::SenseStep() {
   // The controller's wrench: gravity-compensated, moment moved to the grasp point, low-passed.
   const double* s = d_->site_xpos + 3 * site_;
   const auto& g = task_.proto().workpiece().grasp();
-  const Pose2 wp = workpiece_pose();
+  const Pose wp = workpiece_pose();
   const double cw = std::cos(wp.theta), sw = std::sin(wp.theta);
   const double gx = wp.x + cw * g.x() - sw * g.y(), gy = wp.y + sw * g.x() + cw * g.y();
   const double fx = raw[kFx] - grav[kFx], fy = raw[kFy] - grav[kFy];
@@ -562,7 +562,7 @@ void Cell::EmitSample() {
     --faults_.dropout_samples;
     s.wrench.fill(kNaN);
   }
-  const Pose2 p = workpiece_pose();
+  const Pose p = workpiece_pose();
   double vel[6];
   mj_objectVelocity(m_, d_, mjOBJ_BODY, wp_body_, vel, 0);
   s.motion = {p.x, p.y, p.theta, vel[3], vel[4], vel[2]};

@@ -2,16 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numbers>
 
 #include "absl/strings/str_cat.h"
 #include "pmon/framework/status.h"
-#include "pmon/sim/generator.h"
+#include "pmon/geometry/transfer.h"
 
 namespace pmon::sim {
 namespace {
-
-double WrapAngle(double a) { return std::remainder(a, 2.0 * std::numbers::pi); }
 
 constexpr int kControlSamples = 10;  // control period: 10 samples = 20 ms (the DEC's chunk)
 
@@ -21,46 +18,14 @@ std::string StateName(const TaskModel& task, int s) {
 
 }  // namespace
 
-Pose2 PrimitiveStartPose(const TaskModel& task, int event) {
-  const auto& p = task.event(event).primitive();
-  if (p.has_start_pose()) return {p.start_pose().x(), p.start_pose().y(), p.start_pose().theta()};
-  const auto& ip = task.proto().initial_pose();
-  return {ip.x(), ip.y(), ip.theta()};
-}
-
-Twist2 TransferTwist(const ContactMapper& mapper, const TaskModel& task, int state,
-                     const Pose2& now, const Pose2& target, const TransferOptions& o) {
-  double vx = o.gain * (target.x - now.x), vy = o.gain * (target.y - now.y);
-  const double v = std::hypot(vx, vy);
-  if (v > o.max_speed) vx *= o.max_speed / v, vy *= o.max_speed / v;
-  const double w =
-      std::clamp(o.gain * WrapAngle(target.theta - now.theta), -o.max_rate, o.max_rate);
-  // Body-origin twist → grasp-point twist: v_g = v_o + ω × (R(θ)·grasp).
-  const auto& g = task.proto().workpiece().grasp();
-  const double c = std::cos(now.theta), s = std::sin(now.theta);
-  const double rx = c * g.x() - s * g.y(), ry = s * g.x() + c * g.y();
-  Twist2 t{vx - w * ry, vy + w * rx, w};
-  if (state >= 0) {
-    const Vec2 d = PressDirection(mapper, task, state, now);
-    t.vx += o.press * d.x;
-    t.vy += o.press * d.y;
-  }
-  return t;
-}
-
-bool TransferArrived(const Pose2& now, const Pose2& target, const TransferOptions& o) {
-  return std::hypot(target.x - now.x, target.y - now.y) < o.tolerance_m &&
-         std::abs(WrapAngle(target.theta - now.theta)) < o.tolerance_rad;
-}
-
-absl::StatusOr<ChainResult> RunChain(Cell& cell, const std::vector<int>& plan, const Pose2& start,
+absl::StatusOr<ChainResult> RunChain(Cell& cell, const std::vector<int>& plan, const Pose& start,
                                      const pmon::v1::ScenarioParameters& params,
                                      const ChainOptions& o) {
   const TaskModel& task = cell.task();
   const double rate = cell.options().sensor_hz;
   PMON_RETURN_IF_ERROR(cell.Reset(start, params));
   ChainResult res;
-  auto run = [&](const Twist2& t, int n, std::vector<LabelledEvent>* events) -> absl::Status {
+  auto run = [&](const Twist& t, int n, std::vector<LabelledEvent>* events) -> absl::Status {
     PMON_RETURN_IF_ERROR(cell.SetCartesianVelocity(t));
     for (int i = 0; i < n; ++i) {
       cell.StepToNextSample();
@@ -72,24 +37,24 @@ absl::StatusOr<ChainResult> RunChain(Cell& cell, const std::vector<int>& plan, c
   for (int desired : plan) {
     ChainStep step;
     step.desired = desired;
-    const Pose2 target = PrimitiveStartPose(task, desired);
+    const Pose target = geometry::PrimitiveStartPose(task, desired);
     // Transfer, then hold, in the current (labelled) state.
     std::vector<LabelledEvent> changes;
     const double t0 = cell.time_s();
     int state = cell.contact_state();
-    while (!TransferArrived(cell.workpiece_pose(), target, o.transfer)) {
+    while (!geometry::TransferArrived(cell.workpiece_pose(), target, o.transfer)) {
       if (cell.time_s() - t0 > o.transfer.timeout_s) {
         step.failure = "transfer timeout";
         break;
       }
-      const Twist2 t =
-          TransferTwist(cell.mapper(), task, state, cell.workpiece_pose(), target, o.transfer);
+      const Twist t = geometry::TransferTwist(cell.mapper(), task, state, cell.workpiece_pose(),
+                                              target, o.transfer);
       PMON_RETURN_IF_ERROR(run(t, kControlSamples, &changes));
     }
-    const Vec2 d = PressDirection(cell.mapper(), task, state, cell.workpiece_pose());
     if (step.failure.empty()) {
-      PMON_RETURN_IF_ERROR(run({o.transfer.press * d.x, o.transfer.press * d.y, 0.0},
-                               static_cast<int>(o.transfer.hold_s * rate), &changes));
+      PMON_RETURN_IF_ERROR(
+          run(geometry::PressTwist(cell.mapper(), task, state, cell.workpiece_pose(), o.transfer),
+              static_cast<int>(o.transfer.hold_s * rate), &changes));
     }
     step.transfer_s = cell.time_s() - t0;
     for (const auto& e : changes) {
@@ -122,7 +87,7 @@ absl::StatusOr<ChainResult> RunChain(Cell& cell, const std::vector<int>& plan, c
     }
     step.onset_s = ev->onset_s - tp;
     step.event = (ev->from >= 0 && ev->to >= 0) ? task.EventBetween(ev->from, ev->to) : -1;
-    const Twist2 after{p.vx(), p.vy(), o.keep_rotation ? p.wz() : 0.0};
+    const Twist after{p.vx(), p.vy(), o.keep_rotation ? p.wz() : 0.0};
     std::vector<LabelledEvent> later;
     PMON_RETURN_IF_ERROR(run(after, static_cast<int>(o.after_trigger_s * rate), &later));
     PMON_RETURN_IF_ERROR(run({}, kControlSamples, &later));

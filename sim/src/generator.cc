@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "pmon/framework/status.h"
+#include "pmon/geometry/transfer.h"
 
 namespace pmon::sim {
 namespace {
@@ -27,47 +28,9 @@ double ThreadCpuSeconds() {
   return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
-Pose2 StartPose(const TaskModel& task, int event) {
-  const auto& p = task.event(event).primitive();
-  if (p.has_start_pose()) return {p.start_pose().x(), p.start_pose().y(), p.start_pose().theta()};
-  const auto& ip = task.proto().initial_pose();
-  return {ip.x(), ip.y(), ip.theta()};
-}
-
 constexpr double kSlideSettleS = 0.7;  // press, then as long again to get up to sliding speed
 
 }  // namespace
-
-Vec2 PressDirection(const ContactMapper& mapper, const TaskModel& task, int state,
-                    const Pose2& pose) {
-  const auto& wp = mapper.workpiece();
-  const auto& fx = mapper.fixture();
-  const std::vector<Vec2> w = mapper.WorkpieceWorld(pose);
-  auto normal = [](Vec2 a, Vec2 b) {  // outward: right of a → b
-    const double dx = b.x - a.x, dy = b.y - a.y, l = std::hypot(dx, dy);
-    return Vec2{dy / l, -dx / l};
-  };
-  Vec2 sum;
-  for (const auto& c : task.state(state).contacts()) {
-    for (const auto& s : fx.sides) {
-      if (s.name == c.surface()) {
-        const Vec2 n = normal(fx.pts[s.from], fx.pts[s.to]);
-        sum.x -= n.x;
-        sum.y -= n.y;
-      }
-    }
-    for (const auto& s : wp.sides) {
-      if (s.name == c.surface()) {
-        const Vec2 n = normal(w[s.from], w[s.to]);
-        sum.x += n.x;
-        sum.y += n.y;
-      }
-    }
-  }
-  const double l = std::hypot(sum.x, sum.y);
-  if (l < 1e-9) return {};
-  return {sum.x / l, sum.y / l};
-}
 
 pmon::v1::ScenarioParameters DrawScenario(const GeneratorOptions& o, int event, int index,
                                           int attempt) {
@@ -97,14 +60,14 @@ absl::StatusOr<pmon::v1::EventExample> RunExample(Cell& cell, int event,
   const auto& ev = task.event(event);
   const auto& prim = ev.primitive();
   const int from = task.event_from(event), to = task.event_to(event);
-  PMON_RETURN_IF_ERROR(cell.Reset(StartPose(task, event), params));
+  PMON_RETURN_IF_ERROR(cell.Reset(geometry::PrimitiveStartPose(task, event), params));
   if (cell.contact_state() != from) {
     *reason = "reset";
     return absl::FailedPreconditionError("start pose is not in the source state");
   }
   const double rate = cell.options().sensor_hz;
   // Hold: press into the source state's contacts.
-  const Vec2 dir = PressDirection(cell.mapper(), task, from, StartPose(task, event));
+  const Vec2 dir = geometry::PressDirection(cell.mapper(), task, from, geometry::PrimitiveStartPose(task, event));
   PMON_RETURN_IF_ERROR(cell.SetCartesianVelocity({o.press * dir.x, o.press * dir.y, 0.0}));
   std::vector<Sample> samples;
   samples.reserve(
@@ -122,7 +85,7 @@ absl::StatusOr<pmon::v1::EventExample> RunExample(Cell& cell, int event,
   }
   const double t_start = cell.time_s();
   const double a = params.approach_angle_rad(), k = params.speed_scale();
-  Twist2 v;
+  Twist v;
   v.vx = k * (std::cos(a) * prim.vx() - std::sin(a) * prim.vy());
   v.vy = k * (std::sin(a) * prim.vx() + std::cos(a) * prim.vy());
   v.wz = k * prim.wz();
@@ -297,7 +260,7 @@ absl::StatusOr<SignalRecord> RecordSliding(const TaskModel& task, const SlidingO
   params.set_speed_scale(1.0);
   params.set_noise_scale(o.noise_scale);
   PMON_ASSIGN_OR_RETURN(auto cell, Cell::Create(task, params, o.cell));
-  const Pose2 start = StartPose(task, event);
+  const Pose start = geometry::PrimitiveStartPose(task, event);
   PMON_RETURN_IF_ERROR(cell->Reset(start, params));
   const int state = task.event_from(event);
   if (cell->contact_state() != state) {

@@ -6,6 +6,7 @@
 #include "pmon/framework/dataset.h"
 #include "pmon/framework/event_detector.h"
 #include "pmon/framework/status.h"
+#include "pmon/geometry/contact_map.h"
 #include "pmon/report/plot.h"
 #include "pmon/sim/generator.h"
 
@@ -97,7 +98,7 @@ absl::StatusOr<Chain> RunChain(const TaskModel& task, const std::vector<std::str
   const double rate = o.cell.sensor_hz;
   auto hold = [&](double seconds) -> bool {
     const Vec2 d =
-        PressDirection(cell->mapper(), task, cell->contact_state(), cell->workpiece_pose());
+        geometry::PressDirection(cell->mapper(), task, cell->contact_state(), cell->workpiece_pose());
     (void)cell->SetCartesianVelocity({o.press * d.x, o.press * d.y, 0});
     for (int i = 0; i < seconds * rate; ++i) {
       c.samples.push_back(cell->StepToNextSample());

@@ -7,11 +7,13 @@
 #include "pmon/framework/event_detector.h"
 #include "pmon/sim/cell.h"
 #include "pmon/sim/chain.h"
-#include "pmon/sim/contact_map.h"
 #include "pmon/sim/generator.h"
+#include "hand_poses.h"
 
 namespace pmon::sim {
 namespace {
+
+using geometry::testing::HandPoses;
 
 const std::string kTaskFile = std::string(PMON_SOURCE_DIR) + "/tasks/l_shape_planar.textproto";
 
@@ -24,12 +26,6 @@ const TaskModel& Task() {
   return *t;
 }
 
-std::vector<std::string> Keys(std::initializer_list<const char*> k) {
-  std::vector<std::string> v(k.begin(), k.end());
-  std::sort(v.begin(), v.end());
-  return v;
-}
-
 pmon::v1::ScenarioParameters Nominal(std::uint64_t seed = 1) {
   pmon::v1::ScenarioParameters p;
   p.set_seed(seed);
@@ -38,63 +34,6 @@ pmon::v1::ScenarioParameters Nominal(std::uint64_t seed = 1) {
   p.set_speed_scale(1.0);
   p.set_noise_scale(1.0);
   return p;
-}
-
-// Hand-checked poses (workpiece body frame = P1, the tip's left corner; the slot's left corner
-// K1 is the origin, the top is y = 0, the slot is 27 mm wide and 25 mm deep).
-struct HandPose {
-  Pose2 pose;
-  std::vector<std::string> contacts;
-  const char* state;
-};
-std::vector<HandPose> HandPoses() {
-  const double th = 0.2, t = 0.012;  // leaning left on K1, 12 mm of peg_left below it
-  return {
-      {{-0.05, 0.02, 0.0}, {}, "g1"},
-      {{-0.06, 0.0, 0.0}, Keys({"P1/top_left", "P2/top_left"}), "g3"},
-      // P2 on the top, tilted clockwise: P1 = P2 − 20 mm (cos, sin)(−0.2).
-      {{-0.03 - 0.02 * std::cos(-0.2), -0.02 * std::sin(-0.2), -0.2}, Keys({"P2/top_left"}), "g2"},
-      {{-0.005, 0.0, 0.0}, Keys({"P1/top_left", "K1/tip"}), "g4"},
-      {{-0.03, 0.0, 0.3}, Keys({"P1/top_left"}), "g5"},
-      {{t * std::sin(th), -t * std::cos(th), th}, Keys({"K1/peg_left"}), "g7"},
-      {{0.006, -0.025, 0.05}, Keys({"P1/slot_bottom"}), "g10"},
-      {{0.004, -0.025, 0.0}, Keys({"P1/slot_bottom", "P2/slot_bottom"}), "g11"},
-  };
-}
-
-TEST(ContactMapperTest, ConstructedPosesGiveTheirContacts) {
-  auto m = ContactMapper::FromTask(Task());
-  ASSERT_TRUE(m.ok()) << m.status();
-  for (const auto& h : HandPoses()) {
-    EXPECT_EQ(m->FromPose(h.pose), h.contacts) << h.state;
-    EXPECT_EQ(Task().StateWithContacts(h.contacts), Task().StateIndex(h.state)) << h.state;
-  }
-}
-
-TEST(ContactMapperTest, EveryStartPoseIsInItsSourceState) {
-  auto m = ContactMapper::FromTask(Task());
-  ASSERT_TRUE(m.ok());
-  for (int k = 0; k < Task().num_events(); ++k) {
-    const auto& sp = Task().event(k).primitive().start_pose();
-    const auto keys = m->FromPose({sp.x(), sp.y(), sp.theta()});
-    EXPECT_EQ(Task().StateWithContacts(keys), Task().event_from(k)) << Task().event(k).name();
-  }
-}
-
-TEST(ContactMapperTest, MapsContactPointsToPairsAndCountsStrayPoints) {
-  auto m = ContactMapper::FromTask(Task());
-  ASSERT_TRUE(m.ok());
-  // Tip flat, bridging K1: MuJoCo's box–box contacts sit at P1 and at K1.
-  const Pose2 bridging{-0.008, 0.0, 0.0};
-  int unmapped = -1;
-  EXPECT_EQ(m->Map({{-0.008, 0.0}, {0.0, 0.0}}, bridging, &unmapped),
-            Keys({"K1/tip", "P1/top_left"}));
-  EXPECT_EQ(unmapped, 0);
-  // A point 5 mm from every vertex maps to nothing.
-  EXPECT_TRUE(m->Map({{-0.08, 0.0}}, bridging, &unmapped).empty());
-  EXPECT_EQ(unmapped, 1);
-  // Vertex–vertex (P2 exactly at K1): the nearest pair wins, one key per point.
-  EXPECT_EQ(m->Map({{0.0, 0.0}}, {-0.02, 0.0, 0.0}).size(), 1u);
 }
 
 TEST(CellTest, LabelsFromMuJoCoContactsOnHandCheckedPoses) {
@@ -386,7 +325,7 @@ TEST(ChainTest, TrajectoryWithTransfersReachesTheGoalInGroundTruth) {
     params.set_stiffness_scale(stiffness);
     auto cell = Cell::Create(task, params);
     ASSERT_TRUE(cell.ok()) << cell.status();
-    const Pose2 start = PrimitiveStartPose(task, plan.front());
+    const Pose start = geometry::PrimitiveStartPose(task, plan.front());
     auto r = RunChain(**cell, plan, start, params, ChainOptions{});
     ASSERT_TRUE(r.ok()) << r.status();
     ASSERT_EQ(r->steps.size(), plan.size()) << r->steps.back().failure;
@@ -397,25 +336,6 @@ TEST(ChainTest, TrajectoryWithTransfersReachesTheGoalInGroundTruth) {
     EXPECT_TRUE(r->reached);
     EXPECT_EQ(task.state(r->final_state).name(), "g10");
   }
-}
-
-TEST(ChainTest, TransferTwistPointsAtTheTargetAndPresses) {
-  const TaskModel& task = Task();
-  auto mapper = ContactMapper::FromTask(task);
-  ASSERT_TRUE(mapper.ok());
-  TransferOptions o;
-  const Pose2 now{-0.03, 0.0, 0.0}, target{-0.02, 0.0, 0.0};
-  // Free space (g1): pure servo, saturated at max_speed along +x, no rotation.
-  const Twist2 free = TransferTwist(*mapper, task, task.StateIndex("g1"), now, target, o);
-  EXPECT_NEAR(free.vx, o.max_speed, 1e-12);
-  EXPECT_NEAR(free.vy, 0.0, 1e-12);
-  EXPECT_NEAR(free.wz, 0.0, 1e-12);
-  // Flat on the top (g3): the same plus the press, straight down.
-  const Twist2 g3 = TransferTwist(*mapper, task, task.StateIndex("g3"), now, target, o);
-  EXPECT_NEAR(g3.vx, o.max_speed, 1e-12);
-  EXPECT_NEAR(g3.vy, -o.press, 1e-12);
-  EXPECT_TRUE(TransferArrived(target, target, o));
-  EXPECT_FALSE(TransferArrived(now, target, o));
 }
 
 }  // namespace

@@ -16,6 +16,7 @@
 #include "commands.h"
 #include "pmon/framework/dataset.h"
 #include "pmon/framework/event_detector.h"
+#include "pmon/geometry/transfer.h"
 #include "pmon/sim/chain.h"
 #include "pmon/sim/generator.h"
 #include "pmon/sim/pictures.h"
@@ -98,7 +99,7 @@ int RunChainCommand(const TaskModel& task, const SimArgs& a, const std::vector<i
   for (int t = 0; t < a.trials; ++t) {
     auto params = sim::DrawScenario(go, 0, t, 0);
     params.set_speed_scale(1.0);
-    const sim::Pose2 start = sim::PrimitiveStartPose(task, plan.front());
+    const sim::Pose start = geometry::PrimitiveStartPose(task, plan.front());
     auto r = sim::RunChain(**cell, plan, start, params, co);
     if (!r.ok()) {
       std::cerr << "pmon simulate --chain: " << r.status().message() << "\n";

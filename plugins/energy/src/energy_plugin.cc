@@ -15,7 +15,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "contact_geometry.h"
+#include "pmon/geometry/contact_geometry.h"
 #include "pmon/framework/model_blob.h"
 #include "pmon/framework/plugin_export.h"
 #include "pmon/framework/status.h"
@@ -24,10 +24,10 @@ namespace pmon::energy {
 namespace {
 
 using Json = nlohmann::json;
-using contact::Cross;
-using contact::Dot;
-using contact::Pose;
-using contact::Vec2;
+using geometry::Cross;
+using geometry::Dot;
+using geometry::Pose;
+using geometry::Vec2;
 
 constexpr std::uint32_t kPayloadVersion = 1;
 constexpr char kKind[] = "energy";
@@ -227,8 +227,8 @@ class EnergyMonitor final : public MonitorPlugin {
   absl::Status Configure(std::string_view json, const TaskModel& task) override {
     PMON_ASSIGN_OR_RETURN(EnergyConfig c, ParseConfig(json));
     const Vec2 grasp = {task.proto().workpiece().grasp().x(), task.proto().workpiece().grasp().y()};
-    PMON_ASSIGN_OR_RETURN(contact::TaskGeometry g,
-                          contact::TaskGeometry::FromTask(task, {grasp.x + c.sensor_offset_m[0],
+    PMON_ASSIGN_OR_RETURN(geometry::TaskGeometry g,
+                          geometry::TaskGeometry::FromTask(task, {grasp.x + c.sensor_offset_m[0],
                                                                  grasp.y + c.sensor_offset_m[1]}));
     if (g.max_contacts() > kMaxContacts) {
       return InvalidField("task.states.contacts", g.max_contacts(),
@@ -289,7 +289,7 @@ class EnergyMonitor final : public MonitorPlugin {
       bk.fx = acc[6];
       bk.fy = acc[7];
       // Moment about the body origin o: M_o = M_s + (s − o) × F.
-      const Vec2 s = contact::ToTask(bk.pose, sensor);
+      const Vec2 s = geometry::ToTask(bk.pose, sensor);
       bk.mo = acc[8] + Cross({s.x - bk.pose.x, s.y - bk.pose.y}, {bk.fx, bk.fy});
     }
     const int events = task_->num_events();
@@ -323,7 +323,7 @@ class EnergyMonitor final : public MonitorPlugin {
       int ng = 0;
       double kin = 0, gap = 0;
       for (int c = 0; c < nc; ++c) {
-        const contact::PlacedContact pc = contact::Place(contacts[c], p);
+        const geometry::PlacedContact pc = geometry::Place(contacts[c], p);
         const Vec2 r = {pc.point.x - o.x, pc.point.y - o.y};
         // Cone edges n ± μ t (one generator n when μ = 0), as (fx, fy, m_o / L).
         const int edges = mu_ > 0 ? 2 : 1;
@@ -419,7 +419,7 @@ class EnergyMonitor final : public MonitorPlugin {
     }
     PMON_ASSIGN_OR_RETURN(EnergyConfig c, ParseConfig(j["config"].dump()));
     const Vec2 grasp = geometry_.grasp();
-    PMON_ASSIGN_OR_RETURN(contact::TaskGeometry g, contact::TaskGeometry::FromTask(
+    PMON_ASSIGN_OR_RETURN(geometry::TaskGeometry g, geometry::TaskGeometry::FromTask(
                                                        *task_, {grasp.x + c.sensor_offset_m[0],
                                                                 grasp.y + c.sensor_offset_m[1]}));
     config_ = c;
@@ -430,7 +430,7 @@ class EnergyMonitor final : public MonitorPlugin {
 
  private:
   EnergyConfig config_;
-  contact::TaskGeometry geometry_;
+  geometry::TaskGeometry geometry_;
   const TaskModel* task_ = nullptr;
   double mu_ = 0;
 };

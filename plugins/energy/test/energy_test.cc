@@ -7,7 +7,6 @@
 #include <string>
 #include <vector>
 
-#include "contact_geometry.h"
 #include "monitor_test_util.h"
 #include "pmon/framework/monitor_plugin.h"
 
@@ -18,29 +17,6 @@ using testing_util::LoadPlugin;
 using testing_util::LoadTask;
 
 constexpr double kTight = 1e-9;  // exact arithmetic on constructed data: rounding only
-
-TEST(ContactGeometry, PlacesTheTaskFilesContacts) {
-  const TaskModel task = LoadTask();
-  auto g = contact::TaskGeometry::FromTask(task, {0.01, 0.1381});
-  ASSERT_TRUE(g.ok()) << g.status();
-  // g2: P2 on top_left, at e4's start pose (x −0.029775, y 0.002989, θ −0.15): P2 lands on
-  // (−0.01, 0): on the surface, normal +y (the top pushes the workpiece up).
-  const int g2 = task.StateIndex("g2");
-  ASSERT_EQ(g->contacts(g2).size(), 1u);
-  const contact::PlacedContact p = contact::Place(g->contacts(g2)[0], {-0.029775, 0.002989, -0.15});
-  EXPECT_NEAR(p.point.x, -0.029775 + 0.02 * std::cos(-0.15), kTight);
-  EXPECT_NEAR(p.gap, 0.002989 + 0.02 * std::sin(-0.15), kTight);
-  EXPECT_NEAR(p.normal.x, 0.0, kTight);
-  EXPECT_NEAR(p.normal.y, 1.0, kTight);
-  EXPECT_NEAR(p.overhang, 0.0, kTight);
-  // g6: K1 on the workpiece's tip: the force on the workpiece is −(tip's outward normal) = the
-  // body's +y rotated by θ.
-  const int g6 = task.StateIndex("g6");
-  const contact::PlacedContact k = contact::Place(g->contacts(g6)[0], {-0.00791, 0.001196, -0.15});
-  EXPECT_NEAR(k.normal.x, -std::sin(-0.15), kTight);
-  EXPECT_NEAR(k.normal.y, std::cos(-0.15), kTight);
-  EXPECT_NEAR(k.point.x, 0.0, kTight);
-}
 
 // A constructed window: constant pose, zero twist, the wrench of a 20 N upward force at P2 in g2
 // (the sensor point 0.0831 m above the grasp along the body's +y, the plugin's default).

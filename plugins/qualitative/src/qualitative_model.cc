@@ -2,15 +2,15 @@
 
 #include <cmath>
 
-#include "contact_geometry.h"
+#include "pmon/geometry/contact_geometry.h"
 #include "pmon/framework/status.h"
 
 namespace pmon::qualitative {
 namespace {
 
-using contact::Cross;
-using contact::Dot;
-using contact::Vec2;
+using geometry::Cross;
+using geometry::Dot;
+using geometry::Vec2;
 
 constexpr int kMaxContacts = 3;
 constexpr double kSplitRegularisation = 1e-9;  // parallel normals (two points on one surface):
@@ -38,21 +38,21 @@ absl::StatusOr<std::array<double, kQualAxes>> QuasiStaticWrench(const TaskModel&
   const auto& wp = task.proto().workpiece();
   const Vec2 grasp_b = {wp.grasp().x(), wp.grasp().y()};
   PMON_ASSIGN_OR_RETURN(
-      contact::TaskGeometry geo,
-      contact::TaskGeometry::FromTask(
+      geometry::TaskGeometry geo,
+      geometry::TaskGeometry::FromTask(
           task, {grasp_b.x + config.sensor_offset_m[0], grasp_b.y + config.sensor_offset_m[1]}));
   const auto contacts = geo.contacts(state);
   const int n = static_cast<int>(contacts.size());
   if (n > kMaxContacts) return InvalidField("state.contacts", n, "<= 3");
-  const contact::Pose pose = {pose_in[0], pose_in[1], pose_in[2]};
-  const Vec2 g = contact::ToTask(pose, grasp_b);
-  const Vec2 s = contact::ToTask(pose, geo.sensor());
+  const geometry::Pose pose = {pose_in[0], pose_in[1], pose_in[2]};
+  const Vec2 g = geometry::ToTask(pose, grasp_b);
+  const Vec2 s = geometry::ToTask(pose, geo.sensor());
   const double mu = config.friction >= 0 ? config.friction : geo.friction();
   const double A = config.accommodation;
-  contact::PlacedContact pc[kMaxContacts];
+  geometry::PlacedContact pc[kMaxContacts];
   double vn0[kMaxContacts];  // commanded normal velocity at each contact
   for (int i = 0; i < n; ++i) {
-    pc[i] = contact::Place(contacts[i], pose);
+    pc[i] = geometry::Place(contacts[i], pose);
     const Vec2 r = {pc[i].point.x - g.x, pc[i].point.y - g.y};
     const Vec2 v = {twist[0] - twist[2] * r.y, twist[1] + twist[2] * r.x};
     vn0[i] = Dot(v, pc[i].normal);

@@ -18,7 +18,6 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "contact_geometry.h"
 #include "pmon/framework/model_blob.h"
 #include "pmon/framework/plugin_export.h"
 #include "pmon/framework/status.h"

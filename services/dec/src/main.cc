@@ -2,7 +2,7 @@
 #include <iostream>
 
 #include "CLI/CLI.hpp"
-#include "pmon/dec/controller.h"
+#include "pmon/dec/service.h"
 
 int main(int argc, char** argv) {
   pmon::dec::ControllerOptions o;
@@ -30,6 +30,16 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--chunk", o.chunk_samples, "samples per sensor batch / control period")
       ->check(CLI::Range(1, 500))
+      ->capture_default_str();
+  app.add_option("--sample-rate", o.sample_rate_hz,
+                 "the driver's sensor rate, Hz (pmon-scorbot's; converts the settle and hold times "
+                 "to samples)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--window", o.window_s,
+                 "the monitor's observation window (trigger → verdict), s: pmon-monitor's detector "
+                 "window; a verdict later than this + 1 s is a timeout")
+      ->check(CLI::PositiveNumber)
       ->capture_default_str();
   app.add_option("--min-confidence", o.min_confidence,
                  "verdicts below this confidence bring a safe hold and a re-check")

@@ -3,7 +3,7 @@
 #include <cmath>
 
 #include "gtest/gtest.h"
-#include "pmon/dec/controller.h"
+#include "pmon/dec/decide.h"
 
 namespace pmon::dec {
 namespace {

@@ -34,16 +34,14 @@ absl::Status SimBackend::Reset(const Episode& e) {
   }
   params.set_seed(e.seed);
   const auto& ip = task_.proto().initial_pose();
-  const sim::Pose2 pose = e.has_initial_pose
-                              ? sim::Pose2{e.initial_pose.x, e.initial_pose.y, e.initial_pose.theta}
-                              : sim::Pose2{ip.x(), ip.y(), ip.theta()};
+  const Pose pose = e.has_initial_pose ? e.initial_pose : Pose{ip.x(), ip.y(), ip.theta()};
   PMON_RETURN_IF_ERROR(cell_->Reset(pose, params));
   homing_ = homing_done_ = false;
   return absl::OkStatus();
 }
 
 absl::Status SimBackend::CheckWorkspace(const Pose& p) const {
-  if (cell_->InWorkspace({p.x, p.y, p.theta})) return absl::OkStatus();
+  if (cell_->InWorkspace(p)) return absl::OkStatus();
   return absl::OutOfRangeError(absl::StrCat("target = (", p.x, ", ", p.y, ", ", p.theta,
                                             "). Violated constraint: reachable by the arm within "
                                             "its joint limits (workspace)"));
@@ -56,7 +54,7 @@ void SimBackend::BeginHoming() {
 
 void SimBackend::SetTwist(const Twist& t) {
   // The driver validated the twist against limits no wider than the cell's.
-  cell_->SetCartesianVelocity({t.vx, t.vy, t.wz}).IgnoreError();
+  cell_->SetCartesianVelocity(t).IgnoreError();
 }
 
 bool SimBackend::Step(Sample* out, int* contact_state) {
@@ -69,10 +67,7 @@ bool SimBackend::Step(Sample* out, int* contact_state) {
   return true;
 }
 
-Pose SimBackend::pose() const {
-  const sim::Pose2 p = cell_->workpiece_pose();
-  return {p.x, p.y, p.theta};
-}
+Pose SimBackend::pose() const { return cell_->workpiece_pose(); }
 
 std::vector<std::string> SimBackend::contacts() const {
   std::vector<std::string> keys = cell_->raw_contacts();

@@ -47,13 +47,20 @@
 #include "absl/status/statusor.h"
 #include "pmon/framework/signal.h"
 #include "pmon/framework/task_model.h"
-#include "pmon/sim/contact_map.h"
+#include "pmon/geometry/contact_map.h"
+#include "pmon/geometry/planar.h"
 #include "pmon/v1/dataset.pb.h"
 
 struct mjModel_;
 struct mjData_;
 
 namespace pmon::sim {
+
+// The planar types and the contact mapper are pmon::geometry's (geometry/include/pmon/geometry/).
+using geometry::ContactMapper;
+using geometry::Pose;
+using geometry::Twist;
+using geometry::Vec2;
 
 // Arm geometry and dynamics. Link lengths: Eshed Scorbot ER-V (plus) — docs/simulation.md names the
 // source. The planar arm's shoulder sits at `base` in the task frame.
@@ -122,10 +129,6 @@ struct CellOptions {
 inline constexpr double kDebounceS = 0.010;  // a contact set must hold 10 ms to count (chatter of
                                              // soft contacts at first touch lasts a few ms)
 
-struct Twist2 {
-  double vx = 0, vy = 0, wz = 0;
-};
-
 // A labelled change of the contact state.
 struct LabelledEvent {
   int from = -1, to = -1;       // state indices (TaskModel)
@@ -157,13 +160,13 @@ class Cell {
   // the scenario's friction, contact stiffness, noise scale and seed; zeroes time, the command,
   // the controller state and the labeller (whose state becomes the one at `pose`). OUT_OF_RANGE
   // if the pose is outside the workspace.
-  absl::Status Reset(const Pose2& pose, const pmon::v1::ScenarioParameters& params);
+  absl::Status Reset(const Pose& pose, const pmon::v1::ScenarioParameters& params);
   // Reset to the task's initial pose (the Home position of the driver).
   absl::Status Home();
 
   // Commanded twist of the workpiece at the grasp point (task frame); held until changed.
   // INVALID_ARGUMENT on NaN/inf or beyond the speed limits.
-  absl::Status SetCartesianVelocity(const Twist2& v);
+  absl::Status SetCartesianVelocity(const Twist& v);
 
   // Advances the physics by n steps (1/physics_hz each).
   void Step(int n = 1);
@@ -179,7 +182,7 @@ class Cell {
   std::array<double, 3> joint_positions() const;
   std::array<double, 3> joint_velocities() const;
   // True workpiece pose (physics, includes the wrist's deflection).
-  Pose2 workpiece_pose() const;
+  Pose workpiece_pose() const;
   // Noise-free physical wrench at the sensor (task frame, tare removed): Fx, Fy, Mz.
   std::array<double, 3> physical_wrench() const { return wrench_phys_; }
 
@@ -193,7 +196,7 @@ class Cell {
   std::int64_t unknown_steps() const { return unknown_run_; }
 
   // Workspace check: can the arm put the workpiece at `pose` within its joint limits?
-  bool InWorkspace(const Pose2& pose) const;
+  bool InWorkspace(const Pose& pose) const;
 
   FaultConfig& faults() { return faults_; }
   const TaskModel& task() const { return task_; }
@@ -208,7 +211,7 @@ class Cell {
   void SenseStep();
   void LabelStep();
   void EmitSample();
-  bool Ik(const Pose2& pose, std::array<double, 3>* q) const;
+  bool Ik(const Pose& pose, std::array<double, 3>* q) const;
   std::array<double, 3> GraspFk(const std::array<double, 3>& q) const;  // x, y, phi (tool angle)
   std::array<double, 6> RawWrenchTask() const;  // physics F/T (force env→tool), task frame
   std::array<double, 6> GravityWrench() const;  // the tool's weight as the sensor sees it
@@ -224,7 +227,7 @@ class Cell {
 
   int steps_per_sample_ = 4;
   std::int64_t steps_ = 0, sample_count_ = 0;
-  Twist2 cmd_;
+  Twist cmd_;
   std::array<double, 3> x_des_{}, integ_{}, ripple_phase_{};
   std::array<double, 3> wrench_filt_{};  // Fx, Fy, Mz at the grasp point, for accommodation
   std::array<double, 3> wrench_phys_{};
@@ -241,7 +244,7 @@ class Cell {
   double tool_mass_ = 0.0;
 
   // Labeller.
-  std::vector<ContactPoint> points_;
+  std::vector<Vec2> points_;  // contact points, task frame
   std::vector<std::string> raw_keys_;
   int raw_state_ = -1, label_state_ = -1, cand_state_ = -2;
   std::int64_t cand_since_ = 0, left_at_ = -1, unknown_run_ = 0;

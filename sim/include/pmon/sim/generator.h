@@ -89,12 +89,6 @@ absl::StatusOr<pmon::v1::EventExample> RunExample(Cell& cell, int event,
                                                   const GeneratorOptions& options,
                                                   std::string* reason, double* simulated_s);
 
-// The unit direction that presses the workpiece at `pose` into the contacts of `state` (sum of the
-// normals: −n of a fixture side under a workpiece vertex, +n of a workpiece side on a fixture
-// vertex); zero for a state without contacts.
-Vec2 PressDirection(const ContactMapper& mapper, const TaskModel& task, int state,
-                    const Pose2& pose);
-
 // Draws the scenario of example `index`, attempt `attempt` of `event`.
 pmon::v1::ScenarioParameters DrawScenario(const GeneratorOptions& options, int event, int index,
                                           int attempt);

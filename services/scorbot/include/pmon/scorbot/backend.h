@@ -18,6 +18,7 @@
 #include "absl/status/status.h"
 #include "pmon/framework/signal.h"
 #include "pmon/framework/task_model.h"
+#include "pmon/geometry/planar.h"
 #include "pmon/v1/dataset.pb.h"
 
 namespace pmon::scorbot {
@@ -25,13 +26,10 @@ namespace pmon::scorbot {
 inline constexpr double kSampleRateHz = 500.0;
 inline constexpr std::int64_t kSamplePeriodNs = 2'000'000;
 
-struct Pose {
-  double x = 0.0, y = 0.0, theta = 0.0;
-};
-
-struct Twist {
-  double vx = 0.0, vy = 0.0, wz = 0.0;
-};
+// The planar pose and twist are pmon::geometry's (pmon/geometry/planar.h): here the workpiece's
+// pose and the twist of its grasp point.
+using geometry::Pose;
+using geometry::Twist;
 
 // A new episode, validated by the driver for finiteness; the back end checks the rest.
 struct Episode {

@@ -4,7 +4,7 @@
 // placed for a workpiece pose. Reads the geometry from the task (tasks/*.textproto); nothing is
 // hard-coded here.
 //
-// Conventions (task.proto, sim/cell.h): task frame x right, y up, metres, radians. The workpiece's
+// Conventions (task.proto, planar.h): task frame x right, y up, metres, radians. The workpiece's
 // vertices are in its body frame, placed by a pose (x, y, theta) of that frame in the task frame;
 // fixture vertices are in the task frame. Outlines run counter-clockwise, so a surface's outward
 // normal is on the right of from → to. A contact's force direction is the unit force the
@@ -12,6 +12,12 @@
 // vertex, −outward normal of a workpiece surface resting on a fixture vertex.
 //
 // Thread-safe after construction (const methods); Place() does not allocate.
+//
+//   PMON_ASSIGN_OR_RETURN(geometry::TaskGeometry g,
+//                         geometry::TaskGeometry::FromTask(task, /*sensor_body=*/{0.01, 0.138}));
+//   for (const geometry::ContactGeom& c : g.contacts(state)) {
+//     const geometry::PlacedContact p = geometry::Place(c, pose);  // p.normal: force direction
+//   }
 
 #include <span>
 #include <string>
@@ -19,23 +25,9 @@
 
 #include "absl/status/statusor.h"
 #include "pmon/framework/task_model.h"
+#include "pmon/geometry/planar.h"
 
-namespace pmon::contact {
-
-struct Vec2 {
-  double x = 0, y = 0;
-};
-inline double Dot(Vec2 a, Vec2 b) { return a.x * b.x + a.y * b.y; }
-inline double Cross(Vec2 a, Vec2 b) { return a.x * b.y - a.y * b.x; }  // z of a × b
-inline Vec2 Rotate(Vec2 v, double c, double s) { return {c * v.x - s * v.y, s * v.x + c * v.y}; }
-
-struct Pose {
-  double x = 0, y = 0, theta = 0;
-};
-inline Vec2 ToTask(const Pose& p, Vec2 body) {
-  const Vec2 r = Rotate(body, std::cos(p.theta), std::sin(p.theta));
-  return {p.x + r.x, p.y + r.y};
-}
+namespace pmon::geometry {
 
 // One contact of a state, as read from the task file.
 struct ContactGeom {
@@ -78,4 +70,4 @@ class TaskGeometry {
   double friction_ = 0;
 };
 
-}  // namespace pmon::contact
+}  // namespace pmon::geometry

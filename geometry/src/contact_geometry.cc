@@ -1,11 +1,11 @@
-#include "contact_geometry.h"
+#include "pmon/geometry/contact_geometry.h"
 
 #include <cmath>
 #include <map>
 
 #include "pmon/framework/status.h"
 
-namespace pmon::contact {
+namespace pmon::geometry {
 namespace {
 
 constexpr double kMinSurfaceM = 1e-6;  // a side shorter than 1 µm has no normal
@@ -29,7 +29,6 @@ BodyIndex Index(const pmon::v1::Body& body) {
 }  // namespace
 
 PlacedContact Place(const ContactGeom& c, const Pose& pose) {
-  const double cs = std::cos(pose.theta), sn = std::sin(pose.theta);
   PlacedContact p;
   Vec2 a, b, out, v;
   if (c.workpiece_vertex) {
@@ -42,7 +41,7 @@ PlacedContact Place(const ContactGeom& c, const Pose& pose) {
     v = c.vertex;
     a = ToTask(pose, c.a);
     b = ToTask(pose, c.b);
-    out = Rotate(c.outward, cs, sn);
+    out = Rotate(c.outward, pose.theta);
     p.normal = {-out.x, -out.y};
   }
   p.point = v;
@@ -98,11 +97,11 @@ absl::StatusOr<TaskGeometry> TaskGeometry::FromTask(const TaskModel& task, Vec2 
       }
       cg.a = surf.first;
       cg.b = surf.second;
-      const double dx = cg.b.x - cg.a.x, dy = cg.b.y - cg.a.y, len = std::hypot(dx, dy);
+      const double len = Distance(cg.a, cg.b);
       if (!(len > kMinSurfaceM)) {
         return InvalidField("surfaces[" + c.surface() + "].length_m", len, "> 1e-6");
       }
-      cg.outward = {dy / len, -dx / len};  // right of from → to (CCW outline)
+      cg.outward = OutwardNormal(cg.a, cg.b);
       g.states_[s].push_back(cg);
     }
     g.max_contacts_ = std::max<int>(g.max_contacts_, g.states_[s].size());
@@ -110,4 +109,4 @@ absl::StatusOr<TaskGeometry> TaskGeometry::FromTask(const TaskModel& task, Vec2 
   return g;
 }
 
-}  // namespace pmon::contact
+}  // namespace pmon::geometry

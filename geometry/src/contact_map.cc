@@ -1,4 +1,4 @@
-#include "pmon/sim/contact_map.h"
+#include "pmon/geometry/contact_map.h"
 
 #include <algorithm>
 #include <cmath>
@@ -6,7 +6,7 @@
 #include <set>
 #include <unordered_map>
 
-namespace pmon::sim {
+namespace pmon::geometry {
 namespace {
 
 absl::Status AddBody(const pmon::v1::Body& b, ContactMapper::Outline* out) {
@@ -30,17 +30,7 @@ absl::Status AddBody(const pmon::v1::Body& b, ContactMapper::Outline* out) {
   return absl::OkStatus();
 }
 
-double Dist(Vec2 a, Vec2 b) { return std::hypot(a.x - b.x, a.y - b.y); }
-
 }  // namespace
-
-double SegmentDistance(Vec2 p, Vec2 a, Vec2 b) {
-  const double dx = b.x - a.x, dy = b.y - a.y;
-  const double l2 = dx * dx + dy * dy;
-  double t = l2 > 0 ? ((p.x - a.x) * dx + (p.y - a.y) * dy) / l2 : 0.0;
-  t = std::clamp(t, 0.0, 1.0);
-  return std::hypot(p.x - (a.x + t * dx), p.y - (a.y + t * dy));
-}
 
 absl::StatusOr<ContactMapper> ContactMapper::FromTask(const TaskModel& task) {
   ContactMapper m;
@@ -55,28 +45,23 @@ absl::StatusOr<ContactMapper> ContactMapper::FromTask(const TaskModel& task) {
   return m;
 }
 
-std::vector<Vec2> ContactMapper::WorkpieceWorld(const Pose2& pose) const {
-  const double c = std::cos(pose.theta), s = std::sin(pose.theta);
+std::vector<Vec2> ContactMapper::WorkpieceWorld(const Pose& pose) const {
   std::vector<Vec2> w(wp_.pts.size());
-  for (std::size_t i = 0; i < w.size(); ++i) {
-    const Vec2 p = wp_.pts[i];
-    w[i] = {pose.x + c * p.x - s * p.y, pose.y + s * p.x + c * p.y};
-  }
+  for (std::size_t i = 0; i < w.size(); ++i) w[i] = ToTask(pose, wp_.pts[i]);
   return w;
 }
 
-std::vector<std::string> ContactMapper::Map(const std::vector<ContactPoint>& points,
-                                            const Pose2& pose, int* unmapped) const {
+std::vector<std::string> ContactMapper::Map(const std::vector<Vec2>& points,
+                                            const Pose& pose, int* unmapped) const {
   const std::vector<Vec2> w = WorkpieceWorld(pose);
   std::set<std::string> keys;
   int lost = 0;
-  for (const auto& cp : points) {
-    const Vec2 c{cp.x, cp.y};
+  for (const Vec2& c : points) {
     double best = std::numeric_limits<double>::infinity();
     std::string key;
     for (std::size_t v = 0; v < w.size(); ++v) {
       if (!wp_.contact_vertex[v]) continue;
-      const double dv = Dist(w[v], c);
+      const double dv = Distance(w[v], c);
       if (dv >= kVertexRadiusM) continue;
       for (const auto& s : fx_.sides) {
         const double ds = SegmentDistance(w[v], fx_.pts[s.from], fx_.pts[s.to]);
@@ -88,7 +73,7 @@ std::vector<std::string> ContactMapper::Map(const std::vector<ContactPoint>& poi
     }
     for (std::size_t u = 0; u < fx_.pts.size(); ++u) {
       if (!fx_.contact_vertex[u]) continue;
-      const double du = Dist(fx_.pts[u], c);
+      const double du = Distance(fx_.pts[u], c);
       if (du >= kVertexRadiusM) continue;
       for (const auto& q : wp_.sides) {
         const double ds = SegmentDistance(fx_.pts[u], w[q.from], w[q.to]);
@@ -108,7 +93,7 @@ std::vector<std::string> ContactMapper::Map(const std::vector<ContactPoint>& poi
   return {keys.begin(), keys.end()};
 }
 
-std::vector<std::string> ContactMapper::FromPose(const Pose2& pose, double tol) const {
+std::vector<std::string> ContactMapper::FromPose(const Pose& pose, double tol) const {
   const std::vector<Vec2> w = WorkpieceWorld(pose);
   std::set<std::string> keys;
   for (std::size_t v = 0; v < w.size(); ++v) {
@@ -130,4 +115,31 @@ std::vector<std::string> ContactMapper::FromPose(const Pose2& pose, double tol) 
   return {keys.begin(), keys.end()};
 }
 
-}  // namespace pmon::sim
+Vec2 PressDirection(const ContactMapper& mapper, const TaskModel& task, int state,
+                    const Pose& pose) {
+  const auto& wp = mapper.workpiece();
+  const auto& fx = mapper.fixture();
+  const std::vector<Vec2> w = mapper.WorkpieceWorld(pose);
+  Vec2 sum;
+  for (const auto& c : task.state(state).contacts()) {
+    for (const auto& s : fx.sides) {
+      if (s.name == c.surface()) {
+        const Vec2 n = OutwardNormal(fx.pts[s.from], fx.pts[s.to]);
+        sum.x -= n.x;
+        sum.y -= n.y;
+      }
+    }
+    for (const auto& s : wp.sides) {
+      if (s.name == c.surface()) {
+        const Vec2 n = OutwardNormal(w[s.from], w[s.to]);
+        sum.x += n.x;
+        sum.y += n.y;
+      }
+    }
+  }
+  const double l = Norm(sum);
+  if (l < 1e-9) return {};
+  return {sum.x / l, sum.y / l};
+}
+
+}  // namespace pmon::geometry

@@ -1,0 +1,70 @@
+#pragma once
+// The DEC's options (pmon-dec's flags; docs/dec.md) and their validation.
+//
+//   ControllerOptions o;
+//   o.scorbot_address = "127.0.0.1:50051";
+//   o.monitor_address = "127.0.0.1:50052";
+//   if (absl::Status s = ValidateOptions(o); !s.ok()) … // names the field, the value, the rule
+
+#include <filesystem>
+#include <string>
+
+#include "absl/status/status.h"
+#include "pmon/geometry/transfer.h"
+
+namespace pmon::dec {
+
+// A verdict must come within the observation window plus this much simulated time after the
+// trigger, else the step is a timeout (the monitor is late or the stream is broken).
+inline constexpr double kVerdictGraceS = 1.0;
+
+struct ControllerOptions {
+  std::string scorbot_address;   // HOST:PORT of pmon-scorbot (started with --clock on-demand)
+  std::string monitor_address;   // HOST:PORT of pmon-monitor
+  std::filesystem::path task;    // the task file, the same one the driver and the monitor use
+  double rpc_deadline_s = 10.0;  // every unary call and sensor-stream chunk
+  int chunk_samples = 10;        // samples per StreamSensors call (20 ms at 500 Hz)
+  // The driver's sensor rate, Hz, and the monitor's observation window (trigger → verdict), s:
+  // pmon-monitor's detector window (the paper's T·W = 4 × 64 samples at 500 Hz = 0.512 s). Set
+  // them to the monitor's and the driver's configuration when those change.
+  double sample_rate_hz = 500.0;
+  double window_s = 0.512;
+  double pace = 1.0;             // × real time; 0 runs as fast as the cell computes
+  double settle_s = 0.6;         // at rest after the reset, before the first primitive
+  double hold_s = 0.3;           // safe hold before a re-check
+  // From the trigger to the verdict: "continue" the primitive (the training examples do the same),
+  // "translate" (the primitive without its rotation: a rotation "until contact" ends at the
+  // contact) or "stop" (zero velocity).
+  std::string after_trigger = "translate";
+  // "translate" keeps the primitive's rotation this long after the trigger: a trigger often comes
+  // at the start of the rotation (the commanded motion loads the contact), before the event itself
+  // (e5: ~0.4 s later), while a rotation kept to the verdict overshoots the next contact (e22
+  // seats the tip: g11 ~0.45 s after its trigger). Measured with `pmon simulate --chain` and
+  // `pmon demo` (docs/demo.md).
+  double keep_rotation_s = 0.35;
+  // Each primitive's twist ramps up linearly over this time, so that the change of command is no
+  // force step the detector would take for an event.
+  double ramp_s = 0.0;
+  // Before every primitive but the first, a transfer (pmon/geometry/transfer.h): a slow compliant
+  // pose servo of the measured workpiece pose (the batches' x, y, theta) to the primitive's start
+  // pose, pressing into the believed state's contacts, then a hold there (transfer.hold_s) — so
+  // that each primitive starts where its training examples start, and the detector's ΔT history
+  // holds the quiet, loaded contact when the primitive begins. Triggers during a transfer are
+  // counted and their verdicts ignored (no commanded event); the hold lasts until `quiet_s` have
+  // passed since the last such trigger, so the detector is armed (not in its hold-off) when the
+  // primitive starts. transfer.max_speed = 0 turns transfers off (primitives chained as they end).
+  geometry::TransferOptions transfer;
+  double quiet_s =
+      0.9;  // > hold-off (0.68 s at 340 samples) + ΔT/2: detector re-armed, history fresh
+  int max_replans = 4;
+  double min_confidence = 0.6;
+  double event_timeout_factor = 1.5;
+  double trial_deadline_s = 120.0;  // the Monitor stream's deadline
+};
+
+// INVALID_ARGUMENT naming the first bad field ("ControllerOptions.chunk_samples = 0. Violated
+// constraint: 1..500"). `need_addresses`: the gRPC controller needs both addresses; a controller
+// over injected links does not.
+absl::Status ValidateOptions(const ControllerOptions& options, bool need_addresses = true);
+
+}  // namespace pmon::dec

@@ -1,0 +1,39 @@
+#pragma once
+// pmon-dec as a gRPC service: pmon.v1.ControllerService over a Controller whose links are the
+// gRPC clients of pmon-scorbot and pmon-monitor (grpc_links.h). RPC handlers convert and call the
+// Controller; nothing else.
+//
+//   PMON_RETURN_IF_ERROR(RunServer(options, "127.0.0.1:0"));  // blocks until SIGINT/SIGTERM
+
+#include <memory>
+#include <string>
+
+#include "absl/status/statusor.h"
+#include "grpcpp/grpcpp.h"
+#include "pmon/dec/controller.h"
+#include "pmon/v1/controller.grpc.pb.h"
+
+namespace pmon::dec {
+
+// A Controller over gRPC links to options.scorbot_address and options.monitor_address.
+// INVALID_ARGUMENT names a bad option (both addresses are needed here).
+absl::StatusOr<std::unique_ptr<Controller>> CreateGrpcController(const ControllerOptions& options);
+
+// The gRPC service over a Controller.
+class ControllerServiceImpl final : public pmon::v1::ControllerService::Service {
+ public:
+  explicit ControllerServiceImpl(Controller* controller) : controller_(controller) {}
+  grpc::Status RunTask(grpc::ServerContext* context, const pmon::v1::RunTaskRequest* request,
+                       grpc::ServerWriter<pmon::v1::TaskProgress>* writer) override;
+  grpc::Status Abort(grpc::ServerContext* context, const pmon::v1::ControllerAbortRequest* request,
+                     pmon::v1::ControllerAbortResponse* response) override;
+
+ private:
+  Controller* controller_;
+};
+
+// Starts the server, prints "listening on HOST:PORT" (flushed) once it serves, blocks until
+// SIGINT/SIGTERM, then shuts down (aborting a running trial).
+absl::Status RunServer(const ControllerOptions& options, const std::string& listen);
+
+}  // namespace pmon::dec

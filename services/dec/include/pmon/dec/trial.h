@@ -1,0 +1,206 @@
+#pragma once
+// One trial of the discrete event controller as an explicit state machine: one method per state,
+// each returning the next state. Controller::RunTask (controller.h) validates the request, makes
+// a Trial and runs it; tests drive it with a fake driver and a fake monitor (test/trial_test.cc).
+//
+// Transition table (the only transitions there are; Run() records the path taken):
+//
+//   state       | condition                                              | next
+//   ------------+--------------------------------------------------------+---------------------
+//   kPrepare    | driver ready (fault cleared, servo on, homed), reset    | kSettle
+//               | at the start pose, Monitor stream opened                |
+//               | a driver call failed / homing did not finish           | kSafeStop
+//   kSettle     | settle_s at rest streamed (its trigger is ignored)     | kStepStart
+//               | stream failure / driver fault / abort                  | kSafeStop / kAborted
+//   kStepStart  | disturbances of this step applied; step > 0 and        | kTransfer
+//               | transfers on                                           |
+//               | step 0, or transfer.max_speed = 0                      | kPrimitive
+//               | a driver call failed (slip reset)                      | kSafeStop
+//   kTransfer   | arrived, held transfer.hold_s, quiet_s since the last  | kPrimitive
+//               | (ignored) trigger and its verdict in or overdue        |
+//               | not arrived within transfer.timeout_s                  | kSafeStop (TIMEOUT)
+//               | stream failure / driver fault / monitor closed         | kSafeStop (FAULT)
+//   kPrimitive  | the verdict of the first trigger since its first sample| kVerdict
+//               | no trigger within event_timeout_factor × timeout_s, or | kSafeStop (TIMEOUT)
+//               | no verdict within window_s + kVerdictGraceS            |
+//               | stream failure / driver fault / monitor closed         | kSafeStop (FAULT)
+//   kVerdict    | confidence < min_confidence or no event                | kHold
+//               | match, or mismatch with a replanned path               | kAdvance
+//               | mismatch limit / no path to the goal                   | kSafeStop (MISMATCH)
+//   kHold       | hold_s at zero velocity streamed                       | kRecheck
+//               | stream failure / driver fault                          | kSafeStop
+//   kRecheck    | plan-prior posterior ≥ min_confidence (match/replan)   | kAdvance
+//               | else, or mismatch limit / no path                      | kSafeStop
+//   kAdvance    | plan done (belief = goal)                              | kDone
+//               | more events                                            | kStepStart
+//               | the client cancelled (emit returned false)             | kAborted
+//   (any)       | Controller::Abort while streaming                      | kAborted
+//   kSafeStop, kAborted, kDone: terminal (the driver is told Abort unless kDone; the final
+//   TaskProgress is emitted unless the client cancelled).
+//
+// Time: the trial counts simulated time in the driver's stamps (ns); the pace (× real time) is
+// kept against the wall clock. The driver's ground truth (MuJoCo's contact state) is never read
+// for a decision; it is copied into the progress messages for evaluation only.
+//
+// Threading: Run() runs on the caller's thread; `aborted` may be set from any thread.
+//
+//   Trial trial(context, request, plan, emit);
+//   TrialResult r = trial.Run();  // r.stop.code == StopCode::kNone: goal reached
+
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "pmon/dec/decide.h"
+#include "pmon/dec/links.h"
+#include "pmon/dec/options.h"
+#include "pmon/dec/stop.h"
+#include "pmon/framework/task_model.h"
+#include "pmon/geometry/contact_map.h"
+#include "pmon/geometry/planar.h"
+#include "pmon/v1/controller.pb.h"
+
+namespace pmon::dec {
+
+enum class TrialState {
+  kPrepare,
+  kSettle,
+  kStepStart,
+  kTransfer,
+  kPrimitive,
+  kVerdict,
+  kHold,
+  kRecheck,
+  kAdvance,
+  kSafeStop,
+  kAborted,
+  kDone,
+};
+std::string_view TrialStateName(TrialState s);
+
+// What the trial needs from its controller (all outlive the Trial).
+struct TrialContext {
+  const ControllerOptions* options = nullptr;
+  const TaskModel* task = nullptr;
+  const geometry::ContactMapper* mapper = nullptr;  // press directions of transfers
+  DriverLink* driver = nullptr;
+  MonitorLink* monitor = nullptr;
+  // Non-empty when an abort was requested: the reason.
+  std::function<std::optional<std::string>()> aborted;
+};
+
+// The request resolved against the task and the controller's defaults.
+struct TrialPlan {
+  std::vector<int> events;  // the plan: a path in the contact network
+  int goal = -1;
+  int max_replans = 4;
+  double min_confidence = 0.6;
+  double event_timeout_factor = 1.5;
+};
+
+struct TrialResult {
+  Stop stop;                     // code kNone: reached the goal
+  std::vector<TrialState> path;  // the states visited, in order
+};
+
+class Trial {
+ public:
+  using Emit = std::function<bool(const pmon::v1::TaskProgress&)>;
+  Trial(const TrialContext& context, const pmon::v1::RunTaskRequest& request, TrialPlan plan,
+        Emit emit);
+  Trial(const Trial&) = delete;
+  Trial& operator=(const Trial&) = delete;
+
+  // Runs from kPrepare to a terminal state; emits the step messages and the final message.
+  TrialResult Run();
+
+ private:
+  // One method per state; each returns the next state.
+  TrialState Prepare();
+  TrialState Settle();
+  TrialState StepStart();
+  TrialState Transfer();
+  TrialState Primitive();
+  TrialState Verdict();
+  TrialState Hold();
+  TrialState Recheck();
+  TrialState Advance();
+  // The terminal states' work: driver Abort unless done, close the stream, the final message.
+  void Finish(TrialState terminal);
+
+  // Records a stop; emits the current step with `step_outcome` and the reason as its note when
+  // that is not UNSPECIFIED. Returns kAborted for the abort codes, else kSafeStop.
+  TrialState StopWith(StopCode code, std::string reason,
+                      pmon::v1::StepOutcome step_outcome = pmon::v1::STEP_OUTCOME_UNSPECIFIED);
+  TrialState StopStep(const Stop& s) { return StopWith(s.code, s.reason, StepOutcomeFor(s.code)); }
+  // Streams `n` samples holding `twist` (nullptr: at rest), in chunks, and forwards every batch
+  // to the monitor; nullopt when all went through.
+  std::optional<Stop> StreamAtRest(int n);
+  std::optional<Stop> StreamChunk(const pmon::v1::Twist2* twist, int n);
+  std::optional<Stop> CheckAbort();
+  // Applies the decision of a verdict (or of its re-check): belief, plan, counters, the step
+  // message, the monitor's state.
+  TrialState Apply(const Decision& d);
+  Decision DecideVerdict() const;
+  void SetMonitorState();
+  std::int64_t Ns(double s) const { return static_cast<std::int64_t>(s * 1e9); }
+  int Samples(double s) const;
+
+  const TrialContext ctx_;
+  const ControllerOptions& o_;
+  const TaskModel& task_;
+  const pmon::v1::RunTaskRequest& req_;
+  TrialPlan plan_;
+  Emit emit_;
+  const std::int64_t sample_ns_;
+
+  // Trial state.
+  std::unique_ptr<MonitorSession> session_;
+  Stop stop_;
+  int steps_ = 0, mismatches_ = 0, recoveries_ = 0;
+  int belief_ = -1;
+  int truth_state_ = -1;  // evaluation only: the driver's ground truth
+  geometry::Pose pose_;   // the workpiece pose of the last sample received
+  bool cancelled_ = false;
+  Clock::time_point wall0_;
+  pmon::v1::TaskProgress final_;
+  pmon::v1::SensorBatch recording_;
+  std::vector<std::string> recording_truth_;
+
+  // Streaming state.
+  std::int64_t stamp_offset_ = 0;  // added to the driver's stamps (its clock restarts on a reset)
+  std::int64_t last_stamp_ = 0;
+  std::int64_t sim_elapsed_ns_ = 0;
+  Clock::time_point pace_start_;
+  struct SentBatch {
+    std::int64_t last_stamp;
+    Clock::time_point sent;
+  };
+  std::deque<SentBatch> sent_;
+  // Ground-truth transitions seen (evaluation only): stamp, from, to.
+  struct Transition {
+    std::int64_t stamp;
+    int from, to;
+  };
+  std::vector<Transition> transitions_;
+  int truth_prev_ = -2;  // the last sample's ground-truth state (-2: none yet)
+
+  // The current step.
+  pmon::v1::StepProgress sp_;
+  int desired_ = -1;
+  std::int64_t step_start_ = 0;
+  std::size_t transitions_before_ = 0;
+  std::int64_t trigger_ns_ = 0;
+  std::optional<pmon::v1::Verdict> verdict_;
+  Clock::time_point verdict_at_;
+};
+
+// Appends the columns of `from` to `to` (the trial's recording); the DEC's one use of the
+// SensorBatch column layout.
+void AppendBatchColumns(const pmon::v1::SensorBatch& from, pmon::v1::SensorBatch* to);
+
+}  // namespace pmon::dec
