@@ -334,8 +334,8 @@ class EnergyMonitor final : public MonitorPlugin {
           gen[ng++] = {f.x, f.y, Cross(r, f) / L};
         }
         // Velocity of the contact point along the normal: v_o + ω × r.
-        const Vec2 vp = {bk.vx - bk.wz * r.y, bk.vy + bk.wz * r.x};
-        const double vn = Dot(vp, pc.normal);
+        const geometry::Twist vp = geometry::ShiftTwist({bk.vx, bk.vy, bk.wz}, r);
+        const double vn = Dot({vp.vx, vp.vy}, pc.normal);
         kin += vn * vn;
         gap += pc.gap * pc.gap + pc.overhang * pc.overhang;
       }

@@ -54,8 +54,8 @@ absl::StatusOr<std::array<double, kQualAxes>> QuasiStaticWrench(const TaskModel&
   for (int i = 0; i < n; ++i) {
     pc[i] = geometry::Place(contacts[i], pose);
     const Vec2 r = {pc[i].point.x - g.x, pc[i].point.y - g.y};
-    const Vec2 v = {twist[0] - twist[2] * r.y, twist[1] + twist[2] * r.x};
-    vn0[i] = Dot(v, pc[i].normal);
+    const geometry::Twist v = geometry::ShiftTwist({twist[0], twist[1], twist[2]}, r);
+    vn0[i] = Dot({v.vx, v.vy}, pc[i].normal);
   }
   // Active sets, largest first: A M λ = −vn0 on the set, λ ≥ 0, and the others separate.
   double lambda[kMaxContacts] = {0, 0, 0};
@@ -115,8 +115,8 @@ absl::StatusOr<std::array<double, kQualAxes>> QuasiStaticWrench(const TaskModel&
   for (int i = 0; i < n; ++i) {
     if (lambda[i] <= 0) continue;
     const Vec2 r = {pc[i].point.x - g.x, pc[i].point.y - g.y};
-    const Vec2 v = {vg.x - twist[2] * r.y, vg.y + twist[2] * r.x};
-    const double vt = Dot(v, pc[i].tangent);
+    const geometry::Twist v = geometry::ShiftTwist({vg.x, vg.y, twist[2]}, r);
+    const double vt = Dot({v.vx, v.vy}, pc[i].tangent);
     const double ft = std::abs(vt) > kSlidingMps ? -mu * lambda[i] * (vt > 0 ? 1 : -1) : 0.0;
     const Vec2 f = {lambda[i] * pc[i].normal.x + ft * pc[i].tangent.x,
                     lambda[i] * pc[i].normal.y + ft * pc[i].tangent.y};

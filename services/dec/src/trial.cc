@@ -211,6 +211,7 @@ TrialState Trial::Settle() {
 
 std::optional<Stop> Trial::StreamAtRest(int n) {
   for (int done = 0; done < n; done += o_.chunk_samples) {
+    if (auto s = CheckAbort()) return s;
     if (auto s = StreamChunk(nullptr, std::min(o_.chunk_samples, n - done))) return s;
   }
   return std::nullopt;

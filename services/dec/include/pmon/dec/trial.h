@@ -34,7 +34,7 @@
 //   kAdvance    | plan done (belief = goal)                              | kDone
 //               | more events                                            | kStepStart
 //               | the client cancelled (emit returned false)             | kAborted
-//   (any)       | Controller::Abort while streaming                      | kAborted
+//   (streaming) | Controller::Abort (checked before every chunk)         | kAborted
 //   kSafeStop, kAborted, kDone: terminal (the driver is told Abort unless kDone; the final
 //   TaskProgress is emitted unless the client cancelled).
 //
