@@ -36,8 +36,8 @@ add_subdirectory(proto)
 add_subdirectory(framework)
 
 # The remaining rooms are added as they exist, so each component can land on its own.
-foreach(dir report plugins/hmm plugins/qualitative plugins/energy sim logs eval services tools bench clients/python
-            tests fuzz)
+foreach(dir report geometry plugins/hmm plugins/qualitative plugins/energy sim logs eval services tools bench
+            clients/python tests fuzz)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()
