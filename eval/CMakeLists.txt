@@ -8,13 +8,14 @@ add_library(pmon_eval
   src/naive_bayes.cc
   src/sha256.cc
   src/sim_eval.cc
+  src/sim_eval_pictures.cc
   src/uci.cc)
 add_library(pmon::eval ALIAS pmon_eval)
 target_include_directories(pmon_eval PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(pmon_eval
   PUBLIC pmon::framework absl::status absl::statusor
-  PRIVATE pmon::flags nlohmann_json::nlohmann_json pmon::report)
+  PRIVATE pmon::flags nlohmann_json::nlohmann_json pmon::report PkgConfig::NETTLE)
 
 if(PMON_BUILD_TESTS)
   add_subdirectory(test)

@@ -5,7 +5,7 @@ set -euo pipefail
 
 packages=(
   build-essential cmake ninja-build pkg-config git
-  libeigen3-dev libfftw3-dev
+  libeigen3-dev libfftw3-dev nettle-dev
   libboost-dev libboost-filesystem-dev
   libprotobuf-dev protobuf-compiler
   libgrpc++-dev protobuf-compiler-grpc libabsl-dev
@@ -13,7 +13,13 @@ packages=(
   libmujoco-dev
   libcli11-dev libspdlog-dev nlohmann-json3-dev
   python3-grpcio python3-grpc-tools python3-protobuf python3-numpy
+  python3-setuptools python3-wheel python3-venv python3-pip
 )
+# The Node.js client (clients/node) needs node and npm; a node installed another way (e.g. from
+# NodeSource, which bundles npm) is kept.
+if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
+  packages+=(nodejs npm)
+fi
 
 missing=()
 for p in "${packages[@]}"; do

@@ -1,88 +1,52 @@
 #include "pmon/eval/sha256.h"
 
+#include <nettle/sha2.h>
+
 #include <array>
-#include <cstdint>
 #include <fstream>
 #include <sstream>
+#include <vector>
 
 namespace pmon::eval {
 namespace {
 
-constexpr std::array<std::uint32_t, 64> kRound = {
-    0x428a2f98, 0x71374491, 0xb5c0fbcf, 0xe9b5dba5, 0x3956c25b, 0x59f111f1, 0x923f82a4, 0xab1c5ed5,
-    0xd807aa98, 0x12835b01, 0x243185be, 0x550c7dc3, 0x72be5d74, 0x80deb1fe, 0x9bdc06a7, 0xc19bf174,
-    0xe49b69c1, 0xefbe4786, 0x0fc19dc6, 0x240ca1cc, 0x2de92c6f, 0x4a7484aa, 0x5cb0a9dc, 0x76f988da,
-    0x983e5152, 0xa831c66d, 0xb00327c8, 0xbf597fc7, 0xc6e00bf3, 0xd5a79147, 0x06ca6351, 0x14292967,
-    0x27b70a85, 0x2e1b2138, 0x4d2c6dfc, 0x53380d13, 0x650a7354, 0x766a0abb, 0x81c2c92e, 0x92722c85,
-    0xa2bfe8a1, 0xa81a664b, 0xc24b8b70, 0xc76c51a3, 0xd192e819, 0xd6990624, 0xf40e3585, 0x106aa070,
-    0x19a4c116, 0x1e376c08, 0x2748774c, 0x34b0bcb5, 0x391c0cb3, 0x4ed8aa4a, 0x5b9cca4f, 0x682e6ff3,
-    0x748f82ee, 0x78a5636f, 0x84c87814, 0x8cc70208, 0x90befffa, 0xa4506ceb, 0xbef9a3f7, 0xc67178f2};
+constexpr std::size_t kFileChunk = 64 * 1024;
 
-std::uint32_t Rotr(std::uint32_t x, int n) { return (x >> n) | (x << (32 - n)); }
-
-void Block(const unsigned char* p, std::array<std::uint32_t, 8>& h) {
-  std::uint32_t w[64];
-  for (int i = 0; i < 16; ++i) {
-    w[i] = (std::uint32_t(p[4 * i]) << 24) | (std::uint32_t(p[4 * i + 1]) << 16) |
-           (std::uint32_t(p[4 * i + 2]) << 8) | std::uint32_t(p[4 * i + 3]);
+std::string Hex(sha256_ctx& ctx) {
+  std::array<std::uint8_t, SHA256_DIGEST_SIZE> d;
+  sha256_digest(&ctx, d.size(), d.data());
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string out;
+  out.reserve(2 * d.size());
+  for (std::uint8_t b : d) {
+    out.push_back(kHex[b >> 4]);
+    out.push_back(kHex[b & 0xf]);
   }
-  for (int i = 16; i < 64; ++i) {
-    const std::uint32_t s0 = Rotr(w[i - 15], 7) ^ Rotr(w[i - 15], 18) ^ (w[i - 15] >> 3);
-    const std::uint32_t s1 = Rotr(w[i - 2], 17) ^ Rotr(w[i - 2], 19) ^ (w[i - 2] >> 10);
-    w[i] = w[i - 16] + s0 + w[i - 7] + s1;
-  }
-  std::uint32_t a = h[0], b = h[1], c = h[2], d = h[3], e = h[4], f = h[5], g = h[6], k = h[7];
-  for (int i = 0; i < 64; ++i) {
-    const std::uint32_t s1 = Rotr(e, 6) ^ Rotr(e, 11) ^ Rotr(e, 25);
-    const std::uint32_t ch = (e & f) ^ (~e & g);
-    const std::uint32_t t1 = k + s1 + ch + kRound[i] + w[i];
-    const std::uint32_t s0 = Rotr(a, 2) ^ Rotr(a, 13) ^ Rotr(a, 22);
-    const std::uint32_t maj = (a & b) ^ (a & c) ^ (b & c);
-    const std::uint32_t t2 = s0 + maj;
-    k = g;
-    g = f;
-    f = e;
-    e = d + t1;
-    d = c;
-    c = b;
-    b = a;
-    a = t1 + t2;
-  }
-  h[0] += a;
-  h[1] += b;
-  h[2] += c;
-  h[3] += d;
-  h[4] += e;
-  h[5] += f;
-  h[6] += g;
-  h[7] += k;
+  return out;
 }
 
 }  // namespace
 
 std::string Sha256Hex(std::string_view bytes) {
-  std::array<std::uint32_t, 8> h = {0x6a09e667, 0xbb67ae85, 0x3c6ef372, 0xa54ff53a,
-                                    0x510e527f, 0x9b05688c, 0x1f83d9ab, 0x5be0cd19};
-  const auto* p = reinterpret_cast<const unsigned char*>(bytes.data());
-  std::size_t n = bytes.size();
-  std::size_t full = n / 64;
-  for (std::size_t i = 0; i < full; ++i) Block(p + 64 * i, h);
-  unsigned char tail[128] = {};
-  const std::size_t rest = n % 64;
-  for (std::size_t i = 0; i < rest; ++i) tail[i] = p[64 * full + i];
-  tail[rest] = 0x80;
-  const std::size_t tail_len = rest < 56 ? 64 : 128;
-  const std::uint64_t bits = static_cast<std::uint64_t>(n) * 8;
-  for (int i = 0; i < 8; ++i) tail[tail_len - 1 - i] = static_cast<unsigned char>(bits >> (8 * i));
-  Block(tail, h);
-  if (tail_len == 128) Block(tail + 64, h);
-  static constexpr char kHex[] = "0123456789abcdef";
-  std::string out;
-  out.reserve(64);
-  for (std::uint32_t v : h) {
-    for (int s = 28; s >= 0; s -= 4) out.push_back(kHex[(v >> s) & 0xf]);
+  sha256_ctx ctx;
+  sha256_init(&ctx);
+  sha256_update(&ctx, bytes.size(), reinterpret_cast<const std::uint8_t*>(bytes.data()));
+  return Hex(ctx);
+}
+
+absl::StatusOr<std::string> Sha256HexOfFile(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) return absl::NotFoundError("cannot open " + file.string());
+  sha256_ctx ctx;
+  sha256_init(&ctx);
+  std::vector<char> buf(kFileChunk);
+  while (in) {
+    in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
+    sha256_update(&ctx, static_cast<std::size_t>(in.gcount()),
+                  reinterpret_cast<const std::uint8_t*>(buf.data()));
   }
-  return out;
+  if (in.bad()) return absl::DataLossError("read error in " + file.string());
+  return Hex(ctx);
 }
 
 absl::Status VerifySha256Sums(const std::filesystem::path& file,
@@ -99,13 +63,10 @@ absl::Status VerifySha256Sums(const std::filesystem::path& file,
     if (listed == name) expected = digest;
   }
   if (expected.empty()) return absl::NotFoundError(sums.string() + " does not list " + name);
-  std::ifstream in(file, std::ios::binary);
-  if (!in) return absl::NotFoundError("cannot open " + file.string());
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const std::string got = Sha256Hex(ss.str());
-  if (got != expected) {
-    return absl::DataLossError(file.string() + ": SHA-256 " + got + " differs from " + expected +
+  absl::StatusOr<std::string> got = Sha256HexOfFile(file);
+  if (!got.ok()) return got.status();
+  if (*got != expected) {
+    return absl::DataLossError(file.string() + ": SHA-256 " + *got + " differs from " + expected +
                                " listed in " + sums.string());
   }
   return absl::OkStatus();

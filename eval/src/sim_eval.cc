@@ -19,7 +19,6 @@
 #include "pmon/framework/plugin_loader.h"
 #include "pmon/framework/status.h"
 #include "pmon/framework/task_model.h"
-#include "pmon/report/plot.h"
 
 namespace pmon::eval {
 namespace {
@@ -609,121 +608,6 @@ std::string SimEvalCsv(const SimEvalResult& r) {
     }
   }
   return os.str();
-}
-
-absl::Status WriteSimEvalPictures(const SimEvalResult& r, const std::filesystem::path& dir) {
-  using report::Figure;
-  using report::HeatPanel;
-  using report::LinePanel;
-  using report::Series;
-  // Fig. 10: accuracy against training examples per event.
-  for (const auto& [name, pts] : r.curve) {
-    Figure f;
-    f.title =
-        "Recognition accuracy against training-set size (" + name + "; cf. the paper's Fig. 10)";
-    LinePanel overall;
-    overall.title = "overall, test set " + std::filesystem::path(r.test.file).filename().string();
-    overall.xlabel = "training examples per event";
-    overall.ylabel = "accuracy (%)";
-    Series s{.label = name, .markers = true};
-    for (const auto& p : pts) {
-      s.x.push_back(p.per_event);
-      s.y.push_back(100 * p.accuracy);
-    }
-    overall.series.push_back(s);
-    overall.hlines.push_back({.y = 97, .label = "paper, 20/event: 97 %"});
-    overall.hlines.push_back({.y = 81.5, .label = "paper, 4/event: 81.5 %", .color = "#06c"});
-    LinePanel per;
-    per.title = "per event";
-    per.xlabel = "training examples per event";
-    per.ylabel = "accuracy (%)";
-    for (std::size_t e = 0; e < r.events.size(); ++e) {
-      Series se{.label = r.events[e], .width = 0.8};
-      for (const auto& p : pts) {
-        se.x.push_back(p.per_event);
-        se.y.push_back(std::isnan(p.accuracy) ? kNaN : 100 * p.per_event_accuracy[e]);
-      }
-      per.series.push_back(se);
-    }
-    f.panels = {overall, per};
-    f.panel_height = 300;
-    PMON_RETURN_IF_ERROR(report::WriteSvg(dir / ("curve_" + name + ".svg"), f));
-  }
-  // Confusion matrices: every monitor and the controller.
-  auto confusion = [&](const MethodStats& s, const std::string& file) {
-    Figure f;
-    f.title =
-        "Confusion of " + s.name + " (rows: true event e1…e25, columns: predicted, last: none)";
-    HeatPanel h;
-    h.title = s.name + ", " + Fmt("%.1f", 100 * s.accuracy()) + " % correct";
-    h.xlabel = "predicted event (index; " + std::to_string(r.events.size() + 1) + " = no answer)";
-    h.ylabel = "true event (index)";
-    h.zlabel = "windows";
-    for (const auto& row : s.confusion) h.z.push_back(std::vector<double>(row.begin(), row.end()));
-    h.x0 = 0.5;
-    h.x1 = r.events.size() + 1.5;
-    h.y0 = 0.5;
-    h.y1 = r.events.size() + 0.5;
-    f.panels = {h};
-    f.panel_height = 520;
-    f.width = 620;
-    return report::WriteSvg(dir / file, f);
-  };
-  for (const auto& s : r.test.monitors)
-    PMON_RETURN_IF_ERROR(confusion(s, "confusion_" + s.name + ".svg"));
-  for (const auto& s : r.test.fusion) {
-    if (s.name == "controller") PMON_RETURN_IF_ERROR(confusion(s, "confusion_controller.svg"));
-  }
-  // Accuracy against compute for every policy, and the controller's λ sweep.
-  auto tradeoff = [&](const TestResult& t, const std::string& file, const std::string& what) {
-    Figure f;
-    f.title = "Accuracy against mean compute per verdict (" + what + ")";
-    LinePanel p;
-    p.title = "test set " + std::filesystem::path(t.file).filename().string();
-    p.xlabel = "mean compute per verdict (us, log10)";
-    p.ylabel = "accuracy (%)";
-    int c = 0;
-    auto point = [&](const std::string& label, double us, double acc) {
-      Series s{.label = label,
-               .color = report::PaletteColor(c++),
-               .width = 1.0,
-               .markers = true,
-               .line = false};
-      s.x = {std::log10(std::max(us, 1e-3))};
-      s.y = {100 * acc};
-      p.series.push_back(s);
-    };
-    for (const auto& s : t.monitors) point(s.name + " alone", s.mean_compute_us(), s.accuracy());
-    for (const auto& s : t.fusion) {
-      if (s.name != "controller") point(s.name, s.mean_compute_us(), s.accuracy());
-    }
-    Series sw{.label = "controller, lambda sweep", .color = "#000", .markers = true};
-    for (const auto& q : t.sweep) {
-      sw.x.push_back(std::log10(std::max(q.mean_compute_us, 1e-3)));
-      sw.y.push_back(100 * q.accuracy);
-    }
-    p.series.push_back(sw);
-    // An invisible, unlabelled series that pads the axes so no marker sits on the frame.
-    double xlo = 1e300, xhi = -1e300, ylo = 1e300, yhi = -1e300;
-    for (const auto& s : p.series) {
-      for (std::size_t i = 0; i < s.x.size(); ++i) {
-        xlo = std::min(xlo, s.x[i]), xhi = std::max(xhi, s.x[i]);
-        ylo = std::min(ylo, s.y[i]), yhi = std::max(yhi, s.y[i]);
-      }
-    }
-    if (xlo <= xhi) {
-      const double dx = 0.05 * std::max(xhi - xlo, 0.5), dy = 0.05 * std::max(yhi - ylo, 2.0);
-      p.series.push_back(Series{
-          .x = {xlo - dx, xhi + dx}, .y = {ylo - dy, yhi + dy}, .color = "#fff", .line = false});
-    }
-    f.panels = {p};
-    f.panel_height = 380;
-    return report::WriteSvg(dir / file, f);
-  };
-  PMON_RETURN_IF_ERROR(tradeoff(r.test, "tradeoff.svg", "nominal test set"));
-  if (r.has_robust)
-    PMON_RETURN_IF_ERROR(tradeoff(r.robust, "tradeoff_robust.svg", "widened-variation test set"));
-  return absl::OkStatus();
 }
 
 int RunSimEval(const SimEvalOptions& options) {

@@ -23,6 +23,20 @@ TEST(Sha256, KnownVectors) {
             "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");
 }
 
+// A file longer than the 64 KiB read size: the streamed digest equals the in-memory one, which the
+// FIPS vectors above pin.
+TEST(Sha256, FileDigestIsTheDigestOfItsBytes) {
+  const auto path = std::filesystem::temp_directory_path() / "pmon_eval_sha_file_test.bin";
+  std::string bytes(200003, '\0');
+  for (std::size_t i = 0; i < bytes.size(); ++i) bytes[i] = static_cast<char>((i * 131) % 251);
+  std::ofstream(path, std::ios::binary) << bytes;
+  const absl::StatusOr<std::string> got = Sha256HexOfFile(path);
+  ASSERT_TRUE(got.ok()) << got.status();
+  EXPECT_EQ(*got, Sha256Hex(bytes));
+  std::filesystem::remove(path);
+  EXPECT_EQ(Sha256HexOfFile(path).status().code(), absl::StatusCode::kNotFound);
+}
+
 TEST(Sha256, VerifiesAgainstAList) {
   const auto dir = std::filesystem::temp_directory_path() / "pmon_eval_sha_test";
   std::filesystem::create_directories(dir);

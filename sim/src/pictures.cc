@@ -61,10 +61,10 @@ absl::Status EventTraces(const TaskModel& task, const std::filesystem::path& dir
   forces.vlines.push_back({t_on, "event (labelled from contacts)", "#000"});
   forces.vlines.push_back({t_on + kWindowSamples / rate, "+256 samples", "#777"});
   report::LinePanel moment;
-  moment.title = "moment";
+  moment.title = "torque about the sensor's z axis";
   moment.xlabel = "time (s)";
-  moment.ylabel = "Mz (N·m)";
-  moment.series.push_back(Column("Mz", s, kTz, rate, report::PaletteColor(2)));
+  moment.ylabel = "tz (N·m)";
+  moment.series.push_back(Column("tz", s, kTz, rate, report::PaletteColor(2)));
   moment.vlines = forces.vlines;
   report::Figure f;
   f.title = "Simulated wrist F/T around " + name + ": " + task.event(k).description();
@@ -140,7 +140,7 @@ absl::Status SequencePicture(const TaskModel& task, const std::filesystem::path&
     fx.push_back(s.wrench[kFx]);
   }
   report::HeatPanel sy = report::Spectrogram(fy, rate, 64, 8);
-  sy.title = "spectrogram of Fy (64-sample Hann frames, hop 8; frame mean removed)";
+  sy.title = "spectrogram of Fy (64-sample Hann frames, hop 8; frame mean removed; FFTW)";
   sy.zmin = -60;
   sy.zmax = 10;
   report::HeatPanel sx = report::Spectrogram(fx, rate, 64, 8);

@@ -241,16 +241,18 @@ report::Figure TrialFigure(const TrialResult& t) {
   const auto& s = t.final_msg.samples();
   if (s.stamp_ns_size() == 0) return fig;
   const double t0 = static_cast<double>(s.stamp_ns(0));
-  report::Series fx{"Fx (N)"}, fy{"Fy (N)"}, mz{"Mz (N·m × 100)"};
+  report::Series fx{"Fx"}, fy{"Fy"}, tz{"tz"};
   for (int i = 0; i < s.stamp_ns_size(); ++i) {
     const double x = (static_cast<double>(s.stamp_ns(i)) - t0) * 1e-9;
     fx.x.push_back(x), fx.y.push_back(s.fx(i));
     fy.x.push_back(x), fy.y.push_back(s.fy(i));
-    mz.x.push_back(x), mz.y.push_back(s.tz(i) * 100.0);
+    tz.x.push_back(x), tz.y.push_back(s.tz(i));
   }
-  report::LinePanel ft{"wrist F/T with triggers (dashed: monitor trigger, label = verdict) ",
+  report::LinePanel ft{"wrist forces with triggers (dashed: monitor trigger, label = verdict) ",
                        "time (s)", "force (N)"};
-  ft.series = {fx, fy, mz};
+  ft.series = {fx, fy};
+  report::LinePanel torque{"wrist torque about the sensor's z axis", "time (s)", "torque (N·m)"};
+  torque.series = {tz};
   report::LinePanel gt{
       "ground truth (MuJoCo contact state index, evaluation only) and the DEC's "
       "desired steps",
@@ -285,7 +287,8 @@ report::Figure TrialFigure(const TrialResult& t) {
       gt.vlines.push_back(g);
     }
   }
-  fig.panels = {ft, gt};
+  torque.vlines = ft.vlines;
+  fig.panels = {ft, torque, gt};
   return fig;
 }
 
