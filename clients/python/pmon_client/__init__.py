@@ -1,9 +1,16 @@
 """pmon_client: a small Python client of the pmon monitor server (pmon.v1.MonitorService).
 
-Needs the stubs generated at build time (<build>/clients/python/gen on PYTHONPATH) and Debian's
-python3-grpcio. See clients/python/README.md.
+Installed with pip (`pip install ./clients/python`, stubs generated at install time from the
+checkout's protos), or used from a build tree with <build>/clients/python/gen and clients/python
+on PYTHONPATH. See clients/python/README.md.
 """
 from pmon_client.client import MonitorClient, batches, samples_to_batch
-from pmon_client.dataset import read_dataset, write_dataset
+from pmon_client.config import (ConfigError, features_json, fusion_config_json, parse_message,
+                                plugin_config_json, read_json_config, read_task)
+from pmon_client.dataset import (Dataset, DatasetError, columns, iter_examples, read_dataset,
+                                 read_header, write_dataset)
 
-__all__ = ["MonitorClient", "batches", "samples_to_batch", "read_dataset", "write_dataset"]
+__all__ = ["MonitorClient", "batches", "samples_to_batch", "read_dataset", "write_dataset",
+           "Dataset", "DatasetError", "columns", "iter_examples", "read_header", "ConfigError",
+           "read_task", "parse_message", "read_json_config", "plugin_config_json",
+           "fusion_config_json", "features_json"]

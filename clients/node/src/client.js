@@ -1,0 +1,161 @@
+'use strict';
+// MonitorClient: the pmon.v1.MonitorService calls over @grpc/grpc-js, each with a deadline, as
+// promises (unary, Train) and async iterables (Monitor). Messages are plain objects with the
+// .proto's field names; 64-bit integers (stamps, counters) are BigInt both ways (src/int64.js).
+//
+//   const c = new MonitorClient('127.0.0.1:50051');
+//   await c.waitReady();
+//   const { available } = await c.listPlugins();
+//   await c.loadPlugin('hmm');
+//   const progress = await c.trainFromFile('hmm', '/data/train.pmds');   // a file on the server
+//   for await (const r of c.monitor(requests())) if (r.verdict) console.log(r.verdict.event);
+const grpc = require('@grpc/grpc-js');
+const protoLoader = require('@grpc/proto-loader');
+const { protoRoots, protoFiles, reflectionRoot } = require('./protos');
+const { withBigInts, forWire } = require('./int64');
+const { WRENCH, MOTION } = require('./dataset');
+
+const LOADER = { keepCase: true, longs: String, enums: String, defaults: true, oneofs: true };
+
+let cachedPackage = null;
+function grpcPackage() {
+  if (!cachedPackage) {
+    const roots = protoRoots();
+    const def = protoLoader.loadSync(protoFiles(roots), { ...LOADER, includeDirs: roots.includeDirs });
+    cachedPackage = grpc.loadPackageDefinition(def);
+  }
+  return cachedPackage;
+}
+
+const type = (name) => reflectionRoot().lookupType(name);
+const outbound = (name, obj) => forWire(type(name), structuredClone(obj));
+const inbound = (name, obj) => withBigInts(type(name), obj);
+
+// The samples [start, stop) of a SensorBatch object, present columns only.
+function samplesToBatch(batch, start, stop) {
+  const out = { frame_id: batch.frame_id || '', stamp_ns: batch.stamp_ns.slice(start, stop) };
+  for (const name of [...WRENCH, ...MOTION]) {
+    if (batch[name] && batch[name].length) out[name] = batch[name].slice(start, stop);
+  }
+  return out;
+}
+
+// Consecutive batches of at most `size` samples.
+function* batches(batch, size) {
+  const n = batch.stamp_ns.length;
+  for (let i = 0; i < n; i += size) yield samplesToBatch(batch, i, Math.min(n, i + size));
+}
+
+class MonitorClient {
+  // `deadlineMs`: the deadline of every unary call.
+  constructor(address, { deadlineMs = 20000 } = {}) {
+    const pkg = grpcPackage();
+    this.address = address;
+    this.deadlineMs = deadlineMs;
+    this.stub = new pkg.pmon.v1.MonitorService(address, grpc.credentials.createInsecure());
+    this.health = new pkg.grpc.health.v1.Health(address, grpc.credentials.createInsecure());
+  }
+
+  close() {
+    this.stub.close();
+    this.health.close();
+  }
+
+  deadline(ms = this.deadlineMs) {
+    return new Date(Date.now() + ms);
+  }
+
+  waitReady(timeoutMs = 10000) {
+    return new Promise((resolve, reject) => {
+      this.stub.waitForReady(this.deadline(timeoutMs), (err) => (err ? reject(err) : resolve()));
+    });
+  }
+
+  unary(stub, method, requestType, request, responseType) {
+    return new Promise((resolve, reject) => {
+      stub[method](outbound(requestType, request), { deadline: this.deadline() }, (err, r) => {
+        if (err) reject(err);
+        else resolve(inbound(responseType, r));
+      });
+    });
+  }
+
+  async serving(service = '') {
+    const r = await this.unary(this.health, 'Check', 'grpc.health.v1.HealthCheckRequest',
+      { service }, 'grpc.health.v1.HealthCheckResponse');
+    return r.status === 'SERVING';
+  }
+
+  listPlugins() {
+    return this.unary(this.stub, 'ListPlugins', 'pmon.v1.ListPluginsRequest', {},
+      'pmon.v1.ListPluginsResponse');
+  }
+
+  loadPlugin(name, configJson = '{}') {
+    return this.unary(this.stub, 'LoadPlugin', 'pmon.v1.LoadPluginRequest',
+      { name, config_json: configJson }, 'pmon.v1.PluginStatus');
+  }
+
+  recognize(state, window, onsetIndex = 0) {
+    return this.unary(this.stub, 'Recognize', 'pmon.v1.RecognizeRequest',
+      { state, window, onset_index: onsetIndex }, 'pmon.v1.Verdict');
+  }
+
+  stats() {
+    return this.unary(this.stub, 'GetStats', 'pmon.v1.GetStatsRequest', {}, 'pmon.v1.Stats');
+  }
+
+  // Train: `start` is a TrainStart ({plugin, dataset_path, save_model, calibration_dataset_path,
+  // fusion_policy, fusion_config_json}); `examples` (EventExample objects, e.g. from readDataset)
+  // are streamed after it. Resolves to the TrainProgress messages.
+  async train(start, examples = [], { timeoutMs = 300000 } = {}) {
+    const call = this.stub.Train({ deadline: this.deadline(timeoutMs) });
+    const progress = [];
+    const done = (async () => {
+      for await (const p of call) progress.push(inbound('pmon.v1.TrainProgress', p));
+    })();
+    await writeAll(call, (function* () {
+      yield outbound('pmon.v1.TrainRequest', { start });
+      for (const example of examples) yield outbound('pmon.v1.TrainRequest', { example });
+    })());
+    await done;
+    return progress;
+  }
+
+  trainFromFile(plugin, datasetPath, options = {}) {
+    return this.train({ plugin, dataset_path: datasetPath, ...options });
+  }
+
+  // The Monitor stream: `requests` (an iterable or async iterable of MonitorRequest objects,
+  // {batch} or {state: {state}}) is written with back-pressure; the returned async iterable
+  // yields MonitorResponse objects ({event} or {verdict}).
+  async* monitor(requests, { timeoutMs = 600000 } = {}) {
+    const call = this.stub.Monitor({ deadline: this.deadline(timeoutMs) });
+    let writeError = null;
+    const writing = writeAll(call, (async function* () {
+      for await (const r of requests) yield outbound('pmon.v1.MonitorRequest', r);
+    })()).catch((e) => { writeError = e; call.cancel(); });
+    for await (const r of call) yield inbound('pmon.v1.MonitorResponse', r);
+    await writing;
+    if (writeError) throw writeError;
+  }
+
+  static batchRequest(batch) {
+    return { batch };
+  }
+
+  static stateRequest(state) {
+    return { state: { state } };
+  }
+}
+
+// Writes every message of an (async) iterable, waiting for 'drain' when the stream is full, then
+// half-closes.
+async function writeAll(call, messages) {
+  for await (const m of messages) {
+    if (!call.write(m)) await new Promise((resolve) => call.once('drain', resolve));
+  }
+  call.end();
+}
+
+module.exports = { MonitorClient, batches, samplesToBatch };

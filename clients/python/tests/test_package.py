@@ -1,0 +1,125 @@
+#!/usr/bin/python3
+"""ctest python_client_package_test, run by the venv's python after `pip install ./clients/python`:
+the installed package's stubs and shipped protos, the .pmds reader on a file written by
+`pmon simulate` checked against the C++ reader (`pmon dataset info --json`, `pmon dataset
+export-csv`), its errors on damaged files, and the config helpers on the repository's files.
+"""
+import argparse
+import csv
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import unittest
+
+import pmon_client
+from pmon_client import (ConfigError, Dataset, DatasetError, columns, features_json,
+                         fusion_config_json, iter_examples, parse_message, plugin_config_json,
+                         read_json_config, read_task, write_dataset)
+from pmon.v1 import dataset_pb2
+
+ARGS = None
+
+
+class PackageTest(unittest.TestCase):
+    def test_installed_not_read_from_the_checkout(self):
+        src = os.path.realpath(os.path.join(ARGS.source_dir, "clients", "python"))
+        self.assertFalse(os.path.realpath(pmon_client.__file__).startswith(src + os.sep))
+        self.assertIn("site-packages", pmon_client.__file__)
+        protos = os.path.join(os.path.dirname(pmon_client.__file__), "protos")
+        for rel in ("pmon/v1/monitor.proto", "pmon/v1/dataset.proto", "pmon/v1/signal.proto",
+                    "grpc/health/v1/health.proto"):
+            self.assertTrue(os.path.isfile(os.path.join(protos, rel)), rel)
+
+
+class DatasetReaderTest(unittest.TestCase):
+    def test_matches_the_cpp_reader(self):
+        ds = Dataset.read(ARGS.dataset)
+        info = json.loads(subprocess.run([ARGS.pmon, "dataset", "info", ARGS.dataset, "--json"],
+                                         check=True, capture_output=True, text=True).stdout)
+        self.assertEqual(ds.header.format, "pmon.dataset.v1")
+        self.assertEqual(ds.header.version, 1)
+        self.assertEqual(len(ds.examples), info["examples"])
+        self.assertEqual(ds.header.sample_rate_hz, info["sample_rate_hz"])
+        self.assertEqual(ds.header.task, info["task"])
+        self.assertEqual(ds.header.source, info["source"])
+        self.assertEqual(ds.per_event(), info["per_event"])
+        self.assertEqual(list(ds.per_event()), list(ds.header.event_names))  # vocabulary order
+        self.assertEqual(ds.per_event()["e4"], 2)
+        self.assertEqual(ds.per_event()["e5"], 2)
+        mean = sum(len(e.samples.stamp_ns) for e in ds.examples) / len(ds.examples)
+        self.assertAlmostEqual(mean, info["mean_samples_per_example"], places=9)
+        # Every sample of one example against the C++ export (17 significant digits: exact).
+        with tempfile.TemporaryDirectory() as d:
+            out = os.path.join(d, "ex.csv")
+            subprocess.run([ARGS.pmon, "dataset", "export-csv", ARGS.dataset, "--example", "1",
+                            "--out", out], check=True, capture_output=True)
+            with open(out) as f:
+                rows = list(csv.DictReader(f))
+        cols = columns(ds.examples[1].samples)
+        self.assertEqual(len(rows), len(cols["stamp_ns"]))
+        for i, r in enumerate(rows):
+            self.assertEqual(int(r["stamp_ns"]), cols["stamp_ns"][i])
+            for axis in ("fx", "fy", "fz", "tx", "ty", "tz"):
+                self.assertEqual(float(r[axis]), cols[axis][i], (i, axis))
+        self.assertIsInstance(cols["stamp_ns"][0], int)
+
+    def test_streams_and_rejects_damaged_files(self):
+        self.assertEqual(sum(1 for _ in iter_examples(ARGS.dataset)), 4)
+        with open(ARGS.dataset, "rb") as f:
+            data = f.read()
+        with tempfile.TemporaryDirectory() as d:
+            bad = os.path.join(d, "bad.pmds")
+            with open(bad, "wb") as f:
+                f.write(data[:-10])
+            with self.assertRaisesRegex(DatasetError, "example 3: truncated"):
+                Dataset.read(bad)
+            with open(bad, "wb") as f:
+                f.write(b"PMONDS02" + data[8:])
+            with self.assertRaisesRegex(DatasetError, "not a pmon dataset"):
+                Dataset.read(bad)
+            ds = Dataset.read(ARGS.dataset)
+            onset = ds.examples[2].onset_index
+            ds.examples[2].onset_index = 10 ** 6
+            write_dataset(bad, ds.header, ds.examples)
+            with self.assertRaisesRegex(DatasetError, "example 2: onset_index = 1000000"):
+                Dataset.read(bad)
+            ds.examples[2].onset_index = onset
+            ds.examples[2].samples.fy[3] = math.inf
+            ds.write(bad)
+            with self.assertRaisesRegex(DatasetError, "example 2: sample 3: fy = inf"):
+                Dataset.read(bad)
+            # A missing axis (NaN throughout) is allowed, as in the C++ reader.
+            for i in range(len(ds.examples[2].samples.fy)):
+                ds.examples[2].samples.fy[i] = math.nan
+            ds.write(bad)
+            self.assertEqual(len(Dataset.read(bad).examples), 4)
+
+
+class ConfigTest(unittest.TestCase):
+    def test_task_and_json_configs(self):
+        task = read_task(os.path.join(ARGS.source_dir, "tasks", "l_shape_planar.textproto"))
+        self.assertEqual(len(task.events), 25)
+        self.assertEqual(task.events[0].name, "e1")
+        cfg = read_json_config(os.path.join(ARGS.source_dir, "eval", "configs",
+                                            "sim_default.json"))
+        self.assertEqual(json.loads(plugin_config_json(cfg, "hmm")),
+                         {"covariance": "floor", "covariance_floor": 0.1})
+        self.assertEqual(plugin_config_json(cfg, "nope"), "{}")
+        self.assertEqual(json.loads(fusion_config_json(cfg))["lambda_us"], 20000)
+        self.assertEqual(json.loads(features_json(cfg))["window"], 64)
+        h = parse_message('{"sampleRateHz": 500, "eventNames": ["e1"]}', dataset_pb2.DatasetHeader)
+        self.assertEqual(h.sample_rate_hz, 500)
+        with self.assertRaisesRegex(ConfigError, "sample_rate"):
+            parse_message({"sample_rate": 1}, dataset_pb2.DatasetHeader, "hdr")
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--pmon", required=True)
+    ap.add_argument("--dataset", required=True)
+    ap.add_argument("--source-dir", required=True)
+    ARGS, rest = ap.parse_known_args()
+    unittest.main(argv=[sys.argv[0]] + rest, verbosity=2)
