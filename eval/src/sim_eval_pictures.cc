@@ -2,6 +2,7 @@
 // (overall, and one small panel per event), a confusion matrix per monitor and for the controller
 // (event names on both axes, counts in the cells), and accuracy against compute per policy with
 // the controller's λ sweep (log compute axis, every point named).
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -20,7 +21,8 @@ using report::Series;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr int kCurveColumns = 5;          // small multiples: 5 × 5 panels for the 25 events
-constexpr double kMinComputeUs = 1e-3;    // a log axis needs a positive compute time
+constexpr double kCurveFloorMargin = 0.2;  // of a 10 % step: the lowest point stays off the frame
+constexpr double kMinComputeUs = 1e-3;    // below: ran no monitor (no place on a log axis)
 constexpr double kSameComputeRel = 1e-3;  // sweep points this close (relative) are one point
 
 std::string Fmt(const char* f, double v) {
@@ -40,6 +42,7 @@ Figure Curve(const SimEvalResult& r, const std::string& name, const std::vector<
   overall.xlabel = "training examples per event";
   overall.ylabel = "accuracy (%)";
   overall.span = kCurveColumns;
+  overall.x_pad = 0.01;
   overall.height = 300;
   Series s;
   s.label = name;
@@ -52,7 +55,15 @@ Figure Curve(const SimEvalResult& r, const std::string& name, const std::vector<
   overall.hlines.push_back({.y = 97, .label = "paper, 20/event: 97 %"});
   overall.hlines.push_back({.y = 81.5, .label = "paper, 4/event: 81.5 %", .color = "#06c"});
   f.panels.push_back(overall);
-  // One panel per event on a shared 0–100 % axis, the overall curve in grey behind each.
+  // One panel per event on one shared axis (from the lowest per-event value, in steps of 10 %, to
+  // 100 %), the overall curve in grey behind each.
+  double lowest = 100;
+  for (const auto& p : pts) {
+    if (std::isnan(p.accuracy)) continue;
+    for (double a : p.per_event_accuracy)
+      if (!std::isnan(a)) lowest = std::min(lowest, 100 * a);
+  }
+  const double y_min = std::max(0.0, 10 * std::floor(lowest / 10 - kCurveFloorMargin));
   Series all = s;
   all.label.clear();
   all.color = "#bbb";
@@ -63,10 +74,11 @@ Figure Curve(const SimEvalResult& r, const std::string& name, const std::vector<
     const bool bottom = e + kCurveColumns >= r.events.size();
     per.xlabel = bottom ? "examples per event" : "";
     per.ylabel = e % kCurveColumns == 0 ? "accuracy (%)" : "";
-    per.y_min = 0;
-    per.y_max = 105;
+    per.y_min = y_min;
+    per.y_max = 102;
     per.height = bottom ? 170 : 150;
     per.legend = false;
+    per.x_pad = 0.04;
     Series se;
     se.color = report::PaletteColor(0);
     se.markers = true;
@@ -77,7 +89,7 @@ Figure Curve(const SimEvalResult& r, const std::string& name, const std::vector<
       last = std::isnan(p.accuracy) ? kNaN : 100 * p.per_event_accuracy[e];
       se.y.push_back(last);
     }
-    per.title = r.events[e] + (std::isnan(last) ? "" : Fmt(": %.0f %% at the last n", last));
+    per.title = r.events[e] + (std::isnan(last) ? "" : Fmt(": %.0f %%", last));
     per.series = {all, se};
     f.panels.push_back(per);
   }
@@ -86,21 +98,23 @@ Figure Curve(const SimEvalResult& r, const std::string& name, const std::vector<
 
 Figure Confusion(const SimEvalResult& r, const MethodStats& s) {
   Figure f;
-  f.title = "Confusion of " + s.name + " (rows: true event, columns: predicted; none = no answer)";
+  f.title = "Confusion of " + s.name + " (rows: true, columns: predicted; none = no answer)";
   f.width = 720;
   HeatPanel h;
   h.title = s.name + ", " + Fmt("%.1f", 100 * s.accuracy()) + " % correct";
   h.xlabel = "predicted event";
   h.ylabel = "true event";
   h.zlabel = "windows";
-  for (const auto& row : s.confusion) h.z.push_back(std::vector<double>(row.begin(), row.end()));
+  // e1 in the top row: the heat map's row 0 is at the bottom, so the rows go in reversed.
+  for (auto row = s.confusion.rbegin(); row != s.confusion.rend(); ++row)
+    h.z.push_back(std::vector<double>(row->begin(), row->end()));
   h.x0 = 0.5;
   h.x1 = r.events.size() + 1.5;
   h.y0 = 0.5;
   h.y1 = r.events.size() + 0.5;
   h.x_categories = r.events;
   h.x_categories.push_back("none");
-  h.y_categories = r.events;
+  h.y_categories.assign(r.events.rbegin(), r.events.rend());
   h.annotate = true;
   f.panels = {h};
   f.panel_height = 640;
@@ -121,7 +135,12 @@ Figure Tradeoff(const TestResult& t, const std::string& what) {
                                                report::Marker::kTriangle,
                                                report::Marker::kDiamond};
   int c = 0;
+  std::string undrawn;  // points that ran no monitor: no place on a log axis
+  auto note = [&](const std::string& label, double acc) {
+    undrawn += (undrawn.empty() ? "" : ", ") + label + Fmt(" (%.1f %%)", 100 * acc);
+  };
   auto point = [&](const std::string& label, double us, double acc) {
+    if (!(us >= kMinComputeUs)) return note(label, acc);
     Series s;
     s.label = label;
     s.color = report::PaletteColor(c);
@@ -129,7 +148,7 @@ Figure Tradeoff(const TestResult& t, const std::string& what) {
     ++c;
     s.markers = true;
     s.line = false;
-    s.x = {std::max(us, kMinComputeUs)};
+    s.x = {us};
     s.y = {100 * acc};
     s.point_labels = {label};
     p.series.push_back(s);
@@ -150,14 +169,19 @@ Figure Tradeoff(const TestResult& t, const std::string& what) {
                kSameComputeRel * t.sweep[i].mean_compute_us) {
       ++j;
     }
-    sw.x.push_back(std::max(t.sweep[i].mean_compute_us, kMinComputeUs));
-    sw.y.push_back(100 * t.sweep[i].accuracy);
-    std::string label = "λ " + Fmt("%g", t.sweep[i].lambda_us);
-    if (j > i + 1) label += "…" + Fmt("%g", t.sweep[j - 1].lambda_us);
-    sw.point_labels.push_back(label);
+    std::string label = "λ " + Fmt("%.0f", t.sweep[i].lambda_us);
+    if (j > i + 1) label += "…" + Fmt("%.0f", t.sweep[j - 1].lambda_us);
+    if (t.sweep[i].mean_compute_us >= kMinComputeUs) {
+      sw.x.push_back(t.sweep[i].mean_compute_us);
+      sw.y.push_back(100 * t.sweep[i].accuracy);
+      sw.point_labels.push_back(label);
+    } else {
+      note("controller at " + label, t.sweep[i].accuracy);
+    }
     i = j;
   }
   p.series.push_back(sw);
+  if (!undrawn.empty()) p.title += "; not drawn (no monitor run, 0 µs): " + undrawn;
   f.panels = {p};
   f.panel_height = 440;
   return f;

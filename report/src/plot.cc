@@ -183,8 +183,11 @@ void VLines(std::ostringstream& o, const Box& box, const Scale& sx,
       << Num(box.y + box.h) << "\" stroke=\"" << v.color << "\" stroke-width=\"1.2\""
       << (v.dashed ? " stroke-dasharray=\"5,3\"" : "") << "/>\n";
     if (!v.label.empty()) {
-      o << "<text x=\"" << Num(px + 3) << "\" y=\"" << Num(box.y + 12)
-        << "\" font-size=\"11\" fill=\"" << v.color << "\">" << Esc(v.label) << "</text>\n";
+      // Right of the line, or left of it where the label would leave the frame.
+      const bool left = px + 3 + TextWidth(v.label, 11) > box.x + box.w;
+      o << "<text x=\"" << Num(left ? px - 3 : px + 3) << "\" y=\"" << Num(box.y + 12)
+        << "\"" << (left ? " text-anchor=\"end\"" : "") << " font-size=\"11\" fill=\""
+        << v.color << "\">" << Esc(v.label) << "</text>\n";
     }
   }
 }
@@ -376,6 +379,8 @@ void DrawHeat(std::ostringstream& o, const HeatPanel& p, const Box& box, const M
   const Scale sx{p.x0, p.x1, box.x, box.x + box.w};
   const Scale sy{p.y0, p.y1, box.y + box.h, box.y};
   Frame(o, box);
+  // Numeric ticks first: their grid lines lie under the cells, their labels outside the frame.
+  if (p.x_categories.empty() && p.y_categories.empty()) Ticks(o, box, sx, sy);
   const std::size_t rows = p.z.size();
   for (std::size_t r = 0; r < rows; ++r) {
     const std::size_t cols = p.z[r].size();
@@ -392,9 +397,6 @@ void DrawHeat(std::ostringstream& o, const HeatPanel& p, const Box& box, const M
           << (t > 0.6 ? "#000" : "#fff") << "\">" << TickLabel(p.z[r][c]) << "</text>\n";
       }
     }
-  }
-  if (p.x_categories.empty() && p.y_categories.empty()) {
-    Ticks(o, box, sx, sy);
   }
   for (std::size_t c = 0; c < p.x_categories.size(); ++c) {
     const double px = box.x + (c + 0.5) * box.w / p.x_categories.size();
@@ -443,15 +445,28 @@ std::string RenderSvg(const Figure& f) {
   const int columns = std::max(1, f.columns);
   const double cell_w = f.width / columns;
   std::ostringstream body;
+  auto height_of = [&](const Panel& p) {
+    const double own = std::visit([](const auto& q) { return q.height; }, p);
+    return own > 0 ? own : f.panel_height;
+  };
+  std::vector<Margins> margins;
+  for (const auto& p : f.panels)
+    margins.push_back(std::visit([&](const auto& q) { return MarginsOf(q, height_of(p)); }, p));
+  // Stacked panels (one column) share their x axis: one left and one right margin for all, so
+  // that the same x is at the same place in every panel.
+  if (columns == 1) {
+    double left = 0, right = 0;
+    for (const auto& m : margins) left = std::max(left, m.left), right = std::max(right, m.right);
+    for (auto& m : margins) m.left = left, m.right = right;
+  }
   int color_index = 0, col = 0;
   double y = top, row_h = 0;
   for (std::size_t i = 0; i < f.panels.size(); ++i) {
     const int span = std::clamp(std::visit([](const auto& p) { return p.span; }, f.panels[i]), 1,
                                 columns);
-    const double own = std::visit([](const auto& p) { return p.height; }, f.panels[i]);
-    const double h = own > 0 ? own : f.panel_height;
+    const double h = height_of(f.panels[i]);
     if (col + span > columns) y += row_h, col = 0, row_h = 0;
-    const Margins m = std::visit([&](const auto& p) { return MarginsOf(p, h); }, f.panels[i]);
+    const Margins& m = margins[i];
     const Box box{col * cell_w + m.left, y + m.top, span * cell_w - m.left - m.right,
                   h - m.top - m.bottom};
     if (const auto* lp = std::get_if<LinePanel>(&f.panels[i])) {
