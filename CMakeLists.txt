@@ -35,8 +35,8 @@ add_subdirectory(proto)
 add_subdirectory(framework)
 
 # The remaining rooms are added as they exist, so each component can land on its own.
-foreach(dir report plugins/hmm plugins/qualitative plugins/energy sim eval services tools bench clients/python
-            tests)
+foreach(dir report plugins/hmm plugins/qualitative plugins/energy sim eval services demo tools bench
+            clients/python tests)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

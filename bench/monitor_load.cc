@@ -15,6 +15,7 @@
 // each stream starts at a different offset. The detector's hold-off (--holdoff, default 500
 // samples = 1 s) bounds the event rate at one per second per stream.
 #include <fcntl.h>
+#include <google/protobuf/text_format.h>
 #include <grpcpp/grpcpp.h>
 #include <signal.h>
 #include <sys/resource.h>
@@ -34,8 +35,8 @@
 #include <sstream>
 #include <thread>
 
-#include <google/protobuf/text_format.h>
-
+#include "pmon/demo/supervisor.h"
+#include "pmon/eval/metrics.h"
 #include "pmon/eval/uci.h"
 #include "pmon/framework/dataset.h"
 #include "pmon/v1/monitor.grpc.pb.h"
@@ -83,36 +84,6 @@ double SelfCpuSeconds() {
   getrusage(RUSAGE_SELF, &u);
   return u.ru_utime.tv_sec + u.ru_utime.tv_usec * 1e-6 + u.ru_stime.tv_sec +
          u.ru_stime.tv_usec * 1e-6;
-}
-
-struct Server {
-  pid_t pid = -1;
-  std::string address;
-};
-
-Server StartServer(const std::vector<std::string>& argv) {
-  int fds[2];
-  if (pipe(fds) != 0) throw std::runtime_error("pipe");
-  Server s;
-  s.pid = fork();
-  if (s.pid == 0) {
-    dup2(fds[1], STDOUT_FILENO);
-    close(fds[0]);
-    std::vector<char*> a;
-    for (const auto& x : argv) a.push_back(const_cast<char*>(x.c_str()));
-    a.push_back(nullptr);
-    execv(a[0], a.data());
-    _exit(127);
-  }
-  close(fds[1]);
-  std::string line;
-  char c;
-  while (read(fds[0], &c, 1) == 1 && c != '\n') line += c;
-  close(fds[0]);
-  const std::string prefix = "listening on ";
-  if (line.rfind(prefix, 0) != 0) throw std::runtime_error("pmon-monitor did not start: " + line);
-  s.address = line.substr(prefix.size());
-  return s;
 }
 
 struct Shared {
@@ -363,16 +334,17 @@ int main(int argc, char** argv) {
   std::ostringstream rate_s;
   rate_s.precision(17);
   rate_s << rate;
-  Server server;
-  try {
-    server = StartServer(
-        {server_bin, "--listen", "127.0.0.1:0", "--plugin-dir", plugin_dir, "--task",
-         task_path.string(), "--features",
-         spectral ? R"({"type":"spectral"})" : R"({"type":"raw","mode":"samples","frames":15})",
-         "--detector", detector.str(), "--sample-rate", rate_s.str(), "--plugin", plugin,
-         "--max-streams", "2048"});
-  } catch (const std::exception& e) {
-    std::cerr << "monitor_load: " << e.what() << "\n";
+  // The server's stderr goes to a log in the bench's scratch folder.
+  pmon::demo::ChildProcess server;
+  if (auto st = server.Start(
+          {server_bin, "--listen", "127.0.0.1:0", "--plugin-dir", plugin_dir, "--task",
+           task_path.string(), "--features",
+           spectral ? R"({"type":"spectral"})" : R"({"type":"raw","mode":"samples","frames":15})",
+           "--detector", detector.str(), "--sample-rate", rate_s.str(), "--plugin", plugin,
+           "--max-streams", "2048"},
+          dir / "pmon-monitor.log", 30.0);
+      !st.ok()) {
+    std::cerr << "monitor_load: " << st.message() << "\n";
     return 2;
   }
   std::vector<std::shared_ptr<grpc::Channel>> chans;
@@ -381,7 +353,7 @@ int main(int argc, char** argv) {
     args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
     args.SetInt("pmon.bench.channel", c);  // distinct arguments: distinct connections
     chans.push_back(
-        grpc::CreateCustomChannel(server.address, grpc::InsecureChannelCredentials(), args));
+        grpc::CreateCustomChannel(server.address(), grpc::InsecureChannelCredentials(), args));
   }
   std::vector<std::unique_ptr<v1::MonitorService::Stub>> stubs;
   for (auto& c : chans) stubs.push_back(v1::MonitorService::NewStub(c));
@@ -399,7 +371,6 @@ int main(int argc, char** argv) {
     }
     if (grpc::Status s = t->Finish(); !s.ok()) {
       std::cerr << "monitor_load: Train: " << s.error_message() << "\n";
-      kill(server.pid, SIGTERM);
       return 2;
     }
   }
@@ -407,8 +378,8 @@ int main(int argc, char** argv) {
   std::printf(
       "monitor_load: server %s (pid %d), plugin %s, %g Hz, batches of %d, %g s per step, "
       "hold-off %d samples, %d connections, %u hardware threads, nice %d, features %s\n",
-      server.address.c_str(), server.pid, plugin.c_str(), rate, batch, seconds, holdoff, channels,
-      std::thread::hardware_concurrency(), nice_value, stage.c_str());
+      server.address().c_str(), static_cast<int>(server.pid()), plugin.c_str(), rate, batch,
+      seconds, holdoff, channels, std::thread::hardware_concurrency(), nice_value, stage.c_str());
   std::printf("%6s %8s %8s %6s %9s %9s %9s %11s %11s %11s %10s  %s\n", "K", "events", "verdicts",
               "late", "p50_ms", "p99_ms", "max_ms", "srv_cpu%/K", "cli_cpu%/K", "srv_p99_us",
               "pacer_ms", "ok");
@@ -426,7 +397,7 @@ int main(int argc, char** argv) {
                                                        offset, rounds + 1));
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(200));  // streams open
-    const double srv0 = ProcessCpuSeconds(server.pid), cli0 = SelfCpuSeconds();
+    const double srv0 = ProcessCpuSeconds(server.pid()), cli0 = SelfCpuSeconds();
     const auto t0 = Clock::now();
     std::int64_t pacer_lag_ns = 0;
     // One pacer: stream s sends batch j at t0 + j·batch period + s/K of a period.
@@ -441,7 +412,7 @@ int main(int argc, char** argv) {
       }
     }
     const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
-    const double srv1 = ProcessCpuSeconds(server.pid), cli1 = SelfCpuSeconds();
+    const double srv1 = ProcessCpuSeconds(server.pid()), cli1 = SelfCpuSeconds();
     for (auto& c : clients) c->CloseWrites();
     StepResult r;
     r.streams = k;
@@ -456,13 +427,10 @@ int main(int argc, char** argv) {
       lat.insert(lat.end(), c->latencies_.begin(), c->latencies_.end());
     }
     std::sort(lat.begin(), lat.end());
-    auto q = [&](double f) {
-      return lat.empty()
-                 ? 0.0
-                 : lat[std::min(lat.size() - 1, static_cast<std::size_t>(f * lat.size()))] * 1e-6;
-    };
-    r.p50_ms = q(0.5);
-    r.p99_ms = q(0.99);
+    std::vector<double> lat_ms(lat.begin(), lat.end());
+    for (double& v : lat_ms) v *= 1e-6;
+    r.p50_ms = lat.empty() ? 0.0 : pmon::eval::PercentileOfSorted(lat_ms, 0.5);
+    r.p99_ms = lat.empty() ? 0.0 : pmon::eval::PercentileOfSorted(lat_ms, 0.99);
     r.max_ms = lat.empty() ? 0 : lat.back() * 1e-6;
     r.server_cpu_pct_per_stream = 100.0 * (srv1 - srv0) / wall / k;
     r.client_cpu_pct_per_stream = 100.0 * (cli1 - cli0) / wall / k;
@@ -488,9 +456,7 @@ int main(int argc, char** argv) {
       "sustainable K (every step up to it: p99 < %g ms, every verdict delivered, no late "
       "batch): %d\n",
       p99_target_ms, sustainable);
-  kill(server.pid, SIGTERM);
-  int status = 0;
-  waitpid(server.pid, &status, 0);
+  server.Stop();
   fs::remove_all(dir);
   return 0;
 }

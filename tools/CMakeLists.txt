@@ -1,12 +1,13 @@
 # The `pmon` command line: one binary; each subcommand group is a file pmon/<group>_commands.cc
 # that registers itself (pmon/commands.h), so a new group needs no edit here.
 file(GLOB PMON_COMMAND_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/pmon/*_commands.cc)
-add_executable(pmon pmon/main.cc ${PMON_COMMAND_SOURCES})
+add_executable(pmon pmon/main.cc pmon/command_support.cc ${PMON_COMMAND_SOURCES})
 target_link_libraries(pmon PRIVATE pmon::framework pmon::flags CLI11::CLI11
-                      nlohmann_json::nlohmann_json)
+                      nlohmann_json::nlohmann_json absl::strings)
+target_compile_definitions(pmon PRIVATE PMON_VERSION="${PROJECT_VERSION}")
 # Command groups that need more than the framework: their libraries are linked when they exist
 # (evaluated at generate time, so the order of add_subdirectory does not matter).
-foreach(lib pmon_hmm_core pmon_sim pmon_eval pmon_uci pmon_dec pmon_report)
+foreach(lib pmon_hmm_core pmon_sim pmon_eval pmon_uci pmon_dec pmon_report pmon_demo)
   target_link_libraries(pmon PRIVATE $<TARGET_NAME_IF_EXISTS:${lib}>)
 endforeach()
 
@@ -33,4 +34,82 @@ if(PMON_BUILD_TESTS AND TARGET pmon_sim)
   set_tests_properties(dataset_triggers_bad_detector PROPERTIES
     FIXTURES_REQUIRED dataset_triggers_data
     PASS_REGULAR_EXPRESSION "--detector: detector.delta_f = -1")
+endif()
+
+# The command-line contract (commands.h, issue 18): exit codes 0/1/2, an unknown command named,
+# unsigned seeds, output paths checked before the work, --version, --json keys, progress without
+# carriage returns into a file. Each runs the real binary through tools/test/expect.cmake.
+if(PMON_BUILD_TESTS)
+  function(pmon_cli_test name)
+    cmake_parse_arguments(T "NO_CR" "EXIT;MATCH;MAX_S" "" ${ARGN})
+    set(defs -DEXIT=${T_EXIT})
+    if(DEFINED T_MATCH)
+      list(APPEND defs "-DMATCH=${T_MATCH}")
+    endif()
+    if(T_NO_CR)
+      list(APPEND defs -DNO_CR=ON)
+    endif()
+    if(DEFINED T_MAX_S)
+      list(APPEND defs -DMAX_S=${T_MAX_S})
+    endif()
+    add_test(NAME ${name}
+      COMMAND ${CMAKE_COMMAND} ${defs} -P ${CMAKE_CURRENT_SOURCE_DIR}/test/expect.cmake --
+              $<TARGET_FILE:pmon> ${T_UNPARSED_ARGUMENTS}
+      WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+  endfunction()
+  set(_task ${CMAKE_SOURCE_DIR}/tasks/l_shape_planar.textproto)
+  set(_cli_out ${CMAKE_BINARY_DIR}/pmon_cli_test)
+  file(MAKE_DIRECTORY ${_cli_out})
+  pmon_cli_test(pmon_cli_unknown_command bogus EXIT 2 MATCH "pmon: unknown command 'bogus'")
+  pmon_cli_test(pmon_cli_unknown_subcommand hmm bogus EXIT 2
+                MATCH "pmon hmm: unknown command 'bogus'")
+  pmon_cli_test(pmon_cli_unknown_option task check ${_task} --no-such-flag EXIT 2
+                MATCH "--no-such-flag")
+  pmon_cli_test(pmon_cli_missing_required hmm score EXIT 2 MATCH "--model")
+  pmon_cli_test(pmon_cli_help --help EXIT 0 MATCH "simulate")
+  pmon_cli_test(pmon_cli_version --version EXIT 0 MATCH "^pmon ${PROJECT_VERSION}")
+  pmon_cli_test(pmon_cli_negative_seed simulate --task ${_task} --seed -1 EXIT 2
+                MATCH "seed = -1\\. Violated constraint: an unsigned integer")
+  pmon_cli_test(pmon_cli_hmm_sample_negative_seed hmm sample
+                --model ${CMAKE_CURRENT_SOURCE_DIR}/test/hmm_model.json --sequences 2 --length 3
+                --seed -1 --out ${_cli_out}/seqs.csv EXIT 2 MATCH "seed = -1")
+  # A missing output folder fails at once, naming the flag and the folder, before any work.
+  pmon_cli_test(pmon_cli_simulate_missing_out_folder simulate --task ${_task}
+                --examples-per-event 20 --out ${_cli_out}/absent/x.pmds EXIT 2 MAX_S 5
+                MATCH "pmon simulate: --out = [^\n]*absent/x.pmds: folder '[^']*absent' does not exist")
+  pmon_cli_test(pmon_cli_eval_missing_csv_folder eval --train ${_cli_out}/a.pmds
+                --test ${_cli_out}/b.pmds --csv ${_cli_out}/absent/x.csv EXIT 2 MAX_S 5
+                MATCH "pmon eval: --csv = [^\n]*absent/x.csv: folder '[^']*absent' does not exist")
+  pmon_cli_test(pmon_cli_hmm_fit_missing_out_folder hmm fit
+                --model ${CMAKE_CURRENT_SOURCE_DIR}/test/hmm_model.json --data ${_cli_out}/none.csv
+                --iterations 2 --out ${_cli_out}/absent/m.json EXIT 2
+                MATCH "pmon hmm fit: --out = [^\n]*absent/m.json")
+  if(TARGET pmon_demo)
+    # Usage errors of pmon demo come before any simulation or child process.
+    pmon_cli_test(pmon_cli_demo_bad_trials demo --trials 0 --out ${_cli_out}/demo EXIT 2 MAX_S 5
+                  MATCH "pmon demo: --trials = 0\\. Violated constraint: >= 1")
+  endif()
+  if(TARGET pmon_sim)
+    # simulate --json: the keys in order, one example of e1; its progress (not --quiet) goes to
+    # stderr as plain lines, since ctest's stderr is not a terminal.
+    pmon_cli_test(pmon_cli_simulate_json simulate --task ${_task} --events e1
+                  --examples-per-event 1 --seed 3 --json --out ${_cli_out}/one.pmds EXIT 0 NO_CR
+                  MATCH "pmon simulate: 1/1 examples.*\\{\"examples\":1,\"dropped_attempts\":[0-9]+,\"failed_examples\":0,\"simulated_s\":[0-9.e+-]+,\"wall_s\":[0-9.e+-]+,\"cpu_s\":[0-9.e+-]+,\"out\":\"[^\"]*one.pmds\",\"per_event\":\\{\"e1\":\\{\"from\":\"g1\",\"to\":\"g2\",\"examples\":1,\"attempts\":[0-9]+,\"dropped\":\\{")
+  endif()
+  if(TARGET pmon_hmm_core)
+    pmon_cli_test(pmon_cli_hmm_sample_json hmm sample
+                  --model ${CMAKE_CURRENT_SOURCE_DIR}/test/hmm_model.json --sequences 4 --length 6
+                  --seed 2 --out ${_cli_out}/seqs.csv --json EXIT 0
+                  MATCH "^\\{\"sequences\":4,\"length\":6,\"seed\":2,\"out\":\"[^\"]*seqs.csv\"\\}")
+    set_tests_properties(pmon_cli_hmm_sample_json PROPERTIES FIXTURES_SETUP pmon_cli_seqs)
+    pmon_cli_test(pmon_cli_hmm_score_json hmm score
+                  --model ${CMAKE_CURRENT_SOURCE_DIR}/test/hmm_model.json --data ${_cli_out}/seqs.csv
+                  --json EXIT 0 MATCH "^\\{\"loglik\":-[0-9.e+-]+,\"sequences\":4,\"dim\":1\\}")
+    pmon_cli_test(pmon_cli_hmm_fit_json hmm fit
+                  --model ${CMAKE_CURRENT_SOURCE_DIR}/test/hmm_model.json --data ${_cli_out}/seqs.csv
+                  --iterations 3 --out ${_cli_out}/fitted.json --json EXIT 0
+                  MATCH "^\\{\"iterations\":\\[\\{\"iteration\":1,\"loglik\":-[0-9.e+-]+,\"ms\":[0-9.e+-]+\\}.*\\],\"final_loglik\":-[0-9.e+-]+,\"converged\":(true|false),\"kernels\":\"[a-z0-9]+\",\"out\":\"[^\"]*fitted.json\"\\}")
+    set_tests_properties(pmon_cli_hmm_score_json pmon_cli_hmm_fit_json PROPERTIES
+                         FIXTURES_REQUIRED pmon_cli_seqs)
+  endif()
 endif()

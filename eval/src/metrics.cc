@@ -1,7 +1,9 @@
 #include "pmon/eval/metrics.h"
 
+#include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <limits>
 #include <numeric>
 
 namespace pmon::eval {
@@ -60,6 +62,19 @@ MeanSd Summarise(std::span<const double> values) {
     r.sd = std::sqrt(ss / (r.n - 1));
   }
   return r;
+}
+
+double PercentileOfSorted(std::span<const double> sorted, double q) {
+  if (sorted.empty() || !(q >= 0.0 && q <= 1.0)) return std::numeric_limits<double>::quiet_NaN();
+  const double h = q * static_cast<double>(sorted.size() - 1);
+  const auto lo = static_cast<std::size_t>(std::floor(h));
+  const std::size_t hi = std::min(lo + 1, sorted.size() - 1);
+  return sorted[lo] + (h - static_cast<double>(lo)) * (sorted[hi] - sorted[lo]);
+}
+
+double Percentile(std::vector<double> values, double q) {
+  std::sort(values.begin(), values.end());
+  return PercentileOfSorted(values, q);
 }
 
 int MajorityClass(std::span<const int> labels, int k) {

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <vector>
 
 namespace pmon::eval {
@@ -71,6 +72,30 @@ TEST(Metrics, ShuffleIsAPermutationAndSeeded) {
   std::vector<int> ident(20);
   for (int i = 0; i < 20; ++i) ident[i] = i;
   EXPECT_NE(a, ident);
+}
+
+TEST(Metrics, PercentileInterpolatesBetweenClosestRanks) {
+  // Sorted {1, 2, 3, 4}, n = 4, h = q·3: q 0.5 → h 1.5 → 2 + 0.5·(3 − 2) = 2.5; q 0.99 → h 2.97
+  // → 3 + 0.97·(4 − 3) = 3.97; q 0.1 → h 0.3 → 1.3; the ends are the minimum and maximum.
+  const std::vector<double> v = {3.0, 1.0, 4.0, 2.0};
+  EXPECT_NEAR(Percentile(v, 0.5), 2.5, kExact);
+  EXPECT_NEAR(Percentile(v, 0.99), 3.97, kExact);
+  EXPECT_NEAR(Percentile(v, 0.1), 1.3, kExact);
+  EXPECT_EQ(Percentile(v, 0.0), 1.0);
+  EXPECT_EQ(Percentile(v, 1.0), 4.0);
+  // Two values: the median is their mean (nearest rank would give one of them).
+  EXPECT_NEAR(Percentile({-40.0, -10.0}, 0.5), -25.0, kExact);
+  // One value is every quantile; h = q·4 = 2 lands on a rank exactly: v(2) of {10, 20, 30, 40, 50}.
+  EXPECT_EQ(Percentile({7.0}, 0.9), 7.0);
+  EXPECT_EQ(Percentile({50.0, 10.0, 40.0, 20.0, 30.0}, 0.5), 30.0);
+  const std::vector<double> sorted = {10.0, 20.0, 30.0, 40.0, 50.0};
+  EXPECT_NEAR(PercentileOfSorted(sorted, 0.9), 46.0, kExact);  // h 3.6 → 40 + 0.6·10
+}
+
+TEST(Metrics, PercentileOfNothingOrOutsideZeroOneIsNaN) {
+  EXPECT_TRUE(std::isnan(Percentile({}, 0.5)));
+  EXPECT_TRUE(std::isnan(Percentile({1.0, 2.0}, -0.1)));
+  EXPECT_TRUE(std::isnan(Percentile({1.0, 2.0}, 1.5)));
 }
 
 }  // namespace

@@ -9,10 +9,22 @@
 //
 // (the number orders the groups in --help). Handlers print results to stdout (a table, or JSON
 // with --json) and errors to stderr, and return the process exit code: 0 success, 1 a failed
-// check or run, 2 bad usage or input.
+// check or run, 2 bad usage or input. main.cc maps every command-line parse error (an unknown
+// option, a missing or invalid value, an unknown command word, which it names) to 2; --help and
+// --version exit 0.
+//
+// Shared habits (command_support.cc): output paths are checked before any work
+// (CheckOutputFile / CheckOutputFolder), seeds are unsigned (SeedValidator: "-1" is a usage error,
+// not 2^64 − 1), and long commands report progress through one Progress.
 
 #include <CLI/CLI.hpp>
+#include <filesystem>
 #include <functional>
+#include <mutex>
+#include <string>
+#include <string_view>
+
+#include "absl/status/status.h"
 
 namespace pmon::cli {
 
@@ -23,6 +35,54 @@ void OnRun(CLI::App* sub, Action action);
 
 using AddCommands = void (*)(CLI::App&);
 bool RegisterCommands(AddCommands add, int order);
+
+// Exit codes (the contract above).
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitFailed = 1;
+inline constexpr int kExitUsage = 2;
+
+// Prints "`command`: `status`'s message" on stderr and returns `exit_code`.
+int Fail(std::string_view command, const absl::Status& status, int exit_code);
+
+// OK when a file can be written at `path`: its folder exists (and is a folder we may write in)
+// and `path` is not a folder. Else INVALID_ARGUMENT "--out = x/y.pmds: folder 'x' does not
+// exist" (the flag, the value, the rule). An empty path is OK (no output asked for).
+absl::Status CheckOutputFile(std::string_view flag, const std::filesystem::path& path);
+// Creates the folder `path` (and its parents) now, so a bad path fails before the work;
+// INVALID_ARGUMENT naming the flag, the value and the reason. An empty path is OK.
+absl::Status CheckOutputFolder(std::string_view flag, const std::filesystem::path& path);
+
+// Rejects a seed that is not an unsigned decimal integer below 2^64 ("-1", "1e3", "x").
+const CLI::Validator& SeedValidator();
+
+// Progress of a long command on stderr. On a terminal, Count draws a bar redrawn in place; into
+// a file or pipe (logs, CI) it prints plain lines, one each time another tenth of the work is done
+// and one at the end, so that logs hold no '\r'. Note prints one line "[  12.3 s] text" (seconds
+// since construction). Quiet: nothing. Thread-safe (the simulator reports from its workers).
+//
+//   Progress progress("pmon simulate", quiet);
+//   options.progress = [&](int done, int total) { progress.Count(done, total, "examples"); };
+class Progress {
+ public:
+  Progress(std::string name, bool quiet);
+  ~Progress();
+  Progress(const Progress&) = delete;
+  Progress& operator=(const Progress&) = delete;
+
+  void Note(std::string_view line);
+  void Count(int done, int total, std::string_view unit);
+  bool terminal() const { return terminal_; }
+
+ private:
+  void EndBarLocked();
+
+  const std::string name_;
+  const bool quiet_, terminal_;
+  const double t0_;
+  std::mutex mu_;
+  bool bar_open_ = false;
+  int last_tenth_ = -1;
+};
 
 }  // namespace pmon::cli
 

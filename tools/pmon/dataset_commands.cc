@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
+#include "pmon/eval/metrics.h"
 #include "pmon/framework/dataset.h"
 #include "pmon/framework/pipeline.h"
 
@@ -63,6 +64,9 @@ void AddDatasetCommands(CLI::App& app) {
   exp->add_option("--example", *id, "Example id (see the dataset), or its 0-based index")->required();
   exp->add_option("--out", *out, "CSV file to write")->required();
   OnRun(exp, [efile, id, out]() {
+    if (auto st = CheckOutputFile("--out", *out); !st.ok()) {
+      return Fail("pmon dataset export-csv", st, 2);
+    }
     auto d = ReadDataset(*efile);
     if (!d.ok()) {
       std::cerr << "pmon dataset export-csv: " << d.status().message() << "\n";
@@ -96,12 +100,6 @@ void AddDatasetCommands(CLI::App& app) {
 }
 
 namespace {
-
-double Quantile(std::vector<double> v, double q) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  return v[static_cast<std::size_t>(std::lround(q * static_cast<double>(v.size() - 1)))];
-}
 
 // pmon dataset triggers: where a detector triggers in each example, relative to the labelled
 // onset — the placement pmon-monitor --train-windows trigger uses (PlaceWindow).
@@ -154,10 +152,10 @@ int RunTriggers(const std::string& file, const std::string& detector_json,
       o["examples"] = pe.examples;
       o["triggered"] = pe.offset_ms.size();
       o["with_motion_start"] = pe.with_motion;
-      o["offset_ms_p10"] = Quantile(pe.offset_ms, 0.1);
-      o["offset_ms_p50"] = Quantile(pe.offset_ms, 0.5);
-      o["offset_ms_p90"] = Quantile(pe.offset_ms, 0.9);
-      o["after_motion_ms_p50"] = Quantile(pe.after_motion_ms, 0.5);
+      o["offset_ms_p10"] = eval::Percentile(pe.offset_ms, 0.1);
+      o["offset_ms_p50"] = eval::Percentile(pe.offset_ms, 0.5);
+      o["offset_ms_p90"] = eval::Percentile(pe.offset_ms, 0.9);
+      o["after_motion_ms_p50"] = eval::Percentile(pe.after_motion_ms, 0.5);
     }
     std::cout << j.dump() << "\n";
     return 0;
@@ -169,8 +167,8 @@ int RunTriggers(const std::string& file, const std::string& detector_json,
               "p90", "after motion");
   for (const auto& [name, pe] : per) {
     std::printf("%-8s %8d %9zu %8.0f %8.0f %8.0f %14.0f\n", name.c_str(), pe.examples,
-                pe.offset_ms.size(), Quantile(pe.offset_ms, 0.1), Quantile(pe.offset_ms, 0.5),
-                Quantile(pe.offset_ms, 0.9), Quantile(pe.after_motion_ms, 0.5));
+                pe.offset_ms.size(), eval::Percentile(pe.offset_ms, 0.1), eval::Percentile(pe.offset_ms, 0.5),
+                eval::Percentile(pe.offset_ms, 0.9), eval::Percentile(pe.after_motion_ms, 0.5));
   }
   return 0;
 }

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "commands.h"
 #include "pmon/eval/evaluator.h"
 #include "pmon/eval/sim_eval.h"
@@ -236,10 +237,10 @@ int RunUci(const EvalOptions& o) {
       std::cerr << "pmon eval: " << imp->file << ": " << task.status().message() << "\n";
       return 2;
     }
-    eval::Progress progress;
-    if (!o.quiet) {
-      progress = [&](std::string_view line) { std::cerr << imp->file << ": " << line << "\n"; };
-    }
+    Progress lines("pmon eval", o.quiet);
+    const eval::Progress progress = [&](std::string_view line) {
+      lines.Note(absl::StrCat(imp->file, ": ", std::string(line)));
+    };
     auto r = eval::Evaluate(imp->dataset, *task, monitor, cfg, progress);
     if (!r.ok()) {
       std::cerr << "pmon eval: " << imp->file << ": " << r.status().message() << "\n";
@@ -263,6 +264,8 @@ int RunEval(const EvalOptions& o) {
 }
 
 int RunImportUci(const std::string& path, const std::string& out, bool json) {
+  if (auto st = CheckOutputFile("--out", out); !st.ok())
+    return Fail("pmon dataset import-uci", st, 2);
   auto imp = eval::ImportUci(path);
   if (!imp.ok()) {
     std::cerr << "pmon dataset import-uci: " << imp.status().message() << "\n";
@@ -346,10 +349,18 @@ void AddEvalCommands(CLI::App& app) {
       std::cerr << "pmon eval: --uci and --train/--test are different modes\n";
       return 2;
     }
+    for (const auto& [flag, file] :
+         {std::pair{"--csv", so->csv}, {"--fusion-out", so->fusion_out}}) {
+      if (auto st = CheckOutputFile(flag, file); !st.ok()) return Fail("pmon eval", st, 2);
+    }
+    if (auto st = CheckOutputFolder("--report", so->report_dir); !st.ok()) {
+      return Fail("pmon eval", st, 2);
+    }
     so->config = o->config;
     so->plugin_dirs.assign(o->plugin_dirs.begin(), o->plugin_dirs.end());
     so->json = o->json;
-    if (!o->quiet) so->progress = [](std::string_view l) { std::cerr << "eval: " << l << "\n"; };
+    Progress lines("pmon eval", o->quiet);
+    so->progress = [&lines](std::string_view l) { lines.Note(l); };
     return eval::RunSimEval(*so);
   });
 

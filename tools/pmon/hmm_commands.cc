@@ -5,6 +5,7 @@
 //   pmon hmm score --model MODEL.json --data SEQS.csv
 //   pmon hmm sample --model M.json --sequences S --length T --seed X --out SEQS.csv
 //   pmon hmm anytime --train A.pmds --test B.pmds [--task FILE] [--config FILE] [--json]
+// fit, score and sample take --json: one JSON object on stdout instead of the text lines.
 // `anytime` trains the "hmm" plugin on every window of A (loaded through the PluginLoader, with the
 // feature stage, pretrigger and hmm configuration of an eval configuration file, the same path as
 // `pmon eval --train/--test`: eval::LoadSimEvalConfig, MakeFeatureStage, BuildWindows), then
@@ -178,6 +179,7 @@ void AddHmmCommands(CLI::App& app) {
     double tolerance = 0.0;
     double floor = 0.0;
     int threads = 0;
+    bool json = false;
   };
   auto fa = std::make_shared<FitArgs>();
   CLI::App* fit = hmm->add_subcommand("fit", "Baum-Welch from an initial model");
@@ -194,7 +196,12 @@ void AddHmmCommands(CLI::App& app) {
   fit->add_option("--threads", fa->threads, "E-step threads (0 = all cores)")
       ->check(CLI::Range(0, 256));
   fit->add_option("--out", fa->out, "Trained model (MODEL.json)")->required();
+  fit->add_flag("--json", fa->json,
+                "Print {\"iterations\":[{\"iteration\",\"loglik\",\"ms\"}],"
+                "\"final_loglik\",\"converged\",\"kernels\",\"out\"} instead of the "
+                "iteration lines");
   OnRun(fit, [fa]() {
+    if (auto s = CheckOutputFile("--out", fa->out); !s.ok()) return Fail("pmon hmm fit", s, 2);
     auto model = hmm::ReadModel(fa->model);
     if (!model.ok()) {
       std::cerr << "pmon hmm fit: " << model.status().message() << "\n";
@@ -215,7 +222,13 @@ void AddHmmCommands(CLI::App& app) {
       std::cerr << "pmon hmm fit: " << bw.status().message() << "\n";
       return 2;
     }
-    auto summary = bw->Fit(*model, [](const hmm::IterationReport& r) {
+    nlohmann::ordered_json iterations = nlohmann::ordered_json::array();
+    auto summary = bw->Fit(*model, [&](const hmm::IterationReport& r) {
+      if (fa->json) {
+        iterations.push_back(
+            {{"iteration", r.iteration}, {"loglik", r.log_likelihood}, {"ms", r.milliseconds}});
+        return;
+      }
       std::printf("iteration %d loglik %.17g ms %.3f\n", r.iteration, r.log_likelihood,
                   r.milliseconds);
       std::fflush(stdout);
@@ -228,6 +241,16 @@ void AddHmmCommands(CLI::App& app) {
       std::cerr << "pmon hmm fit: " << s.message() << "\n";
       return 1;
     }
+    if (fa->json) {
+      nlohmann::ordered_json j;
+      j["iterations"] = iterations;
+      j["final_loglik"] = summary->final_log_likelihood;
+      j["converged"] = summary->converged;
+      j["kernels"] = hmm::KernelIsa();
+      j["out"] = fa->out;
+      std::cout << j.dump() << "\n";
+      return 0;
+    }
     // stdout carries only the iteration lines (for comparison scripts); the summary goes to stderr.
     std::fprintf(stderr, "final loglik %.17g (%s), kernels %s\n", summary->final_log_likelihood,
                  summary->converged ? "converged" : "iteration limit", hmm::KernelIsa());
@@ -237,11 +260,13 @@ void AddHmmCommands(CLI::App& app) {
   auto sm = std::make_shared<std::string>();
   auto sd = std::make_shared<std::string>();
   auto st = std::make_shared<int>(0);
+  auto sj = std::make_shared<bool>(false);
   CLI::App* score = hmm->add_subcommand("score", "Total log-likelihood of sequences");
   score->add_option("--model", *sm, "Model (MODEL.json)")->required();
   score->add_option("--data", *sd, "Sequences (SEQS.csv)")->required();
   score->add_option("--threads", *st, "Threads (0 = all cores)")->check(CLI::Range(0, 256));
-  OnRun(score, [sm, sd, st]() {
+  score->add_flag("--json", *sj, "Print {\"loglik\",\"sequences\",\"dim\"}");
+  OnRun(score, [sm, sd, st, sj]() {
     auto model = hmm::ReadModel(*sm);
     if (!model.ok()) {
       std::cerr << "pmon hmm score: " << model.status().message() << "\n";
@@ -262,7 +287,16 @@ void AddHmmCommands(CLI::App& app) {
       std::cerr << "pmon hmm score: " << compiled.status().message() << "\n";
       return 2;
     }
-    std::printf("loglik %.17g\n", compiled->TotalLogLikelihood(*data, *st));
+    const double loglik = compiled->TotalLogLikelihood(*data, *st);
+    if (*sj) {
+      nlohmann::ordered_json j;
+      j["loglik"] = loglik;
+      j["sequences"] = data->size();
+      j["dim"] = data->dim();
+      std::cout << j.dump() << "\n";
+      return 0;
+    }
+    std::printf("loglik %.17g\n", loglik);
     return 0;
   });
 
@@ -270,6 +304,7 @@ void AddHmmCommands(CLI::App& app) {
     std::string model, out;
     int sequences = 0, length = 0;
     std::uint64_t seed = 1;
+    bool json = false;
   };
   auto sa = std::make_shared<SampleArgs>();
   CLI::App* sample = hmm->add_subcommand("sample", "Draw sequences from a model");
@@ -280,9 +315,11 @@ void AddHmmCommands(CLI::App& app) {
   sample->add_option("--length", sa->length, "Frames per sequence")
       ->required()
       ->check(CLI::PositiveNumber);
-  sample->add_option("--seed", sa->seed, "Random seed")->required();
+  sample->add_option("--seed", sa->seed, "Random seed")->required()->check(SeedValidator());
   sample->add_option("--out", sa->out, "Sequences (SEQS.csv)")->required();
+  sample->add_flag("--json", sa->json, "Print {\"sequences\",\"length\",\"seed\",\"out\"}");
   OnRun(sample, [sa]() {
+    if (auto s = CheckOutputFile("--out", sa->out); !s.ok()) return Fail("pmon hmm sample", s, 2);
     auto model = hmm::ReadModel(sa->model);
     if (!model.ok()) {
       std::cerr << "pmon hmm sample: " << model.status().message() << "\n";
@@ -296,6 +333,14 @@ void AddHmmCommands(CLI::App& app) {
     if (auto s = hmm::WriteSequencesCsv(sa->out, data); !s.ok()) {
       std::cerr << "pmon hmm sample: " << s.message() << "\n";
       return 1;
+    }
+    if (sa->json) {
+      nlohmann::ordered_json j;
+      j["sequences"] = sa->sequences;
+      j["length"] = sa->length;
+      j["seed"] = sa->seed;
+      j["out"] = sa->out;
+      std::cout << j.dump() << "\n";
     }
     return 0;
   });

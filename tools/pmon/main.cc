@@ -1,6 +1,8 @@
 // pmon — process monitor for robotic assembly. See README.md.
 #include <iostream>
 #include <map>
+#include <string>
+#include <utility>
 
 #include "commands.h"
 
@@ -30,6 +32,28 @@ void AddAllCommands(CLI::App& app) {
   for (const auto& [_, add] : Groups()) add(app);
 }
 
+// The command words of argv, followed down the groups: the first word that names no command of
+// its group, as {"pmon hmm", "bogus"}; {"", ""} when every word is known. (CLI11 itself would
+// only say "A subcommand is required".)
+std::pair<std::string, std::string> UnknownCommand(CLI::App& app, int argc, char** argv) {
+  CLI::App* group = &app;
+  std::string path = "pmon";
+  for (int i = 1; i < argc; ++i) {
+    const std::string word = argv[i];
+    // Named subcommands only (option groups are unnamed subcommands in CLI11).
+    const auto subs = group->get_subcommands([](CLI::App* s) { return !s->get_name().empty(); });
+    if (subs.empty() || word.empty() || word[0] == '-') break;
+    CLI::App* next = nullptr;
+    for (CLI::App* s : subs) {
+      if (s->check_name(word)) next = s;
+    }
+    if (next == nullptr) return {path, word};
+    path += " " + word;
+    group = next;
+  }
+  return {};
+}
+
 }  // namespace pmon::cli
 
 int main(int argc, char** argv) {
@@ -37,12 +61,19 @@ int main(int argc, char** argv) {
       "pmon — process monitor for robotic assembly: recognises contact-state events from wrist\n"
       "force/torque signals with hidden Markov models (Hovland & McCarragher) and other monitors."};
   app.require_subcommand(1);
-  app.set_version_flag("--version", "pmon 0.1.0");
+  app.set_version_flag("--version", "pmon " PMON_VERSION);
   pmon::cli::AddAllCommands(app);
+  if (const auto [group, word] = pmon::cli::UnknownCommand(app, argc, argv); !word.empty()) {
+    std::cerr << group << ": unknown command '" << word << "' (see " << group << " --help)\n";
+    return pmon::cli::kExitUsage;
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help and --version are "errors" with exit code 0; every real parse error is a usage
+    // error (2), not CLI11's own codes (105 validation, 106 required, 109 extras, …).
+    const int cli11 = app.exit(e);
+    return cli11 == 0 ? pmon::cli::kExitOk : pmon::cli::kExitUsage;
   }
   // The deepest subcommand that was given and has an action runs.
   for (CLI::App* sub = &app;;) {
@@ -53,5 +84,5 @@ int main(int argc, char** argv) {
     if (it != pmon::cli::Actions().end() && sub->get_subcommands().empty()) return it->second();
   }
   std::cerr << "pmon: nothing to run; see pmon --help\n";
-  return 2;
+  return pmon::cli::kExitUsage;
 }

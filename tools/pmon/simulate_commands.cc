@@ -6,11 +6,12 @@
 //                 [--noise-scale X] [--approach-angle RAD] [--events e1,e5] [--threads T]
 //   pmon simulate --sliding --out FILE.csv [--duration S]     (prints the ΔF calibration)
 //   pmon simulate --pictures DIR                               (SVGs: traces, spectrogram, ΔF)
+// --json prints the figures of the dataset or the sliding calibration as one JSON line.
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
-#include <mutex>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "commands.h"
@@ -60,6 +61,7 @@ struct SimArgs {
   double duration = 5.0;
   std::string pictures;
   bool quiet = false;
+  bool json = false;
   bool chain = false;
   int trials = 5;
   double transfer_speed = 0.01, transfer_rate = 0.3, after_trigger = 0.512;
@@ -93,8 +95,11 @@ int RunChainCommand(const TaskModel& task, const SimArgs& a, const std::vector<i
     return 1;
   }
   int reached = 0;
-  std::printf("%-5s %-4s %-7s %-5s %-8s %-5s %7s %7s  %s\n", "trial", "step", "desired", "from",
-              "provoked", "to", "xfer_s", "onset_s", "transfer changes / failure");
+  nlohmann::ordered_json steps = nlohmann::ordered_json::array();
+  if (!a.json) {
+    std::printf("%-5s %-4s %-7s %-5s %-8s %-5s %7s %7s  %s\n", "trial", "step", "desired", "from",
+                "provoked", "to", "xfer_s", "onset_s", "transfer changes / failure");
+  }
   for (int t = 0; t < a.trials; ++t) {
     auto params = sim::DrawScenario(go, 0, t, 0);
     params.set_speed_scale(1.0);
@@ -110,12 +115,34 @@ int RunChainCommand(const TaskModel& task, const SimArgs& a, const std::vector<i
       for (const auto& c : s.transfer_changes) changes += c + " ";
       if (!s.failure.empty()) changes += "FAIL: " + s.failure;
       auto st = [&](int k) { return k >= 0 ? task.state(k).name() : std::string("?"); };
+      if (a.json) {
+        steps.push_back({{"trial", t},
+                         {"step", i},
+                         {"desired", task.event(s.desired).name()},
+                         {"from", st(s.from_state)},
+                         {"provoked", s.event >= 0 ? task.event(s.event).name() : std::string()},
+                         {"to", st(s.to_state)},
+                         {"transfer_s", s.transfer_s},
+                         {"onset_s", s.onset_s},
+                         {"transfer_changes", s.transfer_changes},
+                         {"failure", s.failure}});
+        continue;
+      }
       std::printf("%-5d %-4zu %-7s %-5s %-8s %-5s %7.2f %7.2f  %s\n", t, i,
                   task.event(s.desired).name().c_str(), st(s.from_state).c_str(),
                   s.event >= 0 ? task.event(s.event).name().c_str() : "-", st(s.to_state).c_str(),
                   s.transfer_s, s.onset_s, changes.c_str());
     }
     reached += r->reached ? 1 : 0;
+  }
+  if (a.json) {
+    nlohmann::ordered_json j;
+    j["trials"] = a.trials;
+    j["reached"] = reached;
+    j["goal"] = task.state(task.event_to(plan.back())).name();
+    j["steps"] = steps;
+    std::cout << j.dump() << "\n";
+    return reached == a.trials ? 0 : 1;
   }
   std::printf("%d / %d trials reached %s (oracle triggers, MuJoCo ground truth)\n", reached,
               a.trials, task.state(task.event_to(plan.back())).name().c_str());
@@ -144,6 +171,20 @@ int RunSliding(const TaskModel& task, const SimArgs& a) {
     std::cerr << "pmon simulate --sliding: " << cal.status().message() << "\n";
     return 1;
   }
+  if (a.json) {
+    nlohmann::ordered_json j;
+    j["samples"] = rec->samples.size();
+    j["duration_s"] = rec->samples.size() / rec->sample_rate_hz;
+    j["delta_t_s"] = dc.delta_t_s;
+    j["mean_h2"] = cal->mean_h2;
+    j["sigma_h2"] = cal->sigma_h2;
+    j["delta_f2"] = cal->delta_f2;
+    j["delta_f"] = cal->delta_f;
+    j["max_h2"] = cal->max_h2;
+    j["out"] = a.out;
+    std::cout << j.dump() << "\n";
+    return 0;
+  }
   std::printf("sliding record: %zu samples (%.1f s) along %s%s%s\n", rec->samples.size(),
               rec->samples.size() / rec->sample_rate_hz, "the top surface",
               a.out.empty() ? "" : ", written to ", a.out.c_str());
@@ -163,7 +204,7 @@ void AddSimulateCommands(CLI::App& app) {
   sub->add_option("--task", a->task, "Task file")->capture_default_str();
   sub->add_option("--examples-per-event", a->per_event, "Examples per event")
       ->capture_default_str();
-  sub->add_option("--seed", a->seed, "Seed")->capture_default_str();
+  sub->add_option("--seed", a->seed, "Seed")->check(SeedValidator())->capture_default_str();
   sub->add_option("--out", a->out, "Dataset (.pmds) to write; with --sliding a CSV");
   sub->add_option("--vary-friction", a->vary_friction, "Friction range LO,HI (default 0.25,0.35)");
   sub->add_option("--vary-speed", a->vary_speed, "Speed scale range LO,HI (default 0.85,1.15)");
@@ -177,17 +218,24 @@ void AddSimulateCommands(CLI::App& app) {
                   "Uniform ±RAD on top of the nominal approach angle")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
-  sub->add_flag("--record-hold", a->record_hold,
+  sub->add_flag("--record-hold,!--no-record-hold", a->record_hold,
                 "Record each example from its reset (the hold, then the primitive) instead of "
-                "0.6 s before the onset; marks the primitive's start (motion_start_index), so "
-                "that window placement by a detector sees what an on-line detector sees");
+                "0.6 s before the onset (--no-record-hold, the default); marks the primitive's "
+                "start (motion_start_index), so that window placement by a detector sees what "
+                "an on-line detector sees");
   sub->add_option("--events", a->events, "Only these events, e.g. e1,e5 (default all)");
   sub->add_option("--threads", a->threads, "Worker threads")->capture_default_str();
   sub->add_flag("--sliding", a->sliding,
                 "Record sliding along a surface; print the ΔF calibration");
   sub->add_option("--duration", a->duration, "Sliding record length, s")->capture_default_str();
   sub->add_option("--pictures", a->pictures, "Write the realism pictures (SVG) into this folder");
-  sub->add_flag("--quiet", a->quiet, "No progress line");
+  sub->add_flag("--quiet", a->quiet, "No progress on stderr");
+  sub->add_flag("--json", a->json,
+                "Print the figures as one JSON line: {\"examples\",\"dropped_attempts\","
+                "\"failed_examples\",\"simulated_s\",\"wall_s\",\"cpu_s\",\"out\","
+                "\"per_event\":{\"e1\":{\"from\",\"to\",\"examples\",\"attempts\","
+                "\"dropped\"}}} (--sliding: the ΔF calibration; --chain: \"trials\",\"reached\","
+                "\"goal\",\"steps\")");
   sub->add_flag("--chain", a->chain,
                 "Run the task's trajectory (or --events, a path) primitive after primitive with "
                 "transfers to each start pose, MuJoCo's labels as the trigger; prints each step");
@@ -197,8 +245,10 @@ void AddSimulateCommands(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--transfer-rate", a->transfer_rate, "--chain: transfer rate limit, rad/s")
       ->capture_default_str();
-  sub->add_option("--after-trigger", a->after_trigger,
-                  "--chain: seconds the primitive's translation continues after the event")
+  sub->add_option("--after-event", a->after_trigger,
+                  "--chain: seconds the primitive's translation continues after the event "
+                  "(pmon demo / pmon-dec --after-trigger is the DEC's motion mode instead)")
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   sub->add_flag("--keep-rotation", a->keep_rotation,
                 "--chain: keep the whole primitive (with its rotation) after the event");
@@ -208,6 +258,7 @@ void AddSimulateCommands(CLI::App& app) {
       std::cerr << "pmon simulate: " << task.status().message() << "\n";
       return 2;
     }
+    if (auto st = CheckOutputFile("--out", a->out); !st.ok()) return Fail("pmon simulate", st, 2);
     if (a->sliding) return RunSliding(*task, *a);
     sim::GeneratorOptions o;
     o.examples_per_event = a->per_event;
@@ -236,6 +287,9 @@ void AddSimulateCommands(CLI::App& app) {
     }
     if (a->chain) return RunChainCommand(*task, *a, o.events);
     if (!a->pictures.empty()) {
+      if (auto st = CheckOutputFolder("--pictures", a->pictures); !st.ok()) {
+        return Fail("pmon simulate", st, 2);
+      }
       auto st = sim::WritePictures(*task, a->pictures, o.seed);
       if (!st.ok()) {
         std::cerr << "pmon simulate --pictures: " << st.message() << "\n";
@@ -243,14 +297,8 @@ void AddSimulateCommands(CLI::App& app) {
       }
       return 0;
     }
-    std::mutex mu;
-    if (!a->quiet) {
-      o.progress = [&mu](int done, int total) {
-        std::lock_guard<std::mutex> l(mu);
-        std::fprintf(stderr, "\rpmon simulate: %d/%d examples", done, total);
-        if (done == total) std::fprintf(stderr, "\n");
-      };
-    }
+    Progress progress("pmon simulate", a->quiet);
+    o.progress = [&progress](int done, int total) { progress.Count(done, total, "examples"); };
     sim::GenerationReport rep;
     auto ds = sim::GenerateDataset(*task, o, &rep);
     if (!ds.ok()) {
@@ -262,6 +310,33 @@ void AddSimulateCommands(CLI::App& app) {
         std::cerr << "pmon simulate: " << st.message() << "\n";
         return 2;
       }
+    }
+    if (a->json) {
+      nlohmann::ordered_json j;
+      int dropped = 0;
+      nlohmann::ordered_json per = nlohmann::ordered_json::object();
+      for (int k = 0; k < task->num_events(); ++k) {
+        const auto& r = rep.per_event[k];
+        if (r.attempts == 0) continue;
+        dropped += r.attempts - r.examples;
+        nlohmann::ordered_json why = nlohmann::ordered_json::object();
+        for (const auto& [reason, n] : r.dropped) why[reason] = n;
+        per[task->event(k).name()] = {{"from", task->state(task->event_from(k)).name()},
+                                      {"to", task->state(task->event_to(k)).name()},
+                                      {"examples", r.examples},
+                                      {"attempts", r.attempts},
+                                      {"dropped", why}};
+      }
+      j["examples"] = ds->examples.size();
+      j["dropped_attempts"] = dropped;
+      j["failed_examples"] = rep.failed_examples;
+      j["simulated_s"] = rep.simulated_s;
+      j["wall_s"] = rep.wall_s;
+      j["cpu_s"] = rep.cpu_s;
+      j["out"] = a->out;
+      j["per_event"] = per;
+      std::cout << j.dump() << "\n";
+      return rep.failed_examples == 0 ? 0 : 1;
     }
     std::printf("%-6s %-5s %-5s %8s %8s  %s\n", "event", "from", "to", "examples", "attempts",
                 "dropped (reason: count)");

@@ -38,6 +38,22 @@ struct MeanSd {
 };
 MeanSd Summarise(std::span<const double> values);
 
+// The q-quantile (q in [0, 1]; 0.5 the median, 0.99 the p99) of `values`: the one percentile of
+// pmon, used by every figure it prints (demo latencies, trigger offsets, the benchmarks).
+// Definition: linear interpolation between the closest ranks — Hyndman & Fan type 7, the
+// default of R's quantile(), numpy.percentile and Excel's PERCENTILE.INC. With the n values
+// sorted, v(0) ≤ … ≤ v(n−1), and h = q·(n − 1):
+//   Percentile = v(⌊h⌋) + (h − ⌊h⌋)·(v(⌊h⌋ + 1) − v(⌊h⌋)).
+// Why this one: it is continuous in q and in the data (nearest-rank jumps by a whole sample
+// between neighbouring q, so a p50 of two values would be one of them), its p0 and p1 are the
+// minimum and maximum, and a reader of pmon's JSON in Python or R gets the same number with the
+// defaults. NaN for an empty set or q outside [0, 1]; `values` must hold no NaN.
+//   const double p99 = eval::Percentile({3.0, 1.0, 2.0, 4.0}, 0.99);  // 3.97
+// Percentile copies and sorts (O(n log n)); PercentileOfSorted reads an ascending span, for
+// several quantiles of one set.
+double Percentile(std::vector<double> values, double q);
+double PercentileOfSorted(std::span<const double> sorted, double q);
+
 // Index of the most frequent label (ties: the lowest index) among `labels`, in [0, k).
 int MajorityClass(std::span<const int> labels, int k);
 // The accuracy of always answering the majority class of `labels`.

@@ -1,0 +1,43 @@
+#pragma once
+// Scoring of the demo's trials against MuJoCo's ground truth. Pure (thread-safe, no I/O).
+//
+//   pmon::demo::DemoScore s = pmon::demo::Score(run.trials, /*nominal_trials=*/10, "g10");
+//   // s.rate = s.correct / s.events; s.latency_ms_p99 per eval::Percentile
+//
+// Rules: every step with a trigger (trigger_ns ≠ 0) is one scored verdict; it is correct when the
+// recognised event is the step's ground-truth event, and a verdict in a step with no ground-truth
+// change (a trigger on the commanded motion's start or a transient) is wrong and counted under
+// "none". A trial reached the goal when the DEC says so and MuJoCo's final contact state is the
+// goal state; `dec_reached` counts the DEC's belief alone. Latencies are the DEC's trigger →
+// verdict time (real-time equivalent) and the server's batch → verdict time, in ms, as
+// percentiles of eval::Percentile (linear interpolation; NaN without verdicts).
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "pmon/demo/run.h"
+
+namespace pmon::demo {
+
+struct EventTally {
+  int correct = 0, total = 0;
+};
+
+struct DemoScore {
+  std::map<std::string, EventTally> per_event;  // ground-truth event (or "none") → tally
+  int events = 0, correct = 0;
+  int reached = 0, nominal_reached = 0, dec_reached = 0;
+  int safe_stops = 0, recoveries = 0;
+  double rate = 0;  // correct / events; 0 without events
+  double latency_ms_p50 = 0, latency_ms_p99 = 0;
+  double server_ms_p50 = 0, server_ms_p99 = 0;
+  // Every trial's RunTask succeeded and ended (no trial left RUNNING).
+  bool all_finished = true;
+};
+
+// `trials` in the plan's order: the first `nominal_trials` are the nominal ones.
+DemoScore Score(const std::vector<TrialResult>& trials, int nominal_trials,
+                const std::string& goal_state);
+
+}  // namespace pmon::demo

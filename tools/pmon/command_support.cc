@@ -1,0 +1,127 @@
+// The shared habits of the pmon commands (commands.h): failure messages, output-path checks, the
+// seed validator and the progress reporter.
+#include <unistd.h>
+
+#include <algorithm>
+#include <charconv>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <string>
+
+#include "absl/strings/str_cat.h"
+#include "commands.h"
+
+namespace pmon::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+// The bar's width in characters.
+constexpr int kBarWidth = 30;
+
+double NowS() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+}  // namespace
+
+int Fail(std::string_view command, const absl::Status& status, int exit_code) {
+  std::cerr << command << ": " << status.message() << "\n";
+  return exit_code;
+}
+
+absl::Status CheckOutputFile(std::string_view flag, const fs::path& path) {
+  if (path.empty()) return absl::OkStatus();
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) {
+    return absl::InvalidArgumentError(absl::StrCat(std::string(flag), " = ", path.string(),
+                                                   ": is a folder; expected a file to write"));
+  }
+  const fs::path parent = path.parent_path();
+  const fs::path folder = parent.empty() ? fs::path(".") : parent;
+  if (!fs::is_directory(folder, ec)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(std::string(flag), " = ", path.string(), ": folder '", folder.string(),
+                     fs::exists(folder, ec) ? "' is not a folder" : "' does not exist"));
+  }
+  if (access(folder.c_str(), W_OK) != 0) {
+    return absl::InvalidArgumentError(absl::StrCat(std::string(flag), " = ", path.string(),
+                                                   ": folder '", folder.string(),
+                                                   "' is not writable"));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CheckOutputFolder(std::string_view flag, const fs::path& path) {
+  if (path.empty()) return absl::OkStatus();
+  std::error_code ec;
+  fs::create_directories(path, ec);
+  if (ec || !fs::is_directory(path, ec)) {
+    return absl::InvalidArgumentError(absl::StrCat(std::string(flag), " = ", path.string(),
+                                                   ": cannot make the folder (",
+                                                   ec ? ec.message() : "not a folder", ")"));
+  }
+  if (access(path.c_str(), W_OK) != 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(std::string(flag), " = ", path.string(), ": folder is not writable"));
+  }
+  return absl::OkStatus();
+}
+
+const CLI::Validator& SeedValidator() {
+  static const CLI::Validator v(
+      [](std::string& s) -> std::string {
+        std::uint64_t x = 0;
+        const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), x);
+        if (s.empty() || ec != std::errc() || end != s.data() + s.size()) {
+          return "seed = " + s + ". Violated constraint: an unsigned integer in [0, 2^64 - 1]";
+        }
+        return std::string();
+      },
+      "UINT64");
+  return v;
+}
+
+Progress::Progress(std::string name, bool quiet)
+    : name_(std::move(name)), quiet_(quiet), terminal_(isatty(STDERR_FILENO) == 1), t0_(NowS()) {}
+
+Progress::~Progress() {
+  std::lock_guard<std::mutex> l(mu_);
+  EndBarLocked();
+}
+
+void Progress::EndBarLocked() {
+  if (bar_open_) std::fputc('\n', stderr);
+  bar_open_ = false;
+}
+
+void Progress::Note(std::string_view line) {
+  if (quiet_) return;
+  std::lock_guard<std::mutex> l(mu_);
+  EndBarLocked();
+  std::fprintf(stderr, "[%.1f s] %.*s\n", NowS() - t0_, static_cast<int>(line.size()), line.data());
+  std::fflush(stderr);
+}
+
+void Progress::Count(int done, int total, std::string_view unit) {
+  if (quiet_ || total <= 0) return;
+  std::lock_guard<std::mutex> l(mu_);
+  const int tenth = 10 * done / total;
+  if (terminal_) {
+    const int filled = kBarWidth * done / total;
+    std::fprintf(stderr, "\r%s [%s%s] %d/%d %.*s", name_.c_str(), std::string(filled, '#').c_str(),
+                 std::string(kBarWidth - filled, '.').c_str(), done, total,
+                 static_cast<int>(unit.size()), unit.data());
+    bar_open_ = true;
+    if (done >= total) EndBarLocked();
+  } else if (tenth > last_tenth_) {
+    std::fprintf(stderr, "%s: %d/%d %.*s (%.1f s)\n", name_.c_str(), done, total,
+                 static_cast<int>(unit.size()), unit.data(), NowS() - t0_);
+  }
+  last_tenth_ = std::max(last_tenth_, tenth);
+  std::fflush(stderr);
+}
+
+}  // namespace pmon::cli
