@@ -90,11 +90,12 @@ if(PMON_BUILD_TESTS)
                   MATCH "pmon demo: --trials = 0\\. Violated constraint: >= 1")
   endif()
   if(TARGET pmon_sim)
-    # simulate --json: the keys in order, one example of e1; its progress (not --quiet) goes to
-    # stderr as plain lines, since ctest's stderr is not a terminal.
+    # simulate --json: the keys in order, one example of e1 (stdout); its progress (not --quiet)
+    # goes to stderr as a plain line, since ctest's stderr is not a terminal (stdout is matched
+    # first, then stderr).
     pmon_cli_test(pmon_cli_simulate_json simulate --task ${_task} --events e1
                   --examples-per-event 1 --seed 3 --json --out ${_cli_out}/one.pmds EXIT 0 NO_CR
-                  MATCH "pmon simulate: 1/1 examples.*\\{\"examples\":1,\"dropped_attempts\":[0-9]+,\"failed_examples\":0,\"simulated_s\":[0-9.e+-]+,\"wall_s\":[0-9.e+-]+,\"cpu_s\":[0-9.e+-]+,\"out\":\"[^\"]*one.pmds\",\"per_event\":\\{\"e1\":\\{\"from\":\"g1\",\"to\":\"g2\",\"examples\":1,\"attempts\":[0-9]+,\"dropped\":\\{")
+                  MATCH "^\\{\"examples\":1,\"dropped_attempts\":[0-9]+,\"failed_examples\":0,\"simulated_s\":[0-9.e+-]+,\"wall_s\":[0-9.e+-]+,\"cpu_s\":[0-9.e+-]+,\"out\":\"[^\"]*one.pmds\",\"per_event\":\\{\"e1\":\\{\"from\":\"g1\",\"to\":\"g2\",\"examples\":1,\"attempts\":[0-9]+,\"dropped\":\\{[^}]*\\}\\}\\}\\}\n.*pmon simulate: 1/1 examples \\([0-9.]+ s\\)\n")
   endif()
   if(TARGET pmon_hmm_core)
     pmon_cli_test(pmon_cli_hmm_sample_json hmm sample
@@ -108,7 +109,7 @@ if(PMON_BUILD_TESTS)
     pmon_cli_test(pmon_cli_hmm_fit_json hmm fit
                   --model ${CMAKE_CURRENT_SOURCE_DIR}/test/hmm_model.json --data ${_cli_out}/seqs.csv
                   --iterations 3 --out ${_cli_out}/fitted.json --json EXIT 0
-                  MATCH "^\\{\"iterations\":\\[\\{\"iteration\":1,\"loglik\":-[0-9.e+-]+,\"ms\":[0-9.e+-]+\\}.*\\],\"final_loglik\":-[0-9.e+-]+,\"converged\":(true|false),\"kernels\":\"[a-z0-9]+\",\"out\":\"[^\"]*fitted.json\"\\}")
+                  MATCH "^\\{\"iterations\":\\[\\{\"iteration\":1,\"loglik\":-[0-9.e+-]+,\"ms\":[0-9.e+-]+\\}.*\\],\"final_loglik\":-[0-9.e+-]+,\"converged\":(true|false),\"kernels\":\"[a-z0-9+]+\",\"out\":\"[^\"]*fitted.json\"\\}")
     set_tests_properties(pmon_cli_hmm_score_json pmon_cli_hmm_fit_json PROPERTIES
                          FIXTURES_REQUIRED pmon_cli_seqs)
   endif()

@@ -106,14 +106,12 @@ TEST(DemoReport, WritesMarkdownPictureAndTrace) {
   EXPECT_NE(text.find("fusion: controller, calibrated on 500"), std::string::npos);
   EXPECT_TRUE(fs::exists(out / "trial_1.svg"));
   std::ifstream csv(out / "trial_1.csv");
-  std::string header, row, last;
-  std::getline(csv, header);
-  std::getline(csv, row);
-  while (std::getline(csv, last)) {
-  }
-  EXPECT_EQ(header, "t_s,fx,fy,tz,x,y,theta,truth_state");
-  EXPECT_EQ(row, "0.000,0.000,-0.000,0.0000,0.10000,0.20000,0.0000,g1");
-  EXPECT_EQ(last, "0.006,3.000,-3.000,0.0300,0.10000,0.20000,0.0000,g2");
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(csv, line);) lines.push_back(line);
+  ASSERT_EQ(lines.size(), 5u);  // the header and four samples
+  EXPECT_EQ(lines[0], "t_s,fx,fy,tz,x,y,theta,truth_state");
+  EXPECT_EQ(lines[1], "0.000,0.000,0.000,0.0000,0.10000,0.20000,0.0000,g1");
+  EXPECT_EQ(lines[4], "0.006,3.000,-3.000,0.0300,0.10000,0.20000,0.0000,g2");
   fs::remove_all(out);
 }
 
