@@ -5,6 +5,20 @@
 #include "absl/strings/str_cat.h"
 
 namespace pmon::demo {
+namespace {
+
+// A disturbed trial: the driver's default scenario with `disturbance`.
+PlannedTrial Disturbed(std::string name, std::uint64_t trial_seed, v1::Disturbance disturbance) {
+  PlannedTrial t;
+  t.name = std::move(name);
+  t.nominal = false;
+  t.request.set_seed(trial_seed);
+  *t.request.add_disturbances() = std::move(disturbance);
+  t.request.set_record_samples(true);
+  return t;
+}
+
+}  // namespace
 
 std::uint64_t ScenarioStreamSeed(std::uint64_t seed) {
   return seed * kScenarioSeedPrime + kScenarioSeedOffset;
@@ -36,26 +50,18 @@ std::vector<PlannedTrial> MakeTrialPlan(std::uint64_t seed, int nominal_trials, 
     plan.push_back(std::move(t));
   }
   if (disturbances) {
-    PlannedTrial f;
-    f.name = "disturbance: mis-positioned fixture";
-    f.nominal = false;
-    f.request.set_seed(seed * kTrialSeedStride + kFixtureTrialSeed);
-    auto* d = f.request.add_disturbances();
-    d->set_kind("fixture");
-    d->set_dx(kFixtureOffsetM);
-    f.request.set_record_samples(true);
-    plan.push_back(std::move(f));
-    PlannedTrial s;
-    s.name = "disturbance: slip in the gripper";
-    s.nominal = false;
-    s.request.set_seed(seed * kTrialSeedStride + kSlipTrialSeed);
-    auto* d2 = s.request.add_disturbances();
-    d2->set_kind("slip");
-    d2->set_at_step(kSlipStep);
-    d2->set_dtheta(kSlipRotationRad);
-    d2->set_dy(kSlipOffsetM);
-    s.request.set_record_samples(true);
-    plan.push_back(std::move(s));
+    v1::Disturbance fixture;
+    fixture.set_kind("fixture");
+    fixture.set_dx(kFixtureOffsetM);
+    plan.push_back(Disturbed("disturbance: mis-positioned fixture",
+                             seed * kTrialSeedStride + kFixtureTrialSeed, fixture));
+    v1::Disturbance slip;
+    slip.set_kind("slip");
+    slip.set_at_step(kSlipStep);
+    slip.set_dtheta(kSlipRotationRad);
+    slip.set_dy(kSlipOffsetM);
+    plan.push_back(Disturbed("disturbance: slip in the gripper",
+                             seed * kTrialSeedStride + kSlipTrialSeed, slip));
   }
   return plan;
 }
