@@ -139,13 +139,20 @@ TEST(DemoReport, SummaryJsonKeysInOrder) {
 TEST(DemoReport, TrialFigureMarksTriggerVerdictAndTruth) {
   const report::Figure fig = TrialFigure(OneTrial().trials[0]);
   EXPECT_EQ(fig.title, "trial 1: reached g10");
-  ASSERT_EQ(fig.panels.size(), 2u);
+  ASSERT_EQ(fig.panels.size(), 3u);  // forces, torque (its own axis), ground truth
   const auto& ft = std::get<report::LinePanel>(fig.panels[0]);
+  ASSERT_EQ(ft.series.size(), 2u);
+  EXPECT_EQ(ft.ylabel, "force (N)");
   ASSERT_EQ(ft.vlines.size(), 2u);
   EXPECT_NEAR(ft.vlines[0].x, 0.002, 1e-12);
   EXPECT_EQ(ft.vlines[0].label, "e1");
   EXPECT_NEAR(ft.vlines[1].x, 0.006, 1e-12);
-  const auto& gt = std::get<report::LinePanel>(fig.panels[1]);
+  const auto& torque = std::get<report::LinePanel>(fig.panels[1]);
+  ASSERT_EQ(torque.series.size(), 1u);
+  EXPECT_EQ(torque.series[0].label, "tz");
+  EXPECT_EQ(torque.ylabel, "torque (N·m)");
+  EXPECT_EQ(torque.vlines.size(), ft.vlines.size());
+  const auto& gt = std::get<report::LinePanel>(fig.panels[2]);
   ASSERT_EQ(gt.series.size(), 1u);
   EXPECT_EQ(gt.series[0].y, (std::vector<double>{1, 2, 2, 2}));
 }
