@@ -1,15 +1,18 @@
 # pmon::framework — the library every other part links. Shared, so that the host and every plugin
 # share one copy of its code and of the protobuf descriptors it registers.
 add_library(pmon_framework SHARED
+  src/atomic_file.cc
   src/dataset.cc
   src/event_detector.cc
   src/features.cc
   src/fusion.cc
+  src/fusion_calibration.cc
   src/model_blob.cc
   src/monitor_plugin.cc
   src/observation_length.cc
   src/pipeline.cc
   src/plugin_loader.cc
+  src/sensor_batch.cc
   src/signal.cc
   src/task_model.cc
   src/uci.cc)

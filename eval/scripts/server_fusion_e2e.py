@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Calibrated fusion end to end through a real pmon-monitor process (docs/eval.md, "Through the
 monitor server"): trains hmm and qualitative on TRAIN through the Train RPC, calibrates all three
-monitors on CAL (TrainStart.calibration_dataset_path) with the chosen policy, then sends every TEST
+monitors on CAL (the Calibrate RPC) with the chosen policy, then sends every TEST
 window to Recognize (150 pre-trigger samples + the 256 of the feature stage, at the labelled
 onset, in the labelled source state) and prints accuracy, monitors run per verdict and the
 server's recognize time. The server gets the same features and HMM configuration as
@@ -53,8 +53,8 @@ def main():
         for p in ("hmm", "qualitative"):
             c.train_from_file(p, os.path.abspath(a.train))
         t0 = time.time()
-        done = c.set_fusion(a.policy, calibration_dataset_path=os.path.abspath(a.calibration),
-                            fusion_config_json=json.dumps(cfg.get("fusion", {})))[-1]
+        done = c.calibrate(a.policy, dataset_path=os.path.abspath(a.calibration),
+                           options_json=json.dumps(cfg.get("fusion", {})))
         print("calibration %.1f s: %s" % (time.time() - t0, done.fusion))
         _, test = read_dataset(a.test)
         right = used = rec_ns = 0

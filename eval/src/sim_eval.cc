@@ -16,6 +16,7 @@
 
 #include "pmon/framework/dataset.h"
 #include "pmon/framework/features.h"
+#include "pmon/framework/fusion_calibration.h"
 #include "pmon/framework/plugin_loader.h"
 #include "pmon/framework/status.h"
 #include "pmon/framework/task_model.h"
@@ -71,38 +72,13 @@ struct Answers {
   std::vector<MonitorAnswer> a;  // per window
 };
 
-// CPU time of the calling thread, µs. Compute per verdict is measured as thread CPU time, not wall
-// time: on a shared machine wall time adds whatever the scheduler gives other processes (we saw
-// the same energy-monitor calls take 0.2 to 1.2 ms of wall time under load). Recognize runs on
-// the calling thread (monitor_plugin.h: allocation-free, no threads of its own in the hot path).
-double ThreadCpuUs() {
-  timespec ts;
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e6 + ts.tv_nsec * 1e-3;
-}
-
-// Runs a trained monitor on the given windows (indices into w).
+// Runs a trained monitor on the given windows (indices into w), timed in thread CPU time
+// (fusion_calibration.h says why).
 Answers RunMonitor(GuardedMonitor& mon, const TaskModel& task, const Windows& w,
                    const std::vector<int>& idx) {
-  Answers out;
-  std::vector<double> scores;
-  for (int i : idx) {
-    const auto adm = task.Admissible(w.state[i]);
-    scores.assign(adm.size(), 0.0);
-    Recognition r;
-    r.log_scores = scores;
-    const double t0 = ThreadCpuUs();
-    const RecognizeCode code = mon.Recognize(w.set.windows[i].window, adm, r);
-    const double us = ThreadCpuUs() - t0;
-    out.a.push_back(MakeAnswer(code, r, us));
-  }
-  return out;
-}
-
-int IndexIn(std::span<const int> adm, int event) {
-  for (int i = 0; i < static_cast<int>(adm.size()); ++i)
-    if (adm[i] == event) return i;
-  return -1;
+  std::vector<LabelledWindow> windows;
+  for (int i : idx) windows.push_back(w.set.windows[i]);
+  return Answers{RecognizeEach(mon, task, windows)};
 }
 
 MethodStats NewStats(const std::string& name, int events) {
@@ -139,7 +115,7 @@ TestResult Score(const std::string& file, const TaskModel& task, const Windows& 
     for (int i = 0; i < n; ++i) {
       const auto adm = task.Admissible(w.state[i]);
       const auto& a = answers[m].a[i];
-      Count(s, w.event[i], a.ok ? adm[a.best] : -1, a.compute_us, 1);
+      Count(s, w.event[i], a.ok() ? adm[a.best] : -1, a.compute_us(), 1);
     }
     t.monitors.push_back(std::move(s));
   }
@@ -312,7 +288,6 @@ absl::StatusOr<SimEvalResult> SimEvaluate(const SimEvalOptions& o) {
 
   PluginLoader loader(PluginDirs(o));
   std::vector<Answers> calib_ans, test_ans, robust_ans;
-  std::vector<double> costs;
   for (const std::string& name : o.monitors) {
     auto loaded = loader.LoadByName(name);
     if (!loaded.ok()) {
@@ -348,9 +323,6 @@ absl::StatusOr<SimEvalResult> SimEvaluate(const SimEvalOptions& o) {
     calib_ans.push_back(RunMonitor(mon, task, *calib, calib_idx));
     test_ans.push_back(RunMonitor(mon, task, test, test_idx));
     if (!o.robust_test.empty()) robust_ans.push_back(RunMonitor(mon, task, robust, robust_idx));
-    double c = 0;
-    for (const auto& a : calib_ans.back().a) c += a.compute_us;
-    costs.push_back(calib_idx.empty() ? 0.0 : c / calib_idx.size());
     r.monitors.push_back(name);
 
     if (o.curve && mon.info().needs_training) {
@@ -371,7 +343,7 @@ absl::StatusOr<SimEvalResult> SimEvaluate(const SimEvalOptions& o) {
           MethodStats st = NewStats(name, task.num_events());
           for (std::size_t i = 0; i < test_idx.size(); ++i) {
             const auto adm = task.Admissible(test.state[i]);
-            Count(st, test.event[i], a.a[i].ok ? adm[a.a[i].best] : -1, 0, 1);
+            Count(st, test.event[i], a.a[i].ok() ? adm[a.a[i].best] : -1, 0, 1);
           }
           p.accuracy = st.accuracy();
           for (int e = 0; e < task.num_events(); ++e)
@@ -395,18 +367,14 @@ absl::StatusOr<SimEvalResult> SimEvaluate(const SimEvalOptions& o) {
     if (it != r.monitors.end()) fo.order.push_back(static_cast<int>(it - r.monitors.begin()));
   }
   if (!fo.order.empty() && fo.order.size() != r.monitors.size()) fo.order.clear();
-  std::vector<CalibrationExample> cal;
-  for (std::size_t k = 0; k < calib_idx.size(); ++k) {
-    const int i = calib_idx[k];
-    CalibrationExample ex;
-    ex.state = calib->state[i];
-    ex.truth = IndexIn(task.Admissible(ex.state), calib->event[i]);
-    for (const auto& a : calib_ans) ex.answers.push_back(a.a[k]);
-    cal.push_back(std::move(ex));
-  }
-  Say(o, "calibrating the fusion on " + std::to_string(cal.size()) + " windows");
-  PMON_ASSIGN_OR_RETURN(FusionModel fusion,
-                        FusionModel::Calibrate(task, r.monitors, costs, cal, fo));
+  std::vector<LabelledWindow> calib_windows;
+  for (int i : calib_idx) calib_windows.push_back(calib->set.windows[i]);
+  std::vector<std::vector<MonitorAnswer>> calib_answers;
+  for (auto& a : calib_ans) calib_answers.push_back(std::move(a.a));
+  Say(o, "calibrating the fusion on " + std::to_string(calib_windows.size()) + " windows");
+  PMON_ASSIGN_OR_RETURN(FusionCalibration calibration,
+                        CalibrateFusion(task, r.monitors, calib_answers, calib_windows, fo));
+  FusionModel& fusion = calibration.model;  // Score re-solves it for each λ of the sweep
   r.fusion_json = fusion.ToJson();
   r.test = Score(o.test.string(), task, test, r.monitors, test_ans, fusion, cfg.lambda_sweep);
   if (!o.robust_test.empty()) {

@@ -22,31 +22,22 @@ absl::StatusOr<std::unique_ptr<DatasetWriter>> DatasetWriter::Open(const fs::pat
   if (!(header.sample_rate_hz() > 0)) {
     return InvalidField("header.sample_rate_hz", header.sample_rate_hz(), "sample_rate_hz > 0");
   }
-  std::unique_ptr<DatasetWriter> w(new DatasetWriter());
-  w->path_ = path;
-  w->tmp_ = path;
-  w->tmp_ += ".tmp";
-  w->out_.open(w->tmp_, std::ios::binary | std::ios::trunc);
-  if (!w->out_) return absl::PermissionDeniedError("cannot write " + w->tmp_.string());
-  w->out_.write(kDatasetMagic, 8);
-  if (!google::protobuf::util::SerializeDelimitedToOstream(header, &w->out_)) {
-    return absl::InternalError("cannot write dataset header to " + w->tmp_.string());
+  PMON_ASSIGN_OR_RETURN(AtomicFileWriter file, AtomicFileWriter::Open(path));
+  std::unique_ptr<DatasetWriter> w(new DatasetWriter(std::move(file)));
+  std::ostream& out = w->file_.stream();
+  out.write(kDatasetMagic, 8);
+  if (!google::protobuf::util::SerializeDelimitedToOstream(header, &out) || !out) {
+    return absl::UnavailableError("cannot write dataset header to " +
+                                  w->file_.temporary().string());
   }
   return w;
 }
 
-DatasetWriter::~DatasetWriter() {
-  if (!closed_) {
-    out_.close();
-    std::error_code ec;
-    fs::remove(tmp_, ec);
-  }
-}
-
 absl::Status DatasetWriter::Append(const pmon::v1::EventExample& example) {
   if (closed_) return absl::FailedPreconditionError("dataset writer already closed");
-  if (!google::protobuf::util::SerializeDelimitedToOstream(example, &out_) || !out_) {
-    return absl::InternalError("write failed for " + tmp_.string());
+  std::ostream& out = file_.stream();
+  if (!google::protobuf::util::SerializeDelimitedToOstream(example, &out) || !out) {
+    return absl::UnavailableError("write failed for " + file_.temporary().string());
   }
   ++written_;
   return absl::OkStatus();
@@ -54,12 +45,7 @@ absl::Status DatasetWriter::Append(const pmon::v1::EventExample& example) {
 
 absl::Status DatasetWriter::Close() {
   if (closed_) return absl::OkStatus();
-  out_.flush();
-  out_.close();
-  if (!out_) return absl::InternalError("write failed for " + tmp_.string());
-  std::error_code ec;
-  fs::rename(tmp_, path_, ec);
-  if (ec) return absl::InternalError("cannot rename " + tmp_.string() + ": " + ec.message());
+  PMON_RETURN_IF_ERROR(file_.Commit());
   closed_ = true;
   return absl::OkStatus();
 }
@@ -174,41 +160,6 @@ absl::Status ValidateExample(const pmon::v1::EventExample& e,
                             std::to_string(e.onset_index()) + ")");
   }
   return absl::OkStatus();
-}
-
-std::vector<Sample> ToSamples(const pmon::v1::SensorBatch& b) {
-  const int n = b.stamp_ns_size();
-  std::vector<Sample> out(n);
-  const google::protobuf::RepeatedField<double>* w[kWrenchAxes] = {&b.fx(), &b.fy(), &b.fz(),
-                                                                   &b.tx(), &b.ty(), &b.tz()};
-  const google::protobuf::RepeatedField<double>* m[kMotionAxes] = {&b.x(),  &b.y(),  &b.theta(),
-                                                                   &b.vx(), &b.vy(), &b.wz()};
-  for (int i = 0; i < n; ++i) {
-    out[i].stamp_ns = b.stamp_ns(i);
-    for (int a = 0; a < kWrenchAxes; ++a)
-      out[i].wrench[a] = w[a]->size() == n ? w[a]->Get(i) : kNaN;
-    for (int a = 0; a < kMotionAxes; ++a)
-      out[i].motion[a] = m[a]->size() == n ? m[a]->Get(i) : kNaN;
-  }
-  return out;
-}
-
-void AppendSamples(std::span<const Sample> samples, pmon::v1::SensorBatch* b) {
-  bool motion = false;
-  for (const Sample& s : samples) motion = motion || s.has_motion();
-  google::protobuf::RepeatedField<double>* w[kWrenchAxes] = {b->mutable_fx(), b->mutable_fy(),
-                                                             b->mutable_fz(), b->mutable_tx(),
-                                                             b->mutable_ty(), b->mutable_tz()};
-  google::protobuf::RepeatedField<double>* m[kMotionAxes] = {b->mutable_x(),     b->mutable_y(),
-                                                             b->mutable_theta(), b->mutable_vx(),
-                                                             b->mutable_vy(),    b->mutable_wz()};
-  for (const Sample& s : samples) {
-    b->add_stamp_ns(s.stamp_ns);
-    for (int a = 0; a < kWrenchAxes; ++a) w[a]->Add(s.wrench[a]);
-    if (motion) {
-      for (int a = 0; a < kMotionAxes; ++a) m[a]->Add(s.motion[a]);
-    }
-  }
 }
 
 std::vector<std::pair<std::string, int>> CountPerEvent(const Dataset& d) {

@@ -137,21 +137,8 @@ bool AllowedKind(std::string_view s, PolicyKind* k) {
 
 }  // namespace
 
-MonitorAnswer MakeAnswer(RecognizeCode code, const Recognition& r, double compute_us) {
-  MonitorAnswer a;
-  a.log_scores.assign(r.log_scores.begin(), r.log_scores.end());
-  a.compute_us = compute_us;
-  a.ok =
-      code == RecognizeCode::kOk && r.best >= 0 && r.best < static_cast<int>(r.log_scores.size());
-  if (a.ok) {
-    a.best = r.best;
-    a.confidence = r.confidence;
-  }
-  return a;
-}
-
 int OutputSymbol(const MonitorAnswer& a, int k, int bins) {
-  if (!a.ok || a.best < 0 || a.best >= k) return 0;
+  if (!a.ok() || a.best >= k) return 0;
   int bin = 0;
   if (k > 1 && bins > 1) {
     const double lo = 1.0 / k;
@@ -246,7 +233,7 @@ absl::StatusOr<FusionModel> FusionModel::Calibrate(const TaskModel& task,
       return InvalidField(where + ".answers.size", ex.answers.size(), "one answer per monitor");
     for (int j = 0; j < m; ++j) {
       const auto& a = ex.answers[j];
-      if (a.ok && (a.best < 0 || a.best >= st.k))
+      if (a.ok() && (a.best < 0 || a.best >= st.k))
         return InvalidField(where + ".answers[" + f.monitors_[j] + "].best", a.best,
                             "an index into the state's admissible set");
       ++st.counts[j][static_cast<std::size_t>(ex.truth) * f.Symbols(st) + OutputSymbol(a, st.k, b)];
@@ -437,7 +424,7 @@ Decision FusionModel::Decide(const Policy& policy, int state,
     if (!(d.ran & (1u << j))) {
       answers[j] = &run(j);
       d.ran |= 1u << j;
-      d.compute_us += answers[j]->compute_us;
+      d.compute_us += answers[j]->compute_us();
     }
     return *answers[j];
   };
@@ -456,7 +443,7 @@ Decision FusionModel::Decide(const Policy& policy, int state,
     case PolicyKind::kSingle: {
       if (policy.monitor < 0 || policy.monitor >= m) return d;
       const auto& a = call(policy.monitor);
-      if (a.ok) {
+      if (a.ok()) {
         d.best = a.best;
         d.confidence = a.confidence;
       }
@@ -467,7 +454,7 @@ Decision FusionModel::Decide(const Policy& policy, int state,
       int used = 0;
       for (int j = 0; j < m; ++j) {
         const auto& a = call(j);
-        if (!a.ok || static_cast<int>(a.log_scores.size()) != st.k) continue;
+        if (!a.ok() || static_cast<int>(a.log_scores.size()) != st.k) continue;
         const double z = LogSumExp(a.log_scores);
         if (!std::isfinite(z)) continue;
         for (int e = 0; e < st.k; ++e) lp[e] += a.log_scores[e] - z;
@@ -489,7 +476,7 @@ Decision FusionModel::Decide(const Policy& policy, int state,
       SmallBuffer<double> conf(st.k, 0.0);
       for (int j = 0; j < m; ++j) {
         const auto& a = call(j);
-        if (!a.ok) continue;
+        if (!a.ok()) continue;
         ++votes[a.best];
         conf[a.best] += a.confidence;
       }
@@ -507,7 +494,7 @@ Decision FusionModel::Decide(const Policy& policy, int state,
     case PolicyKind::kHighestConfidence: {
       for (int j = 0; j < m; ++j) {
         const auto& a = call(j);
-        if (a.ok && (d.best < 0 || a.confidence > d.confidence)) {
+        if (a.ok() && (d.best < 0 || a.confidence > d.confidence)) {
           d.best = a.best;
           d.confidence = a.confidence;
         }
@@ -752,21 +739,6 @@ PolicyFusion::PolicyFusion(std::shared_ptr<const FusionModel> model, Policy poli
   const int m = static_cast<int>(model_->monitors().size());
   set_index_.resize(m);
   std::iota(set_index_.begin(), set_index_.end(), 0);
-  AllocateScratch();
-}
-
-PolicyFusion::PolicyFusion(const PolicyFusion& other)
-    : Fusion(other),
-      model_(other.model_),
-      policy_(other.policy_),
-      product_(other.product_),
-      set_index_(other.set_index_) {
-  AllocateScratch();
-}
-
-void PolicyFusion::AllocateScratch() {
-  answers_.assign(model_->monitors().size(), MonitorAnswer());
-  for (auto& a : answers_) a.log_scores.reserve(model_->max_admissible_size());
 }
 
 absl::StatusOr<PolicyFusion> PolicyFusion::Create(std::shared_ptr<const FusionModel> model,
@@ -809,81 +781,67 @@ bool PolicyFusion::sequential() const {
          policy_.kind == PolicyKind::kSingle;
 }
 
-const MonitorAnswer& PolicyFusion::NoAnswer(int j) const {
-  MonitorAnswer& a = answers_[j];
-  a.ok = false;
-  a.best = -1;
-  a.confidence = 0.0;
-  a.log_scores.clear();
-  a.compute_us = 0.0;
-  return a;
-}
-
-const MonitorAnswer& PolicyFusion::Convert(int j, const MonitorOutput& o) const {
-  if (o.name != model_->monitors()[j]) return NoAnswer(j);
-  MonitorAnswer& a = answers_[j];
-  a.log_scores.assign(o.log_scores.begin(), o.log_scores.end());  // within the reserved size
-  double confidence = 0.0;
-  const int best = ArgmaxConfidence(o.log_scores, &confidence);
-  a.compute_us = 0.0;
-  a.ok = o.code == RecognizeCode::kOk && best >= 0 && best < static_cast<int>(o.log_scores.size());
-  a.best = a.ok ? best : -1;
-  a.confidence = a.ok ? confidence : 0.0;
-  return a;
-}
-
-void PolicyFusion::Fuse(std::span<const MonitorOutput> outputs, FusedVerdict& out) const {
+void PolicyFusion::Fuse(std::span<const MonitorAnswer> outputs, FusedVerdict& out) const {
   product_.Fuse(outputs, out);
 }
 
 namespace {
+
+const MonitorAnswer& NoAnswer() {
+  static const MonitorAnswer kNone;  // code kNotTrained: not ok()
+  return kNone;
+}
+
 void Fill(const FusionModel& model, int state, const Decision& d,
-          std::span<const MonitorAnswer> answers, FusedVerdict& out) {
+          const MonitorAnswer* const* answers, FusedVerdict& out) {
   out.best = d.best;
   out.confidence = d.confidence;
   out.monitors_used = std::popcount(d.ran);
   const int k = static_cast<int>(out.log_posterior.size());
   if (k == 0) return;
-  if (state >= 0 && state < model.num_states() && k > 1 &&
-      static_cast<int>(answers.size()) == static_cast<int>(model.monitors().size())) {
-    model.LogPosterior(state, d.ran, answers, out.log_posterior);
+  if (state >= 0 && state < model.num_states() && k > 1) {
+    model.LogPosteriorOf(state, d.ran, answers, out.log_posterior);
   } else {
     for (int e = 0; e < k; ++e) out.log_posterior[e] = e == d.best ? 0.0 : -kInf;
   }
 }
+
 }  // namespace
 
-void PolicyFusion::FuseInState(int state, std::span<const MonitorOutput> outputs,
+void PolicyFusion::FuseInState(int state, std::span<const MonitorAnswer> outputs,
                                FusedVerdict& out) const {
   const int m = static_cast<int>(model_->monitors().size());
+  const MonitorAnswer* answers[kMaxFusionMonitors] = {};
   for (int j = 0; j < m; ++j) {
     const int i = set_index_[j];
-    if (i < static_cast<int>(outputs.size()))
-      Convert(j, outputs[i]);
-    else
-      NoAnswer(j);
+    if (i < static_cast<int>(outputs.size()) && outputs[i].name == model_->monitors()[j])
+      answers[j] = &outputs[i];
   }
-  const Decision d =
-      model_->Decide(policy_, state, [this](int j) -> const MonitorAnswer& { return answers_[j]; });
-  Fill(*model_, state, d, answers_, out);
+  const MonitorAnswer* const* a = answers;
+  const Decision d = model_->Decide(policy_, state, [a](int j) -> const MonitorAnswer& {
+    return a[j] ? *a[j] : NoAnswer();
+  });
+  Fill(*model_, state, d, answers, out);
 }
 
 void PolicyFusion::Decide(int state, int num_monitors,
-                          const std::function<const MonitorOutput&(int monitor)>& run,
+                          const std::function<const MonitorAnswer&(int monitor)>& run,
                           FusedVerdict& out) const {
-  const int m = static_cast<int>(model_->monitors().size());
-  for (int j = 0; j < m; ++j) NoAnswer(j);  // monitors not run are "no answer" in Fill
   struct Ctx {
     const PolicyFusion* self;
-    const std::function<const MonitorOutput&(int)>* run;
+    const std::function<const MonitorAnswer&(int)>* run;
     int num_monitors;
-  } ctx{this, &run, num_monitors};
+    const MonitorAnswer* answers[kMaxFusionMonitors];  // monitors not run: "no answer" in Fill
+  } ctx{this, &run, num_monitors, {}};
   const Decision d = model_->Decide(policy_, state, [c = &ctx](int j) -> const MonitorAnswer& {
     const int i = c->self->set_index_[j];
-    if (i >= c->num_monitors) return c->self->NoAnswer(j);
-    return c->self->Convert(j, (*c->run)(i));
+    if (i >= c->num_monitors) return NoAnswer();
+    const MonitorAnswer& a = (*c->run)(i);
+    if (a.name != c->self->model_->monitors()[j]) return NoAnswer();
+    c->answers[j] = &a;
+    return a;
   });
-  Fill(*model_, state, d, answers_, out);
+  Fill(*model_, state, d, ctx.answers, out);
 }
 
 }  // namespace pmon

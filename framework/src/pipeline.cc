@@ -29,13 +29,26 @@ double LogSumExp(std::span<const double> v) {
   return top + std::log(sum);
 }
 
-void ProductFusion::Fuse(std::span<const MonitorOutput> outputs, FusedVerdict& out) const {
+MonitorAnswer MakeAnswer(RecognizeCode code, const Recognition& r, std::int64_t compute_ns) {
+  MonitorAnswer a;
+  a.code = code;
+  a.log_scores.assign(r.log_scores.begin(), r.log_scores.end());
+  a.compute_ns = compute_ns;
+  if (code == RecognizeCode::kOk && r.best >= 0 &&
+      r.best < static_cast<int>(r.log_scores.size())) {
+    a.best = r.best;
+    a.confidence = r.confidence;
+  }
+  return a;
+}
+
+void ProductFusion::Fuse(std::span<const MonitorAnswer> outputs, FusedVerdict& out) const {
   const std::size_t n = out.log_posterior.size();
   std::fill(out.log_posterior.begin(), out.log_posterior.end(), 0.0);
   out.best = -1;
   out.confidence = 0.0;
   out.monitors_used = 0;
-  for (const MonitorOutput& o : outputs) {
+  for (const MonitorAnswer& o : outputs) {
     if (o.code != RecognizeCode::kOk || o.log_scores.size() != n) continue;
     bool has_nan = false;
     for (double s : o.log_scores) has_nan = has_nan || std::isnan(s);
@@ -133,13 +146,12 @@ void RecognizeWindow(const TaskModel& task, int state, std::span<const Sample> w
   ew.sample_rate_hz = sample_rate_hz;
   ew.features = FeatureView{features.data(), frames, dim};
 
-  std::vector<MonitorOutput> outputs(monitors.size());
   std::vector<int> slot(monitors.size(), -1);  // index into out.monitors, -1 until run
-  out.monitors.reserve(monitors.size());
-  auto run = [&](int m) -> const MonitorOutput& {
-    if (slot[m] >= 0) return outputs[m];
+  out.monitors.reserve(monitors.size());  // never reallocates: run's references stay valid
+  auto run = [&](int m) -> const MonitorAnswer& {
+    if (slot[m] >= 0) return out.monitors[slot[m]];
     slot[m] = static_cast<int>(out.monitors.size());
-    MonitorResult& r = out.monitors.emplace_back();
+    MonitorAnswer& r = out.monitors.emplace_back();
     GuardedMonitor& g = *monitors[m];
     r.name = g.info().name;
     r.log_scores.assign(n, kNegInf);
@@ -149,12 +161,11 @@ void RecognizeWindow(const TaskModel& task, int state, std::span<const Sample> w
     r.compute_ns = rec.compute_ns > 0 ? rec.compute_ns : NowNs() - m0;
     r.faulted = g.faulted();
     if (r.faulted) r.fault = g.fault();
-    if (r.code == RecognizeCode::kOk) {
+    if (r.code == RecognizeCode::kOk && rec.best >= 0 && rec.best < static_cast<int>(n)) {
       r.best = rec.best;
       r.confidence = rec.confidence;
     }
-    outputs[m] = MonitorOutput{r.name, r.code, r.log_scores};
-    return outputs[m];
+    return r;
   };
   out.fused.log_posterior.assign(n, kNegInf);
   std::int64_t t2 = 0;
@@ -162,13 +173,13 @@ void RecognizeWindow(const TaskModel& task, int state, std::span<const Sample> w
     fusion.Decide(state, static_cast<int>(monitors.size()), run, out.fused);
     t2 = NowNs();
     out.recognize_ns = 0;
-    for (const MonitorResult& r : out.monitors) out.recognize_ns += r.compute_ns;
+    for (const MonitorAnswer& r : out.monitors) out.recognize_ns += r.compute_ns;
     out.fusion_ns = t2 - t1 - out.recognize_ns;
   } else {
     for (std::size_t m = 0; m < monitors.size(); ++m) run(static_cast<int>(m));
     t2 = NowNs();
     out.recognize_ns = t2 - t1;
-    fusion.FuseInState(state, outputs, out.fused);
+    fusion.FuseInState(state, out.monitors, out.fused);  // all ran, in set order
     out.fusion_ns = NowNs() - t2;
   }
   if (out.fused.best >= 0) {

@@ -1,6 +1,9 @@
 #include "pmon/framework/signal.h"
 
+#include <algorithm>
 #include <cassert>
+#include <cstdint>
+#include <limits>
 
 namespace pmon {
 
@@ -22,20 +25,26 @@ SampleRing::SampleRing(std::size_t capacity, std::int64_t nominal_period_ns, dou
 PushResult SampleRing::Push(const Sample& s) {
   PushResult result = PushResult::kOk;
   if (size_ > 0) {
-    const std::int64_t dt = s.stamp_ns - back().stamp_ns;
-    if (dt == 0) {
+    const std::int64_t prev = back().stamp_ns;
+    if (s.stamp_ns == prev) {
       ++duplicates_;
       return PushResult::kDuplicate;
     }
-    if (dt < 0) {
+    if (s.stamp_ns < prev) {
       ++out_of_order_;
       return PushResult::kOutOfOrder;
     }
-    if (static_cast<double>(dt) > gap_tolerance_ * static_cast<double>(period_ns_)) {
+    // Unsigned: stamps anywhere in int64 are at most 2^64 - 1 apart, and nothing below overflows.
+    const std::uint64_t dt = static_cast<std::uint64_t>(s.stamp_ns) - static_cast<std::uint64_t>(prev);
+    const std::uint64_t period = static_cast<std::uint64_t>(period_ns_);
+    if (static_cast<double>(dt) > gap_tolerance_ * static_cast<double>(period)) {
       // Round to the nearest whole number of periods: jitter does not make a sample go missing.
-      const std::int64_t periods = (dt + period_ns_ / 2) / period_ns_;
-      last_gap_ = periods > 1 ? periods - 1 : 1;
-      missing_ += last_gap_;
+      const std::uint64_t periods = dt / period + (dt % period >= (period + 1) / 2 ? 1 : 0);
+      constexpr std::uint64_t kMax = std::numeric_limits<std::int64_t>::max();
+      last_gap_ = periods > 1 ? static_cast<std::int64_t>(std::min(periods - 1, kMax)) : 1;
+      missing_ = last_gap_ > std::numeric_limits<std::int64_t>::max() - missing_
+                     ? std::numeric_limits<std::int64_t>::max()  // saturates, never wraps
+                     : missing_ + last_gap_;
       ++gaps_;
       result = PushResult::kGap;
     }

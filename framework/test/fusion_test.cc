@@ -13,7 +13,7 @@
 #include "pmon/framework/task_model.h"
 
 // Counts this thread's heap allocations while `g_counting` is set (the allocation-free contract
-// of PolicyFusion::Convert is checked exactly). Replaces the global operator new of this binary.
+// of PolicyFusion's decisions is checked exactly). Replaces the global operator new of this binary.
 namespace {
 thread_local bool g_counting = false;
 thread_local long g_allocations = 0;
@@ -45,16 +45,26 @@ TaskModel LShape() {
 
 MonitorAnswer Says(int best, double cost_us, double confidence = 1.0) {
   MonitorAnswer a;
-  a.ok = true;
+  a.code = RecognizeCode::kOk;
   a.best = best;
   a.confidence = confidence;
-  a.compute_us = cost_us;
+  a.compute_ns = std::llround(cost_us * 1e3);
   a.log_scores = {best == 0 ? 0.0 : -1.0, best == 1 ? 0.0 : -1.0};
+  for (int e = 2; e <= best; ++e) a.log_scores.push_back(e == best ? 0.0 : -1.0);
   return a;
 }
 MonitorAnswer NoAnswer(double cost_us) {
   MonitorAnswer a;
-  a.compute_us = cost_us;
+  a.compute_ns = std::llround(cost_us * 1e3);
+  return a;
+}
+// A plugin's answer as the pipeline records it (named; best and confidence from its scores).
+MonitorAnswer Output(std::string name, std::span<const double> scores) {
+  MonitorAnswer a;
+  a.name = std::move(name);
+  a.code = RecognizeCode::kOk;
+  a.log_scores.assign(scores.begin(), scores.end());
+  a.best = ArgmaxConfidence(scores, &a.confidence);
   return a;
 }
 
@@ -296,15 +306,14 @@ TEST_F(FusionToy, PolicyFusionIsSequentialInThePipelineInterface) {
   EXPECT_TRUE(ctl.sequential());
   EXPECT_EQ(ctl.name(), "controller");
   const std::vector<double> says1 = {-3.0, 0.0}, says0 = {0.0, -3.0};
-  std::vector<MonitorOutput> outs = {{"A", RecognizeCode::kOk, says1},
-                                     {"B", RecognizeCode::kOk, says0}};
+  std::vector<MonitorAnswer> outs = {Output("A", says1), Output("B", says0)};
   std::vector<int> asked;
   std::vector<double> lp(2);
   FusedVerdict v;
   v.log_posterior = lp;
   ctl.Decide(
       g2_, 2,
-      [&](int m) -> const MonitorOutput& {
+      [&](int m) -> const MonitorAnswer& {
         asked.push_back(m);
         return outs[m];
       },
@@ -318,7 +327,7 @@ TEST_F(FusionToy, PolicyFusionIsSequentialInThePipelineInterface) {
   asked.clear();
   ctl.Decide(
       g2_, 2,
-      [&](int m) -> const MonitorOutput& {
+      [&](int m) -> const MonitorAnswer& {
         asked.push_back(m);
         return outs[m];
       },
@@ -344,14 +353,13 @@ TEST_F(FusionToy, PolicyFusionMapsTheSetOrderOntoTheModelOrder) {
   EXPECT_EQ(ctl->set_index(), std::vector<int>({1, 0}));
   const std::vector<double> says1 = {-3.0, 0.0}, says0 = {0.0, -3.0};
   // Set index 0 is B, 1 is A.
-  std::vector<MonitorOutput> outs = {{"B", RecognizeCode::kOk, says0},
-                                     {"A", RecognizeCode::kOk, says1}};
+  std::vector<MonitorAnswer> outs = {Output("B", says0), Output("A", says1)};
   std::vector<int> asked;
   FusedVerdict v;
   v.log_posterior.assign(2, 0.0);
   ctl->Decide(
       g2_, 2,
-      [&](int i) -> const MonitorOutput& {
+      [&](int i) -> const MonitorAnswer& {
         asked.push_back(i);
         return outs[i];
       },
@@ -371,7 +379,7 @@ TEST_F(FusionToy, PolicyFusionMapsTheSetOrderOntoTheModelOrder) {
   asked.clear();
   ctl->Decide(
       g2_, 1,
-      [&](int i) -> const MonitorOutput& {
+      [&](int i) -> const MonitorAnswer& {
         asked.push_back(i);
         return outs[i];
       },
@@ -410,35 +418,37 @@ TEST_F(FusionToy, ParsePolicyKnowsEveryNameAndNamesABadOne) {
   EXPECT_NE(bad.status().message().find("policy = 'controler'"), std::string::npos) << bad.status();
 }
 
-TEST_F(FusionToy, ConvertDoesNotAllocate) {
+// The answers are read where the pipeline keeps them: no copy and no conversion, even for the
+// largest admissible set; a misnamed answer is "no answer" in the batch path too.
+TEST_F(FusionToy, AnswersAreReadInPlaceWithoutAllocating) {
   auto model = std::make_shared<const FusionModel>(Make(80));
-  PolicyFusion f(model, {PolicyKind::kController});
-  // The largest admissible set of the L-shape, so the buffer's reserved size is what is used.
+  PolicyFusion f(model, {PolicyKind::kCalibratedProduct});
   std::vector<double> scores(model->max_admissible_size(), -2.0);
   scores[0] = 0.0;
-  const MonitorOutput out{"A", RecognizeCode::kOk, scores};
+  const std::vector<double> says1 = {-3.0, 0.0}, says0 = {0.0, -3.0};
+  std::vector<MonitorAnswer> outs = {Output("not_A", says1), Output("B", says0)};
+  FusedVerdict v;
+  v.log_posterior.assign(2, 0.0);
   g_allocations = 0;
   g_counting = true;
-  const MonitorAnswer& a = f.Convert(0, out);
-  const MonitorAnswer& b = f.Convert(1, {"B", RecognizeCode::kOk, scores});
-  const MonitorAnswer& c = f.Convert(0, {"not_A", RecognizeCode::kOk, scores});
+  f.FuseInState(g2_, outs, v);
   g_counting = false;
   EXPECT_EQ(g_allocations, 0);
-  EXPECT_FALSE(c.ok);  // misnamed: no answer (and a is the same buffer as c)
-  EXPECT_EQ(&a, &c);
-  EXPECT_TRUE(b.ok);
-  EXPECT_EQ(b.best, 0);
-  EXPECT_EQ(b.log_scores.size(), scores.size());
+  EXPECT_EQ(v.best, 0);  // B alone: A's answer is misnamed, so "no answer" (2:2, no evidence)
+  EXPECT_NEAR(v.confidence, 11.0 / 12, kExact);
+  const MonitorAnswer wide = Output("A", scores);
+  EXPECT_TRUE(wide.ok());
+  EXPECT_EQ(wide.best, 0);
+  EXPECT_EQ(wide.log_scores.size(), scores.size());
 }
 
-// The hot path of a verdict: converting the outputs and deciding, sequential or batch, allocates
-// nothing once the instance exists (the std::function and the verdict buffer are the caller's).
+// The hot path of a verdict: deciding, sequential or batch, allocates nothing once the instance
+// exists (the std::function and the verdict buffer are the caller's).
 TEST_F(FusionToy, PolicyDecisionsDoNotAllocate) {
   auto model = std::make_shared<const FusionModel>(Make(200));  // λ = 200: A then B
   const std::vector<double> says1 = {-3.0, 0.0}, says0 = {0.0, -3.0};
-  const std::vector<MonitorOutput> outs = {{"A", RecognizeCode::kOk, says1},
-                                           {"B", RecognizeCode::kOk, says0}};
-  const std::function<const MonitorOutput&(int)> run = [&](int m) -> const MonitorOutput& {
+  const std::vector<MonitorAnswer> outs = {Output("A", says1), Output("B", says0)};
+  const std::function<const MonitorAnswer&(int)> run = [&](int m) -> const MonitorAnswer& {
     return outs[m];
   };
   FusedVerdict v;
@@ -456,13 +466,12 @@ TEST_F(FusionToy, PolicyDecisionsDoNotAllocate) {
     EXPECT_EQ(g_allocations, 0) << p.Name(model->monitors());
     EXPECT_GE(v.best, 0) << p.Name(model->monitors());
   }
-  // A copy (the server gives each stream one) has its own, fully reserved scratch.
+  // A copy decides without allocating too (it shares the immutable model).
   const PolicyFusion original(model, {PolicyKind::kController});
   const PolicyFusion copy(original);
-  std::vector<double> wide(model->max_admissible_size(), -1.0);
   g_allocations = 0;
   g_counting = true;
-  copy.Convert(0, {"A", RecognizeCode::kOk, wide});
+  copy.Decide(g2_, 2, run, v);
   g_counting = false;
   EXPECT_EQ(g_allocations, 0);
   // The controller ran both here (λ = 200), so the grid lookups were exercised too.

@@ -16,9 +16,19 @@ constexpr double kNegInf = -std::numeric_limits<double>::infinity();
 // Log-domain sums of a handful of terms: exact to a few ulps of 1.
 constexpr double kLogTol = 1e-12;
 
+// A plugin's answer as the pipeline records it: its scores and, when it has one, its best.
+MonitorAnswer Answer(std::string name, RecognizeCode code, std::span<const double> scores) {
+  MonitorAnswer a;
+  a.name = std::move(name);
+  a.code = code;
+  a.log_scores.assign(scores.begin(), scores.end());
+  if (code == RecognizeCode::kOk) a.best = ArgmaxConfidence(scores, &a.confidence);
+  return a;
+}
+
 TEST(ProductFusionTest, OneMonitorIsItsOwnVerdict) {
   const double s[3] = {-3.0, -1.0, -2.5};
-  MonitorOutput o{"a", RecognizeCode::kOk, s};
+  const MonitorAnswer o = Answer("a", RecognizeCode::kOk, s);
   FusedVerdict v;
   v.log_posterior.resize(3);
   ProductFusion().Fuse({&o, 1}, v);
@@ -34,9 +44,9 @@ TEST(ProductFusionTest, MultipliesNormalisedPosteriors) {
   const double a[3] = {std::log(0.5) - 7, std::log(0.25) - 7, std::log(0.25) - 7};
   const double b[3] = {std::log(0.2) + 3, std::log(0.6) + 3, std::log(0.2) + 3};
   const double broken[3] = {0, 0, 0};
-  MonitorOutput o[3] = {{"a", RecognizeCode::kOk, a},
-                        {"b", RecognizeCode::kOk, b},
-                        {"c", RecognizeCode::kInternal, broken}};
+  const MonitorAnswer o[3] = {Answer("a", RecognizeCode::kOk, a),
+                              Answer("b", RecognizeCode::kOk, b),
+                              Answer("c", RecognizeCode::kInternal, broken)};
   FusedVerdict v;
   v.log_posterior.resize(3);
   ProductFusion().Fuse(o, v);
@@ -49,7 +59,7 @@ TEST(ProductFusionTest, MultipliesNormalisedPosteriors) {
 
 TEST(ProductFusionTest, NoUsableMonitorNoVerdict) {
   const double none[2] = {kNegInf, kNegInf};
-  MonitorOutput o{"a", RecognizeCode::kOk, none};
+  const MonitorAnswer o = Answer("a", RecognizeCode::kOk, none);
   FusedVerdict v;
   v.log_posterior.resize(2);
   ProductFusion().Fuse({&o, 1}, v);
@@ -286,12 +296,12 @@ TEST_F(PipelineTest, StateSetWhileAWindowIsOpenStands) {
 class SecondOnly final : public Fusion {
  public:
   std::string name() const override { return "second_only"; }
-  void Fuse(std::span<const MonitorOutput>, FusedVerdict&) const override {}
+  void Fuse(std::span<const MonitorAnswer>, FusedVerdict&) const override {}
   bool sequential() const override { return true; }
-  void Decide(int state, int num_monitors, const std::function<const MonitorOutput&(int)>& run,
+  void Decide(int state, int num_monitors, const std::function<const MonitorAnswer&(int)>& run,
               FusedVerdict& out) const override {
     states.push_back(state);
-    const MonitorOutput& o = run(1);
+    const MonitorAnswer& o = run(1);
     EXPECT_EQ(&run(1), &o);  // a second call runs nothing
     const double z = LogSumExp(o.log_scores);
     for (std::size_t i = 0; i < o.log_scores.size(); ++i)

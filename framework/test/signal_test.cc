@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+
 namespace pmon {
 namespace {
 
@@ -52,6 +54,29 @@ TEST(SampleRingTest, WrapsAndCopiesNewestOldestFirst) {
   EXPECT_EQ(out[1].wrench[kFx], 6);
   std::vector<Sample> too_many(4);
   EXPECT_FALSE(ring.CopyLatest(too_many));
+}
+
+// Stamps at the int64 extremes (issue 17): the step between them is 2^64 - 1 ns, which does not
+// fit an int64; the count is exact in unsigned arithmetic and saturates instead of wrapping.
+TEST(SampleRingTest, StampsAtTheInt64ExtremesDoNotOverflowTheMissingCount) {
+  constexpr std::int64_t kMin = std::numeric_limits<std::int64_t>::min();
+  constexpr std::int64_t kMax = std::numeric_limits<std::int64_t>::max();
+  SampleRing ring(4, kPeriod);
+  ASSERT_EQ(ring.Push(At(kMin)), PushResult::kOk);
+  ASSERT_EQ(ring.Push(At(kMax)), PushResult::kGap);
+  // (2^64 - 1) / 2e6 = 9223372036854.78 periods, rounded to 9223372036855: that many minus one
+  // samples are missing.
+  EXPECT_EQ(ring.last_gap(), 9223372036854);
+  EXPECT_EQ(ring.missing_samples(), 9223372036854);
+  EXPECT_EQ(ring.gaps(), 1);
+
+  SampleRing ns(4, 1);  // a 1 ns period: 2^63 missing samples do not fit; the count saturates
+  ASSERT_EQ(ns.Push(At(kMin)), PushResult::kOk);
+  ASSERT_EQ(ns.Push(At(0)), PushResult::kGap);
+  EXPECT_EQ(ns.missing_samples(), kMax);
+  ASSERT_EQ(ns.Push(At(kMax)), PushResult::kGap);
+  EXPECT_EQ(ns.missing_samples(), kMax);
+  EXPECT_EQ(ns.gaps(), 2);
 }
 
 }  // namespace

@@ -1,13 +1,20 @@
-# pmon::monitor_server — the monitor server library (RunServer and the service), and the
-# pmon-monitor binary. See docs/monitor.md.
-add_library(pmon_monitor_server STATIC monitor_server.cc)
+# pmon::monitor_server — the monitor server library (host, service, RunServer) and the
+# pmon-monitor binary. See docs/monitor.md and include/pmon/monitor/monitor_server.h.
+add_library(pmon_monitor_server STATIC
+  src/host_fusion.cc
+  src/monitor_host.cc
+  src/monitor_server.cc
+  src/monitor_service.cc
+  src/monitor_stream.cc
+  src/proto_convert.cc
+  src/server_config.cc)
 add_library(pmon::monitor_server ALIAS pmon_monitor_server)
-target_include_directories(pmon_monitor_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(pmon_monitor_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(pmon_monitor_server
-  PUBLIC pmon::framework pmon::grpc_monitor gRPC::grpc++
-  PRIVATE pmon::flags gRPC::grpc++_reflection nlohmann_json::nlohmann_json)
+  PUBLIC pmon::framework pmon::grpc_monitor pmon::service_common gRPC::grpc++
+  PRIVATE pmon::flags nlohmann_json::nlohmann_json)
 
-add_executable(pmon-monitor main.cc)
+add_executable(pmon-monitor src/main.cc)
 target_link_libraries(pmon-monitor PRIVATE pmon::monitor_server pmon::flags CLI11::CLI11
                       nlohmann_json::nlohmann_json)
 

@@ -10,7 +10,7 @@ add_library(pmon_scorbot STATIC
 add_library(pmon::scorbot ALIAS pmon_scorbot)
 target_include_directories(pmon_scorbot PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(pmon_scorbot
-  PUBLIC pmon::framework pmon::grpc_scorbot gRPC::grpc++ gRPC::grpc++_reflection absl::strings
+  PUBLIC pmon::framework pmon::grpc_scorbot pmon::service_common gRPC::grpc++ absl::strings
          Threads::Threads
   PRIVATE pmon::flags)
 if(TARGET pmon_sim)
@@ -20,7 +20,7 @@ if(TARGET pmon_sim)
 endif()
 
 add_executable(pmon-scorbot src/main.cc)
-target_link_libraries(pmon-scorbot PRIVATE pmon::scorbot pmon::flags CLI11::CLI11)
+target_link_libraries(pmon-scorbot PRIVATE pmon::scorbot pmon::service_common pmon::flags CLI11::CLI11)
 
 if(PMON_BUILD_TESTS)
   add_subdirectory(test)

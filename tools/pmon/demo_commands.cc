@@ -454,24 +454,20 @@ int RunDemo(const DemoArgs& a) {
   auto mon = v1::MonitorService::NewStub(
       grpc::CreateCustomChannel(monitor.address(), grpc::InsecureChannelCredentials(), args));
   double train_s = 0;
-  // One Train call; `plugin` "" with a calibration set calibrates only.
-  auto train = [&](const std::string& plugin, const fs::path& calibration) -> bool {
+  // One Train call.
+  auto train = [&](const std::string& plugin) -> bool {
     grpc::ClientContext c;
     c.set_deadline(Deadline(240));
     auto stream = mon->Train(&c);
     v1::TrainRequest r;
     r.mutable_start()->set_plugin(plugin);
-    if (!plugin.empty()) r.mutable_start()->set_dataset_path(train_path.string());
-    if (!calibration.empty()) {
-      r.mutable_start()->set_calibration_dataset_path(calibration.string());
-      r.mutable_start()->set_fusion_policy(a.fusion);
-    }
+    r.mutable_start()->set_dataset_path(train_path.string());
     stream->Write(r);
     stream->WritesDone();
     v1::TrainProgress p;
     bool done = false;
     while (stream->Read(&p)) {
-      progress(absl::StrCat("  train ", plugin.empty() ? "(fusion)" : plugin, ": ", p.stage(), " ",
+      progress(absl::StrCat("  train ", plugin, ": ", p.stage(), " ",
                             p.message(), p.fusion().empty() ? "" : " — fusion: " + p.fusion()));
       done = done || p.done();
     }
@@ -485,7 +481,7 @@ int RunDemo(const DemoArgs& a) {
   {
     const auto t0 = Clock::now();
     for (const auto& m : monitors) {
-      if (!train(m, {})) return 1;
+      if (!train(m)) return 1;
     }
     train_s = std::chrono::duration<double>(Clock::now() - t0).count();
   }
@@ -507,7 +503,19 @@ int RunDemo(const DemoArgs& a) {
       std::cerr << "pmon demo: " << st.message() << "\n";
       return 1;
     }
-    if (!train("", cal_path)) return 1;
+    {
+      grpc::ClientContext c;
+      c.set_deadline(Deadline(240));
+      v1::CalibrateRequest r;
+      r.set_dataset_path(cal_path.string());
+      r.set_policy(a.fusion);
+      v1::CalibrateResponse done;
+      if (grpc::Status s = mon->Calibrate(&c, r, &done); !s.ok()) {
+        std::cerr << "pmon demo: Calibrate failed: " << s.error_message() << "\n";
+        return 1;
+      }
+      progress(absl::StrCat("  calibrate: ", done.windows(), " windows — fusion: ", done.fusion()));
+    }
     fusion_note = absl::StrCat(a.fusion, ", calibrated on ", cal->examples.size(),
                                " simulated examples (seed ", a.seed + 500, ")");
   }

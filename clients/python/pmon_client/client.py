@@ -60,31 +60,25 @@ class MonitorClient:
     def unload_plugin(self, name):
         self.stub.UnloadPlugin(monitor_pb2.UnloadPluginRequest(name=name), timeout=self.timeout)
 
-    def train_from_file(self, plugin, dataset_path, save_model=False, timeout=300.0,
-                        calibration_dataset_path="", fusion_policy="", fusion_config_json=""):
-        """Trains on a dataset file on the server; returns the progress messages.
-
-        With calibration_dataset_path (a .pmds file on the server, another recording than the
-        training set) the server then calibrates the fusion of all loaded plugins on it and
-        switches to fusion_policy ("" = "controller"); the last message's `fusion` says which
-        fusion is in effect (docs/monitor.md)."""
+    def train_from_file(self, plugin, dataset_path, save_model=False, timeout=300.0):
+        """Trains on a dataset file on the server; returns the progress messages. The last one's
+        `fusion` says which fusion is in effect (training never recalibrates: see calibrate)."""
         start = monitor_pb2.TrainStart(plugin=plugin, dataset_path=dataset_path,
-                                       save_model=save_model,
-                                       calibration_dataset_path=calibration_dataset_path,
-                                       fusion_policy=fusion_policy,
-                                       fusion_config_json=fusion_config_json)
+                                       save_model=save_model)
         reqs = iter([monitor_pb2.TrainRequest(start=start)])
         return list(self.stub.Train(reqs, timeout=timeout))
 
-    def set_fusion(self, fusion_policy, calibration_dataset_path="", fusion_config_json="",
-                   save_model=False, timeout=300.0):
-        """Calibrates (when calibration_dataset_path is given) and/or switches the fusion policy
-        without training any plugin; "product" returns to the plain product rule. Returns the
-        progress messages; the last one's `fusion` describes the fusion now in effect."""
-        return self.train_from_file("", "", save_model=save_model, timeout=timeout,
-                                    calibration_dataset_path=calibration_dataset_path,
-                                    fusion_policy=fusion_policy,
-                                    fusion_config_json=fusion_config_json)
+    def calibrate(self, policy="", dataset_path="", options_json="", save_model=False,
+                  timeout=300.0):
+        """The Calibrate RPC. With dataset_path (a .pmds file on the server, another recording
+        than the training set) the server calibrates the fusion of all loaded, trained plugins on
+        it and switches to `policy` ("" = "controller"); without it, it switches the policy on
+        the installed calibration ("product" returns to the plain product rule). Returns the
+        CalibrateResponse: `fusion` describes the fusion now in effect (docs/monitor.md)."""
+        return self.stub.Calibrate(
+            monitor_pb2.CalibrateRequest(dataset_path=dataset_path, policy=policy,
+                                         options_json=options_json, save_model=save_model),
+            timeout=timeout)
 
     def train_examples(self, plugin, examples, save_model=False, timeout=300.0):
         """Streams EventExample messages to the server and trains on them."""

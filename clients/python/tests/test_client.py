@@ -175,20 +175,21 @@ class ClientTest(unittest.TestCase):
         self.assertEqual(stats.fusion.policy, "product")
         self.assertFalse(stats.fusion.calibrated)
 
-        # Calibrated fusion through Train's fields (the plumbing only: this test has one recorded
-        # set, so it calibrates on the training windows; docs/eval.md does it on another seed).
+        # Calibrated fusion through the Calibrate RPC (the plumbing only: this test has one
+        # recorded set, so it calibrates on the training windows; docs/eval.md does it on another
+        # seed).
         with self.assertRaises(grpc.RpcError) as e:
-            c.set_fusion("bogus_policy", calibration_dataset_path=self.dataset)
+            c.calibrate("bogus_policy", dataset_path=self.dataset)
         self.assertEqual(e.exception.code(), grpc.StatusCode.INVALID_ARGUMENT)
         self.assertIn("'bogus_policy'", e.exception.details())
-        done = c.set_fusion("calibrated_product", calibration_dataset_path=self.dataset)[-1]
-        self.assertTrue(done.done)
-        self.assertTrue(done.fusion.startswith("calibrated_product: Train: calibration on"))
+        done = c.calibrate("calibrated_product", dataset_path=self.dataset)
+        self.assertGreater(done.windows, 0)
+        self.assertTrue(done.fusion.startswith("calibrated_product: calibrated on"))
         self.assertEqual(c.stats().fusion.policy, "calibrated_product")
         self.assertEqual(list(c.stats().fusion.monitors), ["centroid"])
         self.assertEqual(c.recognize("approach", self.examples[0].samples).fused.rule,
                          "calibrated_product")
-        self.assertTrue(c.set_fusion("product")[-1].fusion.startswith("product"))
+        self.assertTrue(c.calibrate("product").fusion.startswith("product"))
         self.assertEqual(c.recognize("approach", self.examples[0].samples).fused.rule, "product")
 
         # The example script streams the dataset file and prints one line per verdict.

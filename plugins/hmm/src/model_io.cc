@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "pmon/framework/atomic_file.h"
 #include "pmon/framework/status.h"
 
 namespace pmon::hmm {
@@ -136,17 +137,7 @@ absl::StatusOr<GaussianHmm> ReadModel(const std::filesystem::path& path) {
 }
 
 absl::Status WriteModel(const std::filesystem::path& path, const GaussianHmm& model) {
-  const std::filesystem::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return absl::PermissionDeniedError("cannot write " + tmp.string());
-    out << ModelToJson(model) << "\n";
-    if (!out) return absl::DataLossError("write failed: " + tmp.string());
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) return absl::InternalError("rename " + tmp.string() + ": " + ec.message());
-  return absl::OkStatus();
+  return WriteFileAtomically(path, ModelToJson(model) + "\n");
 }
 
 absl::StatusOr<SequenceSet> ReadSequencesCsv(const std::filesystem::path& path) {

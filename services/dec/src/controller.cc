@@ -1,7 +1,5 @@
 #include "pmon/dec/controller.h"
 
-#include <signal.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -15,8 +13,8 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
-#include "grpcpp/ext/proto_server_reflection_plugin.h"
-#include "grpcpp/health_check_service_interface.h"
+#include "pmon/service/serve.h"
+#include "pmon/service/status.h"
 #include "pmon/sim/generator.h"
 
 namespace pmon::dec {
@@ -33,16 +31,8 @@ std::chrono::system_clock::time_point Deadline(double s) {
          std::chrono::microseconds(static_cast<std::int64_t>(s * 1e6));
 }
 
-absl::Status FromGrpc(const grpc::Status& s, const std::string& what) {
-  if (s.ok()) return absl::OkStatus();
-  return absl::Status(static_cast<absl::StatusCode>(s.error_code()),
-                      absl::StrCat(what, ": ", s.error_message()));
-}
-
-grpc::Status ToGrpc(const absl::Status& s) {
-  if (s.ok()) return grpc::Status::OK;
-  return grpc::Status(static_cast<grpc::StatusCode>(s.code()), std::string(s.message()));
-}
+using service::FromGrpcStatus;
+using service::ToGrpcStatus;
 
 std::string EventName(const TaskModel& task, int k) {
   return k >= 0 ? task.event(k).name() : std::string();
@@ -104,7 +94,7 @@ class MonitorLink {
     if (reader_.joinable()) reader_.join();
     grpc::Status s = stream_->Finish();
     if (!s.ok() && s.error_code() != grpc::StatusCode::CANCELLED) {
-      finish_status_ = FromGrpc(s, "Monitor stream");
+      finish_status_ = FromGrpcStatus(s, "Monitor stream");
     }
     return finish_status_;
   }
@@ -844,7 +834,7 @@ grpc::Status ControllerServiceImpl::RunTask(grpc::ServerContext* context,
     if (context->IsCancelled()) return false;
     return writer->Write(p);
   });
-  return ToGrpc(s);
+  return ToGrpcStatus(s);
 }
 
 grpc::Status ControllerServiceImpl::Abort(grpc::ServerContext*,
@@ -855,37 +845,28 @@ grpc::Status ControllerServiceImpl::Abort(grpc::ServerContext*,
 }
 
 absl::Status RunServer(const ControllerOptions& options, const std::string& listen) {
+  const service::StopSignals stop;  // before any of the server's threads exist
   auto controller = Controller::Create(options);
   if (!controller.ok()) return controller.status();
-  ControllerServiceImpl service(controller->get());
-  grpc::EnableDefaultHealthCheckService(true);
-  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  ControllerServiceImpl impl(controller->get());
+  service::EnableHealthAndReflection();
   grpc::ServerBuilder builder;
   int port = 0;
   builder.AddListeningPort(listen, grpc::InsecureServerCredentials(), &port);
   builder.SetMaxReceiveMessageSize(64 << 20);
   builder.SetMaxSendMessageSize(64 << 20);
-  builder.RegisterService(&service);
-  // Block the stop signals in every thread (gRPC's included) and wait for them here.
-  sigset_t stop;
-  sigemptyset(&stop);
-  sigaddset(&stop, SIGINT);
-  sigaddset(&stop, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &stop, nullptr);
+  builder.RegisterService(&impl);
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (!server || port == 0) {
     return absl::UnavailableError(absl::StrCat("--listen = ", listen,
                                                ". Violated constraint: an address this "
                                                "process can bind"));
   }
-  server->GetHealthCheckService()->SetServingStatus("pmon.v1.ControllerService", true);
-  const std::string host = listen.substr(0, listen.rfind(':'));
-  std::cout << "listening on " << host << ":" << port << std::endl;
-  int sig = 0;
-  sigwait(&stop, &sig);
-  std::cerr << "pmon-dec: signal " << sig << ", shutting down\n";
-  (*controller)->Abort("pmon-dec shutting down");
-  server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
+  service::SetServing(server.get(), {"pmon.v1.ControllerService"}, true);
+  service::ServeUntilStopped(stop, "pmon-dec", service::BoundAddress(listen, port), [&] {
+    (*controller)->Abort("pmon-dec shutting down");
+    server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
+  });
   return absl::OkStatus();
 }
 

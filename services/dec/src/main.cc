@@ -3,6 +3,7 @@
 
 #include "CLI/CLI.hpp"
 #include "pmon/dec/controller.h"
+#include "pmon/service/serve.h"
 
 int main(int argc, char** argv) {
   pmon::dec::ControllerOptions o;
@@ -18,6 +19,7 @@ int main(int argc, char** argv) {
       "first it transfers the part, compliantly, to the primitive's start pose and holds there.\n"
       "Abort stops a running task.\n"
       "Prints 'listening on HOST:PORT' once it serves; stops on SIGINT/SIGTERM."};
+  app.set_version_flag("--version", pmon::service::VersionLine("pmon-dec"));
   app.add_option("--listen", listen, "HOST:PORT to serve on; port 0 picks a free one")
       ->capture_default_str();
   app.add_option("--scorbot", o.scorbot_address, "HOST:PORT of pmon-scorbot")->required();

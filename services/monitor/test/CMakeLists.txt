@@ -26,6 +26,15 @@ target_compile_definitions(monitor_server_test PRIVATE
   PMON_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(monitor_server_test pmon_test_centroid)
 
+# Calibrate, the edge checks and the pmon-monitor process (the same fixture).
+pmon_add_test(monitor_edge_test monitor_edge_test.cc
+  LIBS pmon::monitor_server pmon_monitor_test_protos)
+target_compile_definitions(monitor_edge_test PRIVATE
+  PMON_TEST_PLUGIN_DIR="${CMAKE_BINARY_DIR}/test_plugins"
+  PMON_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  PMON_MONITOR_BINARY="$<TARGET_FILE:pmon-monitor>")
+add_dependencies(monitor_edge_test pmon_test_centroid pmon-monitor)
+
 # The SDK: install, build examples/monitor_plugin out of tree, load it in a server. One test,
 # about 20 s (most of it compiling the example).
 add_executable(sdk_example_test sdk_example_test.cc)

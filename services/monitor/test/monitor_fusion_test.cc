@@ -1,5 +1,5 @@
 // Calibrated fusion in the monitor server with the real plugins (hmm, qualitative, energy) over
-// loopback: Train + calibration through the Train RPC on small simulated sets (events e4/e5 of g2,
+// loopback: Train, then Calibrate through the Calibrate RPC on small simulated sets (events e4/e5 of g2,
 // 4 examples each, from the `sim_eval_data` ctest fixture: seeds 101 train, 202 calibration, 303
 // test), verdicts from the chosen policy (the rule names it, only the monitors it ran are listed),
 // the errors of a bad policy name and of monitor sets that do not match the model, and a second
@@ -11,7 +11,7 @@
 #include <fstream>
 #include <thread>
 
-#include "monitor_server.h"
+#include "pmon/monitor/monitor_server.h"
 #include "pmon/framework/dataset.h"
 #include "pmon/framework/fusion.h"
 #include "pmon/framework/task_model.h"
@@ -56,6 +56,26 @@ TrainResult Train(v1::MonitorService::Stub& stub, const v1::TrainStart& start) {
     r.last = p;
   }
   r.status = t->Finish();
+  return r;
+}
+
+struct CalibrateResult {
+  grpc::Status status;
+  v1::CalibrateResponse response;
+};
+
+CalibrateResult Calibrate(v1::MonitorService::Stub& stub, const std::string& dataset,
+                          const std::string& policy, const std::string& options = "",
+                          bool save = false) {
+  v1::CalibrateRequest req;
+  if (!dataset.empty()) req.set_dataset_path(Data(dataset).string());
+  req.set_policy(policy);
+  req.set_options_json(options);
+  req.set_save_model(save);
+  grpc::ClientContext ctx;
+  ctx.set_deadline(Deadline());
+  CalibrateResult r;
+  r.status = stub.Calibrate(&ctx, req, &r.response);
   return r;
 }
 
@@ -112,7 +132,7 @@ ServerConfig Config(const fs::path& models) {
   return c;
 }
 
-TEST(MonitorFusionTest, TrainCalibratesThroughTheRpcAndVerdictsComeFromThePolicy) {
+TEST(MonitorFusionTest, CalibrateThroughTheRpcAndVerdictsComeFromThePolicy) {
   const fs::path tmp =
       fs::temp_directory_path() / ("pmon_fusion_srv_" + std::to_string(::getpid()));
   fs::remove_all(tmp);
@@ -138,24 +158,20 @@ TEST(MonitorFusionTest, TrainCalibratesThroughTheRpcAndVerdictsComeFromThePolicy
     return stub->LoadPlugin(&ctx, req, &st);
   };
 
-  // A bad policy name: INVALID_ARGUMENT naming it, and nothing is trained.
+  // A bad policy name: INVALID_ARGUMENT naming it, and nothing changes.
   {
-    v1::TrainStart s = Start("hmm", "s101.pmds");
-    s.set_calibration_dataset_path(Data("s202.pmds").string());
-    s.set_fusion_policy("controler");
-    const TrainResult r = Train(*stub, s);
+    const CalibrateResult r = Calibrate(*stub, "s202.pmds", "controler");
     EXPECT_EQ(r.status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
     EXPECT_NE(r.status.error_message().find("'controler'"), std::string::npos)
         << r.status.error_message();
     EXPECT_FALSE(Trained(Stats(*stub), "hmm"));
+    EXPECT_EQ(Stats(*stub).fusion().policy(), "product");
   }
   // A policy other than "product" with no calibration set and none installed.
   {
-    v1::TrainStart s = Start("", "");
-    s.set_fusion_policy("controller");
-    const TrainResult r = Train(*stub, s);
+    const CalibrateResult r = Calibrate(*stub, "", "controller");
     EXPECT_EQ(r.status.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
-    EXPECT_NE(r.status.error_message().find("calibration_dataset_path"), std::string::npos)
+    EXPECT_NE(r.status.error_message().find("dataset_path"), std::string::npos)
         << r.status.error_message();
   }
   // Training without a calibration set keeps the product rule and says so.
@@ -171,13 +187,14 @@ TEST(MonitorFusionTest, TrainCalibratesThroughTheRpcAndVerdictsComeFromThePolicy
   // Train the qualitative plugin, calibrate the two on the calibration seed, controller.
   {
     v1::TrainStart s = Start("qualitative", "s101.pmds");
-    s.set_calibration_dataset_path(Data("s202.pmds").string());
     s.set_save_model(true);
     const TrainResult r = Train(*stub, s);
     ASSERT_TRUE(r.status.ok()) << r.status.error_message();
-    EXPECT_NE(std::find(r.stages.begin(), r.stages.end(), "calibrating"), r.stages.end());
-    EXPECT_EQ(r.last.fusion().rfind("controller: Train: calibration on", 0), 0u)  // the default
-        << r.last.fusion();
+    const CalibrateResult c = Calibrate(*stub, "s202.pmds", "");
+    ASSERT_TRUE(c.status.ok()) << c.status.error_message();
+    EXPECT_GT(c.response.windows(), 0);
+    EXPECT_EQ(c.response.fusion().rfind("controller: calibrated on", 0), 0u)  // the default
+        << c.response.fusion();
     EXPECT_EQ(Stats(*stub).fusion().monitors_size(), 2);
   }
   // Loading a plugin the installed model does not know is refused, naming it; the server keeps
@@ -191,21 +208,17 @@ TEST(MonitorFusionTest, TrainCalibratesThroughTheRpcAndVerdictsComeFromThePolicy
     ASSERT_TRUE(rs.ok()) << rs.error_message();
     EXPECT_EQ(v.fused().rule(), "controller");
   }
-  // Back to the product rule, load energy, calibrate all three (no training: plugin "").
+  // Back to the product rule, load energy, calibrate all three (no training).
   {
-    v1::TrainStart s = Start("", "");
-    s.set_fusion_policy("product");
-    const TrainResult r = Train(*stub, s);
+    const CalibrateResult r = Calibrate(*stub, "", "product");
     ASSERT_TRUE(r.status.ok()) << r.status.error_message();
-    EXPECT_EQ(r.last.fusion().rfind("product", 0), 0u) << r.last.fusion();
+    EXPECT_EQ(r.response.fusion().rfind("product", 0), 0u) << r.response.fusion();
     ASSERT_TRUE(load("energy").ok());
-    s.set_calibration_dataset_path(Data("s202.pmds").string());
-    s.set_fusion_policy("controller");
-    s.set_fusion_config_json(kCheapController);
-    s.set_save_model(true);
-    const TrainResult c = Train(*stub, s);
+    const CalibrateResult c =
+        Calibrate(*stub, "s202.pmds", "controller", kCheapController, /*save=*/true);
     ASSERT_TRUE(c.status.ok()) << c.status.error_message();
-    EXPECT_EQ(c.last.fusion().rfind("controller: Train: calibration on", 0), 0u) << c.last.fusion();
+    EXPECT_EQ(c.response.fusion().rfind("controller: calibrated on", 0), 0u)
+        << c.response.fusion();
     EXPECT_TRUE(fs::exists(tmp / "models/fusion.json"));
   }
   const v1::Stats stats = Stats(*stub);
@@ -233,9 +246,7 @@ TEST(MonitorFusionTest, TrainCalibratesThroughTheRpcAndVerdictsComeFromThePolicy
 
   // Switching policy without recalibrating: calibrated_product runs all three.
   {
-    v1::TrainStart s = Start("", "");
-    s.set_fusion_policy("calibrated_product");
-    const TrainResult r = Train(*stub, s);
+    const CalibrateResult r = Calibrate(*stub, "", "calibrated_product");
     ASSERT_TRUE(r.status.ok()) << r.status.error_message();
     grpc::Status st;
     const v1::Verdict v = RecognizeExample(*stub, test_set->examples[0], &st);
@@ -245,9 +256,7 @@ TEST(MonitorFusionTest, TrainCalibratesThroughTheRpcAndVerdictsComeFromThePolicy
   }
   // A live stream uses the installed policy too (picked up between batches).
   {
-    v1::TrainStart s = Start("", "");
-    s.set_fusion_policy("controller");
-    ASSERT_TRUE(Train(*stub, s).status.ok());
+    ASSERT_TRUE(Calibrate(*stub, "", "controller").status.ok());
     grpc::ClientContext ctx;
     ctx.set_deadline(Deadline());
     auto call = stub->Monitor(&ctx);

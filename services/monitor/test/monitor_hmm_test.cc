@@ -6,7 +6,7 @@
 #include <fstream>
 #include <thread>
 
-#include "monitor_server.h"
+#include "pmon/monitor/monitor_server.h"
 #include "pmon/v1/monitor.grpc.pb.h"
 #include "uci_lp1.h"
 

@@ -4,6 +4,7 @@
 
 #include "CLI/CLI.hpp"
 #include "pmon/scorbot/server.h"
+#include "pmon/service/serve.h"
 
 int main(int argc, char** argv) {
   pmon::scorbot::RunOptions o;
@@ -16,6 +17,7 @@ int main(int argc, char** argv) {
       "contact states and sensor fault injection. Back ends: the MuJoCo simulated cell (sim)\n"
       "and replay of a recorded log (replay). Prints 'listening on HOST:PORT' once it serves;\n"
       "stops on SIGINT/SIGTERM."};
+  app.set_version_flag("--version", pmon::service::VersionLine("pmon-scorbot"));
   app.add_option("--listen", o.listen, "HOST:PORT to serve on; port 0 picks a free one")
       ->capture_default_str();
   app.add_option("--backend", o.backend, "sim (MuJoCo cell) or replay (a recorded log)")

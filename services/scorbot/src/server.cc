@@ -1,17 +1,15 @@
 #include "pmon/scorbot/server.h"
 
-#include <pthread.h>
-#include <signal.h>
-
 #include <algorithm>
 #include <iostream>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
-#include "grpcpp/ext/proto_server_reflection_plugin.h"
-#include "grpcpp/health_check_service_interface.h"
 #include "grpcpp/server_builder.h"
+#include "pmon/framework/sensor_batch.h"
 #include "pmon/framework/status.h"
+#include "pmon/service/serve.h"
+#include "pmon/service/status.h"
 #include "pmon/scorbot/replay_backend.h"
 #ifdef PMON_SCORBOT_HAVE_SIM
 #include "pmon/scorbot/sim_backend.h"
@@ -20,6 +18,7 @@
 namespace pmon::scorbot {
 
 using grpc::ServerContext;
+using service::ToGrpcStatus;
 
 namespace {
 
@@ -38,49 +37,29 @@ grpc::Status Exhausted() {
 
 grpc::Status WithState(const absl::Status& st, const Driver& d, pmon::v1::RobotState* out) {
   if (st.ok()) *out = d.GetState();
-  return ToGrpc(st);
+  return ToGrpcStatus(st);
 }
 
 }  // namespace
-
-grpc::Status ToGrpc(const absl::Status& s) {
-  if (s.ok()) return grpc::Status::OK;
-  return grpc::Status(static_cast<grpc::StatusCode>(s.code()), std::string(s.message()));
-}
 
 void FillBatch(std::span<const StepRecord> records, const TaskModel& task, int* previous_state,
                pmon::v1::ScorbotBatch* out) {
   // Field by field: ScorbotBatch::Clear() would delete the SensorBatch with its capacity.
   pmon::v1::SensorBatch* b = out->mutable_batch();
-  b->clear_stamp_ns();
-  for (auto* column : {b->mutable_fx(), b->mutable_fy(), b->mutable_fz(), b->mutable_tx(),
-                       b->mutable_ty(), b->mutable_tz(), b->mutable_x(), b->mutable_y(),
-                       b->mutable_theta(), b->mutable_vx(), b->mutable_vy(), b->mutable_wz()}) {
-    column->Clear();
-  }
+  ClearSamples(b);
   out->clear_contact_state();
   out->clear_transitions();
   out->set_dropped(0);
   if (b->frame_id() != kFrameId) b->set_frame_id(kFrameId);
   bool motion = false;
   for (const StepRecord& r : records) motion = motion || r.sample.has_motion();
-  google::protobuf::RepeatedField<double>* w[kWrenchAxes] = {b->mutable_fx(), b->mutable_fy(),
-                                                             b->mutable_fz(), b->mutable_tx(),
-                                                             b->mutable_ty(), b->mutable_tz()};
-  google::protobuf::RepeatedField<double>* m[kMotionAxes] = {b->mutable_x(),     b->mutable_y(),
-                                                             b->mutable_theta(), b->mutable_vx(),
-                                                             b->mutable_vy(),    b->mutable_wz()};
   auto name = [&](int s) -> const std::string& {
     static const std::string kNone;
     return s >= 0 ? task.state(s).name() : kNone;
   };
   for (std::size_t i = 0; i < records.size(); ++i) {
     const StepRecord& r = records[i];
-    b->add_stamp_ns(r.sample.stamp_ns);
-    for (int a = 0; a < kWrenchAxes; ++a) w[a]->Add(r.sample.wrench[a]);
-    if (motion) {
-      for (int a = 0; a < kMotionAxes; ++a) m[a]->Add(r.sample.motion[a]);
-    }
+    AppendSample(r.sample, motion, b);
     out->add_contact_state(r.contact_state);
     if (*previous_state != -2 && r.contact_state != *previous_state) {
       auto* t = out->add_transitions();
@@ -143,7 +122,7 @@ grpc::Status ScorbotServiceImpl::ResetScenario(ServerContext*,
 
 grpc::Status ScorbotServiceImpl::InjectFault(ServerContext*, const pmon::v1::InjectFaultRequest* r,
                                              pmon::v1::InjectFaultResponse* out) {
-  if (absl::Status st = driver_->InjectFault(*r); !st.ok()) return ToGrpc(st);
+  if (absl::Status st = driver_->InjectFault(*r); !st.ok()) return ToGrpcStatus(st);
   const pmon::v1::RobotState state = driver_->GetState();
   for (const auto& d : state.injected_faults()) out->add_active(d);
   return grpc::Status::OK;
@@ -165,7 +144,7 @@ grpc::Status ScorbotServiceImpl::StreamVelocity(ServerContext* ctx,
   while (in->Read(&cmd)) {
     if (absl::Status st = driver_->SetVelocity(owner, cmd.twist()); !st.ok()) {
       driver_->ReleaseVelocity(owner, pmon::v1::STOP_REASON_BAD_COMMAND);
-      return ToGrpc(
+      return ToGrpcStatus(
           absl::Status(st.code(), absl::StrCat("command ", accepted, ": ", st.message())));
     }
     ++accepted;
@@ -181,16 +160,16 @@ grpc::Status ScorbotServiceImpl::StreamSensors(ServerContext* ctx,
                                                const pmon::v1::StreamSensorsRequest* r,
                                                grpc::ServerWriter<pmon::v1::ScorbotBatch>* w) {
   if (r->batch_size() > kMaxBatchSize) {
-    return ToGrpc(
+    return ToGrpcStatus(
         InvalidField("StreamSensorsRequest.batch_size", r->batch_size(),
                      absl::StrCat("<= ", kMaxBatchSize, " (0 means ", kDefaultBatchSize, ")")));
   }
   if (r->as_fast_as_possible() && r->max_samples() == 0) {
-    return ToGrpc(
+    return ToGrpcStatus(
         InvalidField("StreamSensorsRequest.max_samples", 0, "> 0 when as_fast_as_possible is set"));
   }
   if (r->has_hold() && !r->as_fast_as_possible()) {
-    return ToGrpc(absl::InvalidArgumentError(
+    return ToGrpcStatus(absl::InvalidArgumentError(
         "StreamSensorsRequest.hold: only with as_fast_as_possible (real-time clients stream "
         "VelocityCommand instead)"));
   }
@@ -234,7 +213,7 @@ grpc::Status ScorbotServiceImpl::StreamSensors(ServerContext* ctx,
     return grpc::Status::OK;
   }
 
-  if (absl::Status st = clock_->Acquire(owner); !st.ok()) return ToGrpc(st);
+  if (absl::Status st = clock_->Acquire(owner); !st.ok()) return ToGrpcStatus(st);
   struct Releaser {
     CellClock* c;
     Driver* d;
@@ -247,7 +226,7 @@ grpc::Status ScorbotServiceImpl::StreamSensors(ServerContext* ctx,
   } releaser{clock_, driver_, owner, r->has_hold()};
   if (r->has_hold()) {
     if (absl::Status st = driver_->SetVelocity(owner, r->hold().twist()); !st.ok()) {
-      return ToGrpc(
+      return ToGrpcStatus(
           absl::Status(st.code(), absl::StrCat("StreamSensorsRequest.hold: ", st.message())));
     }
   }
@@ -294,8 +273,7 @@ absl::StatusOr<std::unique_ptr<ScorbotServer>> ScorbotServer::Start(std::unique_
   PMON_RETURN_IF_ERROR(s->driver_->Boot());
   s->clock_ = std::make_unique<CellClock>(s->driver_.get(), clock);
   s->service_ = std::make_unique<ScorbotServiceImpl>(s->driver_.get(), s->clock_.get());
-  grpc::EnableDefaultHealthCheckService(true);
-  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  service::EnableHealthAndReflection();
   grpc::ServerBuilder builder;
   builder.AddListeningPort(listen, grpc::InsecureServerCredentials(), &s->port_);
   builder.RegisterService(s->service_.get());
@@ -303,8 +281,8 @@ absl::StatusOr<std::unique_ptr<ScorbotServer>> ScorbotServer::Start(std::unique_
   if (s->server_ == nullptr || s->port_ == 0) {
     return absl::UnavailableError(absl::StrCat("--listen = ", listen, ": cannot bind"));
   }
-  const std::size_t colon = listen.rfind(':');
-  s->address_ = absl::StrCat(listen.substr(0, colon), ":", s->port_);
+  s->address_ = service::BoundAddress(listen, s->port_);
+  service::SetServing(s->server_.get(), {"pmon.v1.ScorbotService"}, true);
   return s;
 }
 
@@ -359,20 +337,11 @@ absl::StatusOr<std::unique_ptr<Backend>> MakeBackend(const RunOptions& o) {
 absl::Status RunServer(const RunOptions& o) {
   PMON_RETURN_IF_ERROR(o.driver.Validate());
   PMON_ASSIGN_OR_RETURN(auto backend, MakeBackend(o));
-  // Block the stop signals in every thread (gRPC's included) and wait for them here.
-  sigset_t stop;
-  sigemptyset(&stop);
-  sigaddset(&stop, SIGINT);
-  sigaddset(&stop, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &stop, nullptr);
+  const service::StopSignals stop;  // before the server's threads exist
   PMON_ASSIGN_OR_RETURN(auto server,
                         ScorbotServer::Start(std::make_unique<Driver>(std::move(backend), o.driver),
                                              o.clock, o.listen));
-  std::cout << "listening on " << server->address() << std::endl;
-  int sig = 0;
-  sigwait(&stop, &sig);
-  std::cerr << "pmon-scorbot: signal " << sig << ", shutting down\n";
-  server->Shutdown();
+  service::ServeUntilStopped(stop, "pmon-scorbot", server->address(), [&] { server->Shutdown(); });
   return absl::OkStatus();
 }
 

@@ -22,9 +22,11 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "pmon/framework/atomic_file.h"
 #include "pmon/framework/event_detector.h"
 #include "pmon/framework/features.h"
 #include "pmon/framework/monitor_plugin.h"
+#include "pmon/framework/sensor_batch.h"
 #include "pmon/framework/signal.h"
 #include "pmon/framework/task_model.h"
 #include "pmon/v1/dataset.pb.h"
@@ -44,15 +46,14 @@ class DatasetWriter {
  public:
   static absl::StatusOr<std::unique_ptr<DatasetWriter>> Open(const std::filesystem::path& path,
                                                              pmon::v1::DatasetHeader header);
-  ~DatasetWriter();  // without Close(), the temporary is removed and nothing is published
+  ~DatasetWriter() = default;  // without Close(), the temporary is removed, nothing published
   absl::Status Append(const pmon::v1::EventExample& example);
   absl::Status Close();
   std::int64_t written() const { return written_; }
 
  private:
-  DatasetWriter() = default;
-  std::filesystem::path path_, tmp_;
-  std::ofstream out_;
+  explicit DatasetWriter(AtomicFileWriter file) : file_(std::move(file)) {}
+  AtomicFileWriter file_;  // atomic_file.h: "<path>.tmp", renamed on Close
   std::int64_t written_ = 0;
   bool closed_ = false;
 };
@@ -68,9 +69,7 @@ absl::Status ValidateExample(const pmon::v1::EventExample& example,
 // Errors name the sample index and the field.
 absl::Status ValidateBatch(const pmon::v1::SensorBatch& batch);
 
-// Conversions between the columnar wire form and samples.
-std::vector<Sample> ToSamples(const pmon::v1::SensorBatch& batch);
-void AppendSamples(std::span<const Sample> samples, pmon::v1::SensorBatch* batch);
+// Conversions between the columnar wire form and samples: sensor_batch.h (included above).
 
 // Per-event counts, in the header's vocabulary order.
 std::vector<std::pair<std::string, int>> CountPerEvent(const Dataset& dataset);

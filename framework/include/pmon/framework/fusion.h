@@ -59,17 +59,8 @@ inline constexpr int kMaxFusionMonitors = 8;
 // (INVALID_ARGUMENT naming posterior_grid) rather than silently coarsened.
 inline constexpr int kMaxGridPoints = 200000;
 
-// One monitor's answer for one window, reduced to what the fusion reads.
-struct MonitorAnswer {
-  bool ok = false;                 // code kOk and at least one finite score
-  int best = -1;                   // index into the admissible set
-  double confidence = 0.0;         // eq. 18, in [1/K, 1]
-  std::vector<double> log_scores;  // per admissible event (the raw product rule uses them)
-  double compute_us = 0.0;         // measured wall time of this Recognize call
-};
-
-// Builds a MonitorAnswer from a Recognize result (ok iff code is kOk and best ≥ 0).
-MonitorAnswer MakeAnswer(RecognizeCode code, const Recognition& r, double compute_us);
+// A monitor's answer is pipeline.h's MonitorAnswer (ok(), best, confidence, log_scores,
+// compute_ns): the fusion reads it as the pipeline or the calibration recorded it.
 
 struct FusionOptions {
   int confidence_bins = 3;     // B ≥ 1
@@ -112,7 +103,7 @@ struct Decision {
   int best = -1;          // index into the admissible set, −1: no answer
   double confidence = 0;  // the policy's own confidence of `best`
   std::uint32_t ran = 0;  // bit m set: monitor m was run
-  double compute_us = 0;  // Σ compute_us of the monitors run
+  double compute_us = 0;  // Σ compute_us() of the monitors run
 };
 
 class FusionModel {
@@ -138,6 +129,9 @@ class FusionModel {
   // `answers` indexed by monitor (entries not in `ran` are not read). Normalised.
   void LogPosterior(int state, std::uint32_t ran, std::span<const MonitorAnswer> answers,
                     std::span<double> log_posterior) const;
+  // The same over answers[j] (null: no answer), j < number of monitors.
+  void LogPosteriorOf(int state, std::uint32_t ran, const MonitorAnswer* const* answers,
+                      std::span<double> log_posterior) const;
   // The controller's action for (ran, posterior): a monitor index, or −1 to stop.
   int NextMonitor(int state, std::uint32_t ran, std::span<const double> log_posterior) const;
   // The controller's expected cost V(∅, prior) of state s (µs), from the solved policy.
@@ -186,9 +180,6 @@ class FusionModel {
   int Symbols(const StateModel& s) const { return 1 + s.k * options_.confidence_bins; }
   int GridIndex(const StateModel& s, std::span<const double> log_posterior) const;
   void Solve(StateModel& s) const;
-  // LogPosterior over answers[j] (null: not available), j < number of monitors.
-  void LogPosteriorOf(int state, std::uint32_t ran, const MonitorAnswer* const* answers,
-                      std::span<double> log_posterior) const;
   void CacheFixedOrder();
 
   std::vector<std::string> monitors_;
@@ -224,20 +215,16 @@ absl::StatusOr<FusionOptions> ParseFusionOptions(std::string_view json,
 // for, so the controller saves the compute of the monitors it does not need); the others run
 // every monitor and fuse in FuseInState. Fuse without a state is the plain product.
 //
-// Threading: NOT thread-safe. Fuse/FuseInState/Decide write this instance's scratch (one answer
-// buffer per model monitor, sized at construction to the largest admissible set of the task), so
-// use one instance per pipeline (per stream) or per call; instances share the immutable model.
-// Allocation: Convert writes the monitors' outputs into that scratch, and FuseInState / Decide
-// (with FusionModel::Decide under them) do not allocate for states of up to 16 admissible events;
-// `out.log_posterior` must be sized by the caller (the pipeline does).
+// The answers are read where the pipeline keeps them (no copy, no conversion): the model's monitor
+// j reads the answer at set_index()[j], and an answer named otherwise than the model's monitor j
+// counts as "no answer".
+//
+// Threading: immutable after Create; Fuse/FuseInState/Decide may be called from several threads
+// at once (their buffers are on the stack). Allocation: none for states of up to 16 admissible
+// events; `out.log_posterior` must be sized by the caller (the pipeline does).
 class PolicyFusion final : public Fusion {
  public:
   PolicyFusion(std::shared_ptr<const FusionModel> model, Policy policy);
-  // A copy shares the model and the mapping and gets its own scratch, sized like the original's.
-  PolicyFusion(const PolicyFusion& other);
-  PolicyFusion(PolicyFusion&&) = default;
-  PolicyFusion& operator=(const PolicyFusion&) = delete;
-  PolicyFusion& operator=(PolicyFusion&&) = default;
   // `set_monitors[i]` names the pipeline's monitor i. FAILED_PRECONDITION, naming the monitor,
   // when the set has a monitor the model does not know or lacks one of the model's monitors;
   // INVALID_ARGUMENT when the model is null or a kSingle policy's monitor is out of range.
@@ -246,12 +233,12 @@ class PolicyFusion final : public Fusion {
                                              std::span<const std::string> set_monitors);
 
   std::string name() const override;
-  void Fuse(std::span<const MonitorOutput> outputs, FusedVerdict& out) const override;
-  void FuseInState(int state, std::span<const MonitorOutput> outputs,
+  void Fuse(std::span<const MonitorAnswer> outputs, FusedVerdict& out) const override;
+  void FuseInState(int state, std::span<const MonitorAnswer> outputs,
                    FusedVerdict& out) const override;
   bool sequential() const override;
   void Decide(int state, int num_monitors,
-              const std::function<const MonitorOutput&(int monitor)>& run,
+              const std::function<const MonitorAnswer&(int monitor)>& run,
               FusedVerdict& out) const override;
 
   const FusionModel& model() const { return *model_; }
@@ -259,20 +246,11 @@ class PolicyFusion final : public Fusion {
   // set_index()[j]: the pipeline's index of the model's monitor j.
   const std::vector<int>& set_index() const { return set_index_; }
 
-  // Converts the pipeline's output for the model's monitor j into this instance's answer buffer
-  // j and returns it (valid until the next call for j). Does not allocate: the buffer was sized at
-  // construction to the task's largest admissible set. An output named otherwise than the
-  // model's monitor j is "no answer".
-  const MonitorAnswer& Convert(int j, const MonitorOutput& o) const;
-
  private:
-  const MonitorAnswer& NoAnswer(int j) const;
-  void AllocateScratch();
   std::shared_ptr<const FusionModel> model_;
   Policy policy_;
   ProductFusion product_;
   std::vector<int> set_index_;
-  mutable std::vector<MonitorAnswer> answers_;  // scratch, one per model monitor
 };
 
 }  // namespace pmon

@@ -43,12 +43,30 @@
 
 namespace pmon {
 
-// One monitor's answer for one window, as the fusion sees it. log_scores is per admissible event.
-struct MonitorOutput {
-  std::string_view name;
+// One monitor's answer for one window: the one type between the plugin's Recognition (what a
+// plugin writes) and the wire's pmon.v1.MonitorScore. The pipeline fills it (its log_scores are
+// the buffer the plugin wrote into), every fusion policy reads it as it is, the server converts
+// it, and calibration (fusion_calibration.h) records it.
+struct MonitorAnswer {
+  std::string name;  // the plugin's name ("" where only the position matters, e.g. calibration)
   RecognizeCode code = RecognizeCode::kNotTrained;
-  std::span<const double> log_scores;
+  bool faulted = false;  // the plugin threw: GuardedMonitor marked it
+  std::string fault;
+  int best = -1;                   // index into the admissible set; -1 unless code is kOk
+  double confidence = 0.0;         // eq. 18, in [1/K, 1]; 0 without a best
+  std::vector<double> log_scores;  // per admissible event, −inf where impossible
+  // This Recognize call: the plugin's own figure, else wall time; thread CPU time where
+  // fusion_calibration.h measured it.
+  std::int64_t compute_ns = 0;
+  // A usable answer: code kOk and a best inside the scores.
+  bool ok() const {
+    return code == RecognizeCode::kOk && best >= 0 && best < static_cast<int>(log_scores.size());
+  }
+  double compute_us() const { return static_cast<double>(compute_ns) * 1e-3; }
 };
+
+// An answer from a Recognize result (its scores copied; best and confidence kept only when ok).
+MonitorAnswer MakeAnswer(RecognizeCode code, const Recognition& r, std::int64_t compute_ns);
 
 struct FusedVerdict {
   std::vector<double> log_posterior;  // normalised, per admissible event (sized by the caller)
@@ -70,8 +88,8 @@ class Fusion {
   virtual ~Fusion() = default;
   virtual std::string name() const = 0;
   // `out.log_posterior` has outputs[i].log_scores.size() entries.
-  virtual void Fuse(std::span<const MonitorOutput> outputs, FusedVerdict& out) const = 0;
-  virtual void FuseInState(int state, std::span<const MonitorOutput> outputs,
+  virtual void Fuse(std::span<const MonitorAnswer> outputs, FusedVerdict& out) const = 0;
+  virtual void FuseInState(int state, std::span<const MonitorAnswer> outputs,
                            FusedVerdict& out) const {
     Fuse(outputs, out);
   }
@@ -79,7 +97,7 @@ class Fusion {
   // Sequential mode only. `num_monitors` monitors are available, indexed 0…num_monitors-1 in the
   // order of the monitor set.
   virtual void Decide(int state, int num_monitors,
-                      const std::function<const MonitorOutput&(int monitor)>& run,
+                      const std::function<const MonitorAnswer&(int monitor)>& run,
                       FusedVerdict& out) const {}
 };
 
@@ -88,7 +106,7 @@ class Fusion {
 class ProductFusion final : public Fusion {
  public:
   std::string name() const override { return "product"; }
-  void Fuse(std::span<const MonitorOutput> outputs, FusedVerdict& out) const override;
+  void Fuse(std::span<const MonitorAnswer> outputs, FusedVerdict& out) const override;
 };
 
 // log Σ exp(v), −inf for an empty span or all −inf.
@@ -109,17 +127,6 @@ using MonitorSource = std::function<std::shared_ptr<const MonitorSet>()>;
 // Unknown keys and bad values are INVALID_ARGUMENT naming the key.
 absl::StatusOr<DetectorConfig> ParseDetectorConfig(std::string_view json, DetectorConfig defaults);
 
-struct MonitorResult {
-  std::string name;
-  RecognizeCode code = RecognizeCode::kNotTrained;
-  bool faulted = false;
-  std::string fault;
-  int best = -1;  // index into admissible
-  double confidence = 0.0;
-  std::vector<double> log_scores;
-  std::int64_t compute_ns = 0;
-};
-
 struct PipelineVerdict {
   std::uint64_t event_id = 0;  // 1, 2, … per pipeline; 0 for RecognizeWindow
   int from_state = -1;
@@ -127,7 +134,7 @@ struct PipelineVerdict {
   int event = -1;               // fused best event (task index), -1 none
   int new_state = -1;
   double confidence = 0.0;
-  std::vector<MonitorResult> monitors;
+  std::vector<MonitorAnswer> monitors;  // the monitors that ran, in the order they ran
   FusedVerdict fused;
   std::string fusion;
   std::string error;  // why there is no event

@@ -69,8 +69,6 @@ class ScorbotServiceImpl final : public pmon::v1::ScorbotService::Service {
 void FillBatch(std::span<const StepRecord> records, const TaskModel& task, int* previous_state,
                pmon::v1::ScorbotBatch* batch);
 
-grpc::Status ToGrpc(const absl::Status& status);
-
 // A running server: the driver, its clock, the service and gRPC's server, in that order of
 // construction (and the reverse of destruction).
 class ScorbotServer {

@@ -6,7 +6,8 @@
 #include <filesystem>
 #include <iostream>
 
-#include "monitor_server.h"
+#include "pmon/monitor/monitor_server.h"
+#include "pmon/service/serve.h"
 
 namespace fs = std::filesystem;
 
@@ -28,6 +29,7 @@ int main(int argc, char** argv) {
       "pmon-monitor: the pmon monitor server (gRPC pmon.v1.MonitorService, grpc.health.v1, "
       "server reflection). Prints 'listening on HOST:PORT' on stdout once it serves; stops on "
       "SIGINT/SIGTERM. Flags override the --config file."};
+  app.set_version_flag("--version", pmon::service::VersionLine("pmon-monitor"));
   ServerConfig defaults;
   defaults.plugin_dirs = {DefaultPluginDir()};
 
@@ -83,9 +85,9 @@ int main(int argc, char** argv) {
                                      std::to_string(defaults.max_queued_responses) + ")");
   auto* o_fusion = app.add_option(
       "--fusion", fusion,
-      "Calibrated fusion model (JSON, e.g. from `pmon eval --fusion-out` or the Train RPC's "
-      "calibration with save_model) to fuse the verdicts with; its monitors must be exactly the "
-      "--plugin set (default: the plain product rule)");
+      "Calibrated fusion model (JSON, e.g. from `pmon eval --fusion-out` or the Calibrate RPC with "
+      "save_model) to fuse the verdicts with; its monitors must be exactly the "
+      "--plugin set (default: the plain product rule; the Calibrate RPC installs one at run time)");
   auto* o_policy = app.add_option(
       "--policy", policy,
       "Fusion policy with --fusion: controller (default), calibrated_product, fixed_order, "
@@ -93,7 +95,7 @@ int main(int argc, char** argv) {
   std::string train_windows;
   auto* o_train_windows = app.add_option(
       "--train-windows", train_windows,
-      "Where Train and calibration cut the examples' windows: onset (the labelled onset, as "
+      "Where Train and Calibrate cut the examples' windows: onset (the labelled onset, as "
       "pmon eval; default) or trigger (where this server's detector first triggers around the "
       "onset, as on line)");
   std::vector<int> train_offsets;

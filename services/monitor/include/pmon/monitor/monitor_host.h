@@ -1,0 +1,266 @@
+#pragma once
+// The monitor host: the domain side of the monitor server (DESIGN §7), with no gRPC in it. It
+// owns the task, the plugin registry (plugins loaded by name from the configured directories
+// only), the model store, training, the fusion's calibration and policy, per-stream and
+// per-plugin counters, and the health flag. The gRPC service (src/monitor_service.cc) converts
+// requests into these calls and their answers into messages (src/proto_convert.cc).
+//
+// Models. Training builds a fresh plugin instance, trains it and swaps it in; streams keep the old
+// model until their next window. Models live in <model_dir>/<plugin>.pmodel, written atomically
+// (framework/atomic_file.h), and are loaded with the plugin when present.
+//
+// Fusion (docs/monitor.md, docs/fusion.md). Verdicts fuse the monitors with the plain product rule
+// until a calibrated fusion model (framework/fusion.h) is installed: at start from a JSON file
+// (InstallFusion), or by Calibrate on a held-out dataset. The model's monitors are mapped onto
+// the host's (alphabetical) monitor set by name once, at install; a loaded plugin the model does
+// not know, or a model monitor that is not loaded, is FAILED_PRECONDITION naming it, and while a
+// model is installed Load/Unload calls that would break that match are refused the same way
+// (switch to "product" first). Each stream keeps its own HostFusion and picks up a newly
+// installed fusion between windows.
+//
+// Health: serving iff at least one plugin is loaded and every loaded plugin is trained; the
+// `on_health` callback hears every change of it (the server maps it onto grpc.health.v1).
+//
+// Threading: every public method may be called from any thread. Load/Unload/Train/PutModel/
+// Calibrate are serialised among themselves; reads (Current, CurrentFusion, Stats, counters) do
+// not wait for a training to finish.
+
+#include <atomic>
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "pmon/framework/dataset.h"
+#include "pmon/framework/fusion.h"
+#include "pmon/framework/pipeline.h"
+#include "pmon/framework/plugin_loader.h"
+#include "pmon/framework/task_model.h"
+#include "pmon/monitor/server_config.h"
+
+namespace pmon::monitor {
+
+// The steady clock, ns: what every server-side latency (Timings.server_ns, Stats) is measured on.
+std::int64_t SteadyNowNs();
+
+// ---- What the host reports (converted to pmon.v1 messages at the edge).
+
+struct PluginReport {
+  std::string name, version, description;
+  std::uint32_t needs = 0;  // SignalNeeds bits
+  bool needs_training = true;
+  bool trained = false;
+  std::string config_json;
+  std::filesystem::path path;        // the library
+  std::filesystem::path model_path;  // empty when none is saved
+  std::uint64_t recognitions = 0, faults = 0;
+  std::string last_fault;
+};
+
+struct StreamReport {
+  std::uint64_t id = 0;
+  std::string peer;
+  int state = 0;  // task state index
+  std::uint64_t batches = 0, samples = 0, events = 0, verdicts = 0, gaps = 0, missing = 0,
+                queued = 0;
+};
+
+struct FusionReport {
+  std::string policy;  // "product" when no calibrated model is installed
+  bool calibrated = false;
+  std::string source, message;
+  std::vector<std::string> monitors;
+  std::vector<double> mean_compute_us;
+};
+
+struct LatencyReport {
+  std::uint64_t count = 0;
+  double p50_us = 0, p99_us = 0, max_us = 0;
+};
+
+struct HostStats {
+  double uptime_s = 0;
+  std::string task, feature_stage;
+  std::uint64_t streams_active = 0, streams_total = 0, streams_rejected = 0;
+  std::uint64_t events_total = 0, verdicts_total = 0;
+  std::vector<StreamReport> streams;
+  std::vector<PluginReport> plugins;
+  std::optional<LatencyReport> latency;  // absent until a verdict was recorded
+  FusionReport fusion;
+};
+
+// One stage of a training ("received", "windows", "training", "done").
+struct TrainStep {
+  std::string stage, message;
+  int examples = 0;
+  double seconds = 0;  // training time reported by the plugin
+  std::vector<ModelTrainReport> models;
+  std::filesystem::path model_path;
+  bool done = false;
+  std::string fusion;  // on "done": the fusion in effect and whether it predates this model
+};
+using TrainProgressFn = std::function<void(const TrainStep&)>;
+
+struct CalibrateRequest {
+  std::filesystem::path dataset_path;  // empty: switch the policy only
+  std::string policy;                  // "" = "controller" with a dataset
+  std::string options_json;            // fusion options ("" = defaults)
+  bool save_model = false;             // write <model_dir>/fusion.json
+};
+
+struct CalibrateResult {
+  std::string fusion;       // the fusion now in effect, described
+  int windows = 0;          // calibration windows used (0: policy switched only)
+  std::string summary;      // each monitor alone on the calibration set
+  std::filesystem::path model_path;  // where the model was saved, if it was
+};
+
+// A plugin as hosted. `plugin` and `last_fault` are guarded by the host.
+struct HostedPlugin {
+  std::string name;
+  std::string config_json;
+  std::filesystem::path path;
+  PluginInfo info;
+  std::shared_ptr<MonitorPlugin> plugin;
+  std::atomic<std::uint64_t> recognitions{0};
+  std::atomic<std::uint64_t> faults{0};
+  std::string last_fault;
+};
+
+// One open Monitor stream's counters, written by its stream, read by Stats.
+struct StreamCounters {
+  std::uint64_t id = 0;
+  std::string peer;
+  std::atomic<std::uint64_t> batches{0}, samples{0}, events{0}, verdicts{0}, gaps{0}, missing{0},
+      queued{0};
+  std::atomic<int> state{0};
+};
+
+// The fusion as installed (immutable once built).
+struct InstalledFusion {
+  std::shared_ptr<const FusionModel> model;  // null: the plain product rule
+  std::optional<PolicyFusion> fusion;        // resolved against the monitor set; shared
+  std::string source;                        // where the model came from
+  std::string message;                       // e.g. why the product rule is in use
+  std::string Policy() const { return fusion ? fusion->name() : "product"; }
+  std::string Describe() const;
+};
+
+// The fusion one stream (or one Recognize call) uses: the installed PolicyFusion, or the product
+// rule. Not thread-safe (Refresh swaps what it points to); Refresh between windows.
+class HostFusion final : public Fusion {
+ public:
+  void Refresh(const std::shared_ptr<const InstalledFusion>& installed);
+  std::string name() const override;
+  void Fuse(std::span<const MonitorAnswer> outputs, FusedVerdict& out) const override;
+  void FuseInState(int state, std::span<const MonitorAnswer> outputs,
+                   FusedVerdict& out) const override;
+  bool sequential() const override;
+  void Decide(int state, int num_monitors,
+              const std::function<const MonitorAnswer&(int monitor)>& run,
+              FusedVerdict& out) const override;
+
+ private:
+  std::shared_ptr<const InstalledFusion> installed_;  // keeps *policy_ alive
+  const PolicyFusion* policy_ = nullptr;              // null: the product rule
+  ProductFusion product_;
+};
+
+class MonitorHost {
+ public:
+  // `config` must be valid (ValidateServerConfig), `detector` its MakeDetector.
+  MonitorHost(ServerConfig config, TaskModel task, DetectorConfig detector);
+
+  const ServerConfig& config() const { return config_; }
+  const TaskModel& task() const { return task_; }
+  const DetectorConfig& detector() const { return detector_; }
+  // Called (from the caller's thread) with the health flag now and whenever it may have changed.
+  void set_on_health(std::function<void(bool serving)> on_health);
+
+  // The feature stage every stream and training uses (a fresh instance per caller).
+  absl::StatusOr<std::unique_ptr<FeatureStage>> MakeStage() const;
+  std::shared_ptr<const MonitorSet> Current() const;
+  std::shared_ptr<const InstalledFusion> CurrentFusion() const;
+  // FAILED_PRECONDITION unless some plugin is loaded and all are trained.
+  absl::Status ReadyToRecognize() const;
+
+  // ---- Registry and models (monitor_host.cc).
+  absl::StatusOr<PluginReport> Load(const std::string& name, std::string config_json);
+  absl::Status Unload(const std::string& name);
+  // NOT_FOUND unless `name` is loaded.
+  absl::Status CheckLoaded(const std::string& name) const;
+  std::vector<PluginReport> ListLoaded() const;
+  std::vector<std::string> Available() const;
+  // Trains a fresh instance of a loaded plugin on `dataset` and swaps it in. `progress` hears each
+  // stage; `cancelled` is polled between them. The returned step is the "done" one.
+  absl::StatusOr<TrainStep> Train(const std::string& name, const Dataset& dataset, bool save,
+                                  const TrainProgressFn& progress,
+                                  const std::function<bool()>& cancelled);
+  absl::StatusOr<std::string> GetModel(const std::string& name) const;
+  absl::StatusOr<PluginReport> PutModel(const std::string& name, std::string_view blob, bool save);
+
+  // ---- Fusion (host_fusion.cc).
+  // Installs a calibrated model with a policy, or (model null, policy "product") the plain product
+  // rule. Returns the description. INVALID_ARGUMENT for an unknown policy name,
+  // FAILED_PRECONDITION naming a monitor that the model and the loaded plugins do not share.
+  absl::StatusOr<std::string> InstallFusion(std::shared_ptr<const FusionModel> model,
+                                            std::string_view policy, std::string source,
+                                            std::string message = "");
+  // With a dataset: runs every loaded plugin (all must be trained) on its windows, calibrates the
+  // fusion (framework/fusion_calibration.h) and installs `policy` ("" = "controller"). Without
+  // one: switches the policy on the installed calibration ("product" always works; another needs
+  // a calibrated model: FAILED_PRECONDITION). A bad request changes nothing.
+  absl::StatusOr<CalibrateResult> Calibrate(const CalibrateRequest& request);
+  FusionReport Fusion() const;
+
+  // ---- Streams and counters.
+  // Stream admission: null when max_streams streams are open.
+  std::shared_ptr<StreamCounters> OpenStream(const std::string& peer);
+  void CloseStream(std::uint64_t id);
+  void CountEvent() { events_total_.fetch_add(1); }
+  // Counts a verdict's monitor outcomes and its server-side latency.
+  void Record(const PipelineVerdict& verdict, std::int64_t server_ns);
+  HostStats Stats() const;
+
+ private:
+  PluginReport Report(const HostedPlugin& h) const;
+  std::filesystem::path ModelPath(const std::string& name) const;
+  absl::Status SaveModelFile(const std::string& name, std::string_view blob);
+  absl::StatusOr<std::shared_ptr<HostedPlugin>> Find(const std::string& name) const;
+  absl::StatusOr<WindowSet> Windows(const Dataset& dataset, FeatureStage& stage,
+                                    bool training) const;
+  absl::Status CheckRate(const Dataset& dataset, std::string_view what) const;
+  std::vector<std::string> NamesLocked() const;  // mu_ held; the monitor set's order
+  absl::StatusOr<std::string> InstallFusionLocked(std::shared_ptr<const FusionModel> model,
+                                                  std::string_view policy, std::string source,
+                                                  std::string message);
+  std::string NoteRetrainedLocked(const std::string& plugin);
+  void RebuildSetLocked();
+  void UpdateHealth();
+
+  ServerConfig config_;
+  TaskModel task_;
+  DetectorConfig detector_;
+  PluginLoader loader_;
+  std::function<void(bool)> on_health_;
+  std::mutex admin_mu_;  // serialises Load / Unload / Train / PutModel / Calibrate
+  mutable std::mutex mu_;
+  std::map<std::string, std::shared_ptr<HostedPlugin>> plugins_;
+  std::shared_ptr<const MonitorSet> set_;
+  std::shared_ptr<const InstalledFusion> fusion_;  // under mu_; never null
+  std::vector<std::int64_t> latencies_;
+  std::size_t latency_next_ = 0;
+  std::atomic<std::uint64_t> events_total_{0}, verdicts_total_{0};
+  mutable std::mutex streams_mu_;
+  std::map<std::uint64_t, std::shared_ptr<StreamCounters>> streams_;
+  std::uint64_t streams_total_ = 0, streams_rejected_ = 0;
+  std::int64_t started_ns_;
+};
+
+}  // namespace pmon::monitor

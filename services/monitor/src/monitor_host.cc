@@ -1,0 +1,405 @@
+// MonitorHost: the registry, the model store, training, counters and health. The fusion half is
+// in host_fusion.cc.
+#include "pmon/monitor/monitor_host.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <iterator>
+
+#include "pmon/framework/atomic_file.h"
+#include "pmon/framework/status.h"
+
+namespace pmon::monitor {
+namespace fs = std::filesystem;
+
+namespace {
+
+// Recent server-side latencies kept for Stats' percentiles.
+constexpr std::size_t kLatencyWindow = 8192;
+
+absl::StatusOr<std::string> ReadFile(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return absl::NotFoundError("cannot open " + path.string());
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+}  // namespace
+
+std::int64_t SteadyNowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+MonitorHost::MonitorHost(ServerConfig config, TaskModel task, DetectorConfig detector)
+    : config_(std::move(config)),
+      task_(std::move(task)),
+      detector_(detector),
+      loader_(config_.plugin_dirs),
+      set_(std::make_shared<MonitorSet>()),
+      started_ns_(SteadyNowNs()) {
+  auto f = std::make_shared<InstalledFusion>();
+  f->message = "the plain product rule (no calibrated fusion model installed)";
+  fusion_ = std::move(f);
+}
+
+void MonitorHost::set_on_health(std::function<void(bool)> on_health) {
+  on_health_ = std::move(on_health);
+  UpdateHealth();
+}
+
+absl::StatusOr<std::unique_ptr<FeatureStage>> MonitorHost::MakeStage() const {
+  return monitor::MakeStage(config_);
+}
+
+std::shared_ptr<const MonitorSet> MonitorHost::Current() const {
+  std::lock_guard<std::mutex> l(mu_);
+  return set_;
+}
+
+std::shared_ptr<const InstalledFusion> MonitorHost::CurrentFusion() const {
+  std::lock_guard<std::mutex> l(mu_);
+  return fusion_;
+}
+
+absl::Status MonitorHost::ReadyToRecognize() const {
+  std::lock_guard<std::mutex> l(mu_);
+  if (plugins_.empty()) return absl::FailedPreconditionError("no plugin loaded");
+  for (const auto& [name, h] : plugins_) {
+    if (!GuardedMonitor(h->plugin).trained()) {
+      return absl::FailedPreconditionError("plugin '" + name + "' has no trained model");
+    }
+  }
+  return absl::OkStatus();
+}
+
+fs::path MonitorHost::ModelPath(const std::string& name) const {
+  return config_.model_dir.empty() ? fs::path() : config_.model_dir / (name + ".pmodel");
+}
+
+absl::StatusOr<WindowSet> MonitorHost::Windows(const Dataset& dataset, FeatureStage& stage,
+                                               bool training) const {
+  WindowPlacement placement;
+  if (config_.train_windows == "trigger") placement.detector = &detector_;
+  if (training) placement.extra_offsets = config_.train_window_offsets;
+  return BuildWindows(dataset, task_, stage, detector_.pretrigger_samples, placement);
+}
+
+absl::Status MonitorHost::CheckRate(const Dataset& dataset, std::string_view what) const {
+  if (std::abs(dataset.header.sample_rate_hz() - config_.sample_rate_hz) >
+      1e-9 * config_.sample_rate_hz) {
+    return absl::FailedPreconditionError(
+        std::string(what) + " sample_rate_hz = " + std::to_string(dataset.header.sample_rate_hz()) +
+        " but the server runs at " + std::to_string(config_.sample_rate_hz) + " Hz");
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::shared_ptr<HostedPlugin>> MonitorHost::Find(const std::string& name) const {
+  std::lock_guard<std::mutex> l(mu_);
+  auto it = plugins_.find(name);
+  if (it == plugins_.end()) return absl::NotFoundError("plugin '" + name + "' is not loaded");
+  return it->second;
+}
+
+absl::Status MonitorHost::CheckLoaded(const std::string& name) const {
+  return Find(name).status();
+}
+
+absl::StatusOr<PluginReport> MonitorHost::Load(const std::string& name, std::string config_json) {
+  PMON_RETURN_IF_ERROR(ValidPluginName(name));
+  if (config_json.empty()) config_json = "{}";
+  std::lock_guard<std::mutex> admin(admin_mu_);
+  {
+    std::lock_guard<std::mutex> l(mu_);
+    if (plugins_.count(name)) {
+      return absl::AlreadyExistsError("plugin '" + name + "' is already loaded");
+    }
+    if (const auto& m = fusion_->model;
+        m && std::find(m->monitors().begin(), m->monitors().end(), name) == m->monitors().end()) {
+      std::string list;
+      for (const auto& n : m->monitors()) list += (list.empty() ? "" : ", ") + n;
+      return absl::FailedPreconditionError(
+          "plugin '" + name + "' is not a monitor of the installed fusion model (policy " +
+          fusion_->Policy() + ", monitors [" + list +
+          "]): switch to the product rule first (Calibrate with policy \"product\"), then load "
+          "it and calibrate again");
+    }
+  }
+  PMON_ASSIGN_OR_RETURN(LoadedPlugin lp, loader_.LoadByName(name));
+  auto h = std::make_shared<HostedPlugin>();
+  h->name = name;
+  h->config_json = config_json;
+  h->path = lp.path;
+  h->info = lp.info;
+  GuardedMonitor g(lp.plugin);
+  PMON_RETURN_IF_ERROR(ConfigurePlugin(g, config_json, task_));
+  const fs::path model = ModelPath(name);
+  if (!model.empty() && fs::exists(model)) {
+    absl::StatusOr<std::string> blob = ReadFile(model);
+    absl::Status s = blob.ok() ? g.LoadModel(*blob) : blob.status();
+    if (!s.ok()) {
+      h->last_fault = "saved model " + model.string() + " not loaded: " + std::string(s.message());
+      std::cerr << "pmon-monitor: " << h->last_fault << "\n";
+    }
+  }
+  h->plugin = lp.plugin;
+  {
+    std::lock_guard<std::mutex> l(mu_);
+    plugins_[name] = h;
+    RebuildSetLocked();
+  }
+  UpdateHealth();
+  return Report(*h);
+}
+
+absl::Status MonitorHost::Unload(const std::string& name) {
+  std::lock_guard<std::mutex> admin(admin_mu_);
+  {
+    std::lock_guard<std::mutex> l(mu_);
+    if (!plugins_.count(name)) return absl::NotFoundError("plugin '" + name + "' is not loaded");
+    if (const auto& m = fusion_->model;
+        m && std::find(m->monitors().begin(), m->monitors().end(), name) != m->monitors().end()) {
+      std::string list;
+      for (const auto& n : m->monitors()) list += (list.empty() ? "" : ", ") + n;
+      return absl::FailedPreconditionError(
+          "plugin '" + name + "' is a monitor of the installed fusion model (policy " +
+          fusion_->Policy() + ", monitors [" + list +
+          "]): switch to the product rule first (Calibrate with policy \"product\")");
+    }
+    plugins_.erase(name);
+    RebuildSetLocked();
+  }
+  UpdateHealth();
+  return absl::OkStatus();
+}
+
+absl::StatusOr<TrainStep> MonitorHost::Train(const std::string& name, const Dataset& dataset,
+                                             bool save, const TrainProgressFn& progress,
+                                             const std::function<bool()>& cancelled) {
+  std::lock_guard<std::mutex> admin(admin_mu_);
+  PMON_ASSIGN_OR_RETURN(std::shared_ptr<HostedPlugin> h, Find(name));
+  PMON_RETURN_IF_ERROR(CheckRate(dataset, "dataset"));
+  PMON_ASSIGN_OR_RETURN(std::unique_ptr<FeatureStage> stage, MakeStage());
+  PMON_ASSIGN_OR_RETURN(WindowSet windows, Windows(dataset, *stage, /*training=*/true));
+  const int n = static_cast<int>(windows.windows.size());
+  TrainStep p;
+  p.stage = "windows";
+  p.examples = n;
+  p.message = std::to_string(n) + " windows, features " + stage->name() + " " +
+              std::to_string(stage->frames()) + "x" + std::to_string(stage->dim());
+  progress(p);
+  if (cancelled()) return absl::CancelledError("training cancelled by the client");
+  PMON_ASSIGN_OR_RETURN(LoadedPlugin lp, loader_.LoadByName(name));
+  GuardedMonitor g(lp.plugin);
+  PMON_RETURN_IF_ERROR(ConfigurePlugin(g, h->config_json, task_));
+  p.stage = "training";
+  p.message = "training " + name + " on " + std::to_string(n) + " examples";
+  progress(p);
+  PMON_ASSIGN_OR_RETURN(TrainReport report, g.Train(TrainingSet{windows.windows}));
+  if (!g.trained()) {
+    return absl::InternalError("plugin '" + name + "' reports untrained after Train");
+  }
+  if (cancelled()) return absl::CancelledError("training cancelled by the client");
+  TrainStep done;
+  done.examples = n;
+  done.seconds = report.seconds;
+  done.models = report.models;
+  if (save) {
+    PMON_ASSIGN_OR_RETURN(std::string blob, g.SaveModel());
+    PMON_RETURN_IF_ERROR(SaveModelFile(name, blob));
+    done.model_path = ModelPath(name);
+  }
+  {
+    std::lock_guard<std::mutex> l(mu_);
+    h->plugin = lp.plugin;
+    h->last_fault.clear();
+    RebuildSetLocked();
+    done.fusion = NoteRetrainedLocked(name);
+  }
+  UpdateHealth();
+  done.stage = "done";
+  done.message = report.summary;
+  done.done = true;
+  return done;
+}
+
+absl::Status MonitorHost::SaveModelFile(const std::string& name, std::string_view blob) {
+  if (config_.model_dir.empty()) {
+    return absl::FailedPreconditionError("no model directory configured (--model-dir)");
+  }
+  std::error_code ec;
+  fs::create_directories(config_.model_dir, ec);
+  return WriteFileAtomically(ModelPath(name), blob);
+}
+
+absl::StatusOr<std::string> MonitorHost::GetModel(const std::string& name) const {
+  PMON_ASSIGN_OR_RETURN(std::shared_ptr<HostedPlugin> h, Find(name));
+  std::shared_ptr<MonitorPlugin> plugin;
+  {
+    std::lock_guard<std::mutex> l(mu_);
+    plugin = h->plugin;
+  }
+  GuardedMonitor g(plugin);
+  if (!g.trained()) return absl::FailedPreconditionError("plugin '" + name + "' is not trained");
+  return g.SaveModel();
+}
+
+absl::StatusOr<PluginReport> MonitorHost::PutModel(const std::string& name, std::string_view blob,
+                                                   bool save) {
+  std::lock_guard<std::mutex> admin(admin_mu_);
+  PMON_ASSIGN_OR_RETURN(std::shared_ptr<HostedPlugin> h, Find(name));
+  PMON_ASSIGN_OR_RETURN(LoadedPlugin lp, loader_.LoadByName(name));
+  GuardedMonitor g(lp.plugin);
+  PMON_RETURN_IF_ERROR(ConfigurePlugin(g, h->config_json, task_));
+  PMON_RETURN_IF_ERROR(g.LoadModel(blob));
+  if (save) PMON_RETURN_IF_ERROR(SaveModelFile(name, blob));
+  {
+    std::lock_guard<std::mutex> l(mu_);
+    h->plugin = lp.plugin;
+    h->last_fault.clear();
+    RebuildSetLocked();
+  }
+  UpdateHealth();
+  return Report(*h);
+}
+
+PluginReport MonitorHost::Report(const HostedPlugin& h) const {
+  PluginReport r;
+  r.name = h.name;
+  r.version = h.info.version;
+  r.description = h.info.description;
+  r.needs = h.info.needs;
+  r.needs_training = h.info.needs_training;
+  r.config_json = h.config_json;
+  r.path = h.path;
+  const fs::path model = ModelPath(h.name);
+  if (!model.empty() && fs::exists(model)) r.model_path = model;
+  r.recognitions = h.recognitions.load();
+  r.faults = h.faults.load();
+  std::shared_ptr<MonitorPlugin> plugin;
+  {
+    std::lock_guard<std::mutex> l(mu_);
+    plugin = h.plugin;
+    r.last_fault = h.last_fault;
+  }
+  r.trained = GuardedMonitor(plugin).trained();
+  return r;
+}
+
+std::vector<PluginReport> MonitorHost::ListLoaded() const {
+  std::vector<std::shared_ptr<HostedPlugin>> all;
+  {
+    std::lock_guard<std::mutex> l(mu_);
+    for (const auto& [n, h] : plugins_) all.push_back(h);
+  }
+  std::vector<PluginReport> out;
+  for (const auto& h : all) out.push_back(Report(*h));
+  return out;
+}
+
+std::vector<std::string> MonitorHost::Available() const { return loader_.Available(); }
+
+void MonitorHost::Record(const PipelineVerdict& v, std::int64_t server_ns) {
+  verdicts_total_.fetch_add(1);
+  std::lock_guard<std::mutex> l(mu_);
+  for (const auto& m : v.monitors) {
+    auto it = plugins_.find(m.name);
+    if (it == plugins_.end()) continue;
+    it->second->recognitions.fetch_add(1);
+    if (m.faulted || m.code == RecognizeCode::kInternal) {
+      it->second->faults.fetch_add(1);
+      it->second->last_fault = m.fault.empty() ? RecognizeCodeName(m.code) : m.fault;
+    }
+  }
+  if (latencies_.size() < kLatencyWindow) {
+    latencies_.push_back(server_ns);
+  } else {
+    latencies_[latency_next_++ % kLatencyWindow] = server_ns;
+  }
+}
+
+std::shared_ptr<StreamCounters> MonitorHost::OpenStream(const std::string& peer) {
+  std::lock_guard<std::mutex> l(streams_mu_);
+  if (static_cast<int>(streams_.size()) >= config_.max_streams) {
+    ++streams_rejected_;
+    return nullptr;
+  }
+  auto c = std::make_shared<StreamCounters>();
+  c->id = ++streams_total_;
+  c->peer = peer;
+  streams_[c->id] = c;
+  return c;
+}
+
+void MonitorHost::CloseStream(std::uint64_t id) {
+  std::lock_guard<std::mutex> l(streams_mu_);
+  streams_.erase(id);
+}
+
+HostStats MonitorHost::Stats() const {
+  HostStats s;
+  s.uptime_s = static_cast<double>(SteadyNowNs() - started_ns_) * 1e-9;
+  s.task = task_.name();
+  s.feature_stage = config_.features_json;
+  {
+    std::lock_guard<std::mutex> l(streams_mu_);
+    s.streams_active = streams_.size();
+    s.streams_total = streams_total_;
+    s.streams_rejected = streams_rejected_;
+    for (const auto& [id, c] : streams_) {
+      StreamReport r;
+      r.id = id;
+      r.peer = c->peer;
+      r.state = c->state.load();
+      r.batches = c->batches;
+      r.samples = c->samples;
+      r.events = c->events;
+      r.verdicts = c->verdicts;
+      r.gaps = c->gaps;
+      r.missing = c->missing;
+      r.queued = c->queued;
+      s.streams.push_back(std::move(r));
+    }
+  }
+  s.fusion = Fusion();
+  s.verdicts_total = verdicts_total_.load();
+  s.events_total = events_total_.load();
+  s.plugins = ListLoaded();
+  std::vector<std::int64_t> lat;
+  {
+    std::lock_guard<std::mutex> l(mu_);
+    lat = latencies_;
+  }
+  if (!lat.empty()) {
+    std::sort(lat.begin(), lat.end());
+    auto q = [&](double f) {
+      return static_cast<double>(
+                 lat[std::min(lat.size() - 1, static_cast<std::size_t>(f * lat.size()))]) *
+             1e-3;
+    };
+    s.latency = LatencyReport{lat.size(), q(0.5), q(0.99), static_cast<double>(lat.back()) * 1e-3};
+  }
+  return s;
+}
+
+void MonitorHost::RebuildSetLocked() {
+  auto s = std::make_shared<MonitorSet>();
+  for (const auto& [n, h] : plugins_) s->monitors.push_back({n, h->plugin});
+  set_ = std::move(s);
+}
+
+std::vector<std::string> MonitorHost::NamesLocked() const {
+  std::vector<std::string> names;
+  for (const auto& [n, h] : plugins_) names.push_back(n);
+  return names;
+}
+
+void MonitorHost::UpdateHealth() {
+  if (on_health_) on_health_(ReadyToRecognize().ok());
+}
+
+}  // namespace pmon::monitor

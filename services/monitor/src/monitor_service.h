@@ -1,0 +1,44 @@
+#pragma once
+// pmon.v1.MonitorService over a MonitorHost. Each handler validates and converts at the edge
+// (proto_convert.h), calls the host, and maps its absl::Status onto gRPC (service/status.h);
+// the work is the host's. Unary calls and Train run on gRPC's synchronous thread pool, Monitor on
+// the callback API (monitor_stream.h).
+
+#include <grpcpp/grpcpp.h>
+
+#include "pmon/monitor/monitor_host.h"
+#include "pmon/v1/monitor.grpc.pb.h"
+
+namespace pmon::monitor {
+
+class MonitorServiceImpl final
+    : public v1::MonitorService::WithCallbackMethod_Monitor<v1::MonitorService::Service> {
+ public:
+  explicit MonitorServiceImpl(MonitorHost* host) : host_(host) {}
+
+  grpc::Status ListPlugins(grpc::ServerContext*, const v1::ListPluginsRequest*,
+                           v1::ListPluginsResponse* out) override;
+  grpc::Status LoadPlugin(grpc::ServerContext*, const v1::LoadPluginRequest* req,
+                          v1::PluginStatus* out) override;
+  grpc::Status UnloadPlugin(grpc::ServerContext*, const v1::UnloadPluginRequest* req,
+                            v1::UnloadPluginResponse*) override;
+  grpc::Status Train(
+      grpc::ServerContext* ctx,
+      grpc::ServerReaderWriter<v1::TrainProgress, v1::TrainRequest>* stream) override;
+  grpc::Status Calibrate(grpc::ServerContext*, const v1::CalibrateRequest* req,
+                         v1::CalibrateResponse* out) override;
+  grpc::Status GetModel(grpc::ServerContext*, const v1::GetModelRequest* req,
+                        v1::GetModelResponse* out) override;
+  grpc::Status PutModel(grpc::ServerContext*, const v1::PutModelRequest* req,
+                        v1::PluginStatus* out) override;
+  grpc::Status Recognize(grpc::ServerContext*, const v1::RecognizeRequest* req,
+                         v1::Verdict* out) override;
+  grpc::ServerBidiReactor<v1::MonitorRequest, v1::MonitorResponse>* Monitor(
+      grpc::CallbackServerContext* ctx) override;
+  grpc::Status GetStats(grpc::ServerContext*, const v1::GetStatsRequest*, v1::Stats* out) override;
+
+ private:
+  MonitorHost* host_;
+};
+
+}  // namespace pmon::monitor

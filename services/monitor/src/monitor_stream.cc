@@ -1,0 +1,162 @@
+#include "monitor_stream.h"
+
+#include "pmon/framework/dataset.h"
+#include "pmon/framework/sensor_batch.h"
+#include "pmon/framework/status.h"
+#include "pmon/service/status.h"
+#include "proto_convert.h"
+
+namespace pmon::monitor {
+MonitorStream::MonitorStream(MonitorHost* host, grpc::CallbackServerContext* ctx) : host_(host) {
+  counters_ = host_->OpenStream(ctx->peer());
+  if (!counters_) {
+    Finish(grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                        "too many concurrent Monitor streams (max_streams = " +
+                            std::to_string(host_->config().max_streams) + ")"));
+    return;
+  }
+  auto stage = host_->MakeStage();
+  fusion_.Refresh(host_->CurrentFusion());
+  absl::StatusOr<std::unique_ptr<Pipeline>> p =
+      stage.ok()
+          ? Pipeline::Create(
+                &host_->task(), host_->detector(), std::move(*stage),
+                [h = host_] { return h->Current(); }, &fusion_, host_->task().initial_state())
+          : absl::StatusOr<std::unique_ptr<Pipeline>>(stage.status());
+  if (!p.ok()) {
+    Finish(service::ToGrpcStatus(p.status()));
+    return;
+  }
+  pipeline_ = std::move(*p);
+  counters_->state = pipeline_->state();
+  sink_.on_event = [this](const EventNotice& n) {
+    v1::MonitorResponse r;
+    ToProto(host_->task(), n, r.mutable_event());
+    counters_->events.fetch_add(1);
+    host_->CountEvent();
+    Enqueue(std::move(r));
+  };
+  sink_.on_verdict = [this](PipelineVerdict&& v) {
+    const std::int64_t server_ns = SteadyNowNs() - batch_received_ns_;
+    host_->Record(v, server_ns);
+    v1::MonitorResponse r;
+    ToProto(host_->task(), v, server_ns, r.mutable_verdict());
+    counters_->verdicts.fetch_add(1);
+    Enqueue(std::move(r));
+  };
+  StartRead(&request_);
+}
+
+void MonitorStream::OnReadDone(bool ok) {
+  if (!ok) {  // the client half-closed (or the call is gone): flush and finish
+    FinishWhenDrained(grpc::Status::OK);
+    return;
+  }
+  batch_received_ns_ = SteadyNowNs();
+  absl::Status s = Handle();
+  if (!s.ok()) {
+    FinishWhenDrained(service::ToGrpcStatus(s));
+    return;
+  }
+  std::lock_guard<std::mutex> l(mu_);
+  if (static_cast<int>(queue_.size()) < host_->config().max_queued_responses) {
+    StartRead(&request_);
+  } else {
+    read_paused_ = true;
+  }
+}
+
+void MonitorStream::OnWriteDone(bool ok) {
+  std::lock_guard<std::mutex> l(mu_);
+  queue_.pop_front();
+  counters_->queued = queue_.size();
+  writing_ = false;
+  if (!ok) {  // the call is cancelled or broken; nothing more will be delivered
+    queue_.clear();
+    broken_ = true;
+  }
+  if (!queue_.empty()) {
+    writing_ = true;
+    StartWrite(&queue_.front());
+    return;
+  }
+  if (finishing_ && !finished_) {
+    finished_ = true;
+    Finish(finish_status_);
+    return;
+  }
+  if (read_paused_ && !finishing_) {
+    read_paused_ = false;
+    StartRead(&request_);
+  }
+}
+
+void MonitorStream::OnDone() {
+  if (counters_) host_->CloseStream(counters_->id);
+  delete this;
+}
+
+absl::Status MonitorStream::Handle() {
+  if (request_.has_state()) {
+    const int st = host_->task().StateIndex(request_.state().state());
+    if (st < 0) {
+      return InvalidField("state.state", "'" + request_.state().state() + "'",
+                          "a state of task '" + host_->task().name() + "'");
+    }
+    PMON_RETURN_IF_ERROR(pipeline_->SetState(st));
+    counters_->state = st;
+    return absl::OkStatus();
+  }
+  if (!request_.has_batch()) return absl::InvalidArgumentError("empty MonitorRequest");
+  const v1::SensorBatch& b = request_.batch();
+  const std::uint64_t index = counters_->batches.fetch_add(1);
+  const std::string where = "batch " + std::to_string(index) + ": ";
+  if (absl::Status s = ValidateBatch(b); !s.ok()) {
+    return absl::InvalidArgumentError(where + std::string(s.message()));
+  }
+  if (b.stamp_ns_size() == 0) return absl::OkStatus();
+  if (has_last_stamp_ && b.stamp_ns(0) <= last_stamp_ns_) {
+    return absl::InvalidArgumentError(
+        where + "sample 0: stamp_ns = " + std::to_string(b.stamp_ns(0)) +
+        ". Violated constraint: greater than the previous batch's last stamp (" +
+        std::to_string(last_stamp_ns_) + ")");
+  }
+  if (absl::Status s = CheckStampRate(b, host_->config().sample_rate_hz); !s.ok()) {
+    return absl::Status(s.code(), where + std::string(s.message()));
+  }
+  last_stamp_ns_ = b.stamp_ns(b.stamp_ns_size() - 1);
+  has_last_stamp_ = true;
+  ToSamples(b, &samples_);
+  counters_->samples.fetch_add(samples_.size());
+  // A newly installed fusion takes effect between batches (the pipeline reads it per window).
+  if (!pipeline_->window_open()) fusion_.Refresh(host_->CurrentFusion());
+  pipeline_->Push(samples_, sink_);
+  counters_->state = pipeline_->state();
+  counters_->gaps = pipeline_->gaps();
+  counters_->missing = pipeline_->missing_samples();
+  return absl::OkStatus();
+}
+
+void MonitorStream::Enqueue(v1::MonitorResponse r) {
+  std::lock_guard<std::mutex> l(mu_);
+  if (broken_) return;
+  queue_.push_back(std::move(r));
+  counters_->queued = queue_.size();
+  if (!writing_) {
+    writing_ = true;
+    StartWrite(&queue_.front());
+  }
+}
+
+void MonitorStream::FinishWhenDrained(grpc::Status status) {
+  std::lock_guard<std::mutex> l(mu_);
+  if (finishing_) return;
+  finishing_ = true;
+  finish_status_ = std::move(status);
+  if (!writing_ && !finished_) {
+    finished_ = true;
+    Finish(finish_status_);
+  }
+}
+
+}  // namespace pmon::monitor

@@ -1,0 +1,61 @@
+#pragma once
+// The Monitor bidi stream: one reactor per call (gRPC's callback API), so hundreds of streams need
+// no thread each. A stream's pipeline runs on the gRPC thread that delivers its batch (features +
+// Recognize are tens of microseconds), one batch at a time. Each stream has at most one write
+// outstanding and a bounded queue of responses; when its client reads too slowly the queue fills
+// and the server stops reading that stream (back-pressure on it alone), so a slow client never
+// stalls the others and no verdict is dropped.
+//
+// Edge checks per batch (each ends the stream with its status): ValidateBatch (INVALID_ARGUMENT
+// naming batch, sample and field), stamps after the previous batch's (INVALID_ARGUMENT), stamps
+// at the server's rate (FAILED_PRECONDITION naming both rates, proto_convert.h CheckStampRate),
+// a known contact state (INVALID_ARGUMENT).
+
+#include <grpcpp/grpcpp.h>
+
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <vector>
+
+#include "pmon/monitor/monitor_host.h"
+#include "pmon/v1/monitor.grpc.pb.h"
+
+namespace pmon::monitor {
+
+class MonitorStream final
+    : public grpc::ServerBidiReactor<v1::MonitorRequest, v1::MonitorResponse> {
+ public:
+  // Starts reading, or finishes at once with RESOURCE_EXHAUSTED beyond max_streams (or the
+  // pipeline's error). Deletes itself in OnDone.
+  MonitorStream(MonitorHost* host, grpc::CallbackServerContext* ctx);
+
+  void OnReadDone(bool ok) override;
+  void OnWriteDone(bool ok) override;
+  void OnCancel() override {}
+  void OnDone() override;
+
+ private:
+  absl::Status Handle();
+  void Enqueue(v1::MonitorResponse r);
+  void FinishWhenDrained(grpc::Status status);
+
+  MonitorHost* host_;
+  std::shared_ptr<StreamCounters> counters_;
+  HostFusion fusion_;  // before pipeline_, which points to it
+  std::unique_ptr<Pipeline> pipeline_;
+  Pipeline::Sink sink_;
+  v1::MonitorRequest request_;
+  std::vector<Sample> samples_;
+  std::int64_t last_stamp_ns_ = 0;
+  bool has_last_stamp_ = false;  // every int64 is a valid first stamp
+  std::int64_t batch_received_ns_ = 0;
+
+  std::mutex mu_;                          // the write queue and the flags below
+  std::deque<v1::MonitorResponse> queue_;  // front is being written while writing_
+  bool writing_ = false, read_paused_ = false, finishing_ = false, finished_ = false,
+       broken_ = false;
+  grpc::Status finish_status_;
+};
+
+}  // namespace pmon::monitor

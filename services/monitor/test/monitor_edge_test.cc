@@ -1,0 +1,328 @@
+// The monitor server's newer edges, with the fixture of server_fixture.h (UCI lp1 windows, the
+// centroid test plugin, in process and over loopback): the Calibrate RPC (install, switch, save,
+// and every refusal changing nothing), stamps at another rate refused with both rates named, a
+// too-long plugin name, and the pmon-monitor process's start-up line, --version and its shutdown
+// on SIGTERM with a stream open.
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+
+#include "server_fixture.h"
+
+namespace pmon::monitor {
+namespace {
+
+grpc::Status Calibrate(v1::MonitorService::Stub* stub, const v1::CalibrateRequest& req,
+                       v1::CalibrateResponse* out) {
+  auto ctx = Ctx();
+  return stub->Calibrate(ctx.get(), req, out);
+}
+
+v1::CalibrateRequest CalibrateOn(const fs::path& dataset, const std::string& policy) {
+  v1::CalibrateRequest r;
+  r.set_dataset_path(dataset.string());
+  r.set_policy(policy);
+  return r;
+}
+
+std::string FusedRule(v1::MonitorService::Stub* stub, std::span<const Sample> window) {
+  v1::RecognizeRequest req;
+  req.set_state("approach");
+  *req.mutable_window() = Batch(window);
+  v1::Verdict v;
+  auto ctx = Ctx();
+  EXPECT_TRUE(stub->Recognize(ctx.get(), req, &v).ok());
+  return v.fused().rule();
+}
+
+v1::Stats GetStats(v1::MonitorService::Stub* stub) {
+  v1::Stats s;
+  auto ctx = Ctx();
+  EXPECT_TRUE(stub->GetStats(ctx.get(), {}, &s).ok());
+  return s;
+}
+
+TEST_P(MonitorServerTest, CalibrateInstallsAPolicySwitchesItAndSavesTheModel) {
+  StartServer();
+  v1::PluginStatus st;
+  ASSERT_TRUE(Load("centroid", "{}", &st).ok());
+  std::vector<v1::TrainProgress> progress;
+  ASSERT_TRUE(TrainFromFile("centroid", false, &progress).ok());
+  // Training alone leaves the product rule and says so.
+  EXPECT_EQ(progress.back().fusion().rfind("product", 0), 0u) << progress.back().fusion();
+  EXPECT_NE(progress.back().fusion().find("no calibration set"), std::string::npos);
+  const auto window = std::span(data_->stream).first(kWindow);
+  EXPECT_EQ(FusedRule(stub_.get(), window), "product");
+
+  // The plumbing only: one recorded set here, so it calibrates on the training windows
+  // (monitor_fusion_test.cc calibrates the real plugins on another seed).
+  v1::CalibrateRequest req = CalibrateOn(dir_ / "lp1.pmds", "calibrated_product");
+  req.set_save_model(true);
+  v1::CalibrateResponse resp;
+  grpc::Status s = Calibrate(stub_.get(), req, &resp);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  EXPECT_EQ(resp.windows(), 88);
+  EXPECT_EQ(resp.fusion().rfind("calibrated_product: calibrated on", 0), 0u) << resp.fusion();
+  EXPECT_NE(resp.summary().find("centroid"), std::string::npos) << resp.summary();
+  EXPECT_EQ(resp.model_path(), (dir_ / "models" / "fusion.json").string());
+  EXPECT_TRUE(fs::exists(dir_ / "models" / "fusion.json"));
+  EXPECT_EQ(resp.status().policy(), "calibrated_product");
+  EXPECT_TRUE(resp.status().calibrated());
+  ASSERT_EQ(resp.status().monitors_size(), 1);
+  EXPECT_EQ(resp.status().monitors(0), "centroid");
+  EXPECT_EQ(GetStats(stub_.get()).fusion().policy(), "calibrated_product");
+  EXPECT_EQ(FusedRule(stub_.get(), window), "calibrated_product");
+
+  // Switching policy keeps the calibration; retraining says the calibration predates the model.
+  s = Calibrate(stub_.get(), CalibrateOn("", "centroid"), &resp);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  EXPECT_EQ(resp.windows(), 0);
+  EXPECT_EQ(resp.fusion().rfind("centroid: calibrated on", 0), 0u) << resp.fusion();
+  EXPECT_NE(resp.fusion().find("calibration kept"), std::string::npos) << resp.fusion();
+  EXPECT_EQ(FusedRule(stub_.get(), window), "centroid");
+  progress.clear();
+  ASSERT_TRUE(TrainFromFile("centroid", false, &progress).ok());
+  EXPECT_NE(progress.back().fusion().find("predates the model of 'centroid'"), std::string::npos)
+      << progress.back().fusion();
+  EXPECT_EQ(GetStats(stub_.get()).fusion().policy(), "centroid");
+
+  // Back to the product rule.
+  s = Calibrate(stub_.get(), CalibrateOn("", "product"), &resp);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  EXPECT_EQ(resp.fusion().rfind("product", 0), 0u) << resp.fusion();
+  EXPECT_FALSE(resp.status().calibrated());
+  EXPECT_EQ(FusedRule(stub_.get(), window), "product");
+}
+
+TEST_P(MonitorServerTest, CalibrateRefusesABadRequestAndChangesNothing) {
+  StartServer();
+  v1::PluginStatus st;
+  ASSERT_TRUE(Load("centroid", "{}", &st).ok());
+  v1::CalibrateResponse resp;
+  // Untrained plugins cannot be calibrated.
+  grpc::Status s = Calibrate(stub_.get(), CalibrateOn(dir_ / "lp1.pmds", ""), &resp);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_NE(s.error_message().find("'centroid' has no trained model"), std::string::npos)
+      << s.error_message();
+  std::vector<v1::TrainProgress> progress;
+  ASSERT_TRUE(TrainFromFile("centroid", false, &progress).ok());
+
+  s = Calibrate(stub_.get(), CalibrateOn(dir_ / "lp1.pmds", "controler"), &resp);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(s.error_message().find("'controler'"), std::string::npos) << s.error_message();
+  s = Calibrate(stub_.get(), CalibrateOn("", ""), &resp);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(s.error_message().find("dataset_path"), std::string::npos) << s.error_message();
+  s = Calibrate(stub_.get(), CalibrateOn("", "controller"), &resp);  // nothing calibrated yet
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_NE(s.error_message().find("dataset_path"), std::string::npos) << s.error_message();
+  v1::CalibrateRequest options = CalibrateOn("", "product");
+  options.set_options_json(R"({"laplace": 2})");
+  s = Calibrate(stub_.get(), options, &resp);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(s.error_message().find("options_json"), std::string::npos) << s.error_message();
+  options = CalibrateOn(dir_ / "lp1.pmds", "");
+  options.set_options_json(R"({"lapalce": 2})");
+  s = Calibrate(stub_.get(), options, &resp);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(s.error_message().find("lapalce"), std::string::npos) << s.error_message();
+  s = Calibrate(stub_.get(), CalibrateOn(dir_ / "no_such.pmds", ""), &resp);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_NE(s.error_message().find("dataset_path"), std::string::npos) << s.error_message();
+  // A calibration set recorded at another rate than the server's.
+  Dataset other = dataset_;
+  other.header.set_sample_rate_hz(2 * kRateHz);
+  ASSERT_TRUE(WriteDataset(dir_ / "fast.pmds", other).ok());
+  s = Calibrate(stub_.get(), CalibrateOn(dir_ / "fast.pmds", ""), &resp);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_NE(s.error_message().find("sample_rate_hz"), std::string::npos) << s.error_message();
+
+  const v1::Stats stats = GetStats(stub_.get());
+  EXPECT_EQ(stats.fusion().policy(), "product");
+  EXPECT_FALSE(stats.fusion().calibrated());
+  EXPECT_FALSE(fs::exists(dir_ / "models" / "fusion.json"));
+  // Train no longer calibrates: a TrainStart without a plugin is refused, pointing at Calibrate.
+  progress.clear();
+  s = TrainFromFile("", false, &progress);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(s.error_message().find("Calibrate"), std::string::npos) << s.error_message();
+}
+
+// Issue 14: a stream whose stamps step at another rate than the server's is refused with
+// FAILED_PRECONDITION naming both rates, instead of showing up as gaps.
+TEST_P(MonitorServerTest, AStreamAtAnotherRateIsRefusedNamingBothRates) {
+  StartServer();
+  v1::PluginStatus st;
+  ASSERT_TRUE(Load("centroid", "{}", &st).ok());
+  std::vector<v1::TrainProgress> progress;
+  ASSERT_TRUE(TrainFromFile("centroid", false, &progress).ok());
+  auto restamped = [&](double period_factor) {
+    std::vector<Sample> s(data_->stream.begin(), data_->stream.begin() + 100);
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      s[i].stamp_ns = static_cast<std::int64_t>(i + 1) *
+                      static_cast<std::int64_t>(period_factor * kPeriodNs);
+    }
+    return s;
+  };
+  // Half the server's rate (every step two periods): 23.8095 Hz into a 47.619 Hz server.
+  StreamResult slow = StreamAll(stub_.get(), restamped(2.0));
+  EXPECT_EQ(slow.status.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_NE(slow.status.error_message().find("23.8095 Hz"), std::string::npos)
+      << slow.status.error_message();
+  EXPECT_NE(slow.status.error_message().find("47.619 Hz"), std::string::npos)
+      << slow.status.error_message();
+  EXPECT_NE(slow.status.error_message().find("batch 0"), std::string::npos);
+  EXPECT_TRUE(slow.verdicts.empty());
+  // Twice the rate.
+  StreamResult fast = StreamAll(stub_.get(), restamped(0.5));
+  EXPECT_EQ(fast.status.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_NE(fast.status.error_message().find("95.2381 Hz"), std::string::npos)
+      << fast.status.error_message();
+  // Dropped samples are not another rate: a stream with a gap in every batch is accepted and
+  // its gaps are counted.
+  std::vector<Sample> gappy(data_->stream.begin(), data_->stream.begin() + 100);
+  for (std::size_t i = 5; i < gappy.size(); i += kBatch) {
+    for (std::size_t j = i; j < gappy.size(); ++j) gappy[j].stamp_ns += kPeriodNs;
+  }
+  StreamResult ok = StreamAll(stub_.get(), gappy);
+  EXPECT_TRUE(ok.status.ok()) << ok.status.error_message();
+  // Recognize checks its window the same way.
+  v1::RecognizeRequest req;
+  req.set_state("approach");
+  const std::vector<Sample> slow_window = restamped(2.0);
+  *req.mutable_window() = Batch(std::span(slow_window).first(kWindow));
+  v1::Verdict v;
+  auto ctx = Ctx();
+  const grpc::Status r = stub_->Recognize(ctx.get(), req, &v);
+  EXPECT_EQ(r.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_NE(r.error_message().find("47.619 Hz"), std::string::npos) << r.error_message();
+}
+
+// Issue 17: stamps at the int64 extremes are refused at the edge (their step is no rate), not
+// turned into a wrapped missing-sample count.
+TEST_P(MonitorServerTest, StampsAtTheInt64ExtremesAreRefused) {
+  StartServer();
+  v1::PluginStatus st;
+  ASSERT_TRUE(Load("centroid", "{}", &st).ok());
+  std::vector<Sample> s(data_->stream.begin(), data_->stream.begin() + 3);
+  s[0].stamp_ns = std::numeric_limits<std::int64_t>::min();
+  s[1].stamp_ns = 0;
+  s[2].stamp_ns = std::numeric_limits<std::int64_t>::max();
+  StreamResult r = StreamAll(stub_.get(), s);
+  EXPECT_EQ(r.status.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_NE(r.status.error_message().find("9223372036854775807 ns"), std::string::npos)
+      << r.status.error_message();
+}
+
+// Issue 17: a 300-character plugin name is bad input, named, not UNKNOWN.
+TEST_P(MonitorServerTest, ALongPluginNameIsInvalidArgument) {
+  StartServer();
+  v1::PluginStatus st;
+  const grpc::Status s = Load(std::string(300, 'a'), "{}", &st);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(s.error_message().find("300 characters"), std::string::npos) << s.error_message();
+  EXPECT_NE(s.error_message().find("[a-z0-9_]{1,64}"), std::string::npos) << s.error_message();
+  std::string name64(64, 'a');
+  EXPECT_EQ(Load(name64, "{}", &st).error_code(), grpc::StatusCode::NOT_FOUND);  // valid, absent
+}
+
+// The pmon-monitor process: "listening on HOST:PORT" once it serves, --version, and SIGTERM with a
+// Monitor stream open ends the stream and the process (exit 0) within the grace time.
+struct Child {
+  pid_t pid = -1;
+  FILE* out = nullptr;
+};
+
+Child Spawn(const std::vector<std::string>& args, const fs::path& err) {
+  int fd[2];
+  if (pipe(fd) != 0) return {};
+  const pid_t pid = fork();
+  if (pid == 0) {
+    dup2(fd[1], 1);
+    const int e = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (e >= 0) dup2(e, 2);
+    close(fd[0]);
+    std::vector<char*> argv;
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  close(fd[1]);
+  return {pid, fdopen(fd[0], "r")};
+}
+
+std::string ReadAll(const fs::path& p) {
+  std::ifstream in(p);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+TEST(MonitorProcessTest, PrintsItsAddressAndShutsDownOnSigtermWithAStreamOpen) {
+  const fs::path err =
+      fs::temp_directory_path() / ("pmon_monitor_proc_" + std::to_string(::getpid()) + ".err");
+  {
+    Child v = Spawn({PMON_MONITOR_BINARY, "--version"}, err);
+    ASSERT_GT(v.pid, 0);
+    char line[256] = {};
+    ASSERT_NE(fgets(line, sizeof line, v.out), nullptr);
+    EXPECT_EQ(std::string(line).rfind("pmon-monitor ", 0), 0u) << line;
+    int status = 0;
+    ASSERT_EQ(waitpid(v.pid, &status, 0), v.pid);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+    fclose(v.out);
+  }
+  Child c = Spawn({PMON_MONITOR_BINARY, "--listen", "127.0.0.1:0", "--plugin-dir",
+                   PMON_TEST_PLUGIN_DIR, "--task",
+                   std::string(PMON_SOURCE_DIR) + "/tasks/l_shape_planar.textproto"},
+                  err);
+  ASSERT_GT(c.pid, 0);
+  char line[256] = {};
+  ASSERT_NE(fgets(line, sizeof line, c.out), nullptr) << ReadAll(err);
+  const std::string l(line);
+  ASSERT_EQ(l.rfind("listening on 127.0.0.1:", 0), 0u) << l;
+  const std::string address = l.substr(13, l.find('\n') - 13);
+  auto channel = grpc::CreateChannel(address, grpc::InsecureChannelCredentials());
+  auto stub = v1::MonitorService::NewStub(channel);
+  {
+    v1::Stats stats;
+    auto ctx = Ctx();
+    ASSERT_TRUE(stub->GetStats(ctx.get(), {}, &stats).ok());
+  }
+  auto ctx = Ctx();
+  auto call = stub->Monitor(ctx.get());
+  v1::MonitorRequest state;
+  state.mutable_state()->set_state("g1");
+  ASSERT_TRUE(call->Write(state));
+  // The stream is open on the server once GetStats counts it.
+  for (int i = 0; i < 100; ++i) {
+    v1::Stats stats;
+    auto c2 = Ctx();
+    ASSERT_TRUE(stub->GetStats(c2.get(), {}, &stats).ok());
+    if (stats.streams_active() == 1) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSERT_EQ(kill(c.pid, SIGTERM), 0);
+  v1::MonitorResponse resp;
+  EXPECT_FALSE(call->Read(&resp));  // the server ends the stream
+  const grpc::Status end = call->Finish();
+  EXPECT_FALSE(end.ok());
+  int status = 0;
+  ASSERT_EQ(waitpid(c.pid, &status, 0), c.pid);
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(10));
+  EXPECT_TRUE(WIFEXITED(status)) << status;
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+  EXPECT_NE(ReadAll(err).find("pmon-monitor: signal 15, shutting down"), std::string::npos)
+      << ReadAll(err);
+  fclose(c.out);
+  fs::remove(err);
+}
+
+INSTANTIATE_TEST_SUITE_P(Channels, MonitorServerTest, ::testing::Values(false, true),
+                         [](const auto& info) { return info.param ? "Loopback" : "InProcess"; });
+
+}  // namespace
+}  // namespace pmon::monitor
