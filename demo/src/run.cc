@@ -11,6 +11,7 @@
 #include "pmon/demo/plan.h"
 #include "pmon/demo/supervisor.h"
 #include "pmon/framework/dataset.h"
+#include "pmon/service/status.h"
 #include "pmon/sim/generator.h"
 #include "pmon/v1/controller.grpc.pb.h"
 
@@ -36,9 +37,7 @@ std::chrono::system_clock::time_point Deadline(double s) {
          std::chrono::microseconds(static_cast<std::int64_t>(s * 1e6));
 }
 
-absl::Status FromGrpc(const grpc::Status& s) {
-  return absl::Status(static_cast<absl::StatusCode>(s.error_code()), s.error_message());
-}
+using service::FromGrpcStatus;
 
 double Since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
@@ -63,8 +62,7 @@ absl::Status TrainStream(v1::MonitorService::Stub& monitor, const v1::TrainReque
   }
   const grpc::Status s = stream->Finish();
   if (!s.ok())
-    return absl::Status(FromGrpc(s).code(),
-                        absl::StrCat("Train ", label, " failed: ", s.error_message()));
+    return FromGrpcStatus(s, absl::StrCat("Train ", label, " failed"));
   if (!done) return absl::DataLossError(absl::StrCat("Train ", label, " failed: no final message"));
   return absl::OkStatus();
 }
@@ -151,11 +149,17 @@ absl::Status TrainMonitor(v1::MonitorService::Stub& monitor, const std::string& 
 
 absl::Status CalibrateFusion(v1::MonitorService::Stub& monitor, const fs::path& calibration_path,
                              const std::string& fusion_policy, const NoteFn& note) {
-  // A Train call naming no plugin and a calibration set calibrates only.
-  v1::TrainRequest r;
-  r.mutable_start()->set_calibration_dataset_path(calibration_path.string());
-  r.mutable_start()->set_fusion_policy(fusion_policy);
-  return TrainStream(monitor, r, "(fusion)", note);
+  grpc::ClientContext c;
+  c.set_deadline(Deadline(kTrainDeadlineS));
+  v1::CalibrateRequest r;
+  r.set_dataset_path(calibration_path.string());
+  r.set_policy(fusion_policy);
+  v1::CalibrateResponse done;
+  if (const grpc::Status s = monitor.Calibrate(&c, r, &done); !s.ok()) {
+    return service::FromGrpcStatus(s, "Calibrate failed");
+  }
+  if (note) note(absl::StrCat("  calibrate: ", done.windows(), " windows — fusion: ", done.fusion()));
+  return absl::OkStatus();
 }
 
 absl::StatusOr<DemoRun> RunDemo(const DemoSetup& setup, const DemoCallbacks& cb) {
@@ -302,7 +306,7 @@ absl::StatusOr<DemoRun> RunDemo(const DemoSetup& setup, const DemoCallbacks& cb)
       }
       if (p.done()) t.final_msg = p;
     }
-    t.status = FromGrpc(reader->Finish());
+    t.status = FromGrpcStatus(reader->Finish());
     if (!t.status.ok()) {
       if (auto dead = FirstDead({&monitor, &scorbot, &dec}); !dead.ok()) {
         return absl::UnavailableError(absl::StrCat(t.name, ": ", dead.message()));

@@ -7,12 +7,12 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <charconv>
 #include <chrono>
 #include <cstring>
 #include <thread>
 
 #include "absl/strings/str_cat.h"
+#include "pmon/service/serve.h"
 
 namespace pmon::demo {
 namespace {
@@ -20,7 +20,6 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-constexpr std::string_view kListening = "listening on ";
 // How often Start looks for the listening line and for an early exit.
 constexpr int kPollMs = 100;
 constexpr int kStopPollMs = 100;
@@ -35,41 +34,7 @@ extern "C" void OnStopSignal(int sig) {
   _exit(128 + sig);
 }
 
-std::string_view Strip(std::string_view s) {
-  constexpr std::string_view kSpace = " \t\r\n";
-  const auto b = s.find_first_not_of(kSpace);
-  if (b == std::string_view::npos) return {};
-  return s.substr(b, s.find_last_not_of(kSpace) - b + 1);
-}
-
 }  // namespace
-
-absl::StatusOr<std::string> ParseListeningLine(std::string_view line) {
-  line = Strip(line);
-  if (line.substr(0, kListening.size()) != kListening) {
-    return absl::NotFoundError(absl::StrCat("not a listening line: '", std::string(line), "'"));
-  }
-  const std::string_view address = Strip(line.substr(kListening.size()));
-  auto bad = [&](std::string_view rule) {
-    return absl::InvalidArgumentError(absl::StrCat("listening line '", std::string(line),
-                                                   "': address '", std::string(address),
-                                                   "': ", std::string(rule)));
-  };
-  const auto colon = address.rfind(':');
-  if (colon == std::string_view::npos) return bad("expected HOST:PORT");
-  const std::string_view host = address.substr(0, colon), port = address.substr(colon + 1);
-  if (host.empty()) return bad("empty host");
-  if (host.front() == '[' ? host.back() != ']' || host.size() < 3
-                          : host.find_first_of("[]: \t") != std::string_view::npos) {
-    return bad("host must be a name, an IPv4 address or a bracketed IPv6 address");
-  }
-  int p = 0;
-  const auto [end, ec] = std::from_chars(port.data(), port.data() + port.size(), p);
-  if (port.empty() || ec != std::errc() || end != port.data() + port.size() || p < 1 || p > 65535) {
-    return bad("port must be an integer in [1, 65535]");
-  }
-  return std::string(address);
-}
 
 void InstallStopHandler() {
   struct sigaction sa {};
@@ -130,7 +95,7 @@ absl::Status ChildProcess::Start(const std::vector<std::string>& argv, const fs:
       if (n > 0) buf.append(c, static_cast<std::size_t>(n));
       // Complete lines only; other output before the listening line is skipped.
       for (auto nl = buf.find('\n'); nl != std::string::npos; nl = buf.find('\n')) {
-        auto address = ParseListeningLine(std::string_view(buf).substr(0, nl));
+        auto address = service::ParseListening(std::string_view(buf).substr(0, nl));
         buf.erase(0, nl + 1);
         if (address.ok()) {
           address_ = *address;

@@ -10,29 +10,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-TEST(ListeningLine, ParsesTheServicesLine) {
-  EXPECT_EQ(*ParseListeningLine("listening on 127.0.0.1:40123"), "127.0.0.1:40123");
-  EXPECT_EQ(*ParseListeningLine("  listening on localhost:5\r"), "localhost:5");
-  EXPECT_EQ(*ParseListeningLine("listening on [::1]:65535\n"), "[::1]:65535");
-}
-
-TEST(ListeningLine, OtherOutputIsNotFound) {
-  EXPECT_TRUE(absl::IsNotFound(ParseListeningLine("loaded plugin hmm").status()));
-  EXPECT_TRUE(absl::IsNotFound(ParseListeningLine("").status()));
-  EXPECT_TRUE(absl::IsNotFound(ParseListeningLine("not listening on 1.2.3.4:5").status()));
-}
-
-TEST(ListeningLine, MalformedAddressesNameTheRule) {
-  for (const char* line :
-       {"listening on 127.0.0.1", "listening on 127.0.0.1:", "listening on :80",
-        "listening on 127.0.0.1:0", "listening on 127.0.0.1:65536", "listening on host:80x",
-        "listening on ::1:80", "listening on [::1:80", "listening on a b:80"}) {
-    const auto r = ParseListeningLine(line);
-    EXPECT_TRUE(absl::IsInvalidArgument(r.status())) << line << ": " << r.status();
-    EXPECT_NE(r.status().message().find(line), std::string_view::npos) << r.status();
-  }
-}
-
 class ChildProcessTest : public ::testing::Test {
  protected:
   void SetUp() override {

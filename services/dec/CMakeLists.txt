@@ -16,11 +16,11 @@ target_link_libraries(pmon_dec_core
 add_library(pmon_dec STATIC src/grpc_links.cc src/service.cc)
 add_library(pmon::dec ALIAS pmon_dec)
 target_link_libraries(pmon_dec
-  PUBLIC pmon::dec_core gRPC::grpc++ gRPC::grpc++_reflection Threads::Threads
+  PUBLIC pmon::dec_core pmon::service_common gRPC::grpc++ Threads::Threads
   PRIVATE pmon::flags)
 
 add_executable(pmon-dec src/main.cc)
-target_link_libraries(pmon-dec PRIVATE pmon::dec pmon::flags CLI11::CLI11)
+target_link_libraries(pmon-dec PRIVATE pmon::dec pmon::service_common pmon::flags CLI11::CLI11)
 
 if(PMON_BUILD_TESTS)
   pmon_add_test(dec_test test/decide_test.cc test/trial_test.cc LIBS pmon::dec_core)

@@ -7,6 +7,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "grpcpp/grpcpp.h"
+#include "pmon/service/status.h"
 
 namespace pmon::dec {
 namespace {
@@ -18,11 +19,7 @@ std::chrono::system_clock::time_point Deadline(double s) {
          std::chrono::microseconds(static_cast<std::int64_t>(s * 1e6));
 }
 
-absl::Status FromGrpc(const grpc::Status& s, const std::string& what) {
-  if (s.ok()) return absl::OkStatus();
-  return absl::Status(static_cast<absl::StatusCode>(s.error_code()),
-                      what.empty() ? s.error_message() : absl::StrCat(what, ": ", s.error_message()));
-}
+using service::FromGrpcStatus;
 
 std::shared_ptr<grpc::Channel> Channel(const std::string& address) {
   grpc::ChannelArguments args;
@@ -77,7 +74,7 @@ class GrpcMonitorSession final : public MonitorSession {
     if (reader_.joinable()) reader_.join();
     grpc::Status s = stream_->Finish();
     if (!s.ok() && s.error_code() != grpc::StatusCode::CANCELLED) {
-      finish_status_ = FromGrpc(s, "Monitor stream");
+      finish_status_ = FromGrpcStatus(s, "Monitor stream");
     }
     return finish_status_;
   }
@@ -105,7 +102,7 @@ absl::StatusOr<v1::RobotState> Unary(double deadline_s, const Request& request, 
   grpc::ClientContext c;
   c.set_deadline(Deadline(deadline_s));
   v1::RobotState st;
-  if (grpc::Status s = call(&c, request, &st); !s.ok()) return FromGrpc(s, "");
+  if (grpc::Status s = call(&c, request, &st); !s.ok()) return FromGrpcStatus(s, "");
   return st;
 }
 }  // namespace
@@ -152,7 +149,7 @@ absl::Status GrpcDriverLink::Stream(const v1::Twist2* twist, int samples,
       return absl::OkStatus();
     }
   }
-  return FromGrpc(reader->Finish(), "");
+  return FromGrpcStatus(reader->Finish(), "");
 }
 
 void GrpcDriverLink::Abort() {

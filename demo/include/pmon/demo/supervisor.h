@@ -31,12 +31,6 @@ namespace pmon::demo {
 inline constexpr int kMaxChildren = 8;
 inline constexpr double kStopGraceS = 3.0;
 
-// The address of a "listening on HOST:PORT" line: HOST a name, an IPv4 address or a bracketed
-// IPv6 address ("[::1]:5"), PORT 1 … 65535; surrounding white space (and a '\r') is ignored.
-// NOT_FOUND when the line is not a listening line (any other output); INVALID_ARGUMENT naming the
-// line when it starts "listening on" but the address is malformed.
-absl::StatusOr<std::string> ParseListeningLine(std::string_view line);
-
 // SIGINT and SIGTERM kill every running ChildProcess (SIGKILL) and exit 128 + signal.
 void InstallStopHandler();
 
