@@ -35,7 +35,7 @@ add_subdirectory(proto)
 add_subdirectory(framework)
 
 # The remaining rooms are added as they exist, so each component can land on its own.
-foreach(dir report plugins/hmm plugins/qualitative plugins/energy sim eval services tools bench clients/python
+foreach(dir report plugins/hmm plugins/qualitative plugins/energy sim logs eval services tools bench clients/python
             tests)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})

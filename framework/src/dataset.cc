@@ -52,6 +52,12 @@ absl::Status DatasetWriter::Append(const pmon::v1::EventExample& example) {
   return absl::OkStatus();
 }
 
+absl::Status DatasetWriter::AppendRecord(const pmon::v1::TrialRecord& record) {
+  pmon::v1::EventExample entry;
+  *entry.mutable_record() = record;
+  return Append(entry);
+}
+
 absl::Status DatasetWriter::Close() {
   if (closed_) return absl::OkStatus();
   out_.flush();
@@ -67,6 +73,7 @@ absl::Status DatasetWriter::Close() {
 absl::Status WriteDataset(const fs::path& path, const Dataset& dataset) {
   PMON_ASSIGN_OR_RETURN(auto w, DatasetWriter::Open(path, dataset.header));
   for (const auto& e : dataset.examples) PMON_RETURN_IF_ERROR(w->Append(e));
+  for (const auto& r : dataset.records) PMON_RETURN_IF_ERROR(w->AppendRecord(r));
   return w->Close();
 }
 
@@ -98,6 +105,15 @@ absl::StatusOr<Dataset> ReadDataset(const fs::path& path) {
       if (clean_eof) break;
       return absl::DataLossError(path.string() + ": example " + std::to_string(d.examples.size()) +
                                  " truncated or corrupt");
+    }
+    if (e.has_record()) {
+      if (absl::Status s = ValidateRecord(e.record()); !s.ok()) {
+        return absl::Status(s.code(), path.string() + ": record " +
+                                          std::to_string(d.records.size()) + ": " +
+                                          std::string(s.message()));
+      }
+      d.records.push_back(std::move(*e.mutable_record()));
+      continue;
     }
     if (absl::Status s = ValidateExample(e, d.header); !s.ok()) {
       return absl::Status(s.code(), path.string() + ": example " +
@@ -150,6 +166,33 @@ absl::Status ValidateBatch(const pmon::v1::SensorBatch& b) {
            << ". Violated constraint: finite (a missing axis is NaN for the whole batch)";
         return absl::InvalidArgumentError(os.str());
       }
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ValidateRecord(const pmon::v1::TrialRecord& r) {
+  if (r.trial().empty()) return InvalidField("record.trial", "\"\"", "a non-empty trial name");
+  if (absl::Status s = ValidateBatch(r.samples()); !s.ok()) {
+    return absl::Status(s.code(), "trial '" + r.trial() + "': " + std::string(s.message()));
+  }
+  const int n = r.samples().stamp_ns_size();
+  for (int k = 0; k < r.labels_size(); ++k) {
+    const auto& l = r.labels(k);
+    const std::string where = "trial '" + r.trial() + "' labels[" + std::to_string(k) + "]";
+    if (l.index() < 0 || l.index() >= n) {
+      return InvalidField(where + ".index", l.index(),
+                          "0 <= index < samples (" + std::to_string(n) + ")");
+    }
+    if (l.stamp_ns() != r.samples().stamp_ns(l.index())) {
+      return InvalidField(where + ".stamp_ns", l.stamp_ns(),
+                          "== samples.stamp_ns[index] (" +
+                              std::to_string(r.samples().stamp_ns(l.index())) + ")");
+    }
+    if (k > 0 && l.index() < r.labels(k - 1).index()) {
+      return InvalidField(where + ".index", l.index(),
+                          ">= the previous label's (" + std::to_string(r.labels(k - 1).index()) +
+                              ")");
     }
   }
   return absl::OkStatus();

@@ -3,7 +3,9 @@
 //
 // A dataset file (extension .pmds by convention) is
 //   8 bytes magic "PMONDS01", then a varint-length-delimited pmon.v1.DatasetHeader, then any number
-//   of varint-length-delimited pmon.v1.EventExample messages, to the end of the file.
+//   of varint-length-delimited pmon.v1.EventExample messages, to the end of the file. An entry
+//   whose `record` is set carries a whole trial (pmon.v1.TrialRecord, e.g. from pmon log import):
+//   it is read into Dataset::records, not into the examples.
 // Writers write to "<file>.tmp" and rename on Close, so a reader never sees half a file under the
 // final name. Readers check every example (columns of equal length, a label from the header's
 // vocabulary, an onset inside the samples) and report the example's index and field.
@@ -37,6 +39,7 @@ inline constexpr char kDatasetFormat[] = "pmon.dataset.v1";
 struct Dataset {
   pmon::v1::DatasetHeader header;
   std::vector<pmon::v1::EventExample> examples;
+  std::vector<pmon::v1::TrialRecord> records;  // whole trials with their label stamps
 };
 
 // Streams examples to a file; Close() renames the temporary into place.
@@ -46,6 +49,7 @@ class DatasetWriter {
                                                              pmon::v1::DatasetHeader header);
   ~DatasetWriter();  // without Close(), the temporary is removed and nothing is published
   absl::Status Append(const pmon::v1::EventExample& example);
+  absl::Status AppendRecord(const pmon::v1::TrialRecord& record);
   absl::Status Close();
   std::int64_t written() const { return written_; }
 
@@ -63,6 +67,9 @@ absl::StatusOr<Dataset> ReadDataset(const std::filesystem::path& path);
 // Checks one example against a header: INVALID_ARGUMENT naming the field.
 absl::Status ValidateExample(const pmon::v1::EventExample& example,
                              const pmon::v1::DatasetHeader& header);
+// Checks a trial record: a valid batch, a non-empty trial name, labels in time order with indices
+// inside the samples and stamps equal to the samples' stamps at those indices.
+absl::Status ValidateRecord(const pmon::v1::TrialRecord& record);
 // Checks a batch: every present column has stamp_ns.size() entries, stamps strictly increase,
 // wrench values are finite (NaN allowed only as "missing axis" when the whole column is NaN).
 // Errors name the sample index and the field.
