@@ -3,9 +3,12 @@
 # tools/pmon/eval_commands.cc.
 add_library(pmon_eval
   src/cross_validation.cc
+  src/detector_calibration.cc
   src/evaluator.cc
+  src/grouped_folds.cc
   src/metrics.cc
   src/naive_bayes.cc
+  src/recorded_eval.cc
   src/sha256.cc
   src/sim_eval.cc
   src/uci.cc)
@@ -14,7 +17,7 @@ target_include_directories(pmon_eval PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(pmon_eval
   PUBLIC pmon::framework absl::status absl::statusor
-  PRIVATE pmon::flags nlohmann_json::nlohmann_json pmon::report)
+  PRIVATE pmon::flags pmon::logs nlohmann_json::nlohmann_json pmon::report)
 
 if(PMON_BUILD_TESTS)
   add_subdirectory(test)

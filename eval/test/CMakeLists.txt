@@ -3,6 +3,7 @@ pmon_add_test(eval_test
   evaluator_test.cc
   metrics_test.cc
   naive_bayes_test.cc
+  recorded_eval_test.cc
   sha256_test.cc
   uci_test.cc
   LIBS pmon::eval pmon::framework)

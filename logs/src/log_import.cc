@@ -240,6 +240,7 @@ absl::StatusOr<ImportResult> ImportManifest(const fs::path& manifest, const Impo
       const std::int64_t period = ts.rate.period_ns;
       std::string state;  // the state the trial is in ("" before the first state label)
       int last_index = -1, last_line = 0, last_event_index = -1, last_event_line = 0;
+      int first_label = -1;
       std::string last_name;
       int example_no = 0;
       const int before = static_cast<int>(std::lround(o.window_before_s * ts.rate.rate_hz));
@@ -292,6 +293,7 @@ absl::StatusOr<ImportResult> ImportManifest(const fs::path& manifest, const Impo
           state = to;
           if (mine.back() == l && r.trials.empty()) goal = to;
         }
+        if (first_label < 0) first_label = k;
         // A phase of one sample and changes closer than the window are reported.
         if (last_index >= 0 && k - last_index <= 1) {
           rep.notes.push_back(absl::StrCat(lfile, ":", l->line, ": the phase begun at line ",
@@ -329,6 +331,9 @@ absl::StatusOr<ImportResult> ImportManifest(const fs::path& manifest, const Impo
           ex.set_to_state(to);
         }
         ex.set_onset_index(k - first);
+        // The samples before the trial's first label are history, not labelled motion (a
+        // simulated record's hold): marked as pmon simulate --record-hold marks them.
+        if (first_label > first && first_label <= k) ex.set_motion_start_index(first_label - first);
         ex.set_id(absl::StrCat(trial, "#", example_no++));
         ex.set_trial(trial);
         AppendSamples(std::span<const Sample>(ts.samples).subspan(first, end - first),
@@ -396,8 +401,8 @@ std::vector<pmon::v1::TrialRecord> RecordsOf(const Dataset& d) {
     *r.mutable_samples() = e.samples();
     if (e.samples().stamp_ns_size() == 0) continue;
     auto* a = r.add_labels();
-    a->set_index(0);
-    a->set_stamp_ns(e.samples().stamp_ns(0));
+    a->set_index(e.motion_start_index());
+    a->set_stamp_ns(e.samples().stamp_ns(e.motion_start_index()));
     a->set_state(e.from_state());
     auto* b = r.add_labels();
     b->set_index(e.onset_index());

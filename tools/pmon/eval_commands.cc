@@ -25,6 +25,14 @@
 #include "pmon/framework/plugin_loader.h"
 
 namespace pmon::cli {
+
+// The recorded-data mode (--data), tools/pmon/eval_data_commands.cc.
+void AddEvalDataOptions(CLI::App* ev);
+bool EvalDataGiven();
+int RunEvalData(const std::string& config, const std::vector<std::string>& plugin_dirs, bool json,
+                bool quiet, int folds, const std::string& task,
+                const std::vector<std::string>& monitors);
+
 namespace {
 
 struct EvalOptions {
@@ -340,7 +348,12 @@ void AddEvalCommands(CLI::App& app) {
   ev->add_option("--report", so->report_dir, "Sim mode: folder for the SVG pictures");
   ev->add_option("--csv", so->csv, "Sim mode: write the table as CSV");
   ev->add_option("--fusion-out", so->fusion_out, "Sim mode: write the calibrated fusion (JSON)");
+  AddEvalDataOptions(ev);
   OnRun(ev, [o, so]() {
+    if (EvalDataGiven()) {
+      return RunEvalData(o->config, o->plugin_dirs, o->json, o->quiet, o->folds, so->task,
+                         so->monitors);
+    }
     if (so->train.empty() && so->test.empty()) return RunEval(*o);
     if (!o->uci.empty()) {
       std::cerr << "pmon eval: --uci and --train/--test are different modes\n";

@@ -7,7 +7,6 @@
 namespace pmon::scorbot {
 
 namespace {
-constexpr std::chrono::nanoseconds kPeriod{kSamplePeriodNs};
 // How long the ticker sleeps while the back end has nothing left (a replay's end).
 constexpr std::chrono::milliseconds kIdlePoll{10};
 }  // namespace
@@ -124,7 +123,7 @@ void CellClock::Tick() {
       if (driver_->Step({&rec, 1}) == 1) PublishLocked({&rec, 1});
     }
     published_.notify_all();
-    next += kPeriod;
+    next += std::chrono::nanoseconds(driver_->sample_period_ns());
     const auto now = std::chrono::steady_clock::now();
     if (now - next > kMaxLag) {
       next = now;

@@ -296,7 +296,7 @@ absl::Status Driver::Reset(const pmon::v1::ResetScenarioRequest& r) {
   fault_.clear();
   faults_.Clear();
   samples_ = 0;
-  now_ns_ = -kSamplePeriodNs;
+  now_ns_ = -backend_->sample_period_ns();
   last_command_ns_ = now_ns_;
   watchdog_trips_ = 0;
   velocity_commands_ = 0;
@@ -322,7 +322,7 @@ int Driver::Step(std::span<StepRecord> out, const HeldTwist* hold, std::uint64_t
   if (episode != kAnyEpisode && episode != episode_) return 0;
   for (StepRecord& rec : out) {
     if (exhausted_) break;
-    const std::int64_t stamp = now_ns_ + kSamplePeriodNs;
+    const std::int64_t stamp = now_ns_ + backend_->sample_period_ns();
     // Commands for this sample.
     if (state_ == State::kMoving && mode_ == pmon::v1::MOTION_MODE_VELOCITY) {
       if (hold != nullptr && hold->owner == velocity_owner_) last_command_ns_ = now_ns_;

@@ -17,9 +17,22 @@ absl::StatusOr<std::unique_ptr<ReplayBackend>> ReplayBackend::Open(
   }
   std::vector<Sample> samples;
   std::vector<int> states;
+  std::int64_t period_ns = 0;
   if (path.extension() == ".pmds") {
     PMON_ASSIGN_OR_RETURN(Dataset ds, ReadDataset(path));
+    period_ns = std::llround(1e9 / ds.header.sample_rate_hz());
+    for (const auto& rec : ds.records) {
+      std::vector<Sample> s = ToSamples(rec.samples());
+      std::vector<int> st(s.size(), -1);
+      for (const auto& l : rec.labels()) {
+        if (l.state().empty()) continue;
+        std::fill(st.begin() + l.index(), st.end(), task.StateIndex(l.state()));
+      }
+      samples.insert(samples.end(), s.begin(), s.end());
+      states.insert(states.end(), st.begin(), st.end());
+    }
     for (const auto& ex : ds.examples) {
+      if (!ds.records.empty()) break;  // the records hold the whole trials
       std::vector<Sample> s = ToSamples(ex.samples());
       const int from = task.StateIndex(ex.from_state());
       const int to = task.StateIndex(ex.to_state());
@@ -36,26 +49,40 @@ absl::StatusOr<std::unique_ptr<ReplayBackend>> ReplayBackend::Open(
     return absl::InvalidArgumentError(
         absl::StrCat("--replay = ", path.string(), ": the log holds no samples"));
   }
-  return FromSamples(std::move(task), std::move(samples), std::move(states));
+  return FromSamples(std::move(task), std::move(samples), std::move(states), period_ns);
 }
 
 absl::StatusOr<std::unique_ptr<ReplayBackend>> ReplayBackend::FromSamples(
-    TaskModel task, std::vector<Sample> samples, std::vector<int> contact_state) {
+    TaskModel task, std::vector<Sample> samples, std::vector<int> contact_state,
+    std::int64_t period_ns) {
   if (samples.empty()) return absl::InvalidArgumentError("replay: the log holds no samples");
+  if (period_ns < 0) return InvalidField("replay period_ns", period_ns, ">= 0");
+  if (period_ns == 0) {
+    std::vector<std::int64_t> d;
+    for (std::size_t i = 1; i < samples.size(); ++i) {
+      d.push_back(samples[i].stamp_ns - samples[i - 1].stamp_ns);
+    }
+    period_ns = kSamplePeriodNs;
+    if (!d.empty()) {
+      std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+      if (d[d.size() / 2] > 0) period_ns = d[d.size() / 2];
+    }
+  }
   if (contact_state.empty()) contact_state.assign(samples.size(), -1);
   if (contact_state.size() != samples.size()) {
     return InvalidField("replay contact_state.size()", contact_state.size(),
                         absl::StrCat("== samples.size() = ", samples.size()));
   }
-  return std::unique_ptr<ReplayBackend>(
-      new ReplayBackend(std::move(task), std::move(samples), std::move(contact_state)));
+  return std::unique_ptr<ReplayBackend>(new ReplayBackend(
+      std::move(task), std::move(samples), std::move(contact_state), period_ns));
 }
 
 ReplayBackend::ReplayBackend(TaskModel task, std::vector<Sample> samples,
-                             std::vector<int> contact_state)
+                             std::vector<int> contact_state, std::int64_t period_ns)
     : task_(std::move(task)),
       samples_(std::move(samples)),
-      contact_state_(std::move(contact_state)) {
+      contact_state_(std::move(contact_state)),
+      period_ns_(period_ns) {
   min_x_ = min_y_ = std::numeric_limits<double>::infinity();
   max_x_ = max_y_ = -std::numeric_limits<double>::infinity();
   for (const auto& body : task_.proto().fixture()) {

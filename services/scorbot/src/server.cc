@@ -267,7 +267,7 @@ grpc::Status ScorbotServiceImpl::StreamSensors(ServerContext* ctx,
         if (clock_->StepOwned(owner, std::span(records).subspan(made, 1), held, episode) != 1) {
           break;
         }
-        next += std::chrono::nanoseconds(kSamplePeriodNs);
+        next += std::chrono::nanoseconds(driver_->sample_period_ns());
         const auto now = std::chrono::steady_clock::now();
         if (now - next > CellClock::kMaxLag) next = now;  // stalled: resynchronise, no burst
         std::this_thread::sleep_until(next);

@@ -6,6 +6,7 @@
 #include <random>
 
 #include "pmon/framework/dataset.h"
+#include "pmon/scorbot/driver.h"
 
 namespace pmon::scorbot {
 namespace {
@@ -116,6 +117,59 @@ TEST(ScorbotReplayBackendTest, ScenarioChangesAreRefused) {
   EXPECT_EQ(std::string(st.message()),
             "scenario.friction = 0.5. Violated constraint: unset: a replay cannot change a "
             "recorded signal");
+}
+
+// A 200 Hz log plays at 200 Hz: the back end reports the log's period, and the driver stamps the
+// stream with it (before this, every sample was re-stamped 2 ms after the previous one).
+TEST(ScorbotReplayBackendTest, CsvLogPlaysAtItsOwnRate) {
+  const auto path = std::filesystem::path(::testing::TempDir()) / "scorbot_replay_200hz.csv";
+  SignalRecord rec;
+  rec.samples = RandomSamples(50, false, 3);
+  for (int i = 0; i < 50; ++i) rec.samples[i].stamp_ns = 7'000'000'000 + i * 5'000'000LL;
+  ASSERT_TRUE(WriteCsv(path, rec).ok());
+  auto b = ReplayBackend::Open(path, LoadTask());
+  ASSERT_TRUE(b.ok()) << b.status();
+  EXPECT_EQ((*b)->sample_period_ns(), 5'000'000);
+  Driver d(*std::move(b), DriverOptions{});
+  EXPECT_EQ(d.sample_period_ns(), 5'000'000);
+  std::vector<StepRecord> out(4);
+  ASSERT_EQ(d.Step(out), 4);
+  EXPECT_EQ(out[0].sample.stamp_ns, 0);
+  EXPECT_EQ(out[3].sample.stamp_ns, 3 * 5'000'000);
+  EXPECT_EQ(out[3].sample.wrench[kFx], rec.samples[3].wrench[kFx]);
+}
+
+// A dataset with whole-trial records (pmon log import) plays its records at the header's rate,
+// the contact state following the label stamps.
+TEST(ScorbotReplayBackendTest, DatasetRecordsPlayAtTheDatasetRate) {
+  TaskModel task = LoadTask();
+  Dataset ds;
+  ds.header.set_sample_rate_hz(250.0);
+  ds.header.add_event_names("e1");
+  pmon::v1::TrialRecord r;
+  r.set_trial("t1");
+  std::vector<Sample> s = RandomSamples(12, false, 9);
+  for (int i = 0; i < 12; ++i) s[i].stamp_ns = i * 4'000'000LL;
+  AppendSamples(s, r.mutable_samples());
+  auto* a = r.add_labels();
+  a->set_index(0);
+  a->set_state("g1");
+  auto* b = r.add_labels();
+  b->set_index(7);
+  b->set_stamp_ns(28'000'000);
+  b->set_state("g2");
+  b->set_event("e1");
+  ds.records.push_back(r);
+  const auto path = std::filesystem::path(::testing::TempDir()) / "scorbot_replay_records.pmds";
+  ASSERT_TRUE(WriteDataset(path, ds).ok());
+  auto back = ReplayBackend::Open(path, task);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ((*back)->sample_period_ns(), 4'000'000);
+  ASSERT_EQ((*back)->samples().size(), 12u);
+  const int g1 = task.StateIndex("g1"), g2 = task.StateIndex("g2");
+  EXPECT_EQ((*back)->contact_states()[6], g1);
+  EXPECT_EQ((*back)->contact_states()[7], g2);
+  EXPECT_EQ((*back)->contact_states()[11], g2);
 }
 
 }  // namespace

@@ -10,7 +10,9 @@
 //     period) — for detector calibration and streaming evaluation;
 //   - one EventExample per labelled change: the samples from window_before_s before to
 //     window_after_s after it (clipped to the trial, and reported when clipped), onset_index at
-//     the change, from/to states, `trial` set.
+//     the change, from/to states, `trial` set; when the window holds samples before the trial's
+//     first label, motion_start_index marks that label (the samples before it are history for
+//     a detector, as in pmon simulate --record-hold's examples).
 // Events come from consecutive states (`time,state` files: the first label is the state the
 // trial starts in) or are given (`time,event` files). With a task file (`task`), an event is the
 // task's event between the two states (an unknown state or pair is an error naming the labels
@@ -96,7 +98,8 @@ absl::StatusOr<ExportReport> ExportDataset(const Dataset& dataset, const std::fi
                                            const ExportOptions& options);
 
 // The continuous records of a dataset: its records, or for a dataset without records one per
-// example (labels: from_state at sample 0, the event and to_state at the onset) — so that
+// example (labels: from_state at its motion_start_index — 0 unless pmon simulate --record-hold
+// marked the commanded motion's start —, the event and to_state at the onset) — so that
 // detector calibration and streaming evaluation run on pmon simulate's output too.
 std::vector<pmon::v1::TrialRecord> RecordsOf(const Dataset& dataset);
 

@@ -51,6 +51,8 @@ class Backend {
   // False when commands are acknowledged but do not change the signal (replay).
   virtual bool motion_changes_signal() const = 0;
   virtual const TaskModel& task() const = 0;
+  // The sensor period of the stream, ns: the simulation's 2 ms; a replay's log's own.
+  virtual std::int64_t sample_period_ns() const { return kSamplePeriodNs; }
 
   // Starts a new episode. INVALID_ARGUMENT names a scenario field the back end does not know or
   // cannot honour, with its value. The back end's own clock restarts.

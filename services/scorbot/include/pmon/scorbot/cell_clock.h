@@ -1,7 +1,7 @@
 #pragma once
 // Who advances the driver's simulation clock, and how fast.
 //
-//   kRealTime  a ticker thread steps the cell once per sensor period (2 ms) against the steady
+//   kRealTime  a ticker thread steps the cell once per sensor period (the back end's: 2 ms, or a replayed log's) against the steady
 //              wall clock, whether or not anyone streams; real-time sensor streams subscribe to
 //              what it publishes. A stream that asks for "as fast as possible" takes the clock
 //              exclusively: the ticker pauses and that stream steps the cell back to back.

@@ -111,6 +111,7 @@ class Driver {
   std::uint64_t episode() const;                              // + 1 at each successful Reset
   const TaskModel& task() const { return backend_->task(); }  // immutable
   std::string_view backend_name() const { return backend_->name(); }
+  std::int64_t sample_period_ns() const { return backend_->sample_period_ns(); }  // immutable
   const DriverOptions& options() const { return options_; }
 
  private:
@@ -140,7 +141,7 @@ class Driver {
 
   FaultInjector faults_;
   std::uint64_t samples_ = 0;               // since the last reset
-  std::int64_t now_ns_ = -kSamplePeriodNs;  // stamp of the newest sample; none yet
+  std::int64_t now_ns_ = -backend_->sample_period_ns();  // stamp of the newest sample; none yet
   std::uint64_t watchdog_trips_ = 0;
   std::uint64_t velocity_commands_ = 0;
   std::uint64_t episode_ = 0;

@@ -1,0 +1,436 @@
+#include "pmon/eval/detector_calibration.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <nlohmann/json.hpp>
+
+#include "pmon/eval/grouped_folds.h"
+#include "pmon/framework/dataset.h"
+#include "pmon/framework/features.h"
+#include "pmon/framework/status.h"
+
+namespace pmon::eval {
+namespace {
+
+// The storage cutoff of a combination's H² series: samples under its 90th percentile are never
+// above a candidate threshold of the F1 search (which starts at the 95th over training trials).
+constexpr double kStoredQuantile = 0.90;
+constexpr double kSearchLowQuantile = 0.95;
+constexpr int kThresholdSteps = 16;
+
+struct Change {
+  std::int64_t index;
+  std::string event;
+};
+
+struct Rec {
+  std::string trial;
+  std::vector<Sample> samples;
+  std::vector<Change> changes;
+  std::int64_t first = 0;  // the first label's sample: the labelled span starts here
+  double minutes = 0;
+};
+
+struct Point {
+  std::int64_t count;  // the detector's sample count (NaN samples are skipped by it)
+  std::int64_t index;  // sample index
+  double h2;
+};
+
+// One (channel pair, ΔT) over every record.
+struct Combo {
+  int x, y;
+  double delta_t_s;
+  double cutoff_h2 = 0;
+  std::vector<std::vector<Point>> points;  // per record, h2 ≥ cutoff
+  std::vector<std::int64_t> valid;         // per record, samples with an H value
+  std::vector<double> quiet_sum, quiet_sum2;
+  std::vector<std::int64_t> quiet_n;
+};
+
+// Matches triggers to changes (MatchChanges) and adds to `counts` (and per event / lags).
+void Match(const std::vector<Change>& changes, const std::vector<std::int64_t>& triggers,
+           std::int64_t tol, double rate, DetectionCounts& counts, std::vector<double>* lags,
+           std::map<std::string, DetectionCounts>* per_event) {
+  std::vector<std::int64_t> at(changes.size());
+  for (std::size_t c = 0; c < changes.size(); ++c) at[c] = changes[c].index;
+  const std::vector<int> hit = MatchChanges(at, triggers, tol);
+  int hits = 0;
+  for (std::size_t c = 0; c < changes.size(); ++c) {
+    if (hit[c] >= 0) {
+      ++hits;
+      if (lags) lags->push_back(static_cast<double>(triggers[hit[c]] - at[c]) / rate);
+    }
+    if (per_event) {
+      auto& pe = (*per_event)[changes[c].event];
+      ++pe.labelled;
+      pe.hits += hit[c] >= 0;
+    }
+  }
+  counts.labelled += static_cast<int>(changes.size());
+  counts.hits += hits;
+  counts.false_alarms += static_cast<int>(triggers.size()) - hits;
+}
+
+// Lexicographic: within budget first, then F1, then fewer false alarms per minute.
+bool Better(const DetectionCounts& a, const DetectionCounts& b, double budget) {
+  const bool fa = a.FalseAlarmsPerMinute() <= budget, fb = b.FalseAlarmsPerMinute() <= budget;
+  if (fa != fb) return fa;
+  if (!fa && a.FalseAlarmsPerMinute() != b.FalseAlarmsPerMinute()) {
+    return a.FalseAlarmsPerMinute() < b.FalseAlarmsPerMinute();
+  }
+  if (a.F1() != b.F1()) return a.F1() > b.F1();
+  return a.FalseAlarmsPerMinute() < b.FalseAlarmsPerMinute();
+}
+
+DetectorConfig Config(const DetectorSearch& s, const Combo& c, double delta_f, double holdoff_s) {
+  DetectorConfig d;
+  d.sample_rate_hz = s.sample_rate_hz;
+  d.delta_t_s = c.delta_t_s;
+  d.delta_f = delta_f;
+  d.holdoff_samples = static_cast<int>(std::lround(holdoff_s * s.sample_rate_hz));
+  d.pretrigger_samples = s.pretrigger_samples;
+  d.channel_x = c.x;
+  d.channel_y = c.y;
+  return d;
+}
+
+// The real detector over `samples`; triggers before `first` are not kept and its hold-off ends
+// at `first` (dataset.h PlaceWindow's rule at a record's motion start).
+std::vector<std::int64_t> TriggersOf(const DetectorConfig& config, const std::vector<Sample>& s,
+                                     std::int64_t first) {
+  EventDetector d(config);
+  std::vector<std::int64_t> out;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const auto k = static_cast<std::int64_t>(i);
+    if (k == first && first > 0) d.ReleaseHoldoff();
+    if (d.Push(s[i]) && k >= first) out.push_back(k);
+  }
+  return out;
+}
+
+class Search {
+ public:
+  Search(std::vector<Rec> recs, const DetectorSearch& s) : recs_(std::move(recs)), s_(s) {}
+
+  absl::Status Prepare() {
+    std::vector<std::pair<int, int>> sets = s_.channels;
+    if (sets.empty()) {
+      std::vector<int> present;
+      for (int a = 0; a < kWrenchAxes; ++a) {
+        bool any = false;
+        for (const Rec& r : recs_) {
+          for (const Sample& x : r.samples) {
+            if (!std::isnan(x.wrench[a])) {
+              any = true;
+              break;
+            }
+          }
+          if (any) break;
+        }
+        if (any) present.push_back(a);
+      }
+      if (present.empty()) return absl::InvalidArgumentError("records: every wrench axis is NaN");
+      for (std::size_t i = 0; i < present.size(); ++i) {
+        for (std::size_t j = i; j < present.size(); ++j) sets.emplace_back(present[i], present[j]);
+      }
+    }
+    const std::int64_t margin = std::llround(s_.quiet_margin_s * s_.sample_rate_hz);
+    for (auto [x, y] : sets) {
+      for (double dt : s_.delta_t_s) {
+        Combo c;
+        c.x = x;
+        c.y = y;
+        c.delta_t_s = dt;
+        DetectorConfig probe = Config(s_, c, 1.0, 0.0);
+        PMON_RETURN_IF_ERROR(ValidateDetectorConfig(probe));
+        probe.delta_f = 1e300;  // measure only
+        std::vector<std::vector<Point>> all(recs_.size());
+        std::vector<double> values;
+        c.valid.assign(recs_.size(), 0);
+        c.quiet_sum.assign(recs_.size(), 0);
+        c.quiet_sum2.assign(recs_.size(), 0);
+        c.quiet_n.assign(recs_.size(), 0);
+        for (std::size_t r = 0; r < recs_.size(); ++r) {
+          EventDetector d(probe);
+          const Rec& rec = recs_[r];
+          std::int64_t count = 0;
+          const std::int64_t last =
+              rec.changes.empty() ? -1 : rec.changes.back().index + margin;
+          for (std::size_t i = 0; i < rec.samples.size(); ++i) {
+            const Sample& smp = rec.samples[i];
+            if (std::isnan(smp.wrench[x]) || std::isnan(smp.wrench[y])) continue;
+            d.Push(smp);
+            const std::int64_t k = count++;
+            if (k < d.lag_samples()) continue;
+            const double h2 = d.last_h2();
+            all[r].push_back({k, static_cast<std::int64_t>(i), h2});
+            values.push_back(h2);
+            ++c.valid[r];
+            bool quiet = true;
+            for (const Change& ch : rec.changes) {
+              quiet = quiet && std::llabs(ch.index - static_cast<std::int64_t>(i)) > margin;
+            }
+            if (s_.exclude_after_last_label && last >= 0 && static_cast<std::int64_t>(i) > last) {
+              quiet = false;
+            }
+            if (quiet) {
+              c.quiet_sum[r] += h2;
+              c.quiet_sum2[r] += h2 * h2;
+              ++c.quiet_n[r];
+            }
+          }
+        }
+        if (values.empty()) continue;
+        const std::size_t q = static_cast<std::size_t>(kStoredQuantile * (values.size() - 1));
+        std::nth_element(values.begin(), values.begin() + q, values.end());
+        c.cutoff_h2 = values[q];
+        c.points.resize(recs_.size());
+        for (std::size_t r = 0; r < recs_.size(); ++r) {
+          for (const Point& p : all[r]) {
+            if (p.h2 >= c.cutoff_h2) c.points[r].push_back(p);
+          }
+        }
+        combos_.push_back(std::move(c));
+      }
+    }
+    if (combos_.empty()) return absl::InvalidArgumentError("records too short for every ΔT");
+    return absl::OkStatus();
+  }
+
+  // The best detector on the records `train` (indices).
+  FoldChoice Choose(const std::vector<int>& train, int* candidates) {
+    FoldChoice best;
+    bool have = false;
+    int n = 0;
+    for (const Combo& c : combos_) {
+      std::vector<double> thresholds;  // ΔF values
+      if (s_.rule == ThresholdRule::kSigmaRule) {
+        double sum = 0, sum2 = 0;
+        std::int64_t m = 0;
+        for (int r : train) {
+          sum += c.quiet_sum[r];
+          sum2 += c.quiet_sum2[r];
+          m += c.quiet_n[r];
+        }
+        if (m < 2) continue;
+        const double mean = sum / m;
+        const double var = std::max(0.0, (sum2 - m * mean * mean) / (m - 1));
+        thresholds.push_back(std::sqrt(mean + s_.k_sigma * std::sqrt(var)));
+      } else {
+        std::vector<double> v;
+        std::int64_t total = 0;
+        for (int r : train) {
+          total += c.valid[r];
+          for (const Point& p : c.points[r]) v.push_back(p.h2);
+        }
+        if (v.empty()) continue;
+        std::sort(v.begin(), v.end(), std::greater<>());
+        const std::size_t rank = std::min<std::size_t>(
+            v.size() - 1, static_cast<std::size_t>((1.0 - kSearchLowQuantile) * total));
+        const double lo = std::sqrt(std::max(v[rank], c.cutoff_h2)), hi = std::sqrt(v.front());
+        for (int k = 0; k < kThresholdSteps; ++k) {
+          thresholds.push_back(lo * std::pow(hi / lo, k / double(kThresholdSteps - 1)));
+        }
+      }
+      for (double hs : s_.holdoff_s) {
+        // Thresholds that score equally best form a run; its middle one keeps the widest
+        // margin to both the noise below and the events above (the run's ends generalise worst).
+        std::vector<FoldChoice> tied;
+        for (double df : thresholds) {
+          if (!(df > 0) || !std::isfinite(df)) continue;
+          const DetectorConfig cfg = Config(s_, c, df, hs);
+          ++n;
+          DetectionCounts counts = Score(c, cfg, train);
+          const double budget = s_.false_alarm_budget_per_min;
+          if (tied.empty() || Better(counts, tied.front().train, budget)) {
+            tied = {{cfg, counts}};
+          } else if (!Better(tied.front().train, counts, budget)) {
+            tied.push_back({cfg, counts});
+          }
+        }
+        if (tied.empty()) continue;
+        const FoldChoice& mid = tied[tied.size() / 2];
+        if (!have || Better(mid.train, best.train, s_.false_alarm_budget_per_min)) {
+          best = mid;
+          have = true;
+        }
+      }
+    }
+    if (candidates) *candidates = n;
+    return best;
+  }
+
+  const std::vector<Rec>& records() const { return recs_; }
+
+ private:
+  // Equivalent to running EventDetector(cfg) over the records, from the stored points; falls back
+  // to the real detector when the threshold is under the storage cutoff.
+  DetectionCounts Score(const Combo& c, const DetectorConfig& cfg, const std::vector<int>& train) {
+    DetectionCounts counts;
+    const double thr2 = cfg.delta_f * cfg.delta_f;
+    const std::int64_t tol = std::llround(s_.tolerance_s * s_.sample_rate_hz);
+    std::vector<std::int64_t> triggers;
+    for (int r : train) {
+      const Rec& rec = recs_[r];
+      triggers.clear();
+      if (thr2 < c.cutoff_h2) {
+        triggers = TriggersOf(cfg, rec.samples, rec.first);
+      } else {
+        std::int64_t until = -1;
+        for (const Point& p : c.points[r]) {
+          if (p.index < rec.first) continue;
+          if (p.h2 >= thr2 && p.count > until) {
+            triggers.push_back(p.index);
+            until = p.count + cfg.holdoff_samples;
+          }
+        }
+      }
+      Match(rec.changes, triggers, tol, s_.sample_rate_hz, counts, nullptr, nullptr);
+      counts.minutes += rec.minutes;
+    }
+    return counts;
+  }
+
+  std::vector<Rec> recs_;
+  const DetectorSearch& s_;
+  std::vector<Combo> combos_;
+};
+
+Rec ToRec(const pmon::v1::TrialRecord& r, double rate) {
+  Rec out;
+  out.trial = r.trial();
+  out.samples = ToSamples(r.samples());
+  for (const auto& l : r.labels()) {
+    if (!l.event().empty()) out.changes.push_back({l.index(), l.event()});
+  }
+  out.first = r.labels_size() > 0 ? r.labels(0).index() : 0;
+  out.minutes = static_cast<double>(out.samples.size() - out.first) / rate / 60.0;
+  return out;
+}
+
+}  // namespace
+
+std::vector<int> MatchChanges(std::span<const std::int64_t> changes,
+                              std::span<const std::int64_t> triggers, std::int64_t tol) {
+  std::vector<int> out(changes.size(), -1);
+  std::vector<bool> used(triggers.size(), false);
+  for (std::size_t c = 0; c < changes.size(); ++c) {
+    for (std::size_t t = 0; t < triggers.size(); ++t) {
+      if (used[t] || triggers[t] < changes[c] - tol) continue;
+      if (triggers[t] > changes[c] + tol) break;
+      used[t] = true;
+      out[c] = static_cast<int>(t);
+      break;
+    }
+  }
+  return out;
+}
+
+double DetectionCounts::F1() const {
+  const int denom = labelled + hits + false_alarms;
+  return denom > 0 ? 2.0 * hits / denom : 0.0;
+}
+
+void DetectionCounts::Add(const DetectionCounts& o) {
+  labelled += o.labelled;
+  hits += o.hits;
+  false_alarms += o.false_alarms;
+  minutes += o.minutes;
+}
+
+std::vector<std::int64_t> Triggers(const DetectorConfig& config,
+                                   const pmon::v1::TrialRecord& record) {
+  return TriggersOf(config, ToSamples(record.samples()),
+                    record.labels_size() > 0 ? record.labels(0).index() : 0);
+}
+
+DetectionReport ScoreDetector(const DetectorConfig& config,
+                              std::span<const pmon::v1::TrialRecord> records, double tolerance_s) {
+  DetectionReport rep;
+  const double rate = config.sample_rate_hz;
+  const std::int64_t tol = std::llround(tolerance_s * rate);
+  for (const auto& r : records) {
+    const Rec rec = ToRec(r, rate);
+    TrialDetection t;
+    t.trial = rec.trial;
+    Match(rec.changes, TriggersOf(config, rec.samples, rec.first), tol, rate, t.counts, &t.lags_s,
+          &rep.per_event);
+    t.counts.minutes = rec.minutes;
+    rep.total.Add(t.counts);
+    rep.lags_s.insert(rep.lags_s.end(), t.lags_s.begin(), t.lags_s.end());
+    rep.trials.push_back(std::move(t));
+  }
+  return rep;
+}
+
+absl::StatusOr<CalibrationResult> CalibrateDetectorOnRecords(
+    std::span<const pmon::v1::TrialRecord> records, const DetectorSearch& search, int folds,
+    std::uint64_t seed) {
+  if (!(search.sample_rate_hz > 0)) {
+    return InvalidField("sample_rate_hz", search.sample_rate_hz, "> 0");
+  }
+  if (!(search.tolerance_s > 0)) return InvalidField("tolerance_s", search.tolerance_s, "> 0");
+  if (records.empty()) return absl::InvalidArgumentError("no continuous records to calibrate on");
+  std::vector<Rec> recs;
+  int labelled = 0;
+  for (const auto& r : records) {
+    recs.push_back(ToRec(r, search.sample_rate_hz));
+    labelled += static_cast<int>(recs.back().changes.size());
+  }
+  if (labelled == 0) {
+    return absl::InvalidArgumentError("the records hold no labelled changes (labels with events)");
+  }
+  Search s(std::move(recs), search);
+  PMON_RETURN_IF_ERROR(s.Prepare());
+  CalibrationResult out;
+  std::vector<int> all(records.size());
+  for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+  const FoldChoice final_choice = s.Choose(all, &out.candidates);
+  out.detector = final_choice.detector;
+  out.all_train = final_choice.train;
+  if (folds <= 1) {
+    out.cross_validated = ScoreDetector(out.detector, records, search.tolerance_s);
+    return out;
+  }
+  std::vector<std::string> trials;
+  for (const auto& r : records) trials.push_back(r.trial());
+  PMON_ASSIGN_OR_RETURN(std::vector<int> fold, GroupedFolds(trials, folds, seed));
+  std::vector<DetectionReport> per_fold;
+  std::vector<int> test_fold_of(records.size());
+  for (int f = 0; f < folds; ++f) {
+    std::vector<int> train;
+    std::vector<pmon::v1::TrialRecord> test;
+    for (std::size_t i = 0; i < records.size(); ++i) {
+      if (fold[i] == f) {
+        test.push_back(records[i]);
+      } else {
+        train.push_back(static_cast<int>(i));
+      }
+    }
+    FoldChoice c = s.Choose(train, nullptr);
+    DetectionReport rep = ScoreDetector(c.detector, test, search.tolerance_s);
+    out.folds.push_back(c);
+    out.cross_validated.total.Add(rep.total);
+    for (auto& t : rep.trials) out.cross_validated.trials.push_back(std::move(t));
+    for (const auto& [e, k] : rep.per_event) out.cross_validated.per_event[e].Add(k);
+    out.cross_validated.lags_s.insert(out.cross_validated.lags_s.end(), rep.lags_s.begin(),
+                                      rep.lags_s.end());
+  }
+  return out;
+}
+
+std::string DetectorJson(const DetectorConfig& c) {
+  nlohmann::json j;
+  j["sample_rate_hz"] = c.sample_rate_hz;
+  j["delta_t_s"] = c.delta_t_s;
+  j["delta_f"] = c.delta_f;
+  j["holdoff_samples"] = c.holdoff_samples;
+  j["pretrigger_samples"] = c.pretrigger_samples;
+  j["channel_x"] = AxisName(c.channel_x);
+  j["channel_y"] = AxisName(c.channel_y);
+  return j.dump();
+}
+
+}  // namespace pmon::eval

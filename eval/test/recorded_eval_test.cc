@@ -1,0 +1,201 @@
+// Trial-grouped cross-validation (grouped_folds.h), detector calibration on records
+// (detector_calibration.h) and the recorded-data evaluation (recorded_eval.h) on synthetic trials
+// whose answers are known by construction.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <map>
+#include <random>
+#include <set>
+#include <sstream>
+
+#include "pmon/eval/detector_calibration.h"
+#include "pmon/eval/grouped_folds.h"
+#include "pmon/eval/recorded_eval.h"
+
+namespace pmon::eval {
+namespace {
+
+TEST(GroupedFolds, NoGroupInTwoFoldsAndBalanced) {
+  std::mt19937_64 rng(5);
+  std::vector<std::string> groups;
+  for (int g = 0; g < 23; ++g) {
+    const int n = 1 + static_cast<int>(rng() % 7);
+    for (int i = 0; i < n; ++i) groups.push_back("trial" + std::to_string(g));
+  }
+  std::shuffle(groups.begin(), groups.end(), rng);
+  auto fold = GroupedFolds(groups, 5, 11);
+  ASSERT_TRUE(fold.ok()) << fold.status();
+  std::map<std::string, std::set<int>> folds_of;
+  std::vector<std::set<std::string>> groups_in(5);
+  for (std::size_t i = 0; i < groups.size(); ++i) {
+    folds_of[groups[i]].insert((*fold)[i]);
+    groups_in[(*fold)[i]].insert(groups[i]);
+  }
+  for (const auto& [g, f] : folds_of) EXPECT_EQ(f.size(), 1u) << g << " in two folds";
+  for (const auto& s : groups_in) {
+    EXPECT_GE(s.size(), 4u);  // 23 trials over 5 folds: 4 or 5 each
+    EXPECT_LE(s.size(), 5u);
+  }
+  EXPECT_EQ(*fold, *GroupedFolds(groups, 5, 11));  // deterministic
+  EXPECT_FALSE(GroupedFolds(groups, 24, 1).ok());
+  EXPECT_FALSE(GroupedFolds(groups, 1, 1).ok());
+}
+
+// Records of `trials` trials: Gaussian noise (σ = 0.2 N) on fx, fy, and steps of ±4 N in fx at
+// known samples (a change every 1.5 s), 500 Hz.
+std::vector<pmon::v1::TrialRecord> StepRecords(int trials, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> g(0.0, 0.2);
+  std::vector<pmon::v1::TrialRecord> out;
+  for (int t = 0; t < trials; ++t) {
+    pmon::v1::TrialRecord r;
+    r.set_trial("t" + std::to_string(t));
+    const int n = 2500;
+    std::vector<Sample> s(n);
+    double level = 0;
+    auto* first = r.add_labels();
+    first->set_index(0);
+    first->set_state("s0");
+    int change = 0;
+    for (int i = 0; i < n; ++i) {
+      if (i > 0 && i % 750 == 0) {
+        level = change % 2 ? 0.0 : 4.0;
+        auto* l = r.add_labels();
+        l->set_index(i);
+        l->set_stamp_ns(i * 2'000'000LL);
+        l->set_state(change % 2 ? "s0" : "s1");
+        l->set_event(change % 2 ? "down" : "up");
+        ++change;
+      }
+      s[i].stamp_ns = i * 2'000'000LL;
+      s[i].wrench = {level + g(rng), g(rng), kNaN, kNaN, kNaN, kNaN};
+    }
+    AppendSamples(s, r.mutable_samples());
+    out.push_back(r);
+  }
+  return out;
+}
+
+TEST(DetectorCalibration, FindsEveryStepWithoutFalseAlarmsCrossValidated) {
+  const auto recs = StepRecords(10, 3);
+  DetectorSearch s;
+  s.sample_rate_hz = 500;
+  auto r = CalibrateDetectorOnRecords(recs, s, 5, 7);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->cross_validated.total.labelled, 30);
+  EXPECT_EQ(r->cross_validated.total.hits, 30);
+  EXPECT_EQ(r->cross_validated.total.false_alarms, 0);
+  EXPECT_EQ(r->cross_validated.trials.size(), 10u);
+  EXPECT_EQ(r->cross_validated.per_event.at("up").hits, 20);
+  EXPECT_EQ(r->folds.size(), 5u);
+  // Only fx and fy are present: pairs (fx,fx), (fx,fy), (fy,fy) × 4 ΔT × 16 thresholds × 3.
+  EXPECT_EQ(r->candidates, 3 * 4 * 16 * 3);
+  // The search's fast scan and the real detector agree on the chosen configuration.
+  const DetectionReport real = ScoreDetector(r->detector, recs, s.tolerance_s);
+  EXPECT_EQ(real.total.hits, r->all_train.hits);
+  EXPECT_EQ(real.total.false_alarms, r->all_train.false_alarms);
+  for (double lag : real.lags_s) EXPECT_LE(std::abs(lag), s.tolerance_s);
+}
+
+TEST(DetectorCalibration, SigmaRuleAndMatching) {
+  const auto recs = StepRecords(4, 9);
+  DetectorSearch s;
+  s.sample_rate_hz = 500;
+  s.rule = ThresholdRule::kSigmaRule;
+  // White noise makes the paper's k = 3 trigger every few hundred samples; k = 30 puts ΔF at
+  // ≈ 6.7 N/s, far above the noise (H ≈ 0.85 N/s per axis) and under the steps' 12 N/s.
+  s.k_sigma = 30;
+  s.channels = {{kFx, kFy}};
+  s.delta_t_s = {1.0 / 3.0};
+  s.holdoff_s = {0.5};
+  auto r = CalibrateDetectorOnRecords(recs, s, 1, 7);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->candidates, 1);
+  EXPECT_EQ(r->cross_validated.total.hits, 12);
+  // The hold-off is written in samples at the records' rate; the JSON reads back.
+  EXPECT_EQ(r->detector.holdoff_samples, 250);
+  EXPECT_NE(DetectorJson(r->detector).find("\"channel_x\":\"fx\""), std::string::npos);
+  // Each trigger hits at most one change, and only within the tolerance.
+  const std::vector<std::int64_t> changes = {100, 110, 300};
+  const std::vector<std::int64_t> triggers = {95, 250, 420};
+  EXPECT_EQ(MatchChanges(changes, triggers, 50), (std::vector<int>{0, -1, 1}));
+}
+
+// Two event types that differ in sign of the step; the centroid test plugin on raw features.
+// Every window's trial sits in one fold only (read back from the per-window file), and the
+// reported count of trials on both sides of a split is 0.
+TEST(RecordedEval, FoldsNeverShareATrial) {
+  const char* dirs = PMON_TEST_PLUGIN_DIR;
+  auto task = TaskModel::FromText(R"pb(
+    name: "steps" states { name: "s0" } states { name: "s1" }
+    events { name: "up" from: "s0" to: "s1" } events { name: "down" from: "s1" to: "s0" }
+    initial_state: "s0" goal_state: "s1")pb");
+  ASSERT_TRUE(task.ok()) << task.status();
+  Dataset d;
+  d.header.set_sample_rate_hz(500);
+  d.header.add_event_names("up");
+  d.header.add_event_names("down");
+  d.records = StepRecords(8, 21);
+  for (const auto& r : d.records) {
+    for (int k = 1; k < r.labels_size(); ++k) {
+      pmon::v1::EventExample e;
+      e.set_event(r.labels(k).event());
+      e.set_from_state(r.labels(k - 1).state());
+      e.set_to_state(r.labels(k).state());
+      e.set_trial(r.trial());
+      e.set_id(r.trial() + "#" + std::to_string(k));
+      const int at = r.labels(k).index();
+      pmon::v1::SensorBatch b;
+      std::vector<Sample> all = ToSamples(r.samples());
+      AppendSamples(std::span<const Sample>(all).subspan(at - 100, 300), e.mutable_samples());
+      e.set_onset_index(100);
+      d.examples.push_back(e);
+    }
+  }
+  RecordedEvalOptions o;
+  o.monitors = {"centroid"};
+  o.plugin_dirs = {dirs};
+  o.config.plugin = "centroid";
+  o.config.candidates = {
+      Setting{R"({"type":"raw","mode":"samples","frames":8,"channels":["fx","fy"]})",
+              Normalisation::kNone, "{}"}};
+  o.folds = 4;
+  DetectorConfig det;
+  det.delta_t_s = 0.1;
+  det.delta_f = 15;
+  o.detector = det;
+  o.per_window_csv = std::filesystem::path(::testing::TempDir()) / "per_window.csv";
+  auto r = EvaluateRecorded(d, *task, o);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->windows, 24);
+  EXPECT_EQ(r->trials, 8);
+  EXPECT_EQ(r->trials_in_train_and_test, 0);
+  ASSERT_EQ(r->monitors.size(), 1u);
+  EXPECT_TRUE(r->monitors[0].runnable);
+  EXPECT_EQ(r->monitors[0].at_onset.accuracy, 1.0);  // the sign of a 4 N step is no puzzle
+  EXPECT_EQ(r->nearest_centroid.accuracy, 1.0);
+  EXPECT_EQ(r->changes, 24);
+  EXPECT_EQ(r->detected, 24);
+  std::ifstream in(o.per_window_csv);
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line, "window,trial,fold,placement,truth,monitor,predicted,confidence,log_scores");
+  std::map<std::string, std::set<std::string>> folds_of;
+  int rows = 0;
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    std::string id, trial, fold;
+    std::getline(ss, id, ',');
+    std::getline(ss, trial, ',');
+    std::getline(ss, fold, ',');
+    folds_of[trial].insert(fold);
+    ++rows;
+  }
+  EXPECT_EQ(rows, 24 * 3);  // onset, detector and end-to-end windows
+  EXPECT_EQ(folds_of.size(), 8u);
+  for (const auto& [t, f] : folds_of) EXPECT_EQ(f.size(), 1u) << t;
+}
+
+}  // namespace
+}  // namespace pmon::eval

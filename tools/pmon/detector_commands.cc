@@ -1,0 +1,227 @@
+// pmon detector calibrate: choose the event detector (channels, ΔT, ΔF, hold-off) from continuous
+// labelled records, cross-validated by trial (eval/include/pmon/eval/detector_calibration.h).
+//
+//   pmon detector calibrate --data D.pmds --folds 5 [--json] [--out DETECTOR.json]
+//        [--rule f1|sigma] [--tolerance-s 0.1] [--budget-per-min 0.5] [--exclude-after-last-label]
+//        [--delta-t-s 0.05,0.1,0.2,0.3333] [--holdoff-s 0.25,0.5,1] [--channels fx+fy,fz+fz]
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "commands.h"
+#include "pmon/eval/detector_calibration.h"
+#include "pmon/framework/dataset.h"
+#include "pmon/framework/features.h"
+#include "pmon/logs/log_import.h"
+
+namespace pmon::cli {
+namespace {
+
+struct CalibrateArgs {
+  std::string data, out, rule = "f1", delta_t, holdoff, channels;
+  int folds = 5;
+  std::uint64_t seed = 20261217;
+  double tolerance = 0.1, budget = 0.5, k_sigma = 3.0, quiet_margin = 0.5;
+  bool exclude_after_last = false, json = false;
+};
+
+bool ParseList(const std::string& s, std::vector<double>* out, const char* flag) {
+  if (s.empty()) return true;
+  out->clear();
+  std::stringstream ss(s);
+  std::string tok;
+  while (std::getline(ss, tok, ',')) {
+    char* end = nullptr;
+    const double v = std::strtod(tok.c_str(), &end);
+    if (end == tok.c_str() || *end != '\0' || !(v > 0)) {
+      std::cerr << "pmon detector calibrate: " << flag << " = '" << s << "': '" << tok
+                << "'. Violated constraint: a list of numbers > 0 (seconds)\n";
+      return false;
+    }
+    out->push_back(v);
+  }
+  return true;
+}
+
+double Quantile(std::vector<double> v, double q) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  return v[static_cast<std::size_t>(std::lround(q * (v.size() - 1)))];
+}
+
+nlohmann::json CountsJson(const eval::DetectionCounts& c, int trials) {
+  return {{"labelled", c.labelled},
+          {"hits", c.hits},
+          {"misses", c.labelled - c.hits},
+          {"false_alarms", c.false_alarms},
+          {"false_alarms_per_trial", trials > 0 ? double(c.false_alarms) / trials : 0.0},
+          {"false_alarms_per_minute", c.FalseAlarmsPerMinute()},
+          {"minutes", c.minutes},
+          {"f1", c.F1()}};
+}
+
+int RunCalibrate(const CalibrateArgs& a) {
+  auto d = ReadDataset(a.data);
+  if (!d.ok()) {
+    std::cerr << "pmon detector calibrate: " << d.status().message() << "\n";
+    return 2;
+  }
+  eval::DetectorSearch s;
+  s.sample_rate_hz = d->header.sample_rate_hz();
+  s.tolerance_s = a.tolerance;
+  s.false_alarm_budget_per_min = a.budget;
+  s.k_sigma = a.k_sigma;
+  s.quiet_margin_s = a.quiet_margin;
+  s.exclude_after_last_label = a.exclude_after_last;
+  if (a.rule == "sigma") {
+    s.rule = eval::ThresholdRule::kSigmaRule;
+  } else if (a.rule != "f1") {
+    std::cerr << "pmon detector calibrate: --rule = '" << a.rule
+              << "'. Violated constraint: f1 or sigma\n";
+    return 2;
+  }
+  if (!ParseList(a.delta_t, &s.delta_t_s, "--delta-t-s") ||
+      !ParseList(a.holdoff, &s.holdoff_s, "--holdoff-s")) {
+    return 2;
+  }
+  if (!a.channels.empty()) {
+    std::stringstream ss(a.channels);
+    std::string tok;
+    while (std::getline(ss, tok, ',')) {
+      const auto plus = tok.find('+');
+      const int x = AxisFromName(tok.substr(0, plus));
+      const int y = plus == std::string::npos ? x : AxisFromName(tok.substr(plus + 1));
+      if (x < 0 || y < 0) {
+        std::cerr << "pmon detector calibrate: --channels: '" << tok
+                  << "'. Violated constraint: AXIS or AXIS+AXIS of fx fy fz tx ty tz\n";
+        return 2;
+      }
+      s.channels.emplace_back(x, y);
+    }
+  }
+  const std::vector<pmon::v1::TrialRecord> records = logs::RecordsOf(*d);
+  auto r = eval::CalibrateDetectorOnRecords(records, s, a.folds, a.seed);
+  if (!r.ok()) {
+    std::cerr << "pmon detector calibrate: " << r.status().message() << "\n";
+    return 2;
+  }
+  const std::string detector = eval::DetectorJson(r->detector);
+  if (!a.out.empty()) {
+    std::ofstream out(a.out);
+    out << detector << "\n";
+    if (!out) {
+      std::cerr << "pmon detector calibrate: cannot write " << a.out << "\n";
+      return 2;
+    }
+  }
+  const auto& cv = r->cross_validated;
+  const int trials = static_cast<int>(records.size());
+  const std::string criterion =
+      "max F1 of hits within ±" + std::to_string(a.tolerance) + " s with false alarms <= " +
+      std::to_string(a.budget) + " per minute; threshold " +
+      (s.rule == eval::ThresholdRule::kSigmaRule ? "mean + k·σ of H² over quiet samples"
+                                                 : "searched");
+  if (a.json) {
+    nlohmann::json j = CountsJson(cv.total, trials);
+    j["trials"] = trials;
+    j["folds"] = a.folds;
+    j["tolerance_s"] = a.tolerance;
+    j["criterion"] = criterion;
+    j["candidates"] = r->candidates;
+    j["detector"] = nlohmann::json::parse(detector);
+    j["in_sample"] = CountsJson(r->all_train, trials);
+    j["lag_s"] = {{"p05", Quantile(cv.lags_s, 0.05)},
+                  {"p50", Quantile(cv.lags_s, 0.5)},
+                  {"p95", Quantile(cv.lags_s, 0.95)},
+                  {"min", Quantile(cv.lags_s, 0.0)},
+                  {"max", Quantile(cv.lags_s, 1.0)}};
+    for (const auto& [e, c] : cv.per_event) {
+      j["per_event"][e] = {{"labelled", c.labelled}, {"hits", c.hits}};
+    }
+    for (const auto& t : cv.trials) {
+      j["per_trial"].push_back({{"trial", t.trial},
+                                {"labelled", t.counts.labelled},
+                                {"hits", t.counts.hits},
+                                {"false_alarms", t.counts.false_alarms}});
+    }
+    for (const auto& f : r->folds) {
+      j["fold_detectors"].push_back(nlohmann::json::parse(eval::DetectorJson(f.detector)));
+    }
+    std::cout << j.dump() << "\n";
+    return 0;
+  }
+  std::printf("%d trials, %d labelled changes; %d-fold CV by trial; %d detectors compared per "
+              "search\ncriterion: %s\n\n",
+              trials, cv.total.labelled, a.folds, r->candidates, criterion.c_str());
+  std::printf("%-20s %8s %5s %6s %12s\n", "trial", "labelled", "hits", "misses", "false_alarms");
+  for (const auto& t : cv.trials) {
+    std::printf("%-20s %8d %5d %6d %12d\n", t.trial.c_str(), t.counts.labelled, t.counts.hits,
+                t.counts.labelled - t.counts.hits, t.counts.false_alarms);
+  }
+  std::printf("\n%-20s %8s %5s %7s\n", "event", "labelled", "hits", "hit_%");
+  for (const auto& [e, c] : cv.per_event) {
+    std::printf("%-20s %8d %5d %6.1f%%\n", e.c_str(), c.labelled, c.hits,
+                c.labelled ? 100.0 * c.hits / c.labelled : 0.0);
+  }
+  std::printf("\ncross-validated: %d / %d changes hit within ±%.3f s (%.1f %%), %d false alarms "
+              "(%.2f per trial, %.2f per minute over %.1f min), F1 %.3f\n",
+              cv.total.hits, cv.total.labelled, a.tolerance,
+              cv.total.labelled ? 100.0 * cv.total.hits / cv.total.labelled : 0.0,
+              cv.total.false_alarms, double(cv.total.false_alarms) / trials,
+              cv.total.FalseAlarmsPerMinute(), cv.total.minutes, cv.total.F1());
+  std::printf("trigger lag (trigger − label), s: p5 %.3f, p50 %.3f, p95 %.3f (min %.3f, max %.3f)\n",
+              Quantile(cv.lags_s, 0.05), Quantile(cv.lags_s, 0.5), Quantile(cv.lags_s, 0.95),
+              Quantile(cv.lags_s, 0.0), Quantile(cv.lags_s, 1.0));
+  std::printf("detector (chosen on every trial): %s%s%s\n", detector.c_str(),
+              a.out.empty() ? "" : " → ", a.out.c_str());
+  return 0;
+}
+
+}  // namespace
+
+void AddDetectorCommands(CLI::App& app) {
+  CLI::App* det = app.add_subcommand("detector", "The event detector (eqs. 16–17)");
+  det->require_subcommand(1);
+  CLI::App* cal = det->add_subcommand(
+      "calibrate",
+      "Choose channels, ΔT, ΔF and hold-off from continuous labelled records (a dataset from "
+      "pmon log import, or pmon simulate's examples as records), cross-validated by trial");
+  auto a = std::make_shared<CalibrateArgs>();
+  cal->add_option("--data", a->data, "Dataset (.pmds)")->required();
+  cal->add_option("--folds", a->folds, "Folds by trial (1: no cross-validation)")
+      ->capture_default_str();
+  cal->add_option("--seed", a->seed, "Seed of the fold assignment")->capture_default_str();
+  cal->add_option("--rule", a->rule,
+                  "f1: search ΔF for the criterion; sigma: ΔF² = mean + k·σ of H² over quiet "
+                  "samples (the paper's rule)")
+      ->capture_default_str();
+  cal->add_option("--k-sigma", a->k_sigma, "k of the sigma rule")->capture_default_str();
+  cal->add_option("--quiet-margin-s", a->quiet_margin,
+                  "Sigma rule: samples this close to a labelled change are not quiet")
+      ->capture_default_str();
+  cal->add_flag("--exclude-after-last-label", a->exclude_after_last,
+                "Sigma rule: samples after the last label (+ margin) are not quiet (unlabelled "
+                "activity at a log's end)");
+  cal->add_option("--tolerance-s", a->tolerance, "A change is hit by a trigger within ±this")
+      ->capture_default_str();
+  cal->add_option("--budget-per-min", a->budget, "False-alarm budget per minute of record")
+      ->capture_default_str();
+  cal->add_option("--delta-t-s", a->delta_t, "Candidate ΔT values, s (default 0.05,0.1,0.2,1/3)");
+  cal->add_option("--holdoff-s", a->holdoff, "Candidate hold-offs, s (default 0.25,0.5,1)");
+  cal->add_option("--channels", a->channels,
+                  "Candidate channel sets, e.g. fx+fy,fz (default: every pair of present axes)");
+  cal->add_option("--out", a->out, "Write the chosen detector JSON (pmon-monitor --detector, "
+                                   "pmon eval --detector) here");
+  cal->add_flag("--json", a->json,
+                "One JSON object: labelled, hits, misses, false_alarms, false_alarms_per_trial, "
+                "false_alarms_per_minute, tolerance_s, detector, per_trial, per_event, lag_s");
+  OnRun(cal, [a]() { return RunCalibrate(*a); });
+}
+
+PMON_REGISTER_COMMANDS(AddDetectorCommands, 46)
+
+}  // namespace pmon::cli
