@@ -308,11 +308,17 @@ absl::StatusOr<RecordedEvalResult> EvaluateRecorded(const Dataset& d, const Task
       x.push_back(means[i]);
       y.push_back(labels[i]);
     }
-    const int maj = MajorityClass(y, k);
+    // Per source state: the training folds' most frequent of the events admissible there.
+    std::vector<int> count(k, 0);
+    for (int l : y) ++count[l];
     NearestCentroid nc;
     nc.Fit(x, y, k);
     for (int i = 0; i < r.windows; ++i) {
       if (fold[i] != f) continue;
+      int maj = -1;
+      for (int e : task.Admissible(states[i])) {
+        if (maj < 0 || count[e] > count[maj]) maj = e;
+      }
       pred_maj[i] = maj;
       pred_nc[i] = nc.Predict(means[i], task.Admissible(states[i]));
       if (o.detector) pred_nc_placed[i] = nc.Predict(means_placed[i], task.Admissible(states[i]));

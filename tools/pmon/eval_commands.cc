@@ -349,10 +349,10 @@ void AddEvalCommands(CLI::App& app) {
   ev->add_option("--csv", so->csv, "Sim mode: write the table as CSV");
   ev->add_option("--fusion-out", so->fusion_out, "Sim mode: write the calibrated fusion (JSON)");
   AddEvalDataOptions(ev);
-  OnRun(ev, [o, so]() {
+  OnRun(ev, [o, so, ev]() {
     if (EvalDataGiven()) {
       return RunEvalData(o->config, o->plugin_dirs, o->json, o->quiet, o->folds, so->task,
-                         so->monitors);
+                         ev->count("--monitors") ? so->monitors : std::vector<std::string>{});
     }
     if (so->train.empty() && so->test.empty()) return RunEval(*o);
     if (!o->uci.empty()) {

@@ -2,7 +2,8 @@
 // Evaluation on recorded data (`pmon eval --data D.pmds --task T.textproto`): k-fold CV with the
 // folds grouped by trial (grouped_folds.h: no trial has windows on both sides of a split), every
 // monitor plugin beside two baselines fitted on the same training folds:
-//   - majority: the training folds' most frequent event;
+//   - majority: the training folds' most frequent event among those admissible from the
+//     window's source state (for a classification task, simply the most frequent event);
 //   - nearest centroid: each window's mean wrench (every axis present, over the feature stage's
 //     samples from the onset), z-scored with the training folds' statistics, assigned to the
 //     nearest class mean. A monitor that does not beat it has learned nothing the mean forces do
