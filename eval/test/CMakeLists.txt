@@ -29,3 +29,21 @@ add_test(NAME eval_cli_uci_json
 set_tests_properties(eval_cli_uci_json PROPERTIES
   PASS_REGULAR_EXPRESSION "^\\{\"file\":\"lp2\",\"n\":46,\"accuracy_mean\":0\\.[0-9]+"
   FAIL_REGULAR_EXPRESSION "pmon eval:")
+
+# `pmon eval --data` on an imported UCI file (each instance its own trial) with the centroid test
+# plugin: the contract keys (monitors.<name>.accuracy, baselines.majority,
+# baselines.nearest_centroid) and no trial on both sides of a split.
+set(_data_eval ${CMAKE_BINARY_DIR}/eval_data_cli)
+file(MAKE_DIRECTORY ${_data_eval})
+add_test(NAME eval_cli_data_import_lp2
+  COMMAND $<TARGET_FILE:pmon> dataset import-uci
+          ${CMAKE_SOURCE_DIR}/../shared/data/uci-robot-execution-failures/lp2.data
+          --out ${_data_eval}/lp2.pmds)
+set_tests_properties(eval_cli_data_import_lp2 PROPERTIES FIXTURES_SETUP eval_data_lp2)
+add_test(NAME eval_cli_data_json
+  COMMAND $<TARGET_FILE:pmon> eval --data ${_data_eval}/lp2.pmds --task classification
+          --config ${CMAKE_SOURCE_DIR}/eval/configs/uci_centroid.json --monitors centroid
+          --plugin-dir ${CMAKE_BINARY_DIR}/test_plugins --folds 5 --json --quiet)
+set_tests_properties(eval_cli_data_json PROPERTIES FIXTURES_REQUIRED eval_data_lp2
+  PASS_REGULAR_EXPRESSION "\"majority\":0\\.[0-9]+,\"nearest_centroid\":0\\.[0-9]+}.*\"monitors\":{\"centroid\":{\"accuracy\":0\\.[0-9]+.*\"trials_in_train_and_test\":0,"
+  FAIL_REGULAR_EXPRESSION "pmon eval")

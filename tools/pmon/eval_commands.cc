@@ -29,8 +29,8 @@ namespace pmon::cli {
 // The recorded-data mode (--data), tools/pmon/eval_data_commands.cc.
 void AddEvalDataOptions(CLI::App* ev);
 bool EvalDataGiven();
-int RunEvalData(const std::string& config, const std::vector<std::string>& plugin_dirs, bool json,
-                bool quiet, int folds, const std::string& task,
+int RunEvalData(const std::string& config, std::vector<std::filesystem::path> plugin_dirs,
+                bool json, bool quiet, int folds, const std::string& task,
                 const std::vector<std::string>& monitors);
 
 namespace {
@@ -351,7 +351,7 @@ void AddEvalCommands(CLI::App& app) {
   AddEvalDataOptions(ev);
   OnRun(ev, [o, so, ev]() {
     if (EvalDataGiven()) {
-      return RunEvalData(o->config, o->plugin_dirs, o->json, o->quiet, o->folds, so->task,
+      return RunEvalData(o->config, PluginDirs(*o), o->json, o->quiet, o->folds, so->task,
                          ev->count("--monitors") ? so->monitors : std::vector<std::string>{});
     }
     if (so->train.empty() && so->test.empty()) return RunEval(*o);

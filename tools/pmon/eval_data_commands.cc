@@ -15,7 +15,6 @@
 #include "pmon/framework/dataset.h"
 #include "pmon/framework/features.h"
 #include "pmon/framework/pipeline.h"
-#include "pmon/framework/plugin_loader.h"
 
 namespace pmon::cli {
 namespace {
@@ -29,15 +28,6 @@ struct DataArgs {
 DataArgs& Args() {
   static DataArgs args;
   return args;
-}
-
-std::vector<std::filesystem::path> Dirs(const std::vector<std::string>& given) {
-  if (!given.empty()) return {given.begin(), given.end()};
-  if (const char* env = std::getenv("PMON_PLUGIN_DIR"); env && *env) return SplitPathList(env);
-  std::error_code ec;
-  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
-  if (ec) return {"plugins"};
-  return {exe.parent_path().parent_path() / "plugins"};
 }
 
 nlohmann::json Figures(const eval::ClassFigures& c, const std::vector<std::string>& classes) {
@@ -86,8 +76,8 @@ void AddEvalDataOptions(CLI::App* ev) {
 
 bool EvalDataGiven() { return !Args().data.empty(); }
 
-int RunEvalData(const std::string& config, const std::vector<std::string>& plugin_dirs, bool json,
-                bool quiet, int folds, const std::string& task_path,
+int RunEvalData(const std::string& config, std::vector<std::filesystem::path> plugin_dirs,
+                bool json, bool quiet, int folds, const std::string& task_path,
                 const std::vector<std::string>& monitors) {
   const DataArgs& a = Args();
   auto fail = [](const absl::Status& s, int code = 2) {
@@ -109,7 +99,7 @@ int RunEvalData(const std::string& config, const std::vector<std::string>& plugi
   o.pretrigger_s = a.pretrigger;
   o.per_window_csv = a.per_window;
   o.monitors = monitors;
-  o.plugin_dirs = Dirs(plugin_dirs);
+  o.plugin_dirs = std::move(plugin_dirs);
   if (!config.empty()) {
     auto c = eval::LoadEvalConfig(config);
     if (!c.ok()) return fail(c.status());
