@@ -81,8 +81,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "logs_bench: %s\n", std::string(st.message()).c_str());
     return 1;
   }
-  std::printf("log: %ld samples (%.0f min at %.0f Hz, 6 axes), %.1f MB of text\n", n, minutes,
-              rate, bytes / 1e6);
+  std::printf("log: %ld samples (%.0f min at %.0f Hz, 6 axes), %.1f MB of text\n", n, minutes, rate,
+              bytes / 1e6);
   std::printf("import: %.3f s wall, %.3f s CPU (%.1f M samples/s); %zu examples, %zu records\n",
               import_wall, import_cpu, n / import_wall / 1e6, r->dataset.examples.size(),
               r->dataset.records.size());

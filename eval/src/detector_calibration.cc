@@ -156,8 +156,7 @@ class Search {
           EventDetector d(probe);
           const Rec& rec = recs_[r];
           std::int64_t count = 0;
-          const std::int64_t last =
-              rec.changes.empty() ? -1 : rec.changes.back().index + margin;
+          const std::int64_t last = rec.changes.empty() ? -1 : rec.changes.back().index + margin;
           for (std::size_t i = 0; i < rec.samples.size(); ++i) {
             const Sample& smp = rec.samples[i];
             if (std::isnan(smp.wrench[x]) || std::isnan(smp.wrench[y])) continue;

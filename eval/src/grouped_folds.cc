@@ -19,8 +19,7 @@ absl::StatusOr<std::vector<int>> GroupedFolds(std::span<const std::string> group
   }
   const int n = static_cast<int>(index.size());
   if (folds > n) {
-    return InvalidField("folds", folds,
-                        "at most the number of trials (" + std::to_string(n) + ")");
+    return InvalidField("folds", folds, "at most the number of trials (" + std::to_string(n) + ")");
   }
   std::vector<int> order(n);
   for (int g = 0; g < n; ++g) order[g] = g;

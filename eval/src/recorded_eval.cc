@@ -110,7 +110,8 @@ class NearestCentroid {
       for (std::size_t j = 0; j < d; ++j) mean_[j] += r[j] / x.size();
     }
     for (const auto& r : x) {
-      for (std::size_t j = 0; j < d; ++j) sd_[j] += (r[j] - mean_[j]) * (r[j] - mean_[j]) / x.size();
+      for (std::size_t j = 0; j < d; ++j)
+        sd_[j] += (r[j] - mean_[j]) * (r[j] - mean_[j]) / x.size();
     }
     for (double& s : sd_) s = std::sqrt(s) < kMinSd ? 1.0 : std::sqrt(s);
     centroid_.assign(k, std::vector<double>(d, 0.0));
@@ -297,7 +298,8 @@ absl::StatusOr<RecordedEvalResult> EvaluateRecorded(const Dataset& d, const Task
   std::vector<std::vector<double>> means(r.windows), means_placed(r.windows);
   for (int i = 0; i < r.windows; ++i) {
     means[i] = MeanWrench(ws.windows[i].window, length, present);
-    if (o.detector) means_placed[i] = MeanWrench(prepared.front().placed.windows[i].window, length, present);
+    if (o.detector)
+      means_placed[i] = MeanWrench(prepared.front().placed.windows[i].window, length, present);
   }
   std::vector<int> pred_maj(r.windows), pred_nc(r.windows), pred_nc_placed(r.windows, -1);
   for (int f = 0; f < o.folds; ++f) {
@@ -368,8 +370,12 @@ absl::StatusOr<RecordedEvalResult> EvaluateRecorded(const Dataset& d, const Task
         E2E w;
         w.from = static_cast<int>(std::min<std::int64_t>(s, pretrigger));
         w.samples.assign(all.begin() + s - w.from, all.begin() + s + need);
-        w.t = TestWindow{rec.trial() + "@" + std::to_string(s), rec.trial(), "end_to_end",
-                         truth[c], state[c], it->second};
+        w.t = TestWindow{rec.trial() + "@" + std::to_string(s),
+                         rec.trial(),
+                         "end_to_end",
+                         truth[c],
+                         state[c],
+                         it->second};
         e2e.push_back(std::move(w));
       }
       r.detected += hits;
@@ -420,8 +426,8 @@ absl::StatusOr<RecordedEvalResult> EvaluateRecorded(const Dataset& d, const Task
         // Inner grouped CV on the training trials only.
         std::vector<std::string> tr_trials;
         for (int i : train) tr_trials.push_back(trials[i]);
-        const int inner = std::min<int>(o.config.inner_folds,
-                                        std::set<std::string>(tr_trials.begin(), tr_trials.end()).size());
+        const int inner = std::min<int>(
+            o.config.inner_folds, std::set<std::string>(tr_trials.begin(), tr_trials.end()).size());
         PMON_ASSIGN_OR_RETURN(auto ifold, GroupedFolds(tr_trials, inner, o.seed + 1000 + f));
         std::int64_t best_hits = -1;
         for (int c = 0; c < nc; ++c) {
@@ -429,7 +435,8 @@ absl::StatusOr<RecordedEvalResult> EvaluateRecorded(const Dataset& d, const Task
           bool ok = true;
           for (int g = 0; g < inner && ok; ++g) {
             std::vector<int> itr, ite;
-            for (std::size_t q = 0; q < train.size(); ++q) (ifold[q] == g ? ite : itr).push_back(train[q]);
+            for (std::size_t q = 0; q < train.size(); ++q)
+              (ifold[q] == g ? ite : itr).push_back(train[q]);
             std::vector<FeatureMatrix> normed;
             auto z = runner.Fit(m, c, prepared[c].setting.plugin_config, itr, normed);
             if (!z.ok()) {
@@ -438,8 +445,14 @@ absl::StatusOr<RecordedEvalResult> EvaluateRecorded(const Dataset& d, const Task
               break;
             }
             for (int i : ite) {
-              TestWindow t{"", trials[i], "inner", labels[i], states[i], f,
-                           prepared[c].onset.windows[i].window, &prepared[c].onset.features[i]};
+              TestWindow t{"",
+                           trials[i],
+                           "inner",
+                           labels[i],
+                           states[i],
+                           f,
+                           prepared[c].onset.windows[i].window,
+                           &prepared[c].onset.features[i]};
               hits += runner.Predict(m, *z, t, &mf.failed_recognitions) == labels[i];
             }
           }
@@ -452,15 +465,27 @@ absl::StatusOr<RecordedEvalResult> EvaluateRecorded(const Dataset& d, const Task
       ++mf.selected[chosen];
       Prepared& p = prepared[chosen];
       std::vector<FeatureMatrix> normed;
-      PMON_ASSIGN_OR_RETURN(auto z, runner.Fit(m, chosen, tuned ? p.setting.plugin_config : "{}",
-                                               train, normed));
+      PMON_ASSIGN_OR_RETURN(
+          auto z, runner.Fit(m, chosen, tuned ? p.setting.plugin_config : "{}", train, normed));
       for (int i : test) {
-        TestWindow t{ws.ids[i], trials[i], "onset", labels[i], states[i], f, p.onset.windows[i].window,
+        TestWindow t{ws.ids[i],
+                     trials[i],
+                     "onset",
+                     labels[i],
+                     states[i],
+                     f,
+                     p.onset.windows[i].window,
                      &p.onset.features[i]};
         pred_on[i] = runner.Predict(m, z, t, &mf.failed_recognitions);
         if (o.detector) {
-          TestWindow td{ws.ids[i], trials[i], "detector", labels[i], states[i], f,
-                        p.placed.windows[i].window, &p.placed.features[i]};
+          TestWindow td{ws.ids[i],
+                        trials[i],
+                        "detector",
+                        labels[i],
+                        states[i],
+                        f,
+                        p.placed.windows[i].window,
+                        &p.placed.features[i]};
           pred_det[i] = runner.Predict(m, z, td, &mf.failed_recognitions);
         }
       }

@@ -1,6 +1,8 @@
 // Trial-grouped cross-validation (grouped_folds.h), detector calibration on records
 // (detector_calibration.h) and the recorded-data evaluation (recorded_eval.h) on synthetic trials
 // whose answers are known by construction.
+#include "pmon/eval/recorded_eval.h"
+
 #include <gtest/gtest.h>
 
 #include <fstream>
@@ -11,7 +13,6 @@
 
 #include "pmon/eval/detector_calibration.h"
 #include "pmon/eval/grouped_folds.h"
-#include "pmon/eval/recorded_eval.h"
 
 namespace pmon::eval {
 namespace {
@@ -128,9 +129,13 @@ TEST(DetectorCalibration, SigmaRuleAndMatching) {
 TEST(RecordedEval, FoldsNeverShareATrial) {
   const char* dirs = PMON_TEST_PLUGIN_DIR;
   auto task = TaskModel::FromText(R"pb(
-    name: "steps" states { name: "s0" } states { name: "s1" }
-    events { name: "up" from: "s0" to: "s1" } events { name: "down" from: "s1" to: "s0" }
-    initial_state: "s0" goal_state: "s1")pb");
+    name: "steps"
+    states { name: "s0" }
+    states { name: "s1" }
+    events { name: "up" from: "s0" to: "s1" }
+    events { name: "down" from: "s1" to: "s0" }
+    initial_state: "s0"
+    goal_state: "s1")pb");
   ASSERT_TRUE(task.ok()) << task.status();
   Dataset d;
   d.header.set_sample_rate_hz(500);

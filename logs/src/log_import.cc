@@ -25,7 +25,8 @@ std::string_view Trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t' || s.front() == '\r')) {
     s.remove_prefix(1);
   }
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r'))
+    s.remove_suffix(1);
   return s;
 }
 
@@ -77,8 +78,8 @@ absl::StatusOr<std::vector<ManifestRow>> ReadManifest(const fs::path& path) {
     if (Trim(line).empty()) continue;
     auto f = SplitComma(line);
     if (f.size() != head.size()) {
-      return absl::InvalidArgumentError(absl::StrCat(file, ":", ln, ": ", f.size(),
-                                                     " fields, the header has ", head.size()));
+      return absl::InvalidArgumentError(
+          absl::StrCat(file, ":", ln, ": ", f.size(), " fields, the header has ", head.size()));
     }
     ManifestRow r;
     r.line = ln;
@@ -193,12 +194,12 @@ absl::StatusOr<ImportResult> ImportManifest(const fs::path& manifest, const Impo
     }
     for (TrialSamples& ts : log.trials) {
       const std::string trial =
-          ts.trial.empty() ? row.trial
-                           : (row.trial.empty() || row.trial == "*" ? ts.trial
-                                                                    : row.trial + "/" + ts.trial);
+          ts.trial.empty()
+              ? row.trial
+              : (row.trial.empty() || row.trial == "*" ? ts.trial : row.trial + "/" + ts.trial);
       if (trial.empty()) {
-        return absl::InvalidArgumentError(absl::StrCat(manifest.filename().string(), ":", row.line,
-                                                       ": empty trial name"));
+        return absl::InvalidArgumentError(
+            absl::StrCat(manifest.filename().string(), ":", row.line, ": empty trial name"));
       }
       if (!trial_names.insert(trial).second) {
         return absl::InvalidArgumentError(absl::StrCat(manifest.filename().string(), ":", row.line,
@@ -272,9 +273,9 @@ absl::StatusOr<ImportResult> ImportManifest(const fs::path& manifest, const Impo
             if (o.task) {
               const int a = o.task->StateIndex(from), b = o.task->StateIndex(to);
               if (a < 0 || b < 0) {
-                return absl::InvalidArgumentError(absl::StrCat(
-                    lfile, ":", l->line, ": state '", a < 0 ? from : to, "' is not in task '",
-                    o.task->name(), "'"));
+                return absl::InvalidArgumentError(
+                    absl::StrCat(lfile, ":", l->line, ": state '", a < 0 ? from : to,
+                                 "' is not in task '", o.task->name(), "'"));
               }
               const int e = o.task->EventBetween(a, b);
               if (e < 0) {
@@ -297,13 +298,13 @@ absl::StatusOr<ImportResult> ImportManifest(const fs::path& manifest, const Impo
         // A phase of one sample and changes closer than the window are reported.
         if (last_index >= 0 && k - last_index <= 1) {
           rep.notes.push_back(absl::StrCat(lfile, ":", l->line, ": the phase begun at line ",
-                                           last_line, " ('", last_name, "') lasts ",
-                                           k - last_index, " sample(s)"));
+                                           last_line, " ('", last_name, "') lasts ", k - last_index,
+                                           " sample(s)"));
         } else if (last_event_index >= 0 && !event.empty() && k - last_event_index < min_gap) {
-          rep.notes.push_back(absl::StrCat(
-              lfile, ":", l->line, ": ", Seconds(k - last_event_index, rate),
-              " after the change of line ", last_event_line, ", closer than the ",
-              o.min_label_gap_s, " s window"));
+          rep.notes.push_back(absl::StrCat(lfile, ":", l->line, ": ",
+                                           Seconds(k - last_event_index, rate),
+                                           " after the change of line ", last_event_line,
+                                           ", closer than the ", o.min_label_gap_s, " s window"));
         }
         if (!event.empty()) {
           last_event_index = k;
@@ -456,11 +457,13 @@ absl::StatusOr<ExportReport> ExportDataset(const Dataset& d, const fs::path& dir
   std::set<std::string> used;
   for (const auto& r : records) {
     std::string base = SafeName(r.trial());
-    for (int k = 2; !used.insert(base).second; ++k) base = SafeName(r.trial()) + "_" + std::to_string(k);
+    for (int k = 2; !used.insert(base).second; ++k)
+      base = SafeName(r.trial()) + "_" + std::to_string(k);
     const std::vector<Sample> s = ToSamples(r.samples());
     bool axis[kWrenchAxes];
     for (int a = 0; a < kWrenchAxes; ++a) {
-      axis[a] = std::any_of(s.begin(), s.end(), [a](const Sample& x) { return !std::isnan(x.wrench[a]); });
+      axis[a] = std::any_of(s.begin(), s.end(),
+                            [a](const Sample& x) { return !std::isnan(x.wrench[a]); });
     }
     const bool motion = r.samples().x_size() > 0;
     std::string text;

@@ -1,13 +1,12 @@
 #include "pmon/logs/text_log.h"
 
 #include <algorithm>
-#include <charconv>
 #include <cctype>
+#include <charconv>
 #include <cmath>
 #include <fstream>
 #include <map>
 #include <sstream>
-
 
 namespace pmon::logs {
 namespace fs = std::filesystem;
@@ -33,13 +32,13 @@ struct Named {
   Column column;
 };
 constexpr Named kColumnNames[] = {
-    {"-", Column::kSkip},      {"t", Column::kTime},   {"time", Column::kTime},
-    {"stamp", Column::kTime},  {"trial", Column::kTrial}, {"fx", Column::kFx},
-    {"fy", Column::kFy},       {"fz", Column::kFz},    {"tx", Column::kTx},
-    {"ty", Column::kTy},       {"tz", Column::kTz},    {"mx", Column::kTx},
-    {"my", Column::kTy},       {"mz", Column::kTz},    {"x", Column::kX},
-    {"y", Column::kY},         {"theta", Column::kTheta}, {"vx", Column::kVx},
-    {"vy", Column::kVy},       {"wz", Column::kWz}};
+    {"-", Column::kSkip},     {"t", Column::kTime},      {"time", Column::kTime},
+    {"stamp", Column::kTime}, {"trial", Column::kTrial}, {"fx", Column::kFx},
+    {"fy", Column::kFy},      {"fz", Column::kFz},       {"tx", Column::kTx},
+    {"ty", Column::kTy},      {"tz", Column::kTz},       {"mx", Column::kTx},
+    {"my", Column::kTy},      {"mz", Column::kTz},       {"x", Column::kX},
+    {"y", Column::kY},        {"theta", Column::kTheta}, {"vx", Column::kVx},
+    {"vy", Column::kVy},      {"wz", Column::kWz}};
 
 const char* ColumnName(Column c) {
   for (const Named& n : kColumnNames) {
@@ -186,9 +185,9 @@ absl::Status MeasureRate(const fs::path& path, int time_column, const TextLogOpt
         Cat(path.filename().string(), ": no samples", what, " (empty trial)"));
   }
   if (t.samples.size() < 2) {
-    return absl::InvalidArgumentError(Cat(
-        path.filename().string(), ":", t.lines[0], ": a single sample", what,
-        "; the rate cannot be measured from fewer than two stamps"));
+    return absl::InvalidArgumentError(
+        Cat(path.filename().string(), ":", t.lines[0], ": a single sample", what,
+            "; the rate cannot be measured from fewer than two stamps"));
   }
   std::vector<std::int64_t> d(t.samples.size() - 1);
   for (std::size_t i = 1; i < t.samples.size(); ++i) {
@@ -207,8 +206,8 @@ absl::Status MeasureRate(const fs::path& path, int time_column, const TextLogOpt
     if (dev > o.max_jitter) {
       std::ostringstream os;
       os << Where(path, t.lines[i + 1], time_column, "t") << ": interval " << d[i] * 1e-9
-         << " s is " << r << " periods of the measured " << period * 1e-9 << " s (" << t.rate.rate_hz
-         << " Hz)" << what << ". Violated constraint: within " << o.max_jitter
+         << " s is " << r << " periods of the measured " << period * 1e-9 << " s ("
+         << t.rate.rate_hz << " Hz)" << what << ". Violated constraint: within " << o.max_jitter
          << " periods of a whole number (a constant rate; pmon does not resample)";
       return absl::InvalidArgumentError(os.str());
     }
@@ -273,8 +272,8 @@ absl::StatusOr<double> TorqueScale(std::string_view unit) {
   if (unit == "kNm") return 1e3;
   if (unit == "lbfin") return 0.1129848290276167;
   if (unit == "lbfft") return 1.3558179483314004;
-  return absl::InvalidArgumentError(Cat(
-      "--torque-unit = '", unit, "'. Violated constraint: one of Nm Nmm kNm lbfin lbfft"));
+  return absl::InvalidArgumentError(
+      Cat("--torque-unit = '", unit, "'. Violated constraint: one of Nm Nmm kNm lbfin lbfft"));
 }
 
 absl::StatusOr<Column> ParseColumnName(std::string_view name) {
@@ -297,8 +296,7 @@ absl::StatusOr<std::vector<Column>> ParseColumnList(std::string_view list) {
     auto c = ParseColumnName(n);
     if (!c.ok()) return c.status();
     if (*c != Column::kSkip && std::find(out.begin(), out.end(), *c) != out.end()) {
-      return absl::InvalidArgumentError(
-          Cat("columns '", list, "': '", n, "' is given twice"));
+      return absl::InvalidArgumentError(Cat("columns '", list, "': '", n, "' is given twice"));
     }
     time = time || *c == Column::kTime;
     out.push_back(*c);
@@ -326,23 +324,24 @@ absl::StatusOr<TextLog> ReadTextLog(const fs::path& path, const TextLogOptions& 
   Split(line, log.delimiter, &fields);
   double probe = 0;
   std::int64_t probe_ns = 0;
-  log.had_header = !ParseStamp(fields[0], TimeUnit::kNanoseconds, &probe_ns) &&
-                   !ParseDouble(fields[0], &probe);
+  log.had_header =
+      !ParseStamp(fields[0], TimeUnit::kNanoseconds, &probe_ns) && !ParseDouble(fields[0], &probe);
   if (log.had_header && o.columns.empty()) {
     std::string names;
-    for (std::string_view f : fields) names += std::string(names.empty() ? "" : ",") + std::string(f);
+    for (std::string_view f : fields)
+      names += std::string(names.empty() ? "" : ",") + std::string(f);
     auto cols = ParseColumnList(names);
     if (!cols.ok()) {
       return absl::InvalidArgumentError(Cat(path.filename().string(), ":", lines.number(),
-                                                     ": header: ", cols.status().message()));
+                                            ": header: ", cols.status().message()));
     }
     log.columns = *std::move(cols);
   } else if (!o.columns.empty()) {
     log.columns = o.columns;
   } else {
-    return absl::InvalidArgumentError(Cat(
-        path.filename().string(), ":", lines.number(),
-        ": no header line and no --columns: say what each column holds (e.g. t,fx,fy,fz,tx,ty,tz)"));
+    return absl::InvalidArgumentError(Cat(path.filename().string(), ":", lines.number(),
+                                          ": no header line and no --columns: say what each column "
+                                          "holds (e.g. t,fx,fy,fz,tx,ty,tz)"));
   }
   int time_column = 0;
   for (std::size_t c = 0; c < log.columns.size(); ++c) {
@@ -390,15 +389,14 @@ absl::StatusOr<TextLog> ReadTextLog(const fs::path& path, const TextLogOptions& 
       if (col == Column::kTime) {
         if (!ParseStamp(fields[c], o.time_unit, &s.stamp_ns)) {
           return absl::InvalidArgumentError(Cat(Where(path, ln, cn, "t"), ": '", fields[c],
-                                                         "' is not a time in ",
-                                                         TimeUnitName(o.time_unit)));
+                                                "' is not a time in ", TimeUnitName(o.time_unit)));
         }
         continue;
       }
       double v = 0;
       if (!ParseDouble(fields[c], &v)) {
-        return absl::InvalidArgumentError(Cat(Where(path, ln, cn, ColumnName(col)), ": '",
-                                                       fields[c], "' is not a number"));
+        return absl::InvalidArgumentError(
+            Cat(Where(path, ln, cn, ColumnName(col)), ": '", fields[c], "' is not a number"));
       }
       if (!std::isfinite(v)) {
         return absl::InvalidArgumentError(Cat(
@@ -417,11 +415,12 @@ absl::StatusOr<TextLog> ReadTextLog(const fs::path& path, const TextLogOptions& 
     }
     TrialSamples& t = trial_of(trial);
     if (!t.samples.empty() && s.stamp_ns <= t.samples.back().stamp_ns) {
-      return absl::InvalidArgumentError(Cat(
-          Where(path, ln, time_column, "t"), ": time ", FormatStamp(s.stamp_ns, o.time_unit),
-          t.trial.empty() ? "" : " of trial '" + t.trial + "'", " is not after the previous sample's ",
-          FormatStamp(t.samples.back().stamp_ns, o.time_unit), " (line ", t.lines.back(),
-          "). Violated constraint: time strictly increases (no reordering, no duplicates)"));
+      return absl::InvalidArgumentError(
+          Cat(Where(path, ln, time_column, "t"), ": time ", FormatStamp(s.stamp_ns, o.time_unit),
+              t.trial.empty() ? "" : " of trial '" + t.trial + "'",
+              " is not after the previous sample's ",
+              FormatStamp(t.samples.back().stamp_ns, o.time_unit), " (line ", t.lines.back(),
+              "). Violated constraint: time strictly increases (no reordering, no duplicates)"));
     }
     t.samples.push_back(s);
     t.lines.push_back(ln);
@@ -459,15 +458,16 @@ absl::StatusOr<std::vector<Label>> ReadLabels(const fs::path& path, TimeUnit uni
     } else if (n == "event") {
       c_event = ci;
     } else {
-      return absl::InvalidArgumentError(Cat(
-          file, ":", lines.number(), ":", c + 1, ": header column '", fields[c],
-          "'. Violated constraint: the header is time,state or time,event (optionally trial first)"));
+      return absl::InvalidArgumentError(Cat(file, ":", lines.number(), ":", c + 1,
+                                            ": header column '", fields[c],
+                                            "'. Violated constraint: the header is time,state or "
+                                            "time,event (optionally trial first)"));
     }
   }
   if (c_time < 0 || (c_state < 0) == (c_event < 0)) {
-    return absl::InvalidArgumentError(Cat(
-        file, ":", lines.number(), ": header '", line,
-        "'. Violated constraint: a time column and one of state or event"));
+    return absl::InvalidArgumentError(
+        Cat(file, ":", lines.number(), ": header '", line,
+            "'. Violated constraint: a time column and one of state or event"));
   }
   std::vector<Label> out;
   while (lines.Next(&line)) {
@@ -476,28 +476,28 @@ absl::StatusOr<std::vector<Label>> ReadLabels(const fs::path& path, TimeUnit uni
     const int ln = lines.number();
     const int need = 1 + std::max({c_trial, c_time, c_state, c_event});
     if (static_cast<int>(fields.size()) != need) {
-      return absl::InvalidArgumentError(Cat(file, ":", ln, ": ", fields.size(),
-                                                     " fields, expected ", need));
+      return absl::InvalidArgumentError(
+          Cat(file, ":", ln, ": ", fields.size(), " fields, expected ", need));
     }
     Label l;
     l.line = ln;
     if (!ParseStamp(fields[c_time], unit, &l.stamp_ns)) {
       return absl::InvalidArgumentError(Cat(file, ":", ln, ":", c_time + 1, " (time): '",
-                                                     fields[c_time], "' is not a time in ",
-                                                     TimeUnitName(unit)));
+                                            fields[c_time], "' is not a time in ",
+                                            TimeUnitName(unit)));
     }
     const int c_name = c_state >= 0 ? c_state : c_event;
     if (fields[c_name].empty()) {
-      return absl::InvalidArgumentError(Cat(file, ":", ln, ":", c_name + 1,
-                                                     ": empty ", c_state >= 0 ? "state" : "event"));
+      return absl::InvalidArgumentError(
+          Cat(file, ":", ln, ":", c_name + 1, ": empty ", c_state >= 0 ? "state" : "event"));
     }
     (c_state >= 0 ? l.state : l.event) = std::string(fields[c_name]);
     if (c_trial >= 0) l.trial = std::string(fields[c_trial]);
     if (!out.empty() && out.back().trial == l.trial && l.stamp_ns < out.back().stamp_ns) {
-      return absl::InvalidArgumentError(Cat(
-          file, ":", ln, ":", c_time + 1, " (time): ", fields[c_time],
-          " is before the previous label (line ", out.back().line,
-          "). Violated constraint: labels in time order"));
+      return absl::InvalidArgumentError(Cat(file, ":", ln, ":", c_time + 1,
+                                            " (time): ", fields[c_time],
+                                            " is before the previous label (line ", out.back().line,
+                                            "). Violated constraint: labels in time order"));
     }
     out.push_back(std::move(l));
   }

@@ -148,8 +148,7 @@ TEST(LogImportErrors, TrialsAtDifferentRatesAndManifestColumns) {
   Write(d / "m3.csv", "trial,log,labels\nC,c.txt,\n");
   auto c = ImportManifest(d / "m3.csv", Opts());
   ASSERT_FALSE(c.ok());
-  EXPECT_NE(c.status().message().find("c.txt:2:7 (tz): 'oops' is not a number"),
-            std::string::npos)
+  EXPECT_NE(c.status().message().find("c.txt:2:7 (tz): 'oops' is not a number"), std::string::npos)
       << c.status();
 }
 
@@ -158,9 +157,14 @@ TEST(LogImportErrors, TrialsAtDifferentRatesAndManifestColumns) {
 // is the same, sample for sample and bit for bit.
 TEST(LogRoundTrip, ExportedExamplesReimportIdentically) {
   auto task = TaskModel::FromText(R"pb(
-    name: "t" states { name: "g1" } states { name: "g2" } states { name: "g3" }
-    events { name: "e1" from: "g1" to: "g2" } events { name: "e2" from: "g2" to: "g3" }
-    initial_state: "g1" goal_state: "g3")pb");
+    name: "t"
+    states { name: "g1" }
+    states { name: "g2" }
+    states { name: "g3" }
+    events { name: "e1" from: "g1" to: "g2" }
+    events { name: "e2" from: "g2" to: "g3" }
+    initial_state: "g1"
+    goal_state: "g3")pb");
   ASSERT_TRUE(task.ok()) << task.status();
   Dataset native;
   native.header.set_sample_rate_hz(500);

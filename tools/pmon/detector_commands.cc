@@ -121,8 +121,8 @@ int RunCalibrate(const CalibrateArgs& a) {
   const auto& cv = r->cross_validated;
   const int trials = static_cast<int>(records.size());
   const std::string criterion =
-      "max F1 of hits within ±" + std::to_string(a.tolerance) + " s with false alarms <= " +
-      std::to_string(a.budget) + " per minute; threshold " +
+      "max F1 of hits within ±" + std::to_string(a.tolerance) +
+      " s with false alarms <= " + std::to_string(a.budget) + " per minute; threshold " +
       (s.rule == eval::ThresholdRule::kSigmaRule ? "mean + k·σ of H² over quiet samples"
                                                  : "searched");
   if (a.json) {
@@ -154,9 +154,10 @@ int RunCalibrate(const CalibrateArgs& a) {
     std::cout << j.dump() << "\n";
     return 0;
   }
-  std::printf("%d trials, %d labelled changes; %d-fold CV by trial; %d detectors compared per "
-              "search\ncriterion: %s\n\n",
-              trials, cv.total.labelled, a.folds, r->candidates, criterion.c_str());
+  std::printf(
+      "%d trials, %d labelled changes; %d-fold CV by trial; %d detectors compared per "
+      "search\ncriterion: %s\n\n",
+      trials, cv.total.labelled, a.folds, r->candidates, criterion.c_str());
   std::printf("%-20s %8s %5s %6s %12s\n", "trial", "labelled", "hits", "misses", "false_alarms");
   for (const auto& t : cv.trials) {
     std::printf("%-20s %8d %5d %6d %12d\n", t.trial.c_str(), t.counts.labelled, t.counts.hits,
@@ -167,15 +168,17 @@ int RunCalibrate(const CalibrateArgs& a) {
     std::printf("%-20s %8d %5d %6.1f%%\n", e.c_str(), c.labelled, c.hits,
                 c.labelled ? 100.0 * c.hits / c.labelled : 0.0);
   }
-  std::printf("\ncross-validated: %d / %d changes hit within ±%.3f s (%.1f %%), %d false alarms "
-              "(%.2f per trial, %.2f per minute over %.1f min), F1 %.3f\n",
-              cv.total.hits, cv.total.labelled, a.tolerance,
-              cv.total.labelled ? 100.0 * cv.total.hits / cv.total.labelled : 0.0,
-              cv.total.false_alarms, double(cv.total.false_alarms) / trials,
-              cv.total.FalseAlarmsPerMinute(), cv.total.minutes, cv.total.F1());
-  std::printf("trigger lag (trigger − label), s: p5 %.3f, p50 %.3f, p95 %.3f (min %.3f, max %.3f)\n",
-              Quantile(cv.lags_s, 0.05), Quantile(cv.lags_s, 0.5), Quantile(cv.lags_s, 0.95),
-              Quantile(cv.lags_s, 0.0), Quantile(cv.lags_s, 1.0));
+  std::printf(
+      "\ncross-validated: %d / %d changes hit within ±%.3f s (%.1f %%), %d false alarms "
+      "(%.2f per trial, %.2f per minute over %.1f min), F1 %.3f\n",
+      cv.total.hits, cv.total.labelled, a.tolerance,
+      cv.total.labelled ? 100.0 * cv.total.hits / cv.total.labelled : 0.0, cv.total.false_alarms,
+      double(cv.total.false_alarms) / trials, cv.total.FalseAlarmsPerMinute(), cv.total.minutes,
+      cv.total.F1());
+  std::printf(
+      "trigger lag (trigger − label), s: p5 %.3f, p50 %.3f, p95 %.3f (min %.3f, max %.3f)\n",
+      Quantile(cv.lags_s, 0.05), Quantile(cv.lags_s, 0.5), Quantile(cv.lags_s, 0.95),
+      Quantile(cv.lags_s, 0.0), Quantile(cv.lags_s, 1.0));
   std::printf("detector (chosen on every trial): %s%s%s\n", detector.c_str(),
               a.out.empty() ? "" : " → ", a.out.c_str());
   return 0;
@@ -214,8 +217,9 @@ void AddDetectorCommands(CLI::App& app) {
   cal->add_option("--holdoff-s", a->holdoff, "Candidate hold-offs, s (default 0.25,0.5,1)");
   cal->add_option("--channels", a->channels,
                   "Candidate channel sets, e.g. fx+fy,fz (default: every pair of present axes)");
-  cal->add_option("--out", a->out, "Write the chosen detector JSON (pmon-monitor --detector, "
-                                   "pmon eval --detector) here");
+  cal->add_option("--out", a->out,
+                  "Write the chosen detector JSON (pmon-monitor --detector, "
+                  "pmon eval --detector) here");
   cal->add_flag("--json", a->json,
                 "One JSON object: labelled, hits, misses, false_alarms, false_alarms_per_trial, "
                 "false_alarms_per_minute, tolerance_s, detector, per_trial, per_event, lag_s");

@@ -34,7 +34,8 @@ nlohmann::json Figures(const eval::ClassFigures& c, const std::vector<std::strin
   nlohmann::json j;
   j["accuracy"] = c.accuracy;
   for (std::size_t e = 0; e < classes.size(); ++e) {
-    j["per_class"][classes[e]] = std::isnan(c.per_class[e]) ? nlohmann::json() : nlohmann::json(c.per_class[e]);
+    j["per_class"][classes[e]] =
+        std::isnan(c.per_class[e]) ? nlohmann::json() : nlohmann::json(c.per_class[e]);
   }
   nlohmann::json rows = nlohmann::json::array();
   for (int t = 0; t < c.confusion.classes; ++t) {
@@ -71,7 +72,8 @@ void AddEvalDataOptions(CLI::App* ev) {
   ev->add_option("--pretrigger-s", a.pretrigger,
                  "Data mode: seconds of samples before the onset in every window")
       ->capture_default_str();
-  ev->add_option("--fold-seed", a.seed, "Data mode: seed of the trial folds")->capture_default_str();
+  ev->add_option("--fold-seed", a.seed, "Data mode: seed of the trial folds")
+      ->capture_default_str();
 }
 
 bool EvalDataGiven() { return !Args().data.empty(); }
@@ -111,7 +113,8 @@ int RunEvalData(const std::string& config, std::vector<std::filesystem::path> pl
     const google::protobuf::RepeatedField<double>* cols[] = {&b.fx(), &b.fy(), &b.fz(),
                                                              &b.tx(), &b.ty(), &b.tz()};
     for (int ax = 0; ax < kWrenchAxes; ++ax) {
-      if (!cols[ax]->empty() && !std::isnan(cols[ax]->Get(0))) f["channels"].push_back(AxisName(ax));
+      if (!cols[ax]->empty() && !std::isnan(cols[ax]->Get(0)))
+        f["channels"].push_back(AxisName(ax));
     }
     o.config.candidates = {eval::Setting{f.dump(), eval::Normalisation::kNone, "{}"}};
     o.config.source = "built-in";
@@ -129,10 +132,12 @@ int RunEvalData(const std::string& config, std::vector<std::filesystem::path> pl
     defaults.sample_rate_hz = d->header.sample_rate_hz();
     auto det = ParseDetectorConfig(text, defaults);
     if (!det.ok()) return fail(det.status());
-    if (std::abs(det->sample_rate_hz - d->header.sample_rate_hz()) > 1e-6 * d->header.sample_rate_hz()) {
+    if (std::abs(det->sample_rate_hz - d->header.sample_rate_hz()) >
+        1e-6 * d->header.sample_rate_hz()) {
       std::ostringstream os;
       os << "--detector: sample_rate_hz = " << det->sample_rate_hz << ", the data is at "
-         << d->header.sample_rate_hz() << " Hz. Violated constraint: the detector's rate is the data's";
+         << d->header.sample_rate_hz()
+         << " Hz. Violated constraint: the detector's rate is the data's";
       return fail(absl::FailedPreconditionError(os.str()));
     }
     o.detector = *det;
@@ -188,10 +193,11 @@ int RunEvalData(const std::string& config, std::vector<std::filesystem::path> pl
     std::cout << j.dump() << "\n";
     return 0;
   }
-  std::printf("%s: %d windows from %d trials, %d classes; %d-fold CV grouped by trial (trials in "
-              "both train and test: %d)\n",
-              a.data.c_str(), r->windows, r->trials, static_cast<int>(r->classes.size()), r->folds,
-              r->trials_in_train_and_test);
+  std::printf(
+      "%s: %d windows from %d trials, %d classes; %d-fold CV grouped by trial (trials in "
+      "both train and test: %d)\n",
+      a.data.c_str(), r->windows, r->trials, static_cast<int>(r->classes.size()), r->folds,
+      r->trials_in_train_and_test);
   const bool det = o.detector.has_value();
   std::printf("\n%-22s %9s %11s %11s\n", "method", "at onset", det ? "at detector" : "",
               det ? "end to end" : "");
@@ -212,9 +218,10 @@ int RunEvalData(const std::string& config, std::vector<std::filesystem::path> pl
   if (det) std::printf(" %10.1f%%", 100 * r->nearest_centroid_at_detector.accuracy);
   std::printf("\n");
   if (det) {
-    std::printf("\ndetector: %d / %d changes hit within ±%.3f s, %d false alarms; %d windows "
-                "had no trigger in range and stayed at the onset\n",
-                r->detected, r->changes, a.tolerance, r->false_alarms, r->detector_at_onset);
+    std::printf(
+        "\ndetector: %d / %d changes hit within ±%.3f s, %d false alarms; %d windows "
+        "had no trigger in range and stayed at the onset\n",
+        r->detected, r->changes, a.tolerance, r->false_alarms, r->detector_at_onset);
   }
   std::printf("\n%-16s %6s", "class", "n");
   for (const auto& m : r->monitors) {

@@ -118,12 +118,12 @@ int RunImport(const ImportArgs& a) {
                 t.label_count, t.events);
   }
   for (const auto& n : r->notes) std::printf("note: %s\n", n.c_str());
-  std::printf("%zu trials, %lld samples at %.3f Hz, %zu event examples (%d event types) → %s%s%s "
-              "in %.2f s\n",
-              r->trials.size(), static_cast<long long>(samples),
-              r->dataset.header.sample_rate_hz(), r->dataset.examples.size(),
-              r->dataset.header.event_names_size(), a.out.c_str(),
-              a.task_out.empty() ? "" : ", task ", a.task_out.c_str(), seconds);
+  std::printf(
+      "%zu trials, %lld samples at %.3f Hz, %zu event examples (%d event types) → %s%s%s "
+      "in %.2f s\n",
+      r->trials.size(), static_cast<long long>(samples), r->dataset.header.sample_rate_hz(),
+      r->dataset.examples.size(), r->dataset.header.event_names_size(), a.out.c_str(),
+      a.task_out.empty() ? "" : ", task ", a.task_out.c_str(), seconds);
   return 0;
 }
 
@@ -211,7 +211,8 @@ void AddLogCommands(CLI::App& app) {
   OnRun(imp, [a]() { return RunImport(*a); });
 
   CLI::App* exp = log->add_subcommand(
-      "export", "A dataset (its records, or each example as a trial) → text logs, labels, manifest");
+      "export",
+      "A dataset (its records, or each example as a trial) → text logs, labels, manifest");
   auto e = std::make_shared<ExportArgs>();
   exp->add_option("--data", e->data, "Dataset (.pmds), e.g. pmon simulate's output")->required();
   exp->add_option("--out", e->out, "Folder to write manifest.csv and the logs into")->required();

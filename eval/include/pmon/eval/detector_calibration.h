@@ -52,7 +52,7 @@ namespace pmon::eval {
 enum class ThresholdRule { kF1Search, kSigmaRule };
 
 struct DetectorSearch {
-  double sample_rate_hz = 0;                      // the records' (dataset header)
+  double sample_rate_hz = 0;  // the records' (dataset header)
   std::vector<double> delta_t_s = {0.05, 0.1, 0.2, 1.0 / 3.0};
   std::vector<double> holdoff_s = {0.25, 0.5, 1.0};
   // Channel sets as (x, y) axis pairs; empty: every pair of the axes present.
@@ -98,7 +98,8 @@ DetectionReport ScoreDetector(const DetectorConfig& config,
 
 // The triggers of `config` over one record, as sample indices (the real EventDetector), from the
 // record's first label on (see above).
-std::vector<std::int64_t> Triggers(const DetectorConfig& config, const pmon::v1::TrialRecord& record);
+std::vector<std::int64_t> Triggers(const DetectorConfig& config,
+                                   const pmon::v1::TrialRecord& record);
 
 struct FoldChoice {
   DetectorConfig detector;
@@ -106,8 +107,8 @@ struct FoldChoice {
 };
 
 struct CalibrationResult {
-  DetectorConfig detector;        // chosen on every trial
-  DetectionCounts all_train;      // its score on every trial (in-sample)
+  DetectorConfig detector;          // chosen on every trial
+  DetectionCounts all_train;        // its score on every trial (in-sample)
   DetectionReport cross_validated;  // test folds, each with its fold's choice
   std::vector<FoldChoice> folds;
   int candidates = 0;  // detectors compared per search

@@ -52,24 +52,24 @@ struct RecordedEvalOptions {
   // Samples before the onset (or trigger) each window carries (the qualitative monitor compares
   // before with after); 0.3 s = sim_default.json's 150 samples at 500 Hz.
   double pretrigger_s = 0.3;
-  std::filesystem::path per_window_csv;       // every window's scores from every monitor
+  std::filesystem::path per_window_csv;  // every window's scores from every monitor
   Progress progress;
 };
 
 struct ClassFigures {
-  double accuracy = 0;                 // over the windows of every test fold
-  std::vector<double> per_class;       // accuracy per event (NaN where the event has no window)
+  double accuracy = 0;            // over the windows of every test fold
+  std::vector<double> per_class;  // accuracy per event (NaN where the event has no window)
   ConfusionMatrix confusion;
 };
 
 struct MonitorFigures {
   std::string name;
   bool runnable = true;
-  std::string reason;          // why not, when !runnable
+  std::string reason;  // why not, when !runnable
   ClassFigures at_onset;
-  ClassFigures at_detector;    // detector-placed windows (with a detector)
+  ClassFigures at_detector;  // detector-placed windows (with a detector)
   int end_to_end_recognised = 0;
-  std::vector<int> selected;   // how often each candidate setting was chosen
+  std::vector<int> selected;  // how often each candidate setting was chosen
   std::int64_t failed_recognitions = 0;
 };
 
@@ -83,7 +83,7 @@ struct RecordedEvalResult {
   std::vector<MonitorFigures> monitors;
   // End to end (with a detector): labelled changes in the test trials, those hit by a trigger.
   int changes = 0, detected = 0, false_alarms = 0;
-  int detector_at_onset = 0;  // examples whose detector window fell back to the onset
+  int detector_at_onset = 0;          // examples whose detector window fell back to the onset
   std::vector<std::string> settings;  // Describe() of each candidate
   double seconds = 0;
 };

@@ -51,8 +51,8 @@ struct ImportOptions {
   TextLogOptions log;
   std::string frame = "sensor";  // the wrench's frame: sensor, tool or base
   double window_before_s = 0.6;  // an example's samples before its change…
-  double window_after_s = 0.7;   // …and after it (≥ 256 samples at 500 Hz for the paper's window)
-  double min_label_gap_s = 0.512;  // two changes closer than this (the observation window): a note
+  double window_after_s = 0.7;  // …and after it (≥ 256 samples at 500 Hz for the paper's window)
+  double min_label_gap_s = 0.512;   // two changes closer than this (the observation window): a note
   double max_rate_mismatch = 0.01;  // relative difference of two trials' rates that is an error
   const TaskModel* task = nullptr;  // not owned; event names from its network
   bool any_source = false;

@@ -44,7 +44,23 @@ absl::StatusOr<double> ForceScale(std::string_view unit);
 absl::StatusOr<double> TorqueScale(std::string_view unit);
 
 // What each column of the log holds.
-enum class Column { kSkip, kTime, kTrial, kFx, kFy, kFz, kTx, kTy, kTz, kX, kY, kTheta, kVx, kVy, kWz };
+enum class Column {
+  kSkip,
+  kTime,
+  kTrial,
+  kFx,
+  kFy,
+  kFz,
+  kTx,
+  kTy,
+  kTz,
+  kX,
+  kY,
+  kTheta,
+  kVx,
+  kVy,
+  kWz
+};
 // Names as in the header comment; INVALID_ARGUMENT naming an unknown name.
 absl::StatusOr<Column> ParseColumnName(std::string_view name);
 // "t,fx,fy,fz,tx,ty,tz" → columns; a list without t, or with a name twice, is INVALID_ARGUMENT.
@@ -62,12 +78,12 @@ struct TextLogOptions {
 
 // The stamps' regularity, measured per trial.
 struct RateReport {
-  double rate_hz = 0;             // 1e9 / period_ns
-  std::int64_t period_ns = 0;     // median interval
-  double max_jitter = 0;          // max |interval / period − round(interval / period)|
-  std::int64_t gaps = 0;          // intervals of k ≥ 2 periods
-  std::int64_t missing = 0;       // Σ (k − 1) over the gaps
-  int max_gap_line = 0;           // line of the sample after the longest gap (0: none)
+  double rate_hz = 0;          // 1e9 / period_ns
+  std::int64_t period_ns = 0;  // median interval
+  double max_jitter = 0;       // max |interval / period − round(interval / period)|
+  std::int64_t gaps = 0;       // intervals of k ≥ 2 periods
+  std::int64_t missing = 0;    // Σ (k − 1) over the gaps
+  int max_gap_line = 0;        // line of the sample after the longest gap (0: none)
 };
 
 struct TrialSamples {
@@ -78,10 +94,10 @@ struct TrialSamples {
 };
 
 struct TextLog {
-  std::vector<Column> columns;           // as used (from the header or the options)
+  std::vector<Column> columns;  // as used (from the header or the options)
   bool had_header = false;
-  char delimiter = ',';                  // ',' '\t' or ' ' (any run of blanks)
-  std::vector<TrialSamples> trials;      // one entry unless the file has a trial column
+  char delimiter = ',';              // ',' '\t' or ' ' (any run of blanks)
+  std::vector<TrialSamples> trials;  // one entry unless the file has a trial column
 };
 
 // Reads `path`. INVALID_ARGUMENT naming file, line and column for: a bad number, a NaN or
