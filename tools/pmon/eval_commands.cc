@@ -26,6 +26,14 @@
 #include "pmon/framework/plugin_loader.h"
 
 namespace pmon::cli {
+
+// The recorded-data mode (--data), tools/pmon/eval_data_commands.cc.
+void AddEvalDataOptions(CLI::App* ev);
+bool EvalDataGiven();
+int RunEvalData(const std::string& config, std::vector<std::filesystem::path> plugin_dirs,
+                bool json, bool quiet, int folds, const std::string& task,
+                const std::vector<std::string>& monitors);
+
 namespace {
 
 struct EvalOptions {
@@ -343,7 +351,12 @@ void AddEvalCommands(CLI::App& app) {
   ev->add_option("--report", so->report_dir, "Sim mode: folder for the SVG pictures");
   ev->add_option("--csv", so->csv, "Sim mode: write the table as CSV");
   ev->add_option("--fusion-out", so->fusion_out, "Sim mode: write the calibrated fusion (JSON)");
-  OnRun(ev, [o, so]() {
+  AddEvalDataOptions(ev);
+  OnRun(ev, [o, so, ev]() {
+    if (EvalDataGiven()) {
+      return RunEvalData(o->config, PluginDirs(*o), o->json, o->quiet, o->folds, so->task,
+                         ev->count("--monitors") ? so->monitors : std::vector<std::string>{});
+    }
     if (so->train.empty() && so->test.empty()) return RunEval(*o);
     if (!o->uci.empty()) {
       std::cerr << "pmon eval: --uci and --train/--test are different modes\n";
