@@ -6,6 +6,8 @@ if(CMAKE_BUILD_TYPE STREQUAL "Release")
   target_compile_options(pmon_flags INTERFACE -O3 -march=x86-64-v2)
 endif()
 
+include(${CMAKE_CURRENT_LIST_DIR}/pmonPlugin.cmake)
+
 # pmon_add_plugin(NAME SOURCES...): a monitor plugin as a MODULE library with hidden visibility,
 # written to ${PMON_PLUGIN_OUTPUT_DIRECTORY} as lib<NAME>.so. The plugin exports only what
 # PMON_EXPORT_MONITOR (framework/include/pmon/framework/plugin_export.h) marks.
@@ -15,7 +17,8 @@ function(pmon_add_plugin name)
     CXX_VISIBILITY_PRESET hidden
     VISIBILITY_INLINES_HIDDEN ON
     LIBRARY_OUTPUT_DIRECTORY ${PMON_PLUGIN_OUTPUT_DIRECTORY})
-  target_link_libraries(${name} PRIVATE pmon::framework pmon::flags)
+  target_link_libraries(${name} PRIVATE pmon::sdk pmon::flags)
+  pmon_plugin_link_options(${name})
 endfunction()
 
 # pmon_add_test(NAME SOURCES... [LIBS ...]): a GoogleTest binary registered with ctest.

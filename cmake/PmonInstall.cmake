@@ -1,26 +1,27 @@
-# The plugin SDK: `cmake --install <build> --prefix X` (component "sdk") installs the framework's
-# headers, libpmon_framework and libpmon_proto with the generated message headers and .proto files,
-# and a CMake package, so that find_package(pmon) gives pmon::framework and
-# pmon_add_monitor_plugin() (cmake/pmonPlugin.cmake) to build a monitor plugin out of tree.
-# Included from framework/CMakeLists.txt once pmon_framework and pmon_proto exist.
+# The plugin SDK: `cmake --install <build> --prefix X` (component "sdk") installs the SDK's headers
+# (framework/sdk/include), libpmon_sdk and libpmon_proto with the generated message headers and
+# .proto files, and a CMake package, so that find_package(pmon) gives pmon::sdk and
+# pmon_add_monitor_plugin() (cmake/pmonPlugin.cmake) to build a monitor plugin out of tree. The
+# engine (pmon::engine) is not installed: a plugin never links it.
+# Included from framework/CMakeLists.txt once pmon_sdk and pmon_proto exist.
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
 set(PMON_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/pmon)
 
 target_include_directories(pmon_proto PUBLIC $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-set_target_properties(pmon_framework pmon_proto PROPERTIES
+set_target_properties(pmon_sdk pmon_proto PROPERTIES
   INSTALL_RPATH "$ORIGIN"
 )
-set_target_properties(pmon_framework PROPERTIES EXPORT_NAME framework)
+set_target_properties(pmon_sdk PROPERTIES EXPORT_NAME sdk)
 set_target_properties(pmon_proto PROPERTIES EXPORT_NAME proto)
 
-install(TARGETS pmon_framework pmon_proto EXPORT pmonTargets
+install(TARGETS pmon_sdk pmon_proto EXPORT pmonTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT sdk
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT sdk
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT sdk
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(DIRECTORY ${PROJECT_SOURCE_DIR}/framework/include/pmon
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/framework/sdk/include/pmon
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} COMPONENT sdk)
 install(DIRECTORY ${PROJECT_BINARY_DIR}/proto/gen/pmon/v1
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/pmon COMPONENT sdk

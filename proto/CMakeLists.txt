@@ -3,7 +3,8 @@
 set(PMON_PROTO_MESSAGES
   pmon/v1/signal.proto
   pmon/v1/task.proto
-  pmon/v1/dataset.proto)
+  pmon/v1/dataset.proto
+  pmon/v1/config.proto)
 
 set(PMON_PROTO_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
 set(PMON_PROTO_GEN_DIR ${CMAKE_CURRENT_BINARY_DIR}/gen)

@@ -9,4 +9,5 @@ find_package(pmon 0.1 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 
 pmon_add_monitor_plugin(knn OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/plugins knn_plugin.cc)
+pmon_plugin_options(pmon_knn knn_options.proto)
 target_link_libraries(pmon_knn PRIVATE nlohmann_json::nlohmann_json)

@@ -3,8 +3,11 @@
 // the training set's spread. An event's log score is −d²/2 averaged over its k nearest training
 // windows; the confidence follows from the scores (eq. 18 of Hovland & McCarragher).
 //
-// Config: {"k": int >= 1} (default 1).
-// Threading: Recognize only reads the model, so concurrent calls are safe.
+// Config: the message pmon.knn.v1.KnnOptions (knn_options.proto), e.g. {"k": 3}; parsed by the
+// SDK's ParseOptions against the one-row rule table below (an unknown key or a wrong type is
+// rejected with its name). The host enforces the call order (Recognize only once trained), so the
+// plugin does not re-check it.
+// Threading: Recognize is const and only reads the model, so concurrent calls are safe.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -13,8 +16,11 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "knn_options.pb.h"
 #include "pmon/framework/model_blob.h"
+#include "pmon/framework/options.h"
 #include "pmon/framework/plugin_export.h"
+#include "pmon/framework/plugin_helpers.h"
 #include "pmon/framework/status.h"
 
 namespace {
@@ -31,19 +37,9 @@ class KnnMonitor final : public pmon::MonitorPlugin {
   }
 
   absl::Status Configure(std::string_view json, const pmon::TaskModel& task) override {
-    auto j = nlohmann::json::parse(json.empty() ? std::string_view("{}") : json, nullptr, false);
-    if (j.is_discarded() || !j.is_object()) {
-      return absl::InvalidArgumentError("knn config: not a JSON object");
-    }
-    int k = 1;
-    for (auto& [key, v] : j.items()) {
-      if (key != "k") return pmon::InvalidField("knn." + key, v.dump(), "a known key (k)");
-      if (!v.is_number_integer() || v.get<int>() < 1 || v.get<int>() > kMaxK) {
-        return pmon::InvalidField("knn.k", v.dump(), "an integer in [1, 64]");
-      }
-      k = v.get<int>();
-    }
-    k_ = k;
+    static const pmon::OptionTable rules = {PMON_OPTION_IN(k, 1, kMaxK)};
+    PMON_ASSIGN_OR_RETURN(auto o, pmon::ParseOptions<pmon::knn::v1::KnnOptions>(json, "knn", rules));
+    k_ = o.k();
     examples_.clear();
     dim_ = 0;
     return absl::OkStatus();
@@ -89,10 +85,11 @@ class KnnMonitor final : public pmon::MonitorPlugin {
   bool trained() const override { return dim_ > 0; }
 
   pmon::RecognizeCode Recognize(const pmon::EventWindow& w, std::span<const int> admissible,
-                                pmon::Recognition& out) override {
-    if (dim_ == 0) return pmon::RecognizeCode::kNotTrained;
-    if (w.features.frames * w.features.dim != dim_) return pmon::RecognizeCode::kBadInput;
+                                pmon::Recognition& out) const override {
     const auto t0 = std::chrono::steady_clock::now();
+    if (out.log_scores.size() < admissible.size() || w.features.data == nullptr ||
+        w.features.frames * w.features.dim != dim_)
+      return pmon::RecognizeCode::kBadInput;
     double nearest[kMaxK];
     for (std::size_t i = 0; i < admissible.size(); ++i) {
       auto it = examples_.find(admissible[i]);
@@ -122,15 +119,10 @@ class KnnMonitor final : public pmon::MonitorPlugin {
       for (int j = 0; j < k; ++j) sum += nearest[j];
       out.log_scores[i] = -0.5 * sum / k;
     }
-    out.best = pmon::ArgmaxConfidence(out.log_scores, &out.confidence);
-    out.compute_ns =
-        std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0)
-            .count();
-    return pmon::RecognizeCode::kOk;
+    return pmon::FinishRecognition(admissible, t0, out);
   }
 
   absl::StatusOr<std::string> SaveModel() const override {
-    if (dim_ == 0) return absl::FailedPreconditionError("knn: not trained");
     nlohmann::json j;
     j["k"] = k_;
     j["scale"] = scale_;

@@ -12,15 +12,20 @@ foreach(p centroid not_a null_factory wrong_version)
     CXX_VISIBILITY_PRESET hidden
     VISIBILITY_INLINES_HIDDEN ON
     LIBRARY_OUTPUT_DIRECTORY ${PMON_TEST_PLUGIN_DIR})
-  target_link_libraries(pmon_test_${p} PRIVATE pmon::framework pmon::flags nlohmann_json::nlohmann_json)
+  target_link_libraries(pmon_test_${p} PRIVATE pmon::sdk pmon::flags nlohmann_json::nlohmann_json)
+  pmon_plugin_link_options(pmon_test_${p})
 endforeach()
+pmon_plugin_options(pmon_test_centroid plugins/centroid_options.proto)
 
 pmon_add_test(framework_test
   dataset_test.cc
   event_detector_test.cc
   features_test.cc
+  config_test.cc
   fusion_test.cc
+  guarded_monitor_test.cc
   model_blob_test.cc
+  options_test.cc
   observation_length_test.cc
   pipeline_test.cc
   plugin_loader_test.cc

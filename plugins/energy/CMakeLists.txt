@@ -8,6 +8,7 @@ target_include_directories(pmon_contact_geometry PUBLIC ${CMAKE_CURRENT_SOURCE_D
 target_link_libraries(pmon_contact_geometry PUBLIC pmon::framework PRIVATE pmon::flags)
 
 pmon_add_plugin(pmon_energy src/energy_plugin.cc)
+pmon_plugin_options(pmon_energy src/energy_options.proto)
 target_link_libraries(pmon_energy PRIVATE pmon::contact_geometry nlohmann_json::nlohmann_json)
 
 if(PMON_BUILD_TESTS AND EXISTS ${CMAKE_SOURCE_DIR}/sim/CMakeLists.txt)

@@ -33,10 +33,11 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
 endif()
 target_include_directories(pmon_hmm_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(pmon_hmm_core
-  PUBLIC Eigen3::Eigen absl::status absl::statusor pmon::framework Threads::Threads
+  PUBLIC Eigen3::Eigen absl::status absl::statusor pmon::sdk Threads::Threads
   PRIVATE pmon::flags nlohmann_json::nlohmann_json)
 
 pmon_add_plugin(pmon_hmm src/hmm_plugin.cc)
+pmon_plugin_options(pmon_hmm src/hmm_options.proto)
 target_link_libraries(pmon_hmm PRIVATE pmon::hmm_core nlohmann_json::nlohmann_json)
 
 if(PMON_BUILD_TESTS)

@@ -9,6 +9,7 @@ target_link_libraries(pmon_qualitative_core PUBLIC pmon::framework pmon_contact_
                                             PRIVATE pmon::flags)
 
 pmon_add_plugin(pmon_qualitative src/qualitative_plugin.cc)
+pmon_plugin_options(pmon_qualitative src/qualitative_options.proto)
 target_link_libraries(pmon_qualitative PRIVATE pmon_qualitative_core nlohmann_json::nlohmann_json)
 
 if(PMON_BUILD_TESTS AND EXISTS ${CMAKE_SOURCE_DIR}/sim/CMakeLists.txt)

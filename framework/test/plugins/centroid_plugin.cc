@@ -1,13 +1,16 @@
 // A minimal real monitor for the loader's tests: nearest centroid of the host's features.
-// Config: {"throw_in_recognize": bool, "throw_in_configure": bool}.
+// Config: pmon.centroid.v1.CentroidOptions {"throw_in_recognize": bool, "throw_in_configure": bool}.
 #include <chrono>
 #include <cstring>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
+#include "centroid_options.pb.h"
 #include "pmon/framework/model_blob.h"
+#include "pmon/framework/options.h"
 #include "pmon/framework/plugin_export.h"
+#include "pmon/framework/plugin_helpers.h"
 #include "pmon/framework/status.h"
 
 namespace {
@@ -20,10 +23,10 @@ class CentroidMonitor final : public pmon::MonitorPlugin {
   }
 
   absl::Status Configure(std::string_view json, const pmon::TaskModel& task) override {
-    auto j = nlohmann::json::parse(json, nullptr, false);
-    if (j.is_discarded() || !j.is_object()) return absl::InvalidArgumentError("config: not JSON");
-    throw_in_recognize_ = j.value("throw_in_recognize", false);
-    if (j.value("throw_in_configure", false)) throw std::runtime_error("configure exploded");
+    PMON_ASSIGN_OR_RETURN(
+        auto o, pmon::ParseOptions<pmon::centroid::v1::CentroidOptions>(json, "centroid"));
+    throw_in_recognize_ = o.throw_in_recognize();
+    if (o.throw_in_configure()) throw std::runtime_error("configure exploded");
     num_events_ = task.num_events();
     centroids_.clear();
     return absl::OkStatus();
@@ -51,10 +54,10 @@ class CentroidMonitor final : public pmon::MonitorPlugin {
   bool trained() const override { return !centroids_.empty(); }
 
   pmon::RecognizeCode Recognize(const pmon::EventWindow& w, std::span<const int> admissible,
-                                pmon::Recognition& out) override {
+                                pmon::Recognition& out) const override {
     if (throw_in_recognize_) throw std::runtime_error("recognize exploded");
-    if (centroids_.empty()) return pmon::RecognizeCode::kNotTrained;
     const auto t0 = std::chrono::steady_clock::now();
+    if (out.log_scores.size() < admissible.size()) return pmon::RecognizeCode::kBadInput;
     for (std::size_t i = 0; i < admissible.size(); ++i) {
       auto it = centroids_.find(admissible[i]);
       if (it == centroids_.end()) {
@@ -70,10 +73,7 @@ class CentroidMonitor final : public pmon::MonitorPlugin {
       }
       out.log_scores[i] = -0.5 * d2;
     }
-    out.best = pmon::ArgmaxConfidence(out.log_scores, &out.confidence);
-    out.compute_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                         std::chrono::steady_clock::now() - t0).count();
-    return pmon::RecognizeCode::kOk;
+    return pmon::FinishRecognition(admissible, t0, out);
   }
 
   absl::StatusOr<std::string> SaveModel() const override {

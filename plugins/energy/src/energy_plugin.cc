@@ -16,8 +16,11 @@
 #include <sstream>
 
 #include "contact_geometry.h"
+#include "energy_options.pb.h"
 #include "pmon/framework/model_blob.h"
+#include "pmon/framework/options.h"
 #include "pmon/framework/plugin_export.h"
+#include "pmon/framework/plugin_helpers.h"
 #include "pmon/framework/status.h"
 
 namespace pmon::energy {
@@ -53,96 +56,81 @@ struct EnergyConfig {
   double score_sigma = 1.0;                               // score = −E / (2 score_sigma²)
   int passes = 2;                                         // coordinate passes of the ν search
   int golden_steps = 10;                                  // golden-section steps per coordinate
-
-  Json ToJson() const {
-    return Json{{"skip_s", skip_s},
-                {"duration_s", duration_s},
-                {"block_s", block_s},
-                {"sigma_force_n", sigma_force_n},
-                {"length_scale_m", length_scale_m},
-                {"sigma_velocity_mps", sigma_velocity_mps},
-                {"sigma_gap_m", sigma_gap_m},
-                {"nu_range_m", nu_range_m},
-                {"nu_range_rad", nu_range_rad},
-                {"friction", friction},
-                {"sensor_offset_m", sensor_offset_m},
-                {"score_sigma", score_sigma},
-                {"passes", passes},
-                {"golden_steps", golden_steps}};
-  }
 };
 
-absl::Status ReadNumber(const Json& j, const char* key, double* out, bool positive,
-                        bool allow_zero) {
-  if (!j.contains(key)) return absl::OkStatus();
-  const Json& v = j[key];
-  const std::string field = std::string("energy.") + key;
-  if (!v.is_number()) return InvalidField(field, v.dump(), "a number");
-  const double x = v.get<double>();
-  if (!std::isfinite(x)) return InvalidField(field, v.dump(), "finite");
-  if (positive && !(x > 0 || (allow_zero && x == 0))) {
-    return InvalidField(field, x, allow_zero ? ">= 0" : "> 0");
-  }
-  *out = x;
-  return absl::OkStatus();
+using Options = v1::EnergyOptions;
+
+// The rules of EnergyOptions, one row each, on the resolved options (defaults filled in); the
+// rules across fields follow in ParseConfig.
+const OptionTable& Rules() {
+  static const OptionTable t = {
+      PMON_OPTION_GE(skip_s, 0),
+      PMON_OPTION_GT(duration_s, 0),
+      PMON_OPTION_GT(block_s, 0),
+      PMON_OPTION_GT(sigma_force_n, 0),
+      PMON_OPTION_GT(length_scale_m, 0),
+      PMON_OPTION_GT(sigma_velocity_mps, 0),
+      PMON_OPTION_GE(sigma_gap_m, 0),
+      PMON_OPTION_GE(nu_range_m, 0),
+      PMON_OPTION_GE(nu_range_rad, 0),
+      PMON_OPTION_LE(friction, 2),  // or < 0: the task's
+      PMON_OPTION_GT(score_sigma, 0),
+      PMON_OPTION_IN(passes, 0, 10),
+      PMON_OPTION_IN(golden_steps, 1, 60),
+  };
+  return t;
 }
 
-absl::Status ReadInt(const Json& j, const char* key, int* out, int lo, int hi) {
-  if (!j.contains(key)) return absl::OkStatus();
-  const Json& v = j[key];
-  const std::string field = std::string("energy.") + key;
-  if (!v.is_number_integer()) return InvalidField(field, v.dump(), "an integer");
-  const long long x = v.get<long long>();
-  if (x < lo || x > hi) {
-    return InvalidField(field, x, std::to_string(lo) + " <= value <= " + std::to_string(hi));
-  }
-  *out = static_cast<int>(x);
-  return absl::OkStatus();
+Options ToOptions(const EnergyConfig& c) {
+  Options o;
+  o.set_skip_s(c.skip_s);
+  o.set_duration_s(c.duration_s);
+  o.set_block_s(c.block_s);
+  o.set_sigma_force_n(c.sigma_force_n);
+  o.set_length_scale_m(c.length_scale_m);
+  o.set_sigma_velocity_mps(c.sigma_velocity_mps);
+  o.set_sigma_gap_m(c.sigma_gap_m);
+  o.set_nu_range_m(c.nu_range_m);
+  o.set_nu_range_rad(c.nu_range_rad);
+  o.set_friction(c.friction);
+  for (double v : c.sensor_offset_m) o.add_sensor_offset_m(v);
+  o.set_score_sigma(c.score_sigma);
+  o.set_passes(c.passes);
+  o.set_golden_steps(c.golden_steps);
+  return o;
 }
 
 absl::StatusOr<EnergyConfig> ParseConfig(std::string_view text) {
-  const Json j = Json::parse(text.empty() ? std::string_view("{}") : text, nullptr, false);
-  if (j.is_discarded())
-    return InvalidField("energy", std::string(text.substr(0, 40)), "valid JSON");
-  if (!j.is_object()) return InvalidField("energy", j.dump(), "a JSON object");
-  static const char* kKeys[] = {"skip_s",        "duration_s",      "block_s",
-                                "sigma_force_n", "length_scale_m",  "sigma_velocity_mps",
-                                "sigma_gap_m",   "nu_range_m",      "nu_range_rad",
-                                "friction",      "sensor_offset_m", "score_sigma",
-                                "passes",        "golden_steps"};
-  for (const auto& [key, value] : j.items()) {
-    if (std::find_if(std::begin(kKeys), std::end(kKeys), [&](const char* k) { return key == k; }) ==
-        std::end(kKeys)) {
-      return InvalidField("energy." + key, value.dump(), "a known field");
-    }
+  PMON_ASSIGN_OR_RETURN(Options given, ParseOptions<Options>(text, "energy"));
+  if (given.sensor_offset_m_size() != 0 && given.sensor_offset_m_size() != 2) {
+    return InvalidOption("energy", "sensor_offset_m",
+                         std::to_string(given.sensor_offset_m_size()) + " numbers",
+                         "an array of two numbers [dx, dy]");
   }
+  Options o = ToOptions(EnergyConfig{});  // the defaults, overridden by what is given
+  if (given.sensor_offset_m_size() == 2) o.clear_sensor_offset_m();
+  o.MergeFrom(given);
+  PMON_RETURN_IF_ERROR(CheckOptions(o, "energy", Rules()));
   EnergyConfig c;
-  PMON_RETURN_IF_ERROR(ReadNumber(j, "skip_s", &c.skip_s, true, true));
-  PMON_RETURN_IF_ERROR(ReadNumber(j, "duration_s", &c.duration_s, true, false));
-  PMON_RETURN_IF_ERROR(ReadNumber(j, "block_s", &c.block_s, true, false));
-  PMON_RETURN_IF_ERROR(ReadNumber(j, "sigma_force_n", &c.sigma_force_n, true, false));
-  PMON_RETURN_IF_ERROR(ReadNumber(j, "length_scale_m", &c.length_scale_m, true, false));
-  PMON_RETURN_IF_ERROR(ReadNumber(j, "sigma_velocity_mps", &c.sigma_velocity_mps, true, false));
-  PMON_RETURN_IF_ERROR(ReadNumber(j, "sigma_gap_m", &c.sigma_gap_m, true, true));
-  PMON_RETURN_IF_ERROR(ReadNumber(j, "nu_range_m", &c.nu_range_m, true, true));
-  PMON_RETURN_IF_ERROR(ReadNumber(j, "nu_range_rad", &c.nu_range_rad, true, true));
-  PMON_RETURN_IF_ERROR(ReadNumber(j, "friction", &c.friction, false, false));
-  PMON_RETURN_IF_ERROR(ReadNumber(j, "score_sigma", &c.score_sigma, true, false));
-  PMON_RETURN_IF_ERROR(ReadInt(j, "passes", &c.passes, 0, 10));
-  PMON_RETURN_IF_ERROR(ReadInt(j, "golden_steps", &c.golden_steps, 1, 60));
-  if (j.contains("sensor_offset_m")) {
-    const Json& v = j["sensor_offset_m"];
-    if (!v.is_array() || v.size() != 2 || !v[0].is_number() || !v[1].is_number()) {
-      return InvalidField("energy.sensor_offset_m", v.dump(), "an array of two numbers [dx, dy]");
-    }
-    c.sensor_offset_m = {v[0].get<double>(), v[1].get<double>()};
-    if (!std::isfinite(c.sensor_offset_m[0]) || !std::isfinite(c.sensor_offset_m[1]) ||
-        std::hypot(c.sensor_offset_m[0], c.sensor_offset_m[1]) > 1.0) {
-      return InvalidField("energy.sensor_offset_m", v.dump(), "finite, within 1 m of the grasp");
-    }
+  c.skip_s = o.skip_s();
+  c.duration_s = o.duration_s();
+  c.block_s = o.block_s();
+  c.sigma_force_n = o.sigma_force_n();
+  c.length_scale_m = o.length_scale_m();
+  c.sigma_velocity_mps = o.sigma_velocity_mps();
+  c.sigma_gap_m = o.sigma_gap_m();
+  c.nu_range_m = o.nu_range_m();
+  c.nu_range_rad = o.nu_range_rad();
+  c.friction = o.friction();
+  c.sensor_offset_m = {o.sensor_offset_m(0), o.sensor_offset_m(1)};
+  c.score_sigma = o.score_sigma();
+  c.passes = o.passes();
+  c.golden_steps = o.golden_steps();
+  if (!std::isfinite(c.sensor_offset_m[0]) || !std::isfinite(c.sensor_offset_m[1]) ||
+      std::hypot(c.sensor_offset_m[0], c.sensor_offset_m[1]) > 1.0) {
+    return InvalidField("energy.sensor_offset_m", MessageToJson(o), "finite, within 1 m of the grasp");
   }
-  if (c.friction > 2.0)
-    return InvalidField("energy.friction", c.friction, "<= 2 (or < 0: the task's)");
+  if (!std::isfinite(c.friction)) return InvalidField("energy.friction", c.friction, "finite");
   if (c.block_s > c.duration_s) {
     return InvalidField("energy.block_s", c.block_s,
                         "<= duration_s (" + std::to_string(c.duration_s) + ")");
@@ -242,7 +230,6 @@ class EnergyMonitor final : public MonitorPlugin {
   }
 
   absl::StatusOr<TrainReport> Train(const TrainingSet&) override {
-    if (task_ == nullptr) return absl::FailedPreconditionError("energy: Train before Configure");
     TrainReport r;
     r.summary = "energy: model-based, nothing to train";
     return r;
@@ -251,11 +238,12 @@ class EnergyMonitor final : public MonitorPlugin {
   bool trained() const override { return task_ != nullptr; }
 
   RecognizeCode Recognize(const EventWindow& window, std::span<const int> admissible,
-                          Recognition& out) override {
-    if (task_ == nullptr) return RecognizeCode::kNotTrained;
+                          Recognition& out) const override {
     const auto t0 = std::chrono::steady_clock::now();
-    if (out.log_scores.size() < admissible.size() || !(window.sample_rate_hz > 0))
-      return RecognizeCode::kBadInput;
+    if (RecognizeCode c = CheckRecognizeInput(window, admissible, out, task_->num_events(), -1);
+        c != RecognizeCode::kOk)
+      return c;
+    if (!(window.sample_rate_hz > 0)) return RecognizeCode::kBadInput;
     const double rate = window.sample_rate_hz;
     const int skip = static_cast<int>(std::lround(config_.skip_s * rate));
     const int per_block = std::max(1, static_cast<int>(std::lround(config_.block_s * rate)));
@@ -292,19 +280,12 @@ class EnergyMonitor final : public MonitorPlugin {
       const Vec2 s = contact::ToTask(bk.pose, sensor);
       bk.mo = acc[8] + Cross({s.x - bk.pose.x, s.y - bk.pose.y}, {bk.fx, bk.fy});
     }
-    const int events = task_->num_events();
     for (std::size_t i = 0; i < admissible.size(); ++i) {
-      const int e = admissible[i];
-      if (e < 0 || e >= events) return RecognizeCode::kBadInput;
-      const double err = MinimisedError(task_->event_to(e), std::span(b.data(), blocks));
+      const double err = MinimisedError(task_->event_to(admissible[i]), std::span(b.data(), blocks));
       out.log_scores[i] =
           std::isfinite(err) ? -err / (2 * config_.score_sigma * config_.score_sigma) : kNegInf;
     }
-    out.best = ArgmaxConfidence(out.log_scores.first(admissible.size()), &out.confidence);
-    out.compute_ns =
-        std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0)
-            .count();
-    return RecognizeCode::kOk;
+    return FinishRecognition(admissible, t0, out);
   }
 
   // E(ν) for formation `state` (see docs/energy.md), mean over blocks, plus the prior on ν.
@@ -396,18 +377,14 @@ class EnergyMonitor final : public MonitorPlugin {
   }
 
   absl::StatusOr<std::string> SaveModel() const override {
-    if (task_ == nullptr)
-      return absl::FailedPreconditionError("energy: no model to save (configure first)");
     Json j;
-    j["config"] = config_.ToJson();
+    j["config"] = Json::parse(MessageToJson(ToOptions(config_)));
     j["task"] = task_->name();
     j["events"] = task_->num_events();
     return WrapModelBlob(kKind, kPayloadVersion, j.dump());
   }
 
   absl::Status LoadModel(std::string_view bytes) override {
-    if (task_ == nullptr)
-      return absl::FailedPreconditionError("energy: LoadModel before Configure");
     PMON_ASSIGN_OR_RETURN(std::string_view payload, UnwrapModelBlob(bytes, kKind, kPayloadVersion));
     const Json j = Json::parse(payload, nullptr, false);
     if (j.is_discarded() || !j.is_object() || !j.contains("config") || !j.contains("task") ||

@@ -21,6 +21,22 @@ constexpr double kMaxExponent = 700.0;
 // A covariance is symmetric when |Σ_ij − Σ_ji| ≤ this · max|Σ| (text round-off).
 constexpr double kSymmetryTolerance = 1e-9;
 
+// The predict step of the scaled forward recursion, its one home: p = π at t = 0 (prev null),
+// else p_j = Σ_i α̂_{t−1}(i)·a_ij (summed in i order, so every caller rounds alike).
+void Predict(const GaussianHmm& m, const double* prev, double* p) {
+  const int n = static_cast<int>(m.start.size());
+  if (prev == nullptr) {
+    for (int j = 0; j < n; ++j) p[j] = m.start[j];
+    return;
+  }
+  const Matrix& a = m.transitions;
+  for (int j = 0; j < n; ++j) {
+    double s = 0.0;
+    for (int i = 0; i < n; ++i) s += prev[i] * a(i, j);
+    p[j] = s;
+  }
+}
+
 // One forward step. p: predicted mass (π, or α̂_{t−1}ᵀA), lb: log b_j(x_t). Writes the
 // normalised α̂_t into alpha and b̃_t(j) = exp(lb_j − m_t) into b (may alias lb), the normaliser
 // c_t = Σ_j p_j b̃_t(j) into *c_out. Returns the shift m_t (the log-likelihood increment is
@@ -264,20 +280,11 @@ double CompiledHmm::ScoreFrames(const double* x, int frames, bool complete) cons
   const int n = n_, d = d_;
   const std::size_t tri = static_cast<std::size_t>(d) * (d + 1) / 2;
   alignas(16) double lb[kMaxStates], p[kMaxStates], alpha[kMaxStates], z[kMaxDim];
-  const Matrix& a = model_.transitions;
   double log_lik = 0.0;
   for (int t = 0; t < frames; ++t) {
     const double* xt = x + static_cast<std::ptrdiff_t>(t) * d;
     const Eigen::Map<const Vector> xv(xt, d);
-    if (t == 0) {
-      for (int j = 0; j < n; ++j) p[j] = model_.start[j];
-    } else {
-      for (int j = 0; j < n; ++j) {
-        double s = 0.0;
-        for (int i = 0; i < n; ++i) s += alpha[i] * a(i, j);
-        p[j] = s;
-      }
-    }
+    Predict(model_, t == 0 ? nullptr : alpha, p);
     for (int j = 0; j < n; ++j) {
       if (p[j] <= 0.0) {
         lb[j] = kNegInf;
@@ -334,18 +341,9 @@ double CompiledHmm::LogForwardReference(const double* x, int frames, bool comple
 double CompiledHmm::ScaledForward(const Eigen::Ref<const Matrix>& log_b) const {
   const int n = n_, frames = static_cast<int>(log_b.cols());
   alignas(16) double p[kMaxStates], alpha[kMaxStates], b[kMaxStates];
-  const Matrix& a = model_.transitions;
   double log_lik = 0.0;
   for (int t = 0; t < frames; ++t) {
-    if (t == 0) {
-      for (int j = 0; j < n; ++j) p[j] = model_.start[j];
-    } else {
-      for (int j = 0; j < n; ++j) {
-        double s = 0.0;
-        for (int i = 0; i < n; ++i) s += alpha[i] * a(i, j);
-        p[j] = s;
-      }
-    }
+    Predict(model_, t == 0 ? nullptr : alpha, p);
     double c = 0.0;
     const double m = ForwardStep(p, log_b.col(t).data(), n, alpha, b, &c);
     if (m == kNegInf) return kNegInf;
@@ -381,16 +379,7 @@ double CompiledHmm::ScaledForwardBackward(Eigen::Ref<Matrix> log_b, Eigen::Ref<M
   // Forward: column t of gamma becomes α̂_t, column t of log_b becomes b̃_t, scale[t] = c_t.
   double shift_sum = 0.0;
   for (int t = 0; t < frames; ++t) {
-    if (t == 0) {
-      for (int j = 0; j < n; ++j) p[j] = model_.start[j];
-    } else {
-      const double* prev = gamma.col(t - 1).data();
-      for (int j = 0; j < n; ++j) {
-        double s = 0.0;
-        for (int i = 0; i < n; ++i) s += prev[i] * a(i, j);
-        p[j] = s;
-      }
-    }
+    Predict(model_, t == 0 ? nullptr : gamma.col(t - 1).data(), p);
     double* lbt = log_b.col(t).data();
     double* gt = gamma.col(t).data();  // b̃_t on entry, α̂_t on exit
     double c = 0.0;

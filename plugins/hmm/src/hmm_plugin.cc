@@ -2,11 +2,13 @@
 // Baum–Welch on the host's feature sequences (EventWindow::features, T × D row-major), and
 // recognition by the forward score of each admissible event's model (docs/hmm.md).
 //
-// Configuration (every field optional):
+// Configuration: the message pmon.hmm.v1.HmmOptions (hmm_options.proto, every field optional), e.g.
 //   {"states":7, "topology":"paper"|"left_to_right"|"ergodic",
 //    "covariance":"full"|"diagonal"|"shrinkage"|"floor", "shrinkage":0.3, "prior_frames":30,
 //    "covariance_floor":1e-3, "max_iterations":100, "tolerance":1e-4,
 //    "init":"paper"|"segments", "threads":0, "anytime_frames":0, "terminal":"paper"|"none"}
+// parsed with the SDK's ParseOptions against the rule table HmmRules (unknown keys and wrong
+// types are rejected with the field's name).
 // "covariance": full = plain maximum likelihood (singular with the paper's 20 examples);
 // floor = ML + covariance_floor·I; diagonal = diagonal ML + floor; shrinkage (the default,
 // chosen by measurement, docs/hmm.md) = full covariance, MAP toward the pooled covariance with
@@ -22,8 +24,11 @@
 #include <optional>
 #include <sstream>
 
+#include "hmm_options.pb.h"
 #include "pmon/framework/model_blob.h"
+#include "pmon/framework/options.h"
 #include "pmon/framework/plugin_export.h"
+#include "pmon/framework/plugin_helpers.h"
 #include "pmon/framework/status.h"
 #include "pmon/hmm/baum_welch.h"
 #include "pmon/hmm/init.h"
@@ -38,142 +43,69 @@ constexpr std::uint32_t kPayloadVersion = 1;
 constexpr char kKind[] = "hmm";
 constexpr int kMaxConfigStates = kMaxStates;
 
-struct HmmConfig {
-  int states = kPaperStates;
-  std::string topology = "paper";
-  std::string covariance = "shrinkage";
-  double shrinkage = 0.3;
-  double prior_frames = 30.0;
-  double covariance_floor = 1e-3;
-  int max_iterations = 100;
-  double tolerance = 1e-4;
-  std::string init = "paper";
-  int threads = 0;
-  int anytime_frames = 0;
-  std::string terminal = "paper";
+using HmmConfig = v1::HmmOptions;
 
-  Json ToJson() const {
-    return Json{{"states", states},
-                {"topology", topology},
-                {"covariance", covariance},
-                {"shrinkage", shrinkage},
-                {"covariance_floor", covariance_floor},
-                {"max_iterations", max_iterations},
-                {"tolerance", tolerance},
-                {"init", init},
-                {"threads", threads},
-                {"anytime_frames", anytime_frames},
-                {"terminal", terminal}};
-  }
+// The range rules of HmmOptions, one row each (options.h); the rules across fields follow in
+// ParseConfig.
+const OptionTable& HmmRules() {
+  static const OptionTable t = {
+      PMON_OPTION_IN(states, 1, kMaxConfigStates),
+      PMON_OPTION_IN(shrinkage, 0, 1),
+      PMON_OPTION_GE(prior_frames, 0),
+      PMON_OPTION_GE(covariance_floor, 0),
+      PMON_OPTION_GE(max_iterations, 1),
+      PMON_OPTION_GE(tolerance, 0),
+      PMON_OPTION_IN(threads, 0, 256),
+      PMON_OPTION_GE(anytime_frames, 0),
+  };
+  return t;
+}
 
-  TrainOptions Options() const {
-    TrainOptions o;
-    o.covariance = covariance == "diagonal" ? CovarianceKind::kDiagonal : CovarianceKind::kFull;
-    o.shrinkage = covariance == "shrinkage" ? shrinkage : 0.0;
-    o.prior_frames = covariance == "shrinkage" ? prior_frames : 0.0;
-    o.covariance_floor = covariance == "full" ? 0.0 : covariance_floor;
-    o.max_iterations = max_iterations;
-    o.tolerance = tolerance;
-    o.threads = threads;
-    return o;
-  }
-};
+TrainOptions Options(const HmmConfig& c) {
+  TrainOptions o;
+  o.covariance = c.covariance() == "diagonal" ? CovarianceKind::kDiagonal : CovarianceKind::kFull;
+  o.shrinkage = c.covariance() == "shrinkage" ? c.shrinkage() : 0.0;
+  o.prior_frames = c.covariance() == "shrinkage" ? c.prior_frames() : 0.0;
+  o.covariance_floor = c.covariance() == "full" ? 0.0 : c.covariance_floor();
+  o.max_iterations = c.max_iterations();
+  o.tolerance = c.tolerance();
+  o.threads = c.threads();
+  return o;
+}
 
-template <typename T>
-absl::Status Read(const Json& j, const char* key, T* out, const char* constraint) {
-  if (!j.contains(key)) return absl::OkStatus();
-  const Json& v = j[key];
-  if constexpr (std::is_same_v<T, int>) {
-    if (!v.is_number_integer())
-      return InvalidField(std::string("hmm.") + key, v.dump(), constraint);
-    *out = v.get<int>();
-  } else if constexpr (std::is_same_v<T, double>) {
-    if (!v.is_number()) return InvalidField(std::string("hmm.") + key, v.dump(), constraint);
-    *out = v.get<double>();
-  } else {
-    if (!v.is_string()) return InvalidField(std::string("hmm.") + key, v.dump(), constraint);
-    *out = v.get<std::string>();
+absl::Status OneOf(const char* field, const std::string& v, std::initializer_list<const char*> allowed) {
+  std::string list;
+  for (const char* a : allowed) {
+    if (v == a) return absl::OkStatus();
+    list += std::string(list.empty() ? "one of " : ", ") + a;
   }
-  return absl::OkStatus();
+  return InvalidOption("hmm", field, v, list);
 }
 
 absl::StatusOr<HmmConfig> ParseConfig(std::string_view text) {
-  const Json j = Json::parse(text.empty() ? std::string_view("{}") : text, nullptr, false);
-  if (j.is_discarded()) return InvalidField("hmm", std::string(text.substr(0, 40)), "valid JSON");
-  if (!j.is_object()) return InvalidField("hmm", j.dump(), "a JSON object");
-  static const char* kKeys[] = {"states",           "topology",       "covariance", "shrinkage",
-                                "covariance_floor", "max_iterations", "tolerance",  "init",
-                                "threads",          "anytime_frames", "terminal"};
-  for (const auto& [key, value] : j.items()) {
-    if (std::find(std::begin(kKeys), std::end(kKeys), key) == std::end(kKeys)) {
-      return InvalidField("hmm." + key, value.dump(), "a known field");
-    }
+  PMON_ASSIGN_OR_RETURN(HmmConfig c, ParseOptions<HmmConfig>(text, "hmm", HmmRules()));
+  PMON_RETURN_IF_ERROR(OneOf("topology", c.topology(), {"paper", "left_to_right", "ergodic"}));
+  if (c.topology() == "paper" && c.states() != kPaperStates) {
+    return InvalidField("hmm.states", c.states(), "7 with topology \"paper\"");
   }
-  HmmConfig c;
-  PMON_RETURN_IF_ERROR(Read(j, "states", &c.states, "an integer"));
-  PMON_RETURN_IF_ERROR(Read(j, "topology", &c.topology, "a string"));
-  PMON_RETURN_IF_ERROR(Read(j, "covariance", &c.covariance, "a string"));
-  PMON_RETURN_IF_ERROR(Read(j, "shrinkage", &c.shrinkage, "a number"));
-  PMON_RETURN_IF_ERROR(Read(j, "prior_frames", &c.prior_frames, "a number"));
-  PMON_RETURN_IF_ERROR(Read(j, "covariance_floor", &c.covariance_floor, "a number"));
-  PMON_RETURN_IF_ERROR(Read(j, "max_iterations", &c.max_iterations, "an integer"));
-  PMON_RETURN_IF_ERROR(Read(j, "tolerance", &c.tolerance, "a number"));
-  PMON_RETURN_IF_ERROR(Read(j, "init", &c.init, "a string"));
-  PMON_RETURN_IF_ERROR(Read(j, "threads", &c.threads, "an integer"));
-  PMON_RETURN_IF_ERROR(Read(j, "anytime_frames", &c.anytime_frames, "an integer"));
-  PMON_RETURN_IF_ERROR(Read(j, "terminal", &c.terminal, "a string"));
-  if (c.topology != "paper" && c.topology != "left_to_right" && c.topology != "ergodic") {
-    return InvalidField("hmm.topology", c.topology, "one of paper, left_to_right, ergodic");
+  PMON_RETURN_IF_ERROR(OneOf("covariance", c.covariance(), {"full", "diagonal", "shrinkage", "floor"}));
+  PMON_RETURN_IF_ERROR(OneOf("init", c.init(), {"paper", "segments"}));
+  if (c.init() == "paper" && c.states() != kPaperStates) {
+    return InvalidField("hmm.init", c.init(), "\"paper\" needs 7 states; use \"segments\"");
   }
-  if (c.topology == "paper" && c.states != kPaperStates) {
-    return InvalidField("hmm.states", c.states, "7 with topology \"paper\"");
-  }
-  if (c.states < 1 || c.states > kMaxConfigStates) {
-    return InvalidField("hmm.states", c.states,
-                        "1 <= states <= " + std::to_string(kMaxConfigStates));
-  }
-  if (c.covariance != "full" && c.covariance != "diagonal" && c.covariance != "shrinkage" &&
-      c.covariance != "floor") {
-    return InvalidField("hmm.covariance", c.covariance, "one of full, diagonal, shrinkage, floor");
-  }
-  if (!(c.shrinkage >= 0.0 && c.shrinkage <= 1.0)) {
-    return InvalidField("hmm.shrinkage", c.shrinkage, "0 <= shrinkage <= 1");
-  }
-  if (!(c.prior_frames >= 0.0) || !std::isfinite(c.prior_frames)) {
-    return InvalidField("hmm.prior_frames", c.prior_frames, "finite and >= 0");
-  }
-  if (!(c.covariance_floor >= 0.0) || !std::isfinite(c.covariance_floor)) {
-    return InvalidField("hmm.covariance_floor", c.covariance_floor, "finite and >= 0");
-  }
-  if (c.max_iterations < 1) return InvalidField("hmm.max_iterations", c.max_iterations, ">= 1");
-  if (!(c.tolerance >= 0.0) || !std::isfinite(c.tolerance)) {
-    return InvalidField("hmm.tolerance", c.tolerance, "finite and >= 0");
-  }
-  if (c.init != "paper" && c.init != "segments") {
-    return InvalidField("hmm.init", c.init, "one of paper, segments");
-  }
-  if (c.init == "paper" && c.states != kPaperStates) {
-    return InvalidField("hmm.init", c.init, "\"paper\" needs 7 states; use \"segments\"");
-  }
-  if (c.threads < 0 || c.threads > 256)
-    return InvalidField("hmm.threads", c.threads, "0 <= threads <= 256");
-  if (c.anytime_frames < 0)
-    return InvalidField("hmm.anytime_frames", c.anytime_frames, ">= 0 (0 = all)");
-  if (c.terminal != "paper" && c.terminal != "none") {
-    return InvalidField("hmm.terminal", c.terminal, "one of paper, none");
-  }
-  if (c.terminal == "paper" && c.topology != "paper") {
-    return InvalidField("hmm.terminal", c.terminal,
+  PMON_RETURN_IF_ERROR(OneOf("terminal", c.terminal(), {"paper", "none"}));
+  if (c.terminal() == "paper" && c.topology() != "paper") {
+    return InvalidField("hmm.terminal", c.terminal(),
                         "\"paper\" needs topology \"paper\"; use \"none\"");
   }
   return c;
 }
 
 GaussianHmm Topology(const HmmConfig& c) {
-  GaussianHmm m = c.topology == "paper"           ? PaperTopology()
-                  : c.topology == "left_to_right" ? LeftToRight(c.states)
-                                                  : Ergodic(c.states);
-  if (c.terminal == "none") m.final.resize(0);
+  GaussianHmm m = c.topology() == "paper"           ? PaperTopology()
+                  : c.topology() == "left_to_right" ? LeftToRight(c.states())
+                                                    : Ergodic(c.states());
+  if (c.terminal() == "none") m.final.resize(0);
   return m;
 }
 
@@ -195,7 +127,6 @@ class HmmMonitor final : public MonitorPlugin {
   }
 
   absl::StatusOr<TrainReport> Train(const TrainingSet& set) override {
-    if (task_ == nullptr) return absl::FailedPreconditionError("hmm: Train before Configure");
     const auto t0 = std::chrono::steady_clock::now();
     const int events = task_->num_events();
     int dim = -1;
@@ -226,7 +157,7 @@ class HmmMonitor final : public MonitorPlugin {
     if (dim < 0) return InvalidField("examples", 0, "at least one labelled window");
     if (dim > kMaxDim) return InvalidField("features.dim", dim, "<= " + std::to_string(kMaxDim));
 
-    const TrainOptions options = config_.Options();
+    const TrainOptions options = Options(config_);
     std::vector<std::optional<CompiledHmm>> models(events);
     TrainReport report;
     int trained = 0;
@@ -240,7 +171,7 @@ class HmmMonitor final : public MonitorPlugin {
       }
       const SequenceSet data = SequenceSet::FromRowMajor(blocks, lengths, dim);
       const std::string name = task_->event(e).name();
-      auto init = config_.init == "paper" ? InitPaper(Topology(config_), data, options)
+      auto init = config_.init() == "paper" ? InitPaper(Topology(config_), data, options)
                                           : InitSegments(Topology(config_), data, options);
       if (!init.ok())
         return absl::Status(init.status().code(),
@@ -277,7 +208,7 @@ class HmmMonitor final : public MonitorPlugin {
     report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::ostringstream os;
     os << "hmm: " << trained << " of " << events << " events trained (" << (events - trained)
-       << " without examples score -inf), D = " << dim << ", covariance " << config_.covariance
+       << " without examples score -inf), D = " << dim << ", covariance " << config_.covariance()
        << ", " << report.seconds << " s";
     report.summary = os.str();
     return report;
@@ -286,36 +217,26 @@ class HmmMonitor final : public MonitorPlugin {
   bool trained() const override { return dim_ > 0; }
 
   RecognizeCode Recognize(const EventWindow& window, std::span<const int> admissible,
-                          Recognition& out) override {
-    if (dim_ == 0) return RecognizeCode::kNotTrained;
+                          Recognition& out) const override {
     const auto t0 = std::chrono::steady_clock::now();
-    const FeatureView& f = window.features;
-    if (f.data == nullptr || f.frames < 1 || f.dim != dim_) return RecognizeCode::kBadInput;
-    if (out.log_scores.size() < admissible.size()) return RecognizeCode::kBadInput;
-    for (int k = 0; k < f.frames * f.dim; ++k) {
-      if (!std::isfinite(f.data[k])) return RecognizeCode::kBadInput;
-    }
-    const int frames =
-        config_.anytime_frames > 0 ? std::min(config_.anytime_frames, f.frames) : f.frames;
-    const bool complete = frames == f.frames;
     const int events = static_cast<int>(models_.size());
+    if (RecognizeCode c = CheckRecognizeInput(window, admissible, out, events, dim_);
+        c != RecognizeCode::kOk)
+      return c;
+    const FeatureView& f = window.features;
+    const int frames =
+        config_.anytime_frames() > 0 ? std::min(config_.anytime_frames(), f.frames) : f.frames;
+    const bool complete = frames == f.frames;
     for (std::size_t i = 0; i < admissible.size(); ++i) {
       const int e = admissible[i];
-      if (e < 0 || e >= events) return RecognizeCode::kBadInput;
       out.log_scores[i] = models_[e] ? models_[e]->ScoreFrames(f.data, frames, complete) : kNegInf;
     }
-    out.best = ArgmaxConfidence(out.log_scores.first(admissible.size()), &out.confidence);
-    out.compute_ns =
-        std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0)
-            .count();
-    return RecognizeCode::kOk;
+    return FinishRecognition(admissible, t0, out);
   }
 
   absl::StatusOr<std::string> SaveModel() const override {
-    if (dim_ == 0)
-      return absl::FailedPreconditionError("hmm: no model to save (train or load first)");
     Json j;
-    j["config"] = config_.ToJson();
+    j["config"] = Json::parse(MessageToJson(config_));
     j["dim"] = dim_;
     j["events"] = static_cast<int>(models_.size());
     Json models = Json::object();
@@ -329,7 +250,6 @@ class HmmMonitor final : public MonitorPlugin {
   }
 
   absl::Status LoadModel(std::string_view bytes) override {
-    if (task_ == nullptr) return absl::FailedPreconditionError("hmm: LoadModel before Configure");
     PMON_ASSIGN_OR_RETURN(std::string_view payload, UnwrapModelBlob(bytes, kKind, kPayloadVersion));
     const Json j = Json::parse(payload, nullptr, false);
     if (j.is_discarded() || !j.is_object())

@@ -102,6 +102,30 @@ TEST_F(HmmPluginTest, ConfigErrorsNameTheField) {
                   .ok());
 }
 
+// prior_frames is a documented option (docs/hmm.md); it used to be missing from the plugin's key
+// list, so setting it was always rejected. It is accepted, range-checked, and changes the model.
+TEST_F(HmmPluginTest, PriorFramesIsAcceptedCheckedAndUsed) {
+  auto bad = plugin_->Configure(R"({"prior_frames":-1})", task_);
+  EXPECT_EQ(bad.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(bad.message(), "hmm.prior_frames = -1. Violated constraint: prior_frames >= 0");
+  const std::span<const int> admissible = task_.Admissible(task_.initial_state());
+  const std::vector<int> events(admissible.begin(), admissible.end());
+  const Windows train = Make(events, 6, 1000);  // few frames per state: the prior matters
+  const Windows test = Make(events, 1, 5000);
+  std::vector<double> a(admissible.size()), b(admissible.size());
+  for (auto [json, out] : {std::pair{R"({"prior_frames":1})", &a},
+                           std::pair{R"({"prior_frames":200})", &b}}) {
+    ASSERT_TRUE(plugin_->Configure(json, task_).ok()) << json;
+    ASSERT_TRUE(plugin_->Train({train.windows}).ok()) << json;
+    Recognition r{*out};
+    ASSERT_EQ(plugin_->Recognize(test.windows[0].window, admissible, r), RecognizeCode::kOk);
+  }
+  EXPECT_NE(a[0], b[0]) << "prior_frames did not reach the training";
+  auto saved = plugin_->SaveModel();
+  ASSERT_TRUE(saved.ok());
+  EXPECT_NE(saved->find("\"prior_frames\":200"), std::string::npos);
+}
+
 TEST_F(HmmPluginTest, TrainsRecognisesSavesAndLoads) {
   ASSERT_TRUE(plugin_->Configure("{}", task_).ok());
   const std::span<const int> admissible = task_.Admissible(task_.initial_state());

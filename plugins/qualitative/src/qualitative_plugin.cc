@@ -20,9 +20,12 @@
 
 #include "contact_geometry.h"
 #include "pmon/framework/model_blob.h"
+#include "pmon/framework/options.h"
 #include "pmon/framework/plugin_export.h"
+#include "pmon/framework/plugin_helpers.h"
 #include "pmon/framework/status.h"
 #include "qualitative_model.h"
+#include "qualitative_options.pb.h"
 
 namespace pmon::qualitative {
 namespace {
@@ -32,100 +35,90 @@ using Json = nlohmann::json;
 constexpr std::uint32_t kPayloadVersion = 1;
 constexpr char kKind[] = "qualitative";
 
-absl::Status ReadNumber(const Json& j, const char* key, double* out, double lo, bool lo_open,
-                        double hi) {
-  if (!j.contains(key)) return absl::OkStatus();
-  const Json& v = j[key];
-  const std::string field = std::string("qualitative.") + key;
-  if (!v.is_number()) return InvalidField(field, v.dump(), "a number");
-  const double x = v.get<double>();
-  const bool ok = std::isfinite(x) && (lo_open ? x > lo : x >= lo) && x <= hi;
-  if (!ok) {
-    std::ostringstream os;
-    os << lo << (lo_open ? " < " : " <= ") << "value <= " << hi;
-    return InvalidField(field, v.dump(), os.str());
-  }
-  *out = x;
-  return absl::OkStatus();
+using Options = v1::QualitativeOptions;
+
+// The rules of QualitativeOptions, one row each, checked on the resolved options (defaults
+// filled in).
+const OptionTable& Rules() {
+  static const OptionTable t = {
+      PMON_OPTION_GT(k_sigma, 0),         PMON_OPTION_LE(k_sigma, 100),
+      PMON_OPTION_GT(pre_s, 0),           PMON_OPTION_LE(pre_s, 5),
+      PMON_OPTION_IN(delay_s, 0, 5),
+      PMON_OPTION_GT(post_s, 0),          PMON_OPTION_LE(post_s, 5),
+      PMON_OPTION_GT(laplace, 0),         PMON_OPTION_LE(laplace, 1e6),
+      PMON_OPTION_IN(prior_weight, 0, 1e6),
+      PMON_OPTION_GT(predict_confidence, 1.0 / 3),
+      PMON_OPTION_LT(predict_confidence, 1),  // no score may be -inf
+      PMON_OPTION_GT(sigma_floor_n, 0),   PMON_OPTION_LE(sigma_floor_n, 100),
+      PMON_OPTION_GT(sigma_floor_nm, 0),  PMON_OPTION_LE(sigma_floor_nm, 10),
+      PMON_OPTION_IN(deadband_n, 0, 1000),
+      PMON_OPTION_IN(deadband_nm, 0, 100),
+      PMON_OPTION_GT(accommodation, 0),   PMON_OPTION_LE(accommodation, 1),
+      PMON_OPTION_IN(friction, -1, 2),
+  };
+  return t;
+}
+
+Options ToOptions(const QualitativeConfig& c) {
+  Options o;
+  o.set_k_sigma(c.k_sigma);
+  o.set_pre_s(c.pre_s);
+  o.set_delay_s(c.delay_s);
+  o.set_post_s(c.post_s);
+  o.set_mode(ModeName(c.mode));
+  o.set_laplace(c.laplace);
+  o.set_prior_weight(c.prior_weight);
+  o.set_predict_confidence(c.predict_confidence);
+  o.set_sigma_floor_n(c.sigma_floor_n);
+  o.set_sigma_floor_nm(c.sigma_floor_nm);
+  o.set_deadband_n(c.deadband_n);
+  o.set_deadband_nm(c.deadband_nm);
+  o.set_accommodation(c.accommodation);
+  for (double v : c.sensor_offset_m) o.add_sensor_offset_m(v);
+  o.set_friction(c.friction);
+  return o;
 }
 
 absl::StatusOr<QualitativeConfig> ParseConfig(std::string_view text) {
-  const Json j = Json::parse(text.empty() ? std::string_view("{}") : text, nullptr, false);
-  if (j.is_discarded())
-    return InvalidField("qualitative", std::string(text.substr(0, 40)), "valid JSON");
-  if (!j.is_object()) return InvalidField("qualitative", j.dump(), "a JSON object");
-  static const char* kKeys[] = {
-      "k_sigma",       "pre_s",           "delay_s",      "post_s",
-      "mode",          "laplace",         "prior_weight", "predict_confidence",
-      "sigma_floor_n", "sigma_floor_nm",  "deadband_n",   "deadband_nm",
-      "accommodation", "sensor_offset_m", "friction"};
-  for (const auto& [key, value] : j.items()) {
-    if (std::find_if(std::begin(kKeys), std::end(kKeys), [&](const char* k) { return key == k; }) ==
-        std::end(kKeys)) {
-      return InvalidField("qualitative." + key, value.dump(), "a known field");
-    }
+  PMON_ASSIGN_OR_RETURN(Options given, ParseOptions<Options>(text, "qualitative"));
+  if (given.sensor_offset_m_size() != 0 && given.sensor_offset_m_size() != 2) {
+    return InvalidOption("qualitative", "sensor_offset_m",
+                         std::to_string(given.sensor_offset_m_size()) + " numbers",
+                         "an array of two finite numbers");
   }
+  Options o = ToOptions(QualitativeConfig{});  // the defaults, overridden by what is given
+  if (given.sensor_offset_m_size() == 2) o.clear_sensor_offset_m();
+  o.MergeFrom(given);
+  PMON_RETURN_IF_ERROR(CheckOptions(o, "qualitative", Rules()));
   QualitativeConfig c;
-  PMON_RETURN_IF_ERROR(ReadNumber(j, "k_sigma", &c.k_sigma, 0, true, 100));
-  PMON_RETURN_IF_ERROR(ReadNumber(j, "pre_s", &c.pre_s, 0, true, 5));
-  PMON_RETURN_IF_ERROR(ReadNumber(j, "delay_s", &c.delay_s, 0, false, 5));
-  PMON_RETURN_IF_ERROR(ReadNumber(j, "post_s", &c.post_s, 0, true, 5));
-  PMON_RETURN_IF_ERROR(ReadNumber(j, "laplace", &c.laplace, 0, true, 1e6));
-  PMON_RETURN_IF_ERROR(ReadNumber(j, "prior_weight", &c.prior_weight, 0, false, 1e6));
-  PMON_RETURN_IF_ERROR(
-      ReadNumber(j, "predict_confidence", &c.predict_confidence, 1.0 / 3, true, 1));
-  PMON_RETURN_IF_ERROR(ReadNumber(j, "sigma_floor_n", &c.sigma_floor_n, 0, true, 100));
-  PMON_RETURN_IF_ERROR(ReadNumber(j, "sigma_floor_nm", &c.sigma_floor_nm, 0, true, 10));
-  PMON_RETURN_IF_ERROR(ReadNumber(j, "deadband_n", &c.deadband_n, 0, false, 1000));
-  PMON_RETURN_IF_ERROR(ReadNumber(j, "deadband_nm", &c.deadband_nm, 0, false, 100));
-  PMON_RETURN_IF_ERROR(ReadNumber(j, "accommodation", &c.accommodation, 0, true, 1));
-  PMON_RETURN_IF_ERROR(ReadNumber(j, "friction", &c.friction, -1, false, 2));
-  if (c.predict_confidence >= 1.0) {
-    return InvalidField("qualitative.predict_confidence", c.predict_confidence,
-                        "< 1 (no score may be -inf)");
+  if (o.mode() == "predict") {
+    c.mode = Mode::kPredict;
+  } else if (o.mode() == "learn") {
+    c.mode = Mode::kLearn;
+  } else if (o.mode() == "auto") {
+    c.mode = Mode::kAuto;
+  } else {
+    return InvalidOption("qualitative", "mode", o.mode(), "one of predict, learn, auto");
   }
-  if (j.contains("mode")) {
-    if (!j["mode"].is_string())
-      return InvalidField("qualitative.mode", j["mode"].dump(), "a string");
-    const std::string m = j["mode"].get<std::string>();
-    if (m == "predict") {
-      c.mode = Mode::kPredict;
-    } else if (m == "learn") {
-      c.mode = Mode::kLearn;
-    } else if (m == "auto") {
-      c.mode = Mode::kAuto;
-    } else {
-      return InvalidField("qualitative.mode", m, "one of predict, learn, auto");
-    }
+  c.k_sigma = o.k_sigma();
+  c.pre_s = o.pre_s();
+  c.delay_s = o.delay_s();
+  c.post_s = o.post_s();
+  c.laplace = o.laplace();
+  c.prior_weight = o.prior_weight();
+  c.predict_confidence = o.predict_confidence();
+  c.sigma_floor_n = o.sigma_floor_n();
+  c.sigma_floor_nm = o.sigma_floor_nm();
+  c.deadband_n = o.deadband_n();
+  c.deadband_nm = o.deadband_nm();
+  c.accommodation = o.accommodation();
+  c.sensor_offset_m = {o.sensor_offset_m(0), o.sensor_offset_m(1)};
+  if (!std::isfinite(c.sensor_offset_m[0]) || !std::isfinite(c.sensor_offset_m[1])) {
+    return InvalidOption("qualitative", "sensor_offset_m", "non-finite",
+                         "an array of two finite numbers");
   }
-  if (j.contains("sensor_offset_m")) {
-    const Json& v = j["sensor_offset_m"];
-    if (!v.is_array() || v.size() != 2 || !v[0].is_number() || !v[1].is_number() ||
-        !std::isfinite(v[0].get<double>()) || !std::isfinite(v[1].get<double>())) {
-      return InvalidField("qualitative.sensor_offset_m", v.dump(),
-                          "an array of two finite numbers");
-    }
-    c.sensor_offset_m = {v[0].get<double>(), v[1].get<double>()};
-  }
+  c.friction = o.friction();
   return c;
-}
-
-Json ConfigToJson(const QualitativeConfig& c) {
-  return Json{{"k_sigma", c.k_sigma},
-              {"pre_s", c.pre_s},
-              {"delay_s", c.delay_s},
-              {"post_s", c.post_s},
-              {"mode", ModeName(c.mode)},
-              {"laplace", c.laplace},
-              {"prior_weight", c.prior_weight},
-              {"predict_confidence", c.predict_confidence},
-              {"sigma_floor_n", c.sigma_floor_n},
-              {"sigma_floor_nm", c.sigma_floor_nm},
-              {"deadband_n", c.deadband_n},
-              {"deadband_nm", c.deadband_nm},
-              {"accommodation", c.accommodation},
-              {"sensor_offset_m", c.sensor_offset_m},
-              {"friction", c.friction}};
 }
 
 class QualitativeMonitor final : public MonitorPlugin {
@@ -151,8 +144,6 @@ class QualitativeMonitor final : public MonitorPlugin {
   }
 
   absl::StatusOr<TrainReport> Train(const TrainingSet& set) override {
-    if (task_ == nullptr)
-      return absl::FailedPreconditionError("qualitative: Train before Configure");
     const auto t0 = std::chrono::steady_clock::now();
     const int events = task_->num_events();
     std::vector<std::array<std::array<int, 3>, kQualAxes>> counts(events);
@@ -200,30 +191,23 @@ class QualitativeMonitor final : public MonitorPlugin {
   }
 
   RecognizeCode Recognize(const EventWindow& window, std::span<const int> admissible,
-                          Recognition& out) override {
-    if (!trained()) return RecognizeCode::kNotTrained;
+                          Recognition& out) const override {
     const auto t0 = std::chrono::steady_clock::now();
-    if (out.log_scores.size() < admissible.size()) return RecognizeCode::kBadInput;
+    if (RecognizeCode c = CheckRecognizeInput(window, admissible, out, task_->num_events(), -1);
+        c != RecognizeCode::kOk)
+      return c;
     Observation obs;
     const RecognizeCode rc = Observe(window, config_, &obs);
     if (rc != RecognizeCode::kOk) return rc;
-    const int events = task_->num_events();
     for (std::size_t i = 0; i < admissible.size(); ++i) {
-      const int e = admissible[i];
-      if (e < 0 || e >= events) return RecognizeCode::kBadInput;
-      out.log_scores[i] = LogLikelihood(log_prob_[e], obs);
+      out.log_scores[i] = LogLikelihood(log_prob_[admissible[i]], obs);
     }
-    out.best = ArgmaxConfidence(out.log_scores.first(admissible.size()), &out.confidence);
-    out.compute_ns =
-        std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0)
-            .count();
-    return RecognizeCode::kOk;
+    return FinishRecognition(admissible, t0, out);
   }
 
   absl::StatusOr<std::string> SaveModel() const override {
-    if (!trained()) return absl::FailedPreconditionError("qualitative: no model to save");
     Json j;
-    j["config"] = ConfigToJson(config_);
+    j["config"] = Json::parse(MessageToJson(ToOptions(config_)));
     j["task"] = task_->name();
     j["events"] = task_->num_events();
     j["learned"] = learned_;
@@ -237,8 +221,6 @@ class QualitativeMonitor final : public MonitorPlugin {
   }
 
   absl::Status LoadModel(std::string_view bytes) override {
-    if (task_ == nullptr)
-      return absl::FailedPreconditionError("qualitative: LoadModel before Configure");
     PMON_ASSIGN_OR_RETURN(std::string_view payload, UnwrapModelBlob(bytes, kKind, kPayloadVersion));
     const Json j = Json::parse(payload, nullptr, false);
     if (j.is_discarded() || !j.is_object() || !j.contains("config") || !j.contains("counts") ||

@@ -463,19 +463,12 @@ Decision FusionModel::Decide(const Policy& policy, int state,
       return d;
     }
     case PolicyKind::kProduct: {
-      std::fill(lp.begin(), lp.end(), 0.0);
-      int used = 0;
+      ProductRule rule(lp);
       for (int j = 0; j < m; ++j) {
         const auto& a = call(j);
-        if (!a.ok || static_cast<int>(a.log_scores.size()) != st.k) continue;
-        const double z = LogSumExp(a.log_scores);
-        if (!std::isfinite(z)) continue;
-        for (int e = 0; e < st.k; ++e) lp[e] += a.log_scores[e] - z;
-        ++used;
+        if (a.ok) rule.Add(a.log_scores);
       }
-      if (used == 0) return d;
-      Normalise(lp);
-      finish();
+      d.best = rule.Finish(&d.confidence);
       return d;
     }
     case PolicyKind::kCalibratedProduct: {
@@ -693,48 +686,6 @@ absl::StatusOr<Policy> ParsePolicy(std::string_view name, std::span<const std::s
   for (const auto& m : monitors) allowed += ", " + m;
   allowed += " (a monitor's name: that monitor alone)";
   return InvalidField("policy", "'" + std::string(name) + "'", allowed);
-}
-
-absl::StatusOr<FusionOptions> ParseFusionOptions(std::string_view text,
-                                                 std::span<const std::string> monitors) {
-  FusionOptions o;
-  if (text.empty()) return o;
-  const Json j = Json::parse(text, nullptr, false);
-  if (j.is_discarded() || !j.is_object())
-    return InvalidField("fusion options", std::string(text.substr(0, 60)), "a JSON object");
-  for (auto it = j.begin(); it != j.end(); ++it) {
-    const std::string& k = it.key();
-    const Json& v = it.value();
-    const bool number = v.is_number();
-    if (k == "comment") continue;
-    if (k == "confidence_bins" || k == "posterior_grid") {
-      if (!v.is_number_integer()) return InvalidField("fusion." + k, v.dump(), "an integer");
-      (k == "confidence_bins" ? o.confidence_bins : o.posterior_grid) = v.get<int>();
-    } else if (k == "laplace" || k == "lambda_us" || k == "tau") {
-      if (!number) return InvalidField("fusion." + k, v.dump(), "a number");
-      (k == "laplace" ? o.laplace : k == "lambda_us" ? o.lambda_us : o.tau) = v.get<double>();
-    } else if (k == "order") {
-      if (!v.is_array()) return InvalidField("fusion.order", v.dump(), "a list of monitor names");
-      for (const Json& n : v) {
-        const auto m = n.is_string()
-                           ? std::find(monitors.begin(), monitors.end(), n.get<std::string>())
-                           : monitors.end();
-        if (m == monitors.end())
-          return InvalidField("fusion.order", n.dump(), "names of the loaded monitors");
-        const int idx = static_cast<int>(m - monitors.begin());
-        if (std::find(o.order.begin(), o.order.end(), idx) != o.order.end())
-          return InvalidField("fusion.order", n.dump(), "each monitor once");
-        o.order.push_back(idx);
-      }
-      if (!o.order.empty() && o.order.size() != monitors.size())
-        return InvalidField("fusion.order", v.dump(), "every monitor, once each");
-    } else {
-      return InvalidField("fusion." + k, v.dump(),
-                          "a known key (confidence_bins, laplace, posterior_grid, lambda_us, "
-                          "tau, order)");
-    }
-  }
-  return o;
 }
 
 int FusionModel::admissible_size(int state) const {

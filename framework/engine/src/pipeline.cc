@@ -3,7 +3,6 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
-#include <nlohmann/json.hpp>
 
 #include "pmon/framework/status.h"
 
@@ -29,65 +28,49 @@ double LogSumExp(std::span<const double> v) {
   return top + std::log(sum);
 }
 
-void ProductFusion::Fuse(std::span<const MonitorOutput> outputs, FusedVerdict& out) const {
-  const std::size_t n = out.log_posterior.size();
-  std::fill(out.log_posterior.begin(), out.log_posterior.end(), 0.0);
-  out.best = -1;
-  out.confidence = 0.0;
-  out.monitors_used = 0;
-  for (const MonitorOutput& o : outputs) {
-    if (o.code != RecognizeCode::kOk || o.log_scores.size() != n) continue;
-    bool has_nan = false;
-    for (double s : o.log_scores) has_nan = has_nan || std::isnan(s);
-    const double lse = LogSumExp(o.log_scores);
-    if (has_nan || !std::isfinite(lse)) continue;  // no usable posterior from this monitor
-    for (std::size_t i = 0; i < n; ++i) out.log_posterior[i] += o.log_scores[i] - lse;
-    ++out.monitors_used;
-  }
-  if (out.monitors_used == 0) {
-    std::fill(out.log_posterior.begin(), out.log_posterior.end(), kNegInf);
-    return;
-  }
-  const double z = LogSumExp(out.log_posterior);
-  if (!std::isfinite(z)) return;  // the monitors rule out every event between them
-  double top = kNegInf;
-  for (std::size_t i = 0; i < n; ++i) {
-    out.log_posterior[i] -= z;
-    if (out.log_posterior[i] > top) {
-      top = out.log_posterior[i];
-      out.best = static_cast<int>(i);
-    }
-  }
-  out.confidence = std::exp(top);
+ProductRule::ProductRule(std::span<double> log_posterior) : lp_(log_posterior) {
+  std::fill(lp_.begin(), lp_.end(), 0.0);
 }
 
-absl::StatusOr<DetectorConfig> ParseDetectorConfig(std::string_view json, DetectorConfig c) {
-  if (json.empty()) json = "{}";
-  auto j = nlohmann::json::parse(json, nullptr, false);
-  if (j.is_discarded() || !j.is_object()) {
-    return absl::InvalidArgumentError("detector: not a JSON object: " + std::string(json));
+bool ProductRule::Add(std::span<const double> log_scores) {
+  if (log_scores.size() != lp_.size()) return false;
+  for (double s : log_scores) {
+    if (std::isnan(s)) return false;
   }
-  for (auto& [k, v] : j.items()) {
-    if (k == "delta_t_s" || k == "delta_f" || k == "sample_rate_hz") {
-      if (!v.is_number()) return InvalidField("detector." + k, v.dump(), "a number");
-      (k == "delta_t_s" ? c.delta_t_s
-       : k == "delta_f" ? c.delta_f
-                        : c.sample_rate_hz) = v.get<double>();
-    } else if (k == "holdoff_samples" || k == "pretrigger_samples") {
-      if (!v.is_number_integer()) return InvalidField("detector." + k, v.dump(), "an integer");
-      (k == "holdoff_samples" ? c.holdoff_samples : c.pretrigger_samples) = v.get<int>();
-    } else if (k == "channel_x" || k == "channel_y") {
-      const int axis = v.is_string() ? AxisFromName(v.get<std::string>()) : -1;
-      if (axis < 0) return InvalidField("detector." + k, v.dump(), "one of fx fy fz tx ty tz");
-      (k == "channel_x" ? c.channel_x : c.channel_y) = axis;
-    } else {
-      return InvalidField("detector." + k, v.dump(),
-                          "a known key (delta_t_s delta_f holdoff_samples pretrigger_samples "
-                          "channel_x channel_y sample_rate_hz)");
+  const double lse = LogSumExp(log_scores);
+  if (!std::isfinite(lse)) return false;  // no usable posterior from this monitor
+  for (std::size_t i = 0; i < lp_.size(); ++i) lp_[i] += log_scores[i] - lse;
+  ++used_;
+  return true;
+}
+
+int ProductRule::Finish(double* confidence) {
+  *confidence = 0.0;
+  const double z = used_ > 0 ? LogSumExp(lp_) : kNegInf;
+  if (!std::isfinite(z)) {  // no monitor, or the monitors rule out every event between them
+    std::fill(lp_.begin(), lp_.end(), kNegInf);
+    return -1;
+  }
+  int best = -1;
+  double top = kNegInf;
+  for (std::size_t i = 0; i < lp_.size(); ++i) {
+    lp_[i] -= z;
+    if (lp_[i] > top) {
+      top = lp_[i];
+      best = static_cast<int>(i);
     }
   }
-  PMON_RETURN_IF_ERROR(ValidateDetectorConfig(c));
-  return c;
+  *confidence = std::exp(top);
+  return best;
+}
+
+void ProductFusion::Fuse(std::span<const MonitorOutput> outputs, FusedVerdict& out) const {
+  ProductRule rule(out.log_posterior);
+  for (const MonitorOutput& o : outputs) {
+    if (o.code == RecognizeCode::kOk) rule.Add(o.log_scores);
+  }
+  out.monitors_used = rule.used();
+  out.best = rule.Finish(&out.confidence);
 }
 
 void RecognizeWindow(const TaskModel& task, int state, std::span<const Sample> window,

@@ -5,7 +5,10 @@
 // anything else, and keeps the library loaded as long as any object from it lives
 // (plugin_loader.h).
 //
-// Lifecycle (each call valid only in the states listed; the host enforces the order):
+// Lifecycle (each call valid only in the states listed). The host enforces the order
+// (GuardedMonitor, pmon/framework/guarded_monitor.h in the engine): a call out of order never
+// reaches the plugin — Train, LoadModel or SaveModel answer FAILED_PRECONDITION, Recognize
+// kNotTrained — so a plugin need not re-check its state.
 //
 //   state        | call                  | next state
 //   -------------+-----------------------+----------------------------------------------
@@ -18,6 +21,10 @@
 //   trained      | Configure / Train /   | as above (a new configuration drops the model)
 //                | LoadModel             |
 //
+// A plugin's configuration is JSON text (on the wire a google.protobuf.Struct) that it parses into
+// its own options message with ParseOptions (options.h); plugin_helpers.h has the rest of the
+// boilerplate (the end of Recognize, the model envelope).
+//
 // Only plain structs, spans, absl::Status and protobuf messages cross this interface; Eigen, FFTW
 // and Boost types stay inside the plugins.
 //
@@ -26,8 +33,9 @@
 // others carry on.
 //
 // Threading: the host serialises Configure/Train/LoadModel against everything else. Recognize may
-// be called from several threads at once on a trained monitor and must be safe for that (keep
-// per-call scratch in the caller's Recognition or in thread-local storage).
+// be called from several threads at once on a trained monitor and must be re-entrant, which is why
+// it is const: keep per-call scratch in the caller's Recognition, on the stack or in thread-local
+// storage, never in the object.
 //
 // Allocation: Recognize must not allocate or throw (the hot path, once per detected event);
 // scores go into the caller's buffers.
@@ -40,14 +48,14 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
-#include "pmon/framework/features.h"
+#include "pmon/framework/feature_view.h"
 #include "pmon/framework/signal.h"
 #include "pmon/framework/task_model.h"
 
 namespace pmon {
 
-// Bumped whenever a type or virtual function below changes in any way.
-inline constexpr std::uint32_t kMonitorApiVersion = 1;
+// Bumped whenever a type or virtual function below changes in any way (2: Recognize is const).
+inline constexpr std::uint32_t kMonitorApiVersion = 2;
 
 // What a monitor reads from the stream.
 enum SignalNeeds : std::uint32_t {
@@ -127,15 +135,16 @@ class MonitorPlugin {
   // outlives the plugin's use of it (the host keeps it alive).
   virtual absl::Status Configure(std::string_view json, const TaskModel& task) = 0;
 
-  // Learns from labelled windows of the configured task. Monitors without training return an
+  // Called only once configured (the host checks). Learns from labelled windows of the configured task. Monitors without training return an
   // empty report.
   virtual absl::StatusOr<TrainReport> Train(const TrainingSet& set) = 0;
 
   virtual bool trained() const = 0;
 
   // Scores each admissible event (indices into the task's events) for one window.
+  // Called only when trained (the host checks); re-entrant (see Threading).
   virtual RecognizeCode Recognize(const EventWindow& window, std::span<const int> admissible,
-                                  Recognition& out) = 0;
+                                  Recognition& out) const = 0;
 
   // The model as bytes, versioned and checksummed (model_blob.h); LoadModel rejects a corrupt,
   // truncated or foreign blob with DATA_LOSS or INVALID_ARGUMENT and keeps the previous model.
@@ -146,34 +155,5 @@ class MonitorPlugin {
 // Confidence of eq. 18 from log scores, through log-sum-exp: exp(s_best − logsumexp(s)).
 // Returns the index of the best score (−1 if all are −inf or the span is empty).
 int ArgmaxConfidence(std::span<const double> log_scores, double* confidence);
-
-// The host's side of the boundary: every call is wrapped, anything thrown is caught, turned into
-// a status, and marks the monitor faulted. A faulted monitor answers INTERNAL / kInternal until
-// it is configured again.
-class GuardedMonitor {
- public:
-  explicit GuardedMonitor(std::shared_ptr<MonitorPlugin> plugin);
-
-  const PluginInfo& info() const { return info_; }
-  bool faulted() const { return faulted_; }
-  const std::string& fault() const { return fault_; }
-  bool trained() const;
-
-  absl::Status Configure(std::string_view json, const TaskModel& task);
-  absl::StatusOr<TrainReport> Train(const TrainingSet& set);
-  RecognizeCode Recognize(const EventWindow& window, std::span<const int> admissible,
-                          Recognition& out);
-  absl::StatusOr<std::string> SaveModel() const;
-  absl::Status LoadModel(std::string_view bytes);
-
-  MonitorPlugin& plugin() { return *plugin_; }
-
- private:
-  void Fault(std::string what) const;
-  std::shared_ptr<MonitorPlugin> plugin_;
-  PluginInfo info_;
-  mutable bool faulted_ = false;
-  mutable std::string fault_;
-};
 
 }  // namespace pmon

@@ -37,7 +37,7 @@
 #include "absl/status/statusor.h"
 #include "pmon/framework/event_detector.h"
 #include "pmon/framework/features.h"
-#include "pmon/framework/monitor_plugin.h"
+#include "pmon/framework/guarded_monitor.h"
 #include "pmon/framework/signal.h"
 #include "pmon/framework/task_model.h"
 
@@ -83,8 +83,30 @@ class Fusion {
                       FusedVerdict& out) const {}
 };
 
-// The product of the monitors' normalised posteriors (log-sum), over the monitors whose code is
-// kOk and whose scores are not all −inf. No monitor usable → best = -1.
+// The product rule ("run all + product", DESIGN §6.4) — its one home; ProductFusion and the
+// fusion model's kProduct policy both use it. Each usable monitor's scores become a posterior over
+// the admissible set (uniform prior, s_i − logsumexp(s)), the posteriors are multiplied (summed in
+// the log domain) and normalised again. Writes into the caller's buffer; no allocation.
+//   ProductRule rule(log_posterior);                   // K entries, set to 0
+//   for (each monitor) rule.Add(its_log_scores);        // false: not usable, skipped
+//   int best = rule.Finish(&confidence);
+class ProductRule {
+ public:
+  explicit ProductRule(std::span<double> log_posterior);
+  // Adds one monitor; false (nothing added) when its scores have another size than the buffer,
+  // hold a NaN, or have no finite value.
+  bool Add(std::span<const double> log_scores);
+  int used() const { return used_; }
+  // Normalises and returns the best index with its posterior in *confidence; −1 (confidence 0, the
+  // buffer −inf throughout) when no monitor was added or they rule out every event between them.
+  int Finish(double* confidence);
+
+ private:
+  std::span<double> lp_;
+  int used_ = 0;
+};
+
+// The product rule over the monitors whose code is kOk (ProductRule). No monitor usable → best -1.
 class ProductFusion final : public Fusion {
  public:
   std::string name() const override { return "product"; }
@@ -104,9 +126,12 @@ struct MonitorSet {
 };
 using MonitorSource = std::function<std::shared_ptr<const MonitorSet>()>;
 
-// Detector settings from JSON: {"delta_t_s":…, "delta_f":…, "holdoff_samples":…,
-// "pretrigger_samples":…, "channel_x":"fx", "channel_y":"fy"}; keys absent keep `defaults`.
-// Unknown keys and bad values are INVALID_ARGUMENT naming the key.
+// Detector settings from JSON (pmon.v1.DetectorConfig, docs/config.md): {"delta_t_s" or
+// "delta_t_samples", "delta_f", "holdoff_samples" or "holdoff_s", "pretrigger_samples" or
+// "pretrigger_s", "channel_x":"fx", "channel_y":"fy", "sample_rate_hz"}; keys absent keep
+// `defaults`, times in seconds are converted at defaults.sample_rate_hz (or the JSON's
+// sample_rate_hz). Unknown keys and bad values are INVALID_ARGUMENT naming the key. Implemented
+// over the typed path (config.cc, DetectorFromMessage).
 absl::StatusOr<DetectorConfig> ParseDetectorConfig(std::string_view json, DetectorConfig defaults);
 
 struct MonitorResult {

@@ -31,6 +31,10 @@ struct DetectorConfig {
   int channel_y = kFy;
 };
 
+// Checks the rule table of pmon.v1.DetectorConfig (event_detector.cc): sample_rate_hz > 0,
+// delta_t_s > 0 and at least half a sample period, delta_f > 0, holdoff_samples >= 0,
+// pretrigger_samples >= 0, channels 0…5. INVALID_ARGUMENT "detector.<field> = <v>. Violated
+// constraint: <rule>".
 absl::Status ValidateDetectorConfig(const DetectorConfig& c);
 
 struct Trigger {

@@ -5,7 +5,6 @@
 #include <cassert>
 #include <cmath>
 #include <mutex>
-#include <nlohmann/json.hpp>
 
 #include "pmon/framework/status.h"
 
@@ -177,88 +176,6 @@ int AxisFromName(std::string_view name) {
 const char* AxisName(int axis) {
   static constexpr const char* kNames[] = {"fx", "fy", "fz", "tx", "ty", "tz"};
   return axis >= 0 && axis < kWrenchAxes ? kNames[axis] : "?";
-}
-
-absl::StatusOr<std::unique_ptr<FeatureStage>> MakeFeatureStage(std::string_view json,
-                                                               double sample_rate_hz) {
-  nlohmann::json j = nlohmann::json::parse(json, nullptr, /*allow_exceptions=*/false);
-  if (j.is_discarded() || !j.is_object()) {
-    return absl::InvalidArgumentError("features: not a JSON object: " + std::string(json));
-  }
-  const std::string type = j.value("type", std::string("spectral"));
-  auto channels_of = [&](std::vector<int>& out) -> absl::Status {
-    if (!j.contains("channels")) return absl::OkStatus();
-    if (!j["channels"].is_array()) return InvalidField("features.channels", j["channels"], "a list");
-    out.clear();
-    for (const auto& c : j["channels"]) {
-      int axis = c.is_string() ? AxisFromName(c.get<std::string>())
-                               : (c.is_number_integer() ? c.get<int>() : -1);
-      if (axis < 0 || axis >= kWrenchAxes) {
-        return InvalidField("features.channels", c, "one of fx fy fz tx ty tz (or mz)");
-      }
-      out.push_back(axis);
-    }
-    return absl::OkStatus();
-  };
-  auto int_of = [&](const char* key, int& out) -> absl::Status {
-    if (!j.contains(key)) return absl::OkStatus();
-    if (!j[key].is_number_integer()) {
-      return InvalidField(std::string("features.") + key, j[key], "an integer");
-    }
-    out = j[key].get<int>();
-    return absl::OkStatus();
-  };
-  if (type == "spectral") {
-    for (auto& [k, v] : j.items()) {
-      if (k != "type" && k != "window" && k != "windows" && k != "channels" &&
-          k != "frequencies_hz" && k != "dc_floor") {
-        return InvalidField("features." + k, v, "a known key (window windows channels "
-                                                "frequencies_hz dc_floor)");
-      }
-    }
-    SpectralConfig c;
-    c.sample_rate_hz = sample_rate_hz;
-    PMON_RETURN_IF_ERROR(int_of("window", c.window));
-    PMON_RETURN_IF_ERROR(int_of("windows", c.windows));
-    PMON_RETURN_IF_ERROR(channels_of(c.channels));
-    if (j.contains("frequencies_hz")) {
-      if (!j["frequencies_hz"].is_array()) {
-        return InvalidField("features.frequencies_hz", j["frequencies_hz"], "a list of numbers");
-      }
-      for (const auto& f : j["frequencies_hz"]) {
-        if (!f.is_number()) return InvalidField("features.frequencies_hz", f, "a number");
-        c.frequencies_hz.push_back(f.get<double>());
-      }
-    }
-    if (j.contains("dc_floor")) {
-      if (!j["dc_floor"].is_number()) return InvalidField("features.dc_floor", j["dc_floor"], "a number");
-      c.dc_floor = j["dc_floor"].get<double>();
-    }
-    PMON_ASSIGN_OR_RETURN(auto stage, SpectralFeatureStage::Create(std::move(c)));
-    return std::unique_ptr<FeatureStage>(std::move(stage));
-  }
-  if (type == "raw") {
-    for (auto& [k, v] : j.items()) {
-      if (k != "type" && k != "mode" && k != "frames" && k != "window" && k != "channels") {
-        return InvalidField("features." + k, v, "a known key (mode frames window channels)");
-      }
-    }
-    RawConfig c;
-    const std::string mode = j.value("mode", std::string("samples"));
-    if (mode == "samples") {
-      c.mode = RawConfig::Mode::kSamples;
-    } else if (mode == "window_means") {
-      c.mode = RawConfig::Mode::kWindowMeans;
-    } else {
-      return InvalidField("features.mode", mode, "samples or window_means");
-    }
-    PMON_RETURN_IF_ERROR(int_of("frames", c.frames));
-    PMON_RETURN_IF_ERROR(int_of("window", c.window));
-    PMON_RETURN_IF_ERROR(channels_of(c.channels));
-    PMON_ASSIGN_OR_RETURN(auto stage, RawFeatureStage::Create(std::move(c)));
-    return std::unique_ptr<FeatureStage>(std::move(stage));
-  }
-  return InvalidField("features.type", type, "spectral or raw");
 }
 
 }  // namespace pmon

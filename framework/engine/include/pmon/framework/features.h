@@ -18,30 +18,10 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "pmon/framework/feature_view.h"
 #include "pmon/framework/signal.h"
 
 namespace pmon {
-
-// A read-only T × D matrix of observations, row-major (row t is x_t).
-struct FeatureView {
-  const double* data = nullptr;
-  int frames = 0;
-  int dim = 0;
-  const double* row(int t) const { return data + static_cast<std::ptrdiff_t>(t) * dim; }
-  bool empty() const { return frames == 0; }
-};
-
-// An owning T × D matrix, row-major.
-struct FeatureMatrix {
-  int frames = 0;
-  int dim = 0;
-  std::vector<double> values;
-  FeatureMatrix() = default;
-  FeatureMatrix(int t, int d) : frames(t), dim(d), values(static_cast<std::size_t>(t) * d) {}
-  double* row(int t) { return values.data() + static_cast<std::ptrdiff_t>(t) * dim; }
-  const double* row(int t) const { return values.data() + static_cast<std::ptrdiff_t>(t) * dim; }
-  FeatureView view() const { return {values.data(), frames, dim}; }
-};
 
 class FeatureStage {
  public:
@@ -128,9 +108,11 @@ class RawFeatureStage final : public FeatureStage {
   RawConfig config_;
 };
 
-// A stage from a JSON object, e.g. {"type":"spectral","window":64,"windows":4} or
+// A stage from a JSON object (pmon.v1.FeatureConfig, docs/config.md), e.g.
+// {"type":"spectral","window":64,"windows":4} or {"type":"spectral","window_s":0.128} or
 // {"type":"raw","mode":"samples","frames":15,"channels":["fx","fy","fz","tx","ty","tz"]}.
-// Unknown keys and bad values are INVALID_ARGUMENT naming the key.
+// Unknown keys and bad values are INVALID_ARGUMENT naming the key. Implemented over the typed
+// path (config.h MakeFeatureStage(const v1::FeatureConfig&, rate)).
 absl::StatusOr<std::unique_ptr<FeatureStage>> MakeFeatureStage(std::string_view json,
                                                                double sample_rate_hz);
 

@@ -26,7 +26,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
-#include "pmon/framework/monitor_plugin.h"
+#include "pmon/framework/guarded_monitor.h"
 
 namespace pmon {
 

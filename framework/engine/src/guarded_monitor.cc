@@ -1,37 +1,14 @@
-#include "pmon/framework/monitor_plugin.h"
-
-#include <cmath>
-#include <limits>
+#include "pmon/framework/guarded_monitor.h"
 
 namespace pmon {
 
-const char* RecognizeCodeName(RecognizeCode c) {
-  switch (c) {
-    case RecognizeCode::kOk: return "ok";
-    case RecognizeCode::kNotTrained: return "not_trained";
-    case RecognizeCode::kBadInput: return "bad_input";
-    case RecognizeCode::kInternal: return "internal";
+const char* LifecycleName(Lifecycle s) {
+  switch (s) {
+    case Lifecycle::kCreated: return "created";
+    case Lifecycle::kConfigured: return "configured";
+    case Lifecycle::kTrained: return "trained";
   }
-  return "unknown";
-}
-
-int ArgmaxConfidence(std::span<const double> log_scores, double* confidence) {
-  int best = -1;
-  double top = -std::numeric_limits<double>::infinity();
-  for (std::size_t i = 0; i < log_scores.size(); ++i) {
-    if (log_scores[i] > top) {
-      top = log_scores[i];
-      best = static_cast<int>(i);
-    }
-  }
-  if (best < 0 || !std::isfinite(top)) {  // every score −inf (or NaN): no verdict
-    if (confidence) *confidence = 0.0;
-    return -1;
-  }
-  double sum = 0.0;  // Σ exp(s_i − s_best) ≥ 1
-  for (double s : log_scores) sum += std::exp(s - top);
-  if (confidence) *confidence = 1.0 / sum;
-  return best;
+  return "?";
 }
 
 GuardedMonitor::GuardedMonitor(std::shared_ptr<MonitorPlugin> plugin) : plugin_(std::move(plugin)) {
@@ -40,11 +17,18 @@ GuardedMonitor::GuardedMonitor(std::shared_ptr<MonitorPlugin> plugin) : plugin_(
   } catch (...) {
     Fault("Info() threw");
   }
+  if (trained()) state_ = Lifecycle::kTrained;
 }
 
 void GuardedMonitor::Fault(std::string what) const {
   faulted_ = true;
   fault_ = std::move(what);
+}
+
+absl::Status GuardedMonitor::OutOfOrder(std::string_view call, std::string_view needs) const {
+  return absl::FailedPreconditionError("monitor '" + info_.name + "': " + std::string(call) +
+                                       " while " + LifecycleName(state_) + " (needs " +
+                                       std::string(needs) + ")");
 }
 
 bool GuardedMonitor::trained() const {
@@ -70,29 +54,42 @@ bool GuardedMonitor::trained() const {
 absl::Status GuardedMonitor::Configure(std::string_view json, const TaskModel& task) {
   faulted_ = false;
   fault_.clear();
-  PMON_GUARD(plugin_->Configure(json, task), "Configure");
+  state_ = Lifecycle::kCreated;
+  absl::Status s = [&]() -> absl::Status { PMON_GUARD(plugin_->Configure(json, task), "Configure"); }();
+  if (s.ok()) state_ = info_.needs_training ? Lifecycle::kConfigured : Lifecycle::kTrained;
+  return s;
 }
 
 absl::StatusOr<TrainReport> GuardedMonitor::Train(const TrainingSet& set) {
   if (faulted_) return absl::InternalError("monitor '" + info_.name + "' faulted: " + fault_);
-  PMON_GUARD(plugin_->Train(set), "Train");
+  if (state_ == Lifecycle::kCreated) return OutOfOrder("Train before Configure", "configured");
+  absl::StatusOr<TrainReport> r = [&]() -> absl::StatusOr<TrainReport> {
+    PMON_GUARD(plugin_->Train(set), "Train");
+  }();
+  if (r.ok()) state_ = Lifecycle::kTrained;
+  return r;
 }
 
 absl::StatusOr<std::string> GuardedMonitor::SaveModel() const {
   if (faulted_) return absl::InternalError("monitor '" + info_.name + "' faulted: " + fault_);
+  if (state_ != Lifecycle::kTrained) return OutOfOrder("SaveModel", "trained");
   PMON_GUARD(plugin_->SaveModel(), "SaveModel");
 }
 
 absl::Status GuardedMonitor::LoadModel(std::string_view bytes) {
   if (faulted_) return absl::InternalError("monitor '" + info_.name + "' faulted: " + fault_);
-  PMON_GUARD(plugin_->LoadModel(bytes), "LoadModel");
+  if (state_ == Lifecycle::kCreated) return OutOfOrder("LoadModel before Configure", "configured");
+  absl::Status s = [&]() -> absl::Status { PMON_GUARD(plugin_->LoadModel(bytes), "LoadModel"); }();
+  if (s.ok()) state_ = Lifecycle::kTrained;
+  return s;
 }
 
 #undef PMON_GUARD
 
 RecognizeCode GuardedMonitor::Recognize(const EventWindow& window, std::span<const int> admissible,
-                                        Recognition& out) {
+                                        Recognition& out) const {
   if (faulted_) return RecognizeCode::kInternal;
+  if (state_ != Lifecycle::kTrained) return RecognizeCode::kNotTrained;
   try {
     const RecognizeCode c = plugin_->Recognize(window, admissible, out);
     if (c == RecognizeCode::kInternal) Fault("Recognize returned internal");

@@ -203,10 +203,11 @@ class FusionModel {
 // Policy::Name gives). INVALID_ARGUMENT naming the value and the allowed names otherwise.
 absl::StatusOr<Policy> ParsePolicy(std::string_view name, std::span<const std::string> monitors);
 
-// Fusion options from JSON: {"confidence_bins", "laplace", "posterior_grid", "lambda_us", "tau",
-// "order":[monitor names]} (every key optional, absent keys keep the defaults above; "" = {}).
-// `order` names are resolved against `monitors`. Unknown keys, wrong types and unknown or repeated
-// names are INVALID_ARGUMENT naming the key; the values' ranges are checked by Calibrate.
+// Fusion options from JSON (pmon.v1.FusionOptions): {"confidence_bins", "laplace",
+// "posterior_grid", "lambda_us", "tau", "order":[monitor names], "comment"} (every key optional,
+// absent keys keep the defaults above; "" = {}). `order` names are resolved against `monitors`.
+// Unknown keys, wrong types, values out of range and unknown or repeated names are
+// INVALID_ARGUMENT naming the key. Implemented over the typed path (config.h).
 absl::StatusOr<FusionOptions> ParseFusionOptions(std::string_view json,
                                                  std::span<const std::string> monitors);
 

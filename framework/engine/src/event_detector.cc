@@ -2,32 +2,44 @@
 
 #include <cmath>
 
+#include "pmon/framework/options.h"
 #include "pmon/framework/status.h"
+#include "pmon/v1/config.pb.h"
 
 namespace pmon {
 
+v1::DetectorConfig DetectorToMessage(const DetectorConfig& c) {
+  v1::DetectorConfig m;
+  m.set_sample_rate_hz(c.sample_rate_hz);
+  m.set_delta_t_s(c.delta_t_s);
+  m.set_delta_f(c.delta_f);
+  m.set_holdoff_samples(c.holdoff_samples);
+  m.set_pretrigger_samples(c.pretrigger_samples);
+  // Out-of-range axes are kept as numbers so that the table below names them.
+  m.GetReflection()->SetEnumValue(&m, m.GetDescriptor()->FindFieldByName("channel_x"), c.channel_x);
+  m.GetReflection()->SetEnumValue(&m, m.GetDescriptor()->FindFieldByName("channel_y"), c.channel_y);
+  return m;
+}
+
 absl::Status ValidateDetectorConfig(const DetectorConfig& c) {
-  if (!(c.sample_rate_hz > 0)) {
-    return InvalidField("detector.sample_rate_hz", c.sample_rate_hz, "sample_rate_hz > 0");
-  }
-  if (!(c.delta_t_s > 0) || c.delta_t_s * c.sample_rate_hz < 0.5) {
-    return InvalidField("detector.delta_t_s", c.delta_t_s, "delta_t_s >= half a sample period");
-  }
-  if (!(c.delta_f > 0) || !std::isfinite(c.delta_f)) {
-    return InvalidField("detector.delta_f", c.delta_f, "delta_f > 0");
-  }
-  if (c.holdoff_samples < 0) {
-    return InvalidField("detector.holdoff_samples", c.holdoff_samples, "holdoff_samples >= 0");
-  }
-  if (c.pretrigger_samples < 0) {
-    return InvalidField("detector.pretrigger_samples", c.pretrigger_samples,
-                        "pretrigger_samples >= 0");
-  }
+  static const OptionTable rules = {
+      PMON_OPTION_GT(sample_rate_hz, 0),
+      PMON_OPTION_GT(delta_t_s, 0),
+      PMON_OPTION_GT(delta_f, 0),
+      PMON_OPTION_GE(holdoff_samples, 0),
+      PMON_OPTION_GE(pretrigger_samples, 0),
+      PMON_OPTION_IN(channel_x, 0, 5),
+      PMON_OPTION_IN(channel_y, 0, 5),
+  };
   if (c.channel_x < 0 || c.channel_x >= kWrenchAxes) {
-    return InvalidField("detector.channel_x", c.channel_x, "0 <= channel_x < 6");
+    return InvalidOption("detector", "channel_x", std::to_string(c.channel_x), "0 <= channel_x <= 5");
   }
   if (c.channel_y < 0 || c.channel_y >= kWrenchAxes) {
-    return InvalidField("detector.channel_y", c.channel_y, "0 <= channel_y < 6");
+    return InvalidOption("detector", "channel_y", std::to_string(c.channel_y), "0 <= channel_y <= 5");
+  }
+  PMON_RETURN_IF_ERROR(CheckOptions(DetectorToMessage(c), "detector", rules));
+  if (c.delta_t_s * c.sample_rate_hz < 0.5) {
+    return InvalidField("detector.delta_t_s", c.delta_t_s, "delta_t_s >= half a sample period");
   }
   return absl::OkStatus();
 }

@@ -1,0 +1,346 @@
+#include "pmon/framework/config.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+#include "pmon/framework/pipeline.h"
+#include "pmon/framework/status.h"
+
+namespace pmon {
+namespace {
+
+void EmitJsonString(std::string_view s, std::string& out) {
+  out += '"';
+  for (char c : s) {
+    switch (c) {
+      case '"': out += "\\\""; break;
+      case '\\': out += "\\\\"; break;
+      case '\n': out += "\\n"; break;
+      case '\t': out += "\\t"; break;
+      case '\r': out += "\\r"; break;
+      default:
+        if (static_cast<unsigned char>(c) < 0x20) {
+          char buf[8];
+          std::snprintf(buf, sizeof buf, "\\u%04x", c);
+          out += buf;
+        } else {
+          out += c;
+        }
+    }
+  }
+  out += '"';
+}
+
+// A plain YAML scalar that is a JSON number (others, e.g. "+1" or ".5", stay strings and are then
+// rejected by a numeric field with the field's name).
+bool IsNumber(const std::string& s) {
+  static const std::regex re(R"(-?(0|[1-9][0-9]*)(\.[0-9]+)?([eE][-+]?[0-9]+)?)");
+  return std::regex_match(s, re);
+}
+
+void EmitYaml(const YAML::Node& n, std::string& out) {
+  switch (n.Type()) {
+    case YAML::NodeType::Null:
+    case YAML::NodeType::Undefined: out += "null"; return;
+    case YAML::NodeType::Scalar: {
+      const std::string& v = n.Scalar();
+      if (n.Tag() == "!") {  // quoted: a string whatever it reads as
+        EmitJsonString(v, out);
+      } else if (v == "true" || v == "false") {
+        out += v;
+      } else if (v == "null" || v == "~") {
+        out += "null";
+      } else if (IsNumber(v)) {
+        out += v;
+      } else {
+        EmitJsonString(v, out);
+      }
+      return;
+    }
+    case YAML::NodeType::Sequence: {
+      out += '[';
+      bool first = true;
+      for (const auto& e : n) {
+        if (!first) out += ',';
+        first = false;
+        EmitYaml(e, out);
+      }
+      out += ']';
+      return;
+    }
+    case YAML::NodeType::Map: {
+      out += '{';
+      bool first = true;
+      for (const auto& kv : n) {
+        if (!first) out += ',';
+        first = false;
+        EmitJsonString(kv.first.as<std::string>(), out);
+        out += ':';
+        EmitYaml(kv.second, out);
+      }
+      out += '}';
+      return;
+    }
+  }
+}
+
+std::optional<double> Opt(bool has, double v) { return has ? std::optional<double>(v) : std::nullopt; }
+std::optional<std::int64_t> OptI(bool has, std::int64_t v) {
+  return has ? std::optional<std::int64_t>(v) : std::nullopt;
+}
+
+// *_s or *_samples of one time field into `out` (samples), when given.
+template <typename T>
+absl::Status Time(std::string_view where, std::string_view name, bool has_s, double s,
+                  bool has_n, std::int64_t n, double rate, T& out) {
+  PMON_ASSIGN_OR_RETURN(std::optional<std::int64_t> v,
+                        SamplesFromTime(where, name, Opt(has_s, s), OptI(has_n, n), rate));
+  if (v) {
+    if (*v > std::numeric_limits<int>::max() || *v < std::numeric_limits<int>::min()) {
+      return InvalidOption(where, std::string(name) + (has_s ? "_s" : "_samples"),
+                           std::to_string(*v) + " samples", "fits a 32-bit sample count");
+    }
+    out = static_cast<T>(*v);
+  }
+  return absl::OkStatus();
+}
+
+absl::Status NotForStage(const char* field, const char* stage, const char* keys) {
+  return InvalidOption("features", field, "(set)",
+                       std::string("a key of the ") + stage + " stage (" + keys + ")");
+}
+
+const OptionTable& ServerRules() {
+  static const OptionTable t = {
+      PMON_OPTION_GT(sample_rate_hz, 0),
+      PMON_OPTION_GE(max_streams, 1),
+      PMON_OPTION_GE(max_message_bytes, 1024),
+      PMON_OPTION_GE(max_queued_responses, 2),  // an event and its verdict
+      PMON_OPTION_IN(train_window_offsets, -500, 500),
+  };
+  return t;
+}
+
+}  // namespace
+
+absl::StatusOr<std::string> YamlToJson(std::string_view yaml) {
+  try {
+    const YAML::Node root = YAML::Load(std::string(yaml));
+    std::string out;
+    EmitYaml(root, out);
+    return out;
+  } catch (const YAML::Exception& e) {
+    return absl::InvalidArgumentError("YAML: line " + std::to_string(e.mark.line + 1) +
+                                      ", column " + std::to_string(e.mark.column + 1) + ": " +
+                                      e.msg);
+  }
+}
+
+absl::StatusOr<std::string> ReadConfigText(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) return absl::NotFoundError("cannot read config file " + path.string());
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string ext = path.extension().string();
+  if (ext == ".yaml" || ext == ".yml") {
+    auto j = YamlToJson(ss.str());
+    if (!j.ok()) return absl::InvalidArgumentError(path.filename().string() + ": " +
+                                                   std::string(j.status().message()));
+    return j;
+  }
+  return ss.str();
+}
+
+absl::StatusOr<DetectorConfig> DetectorFromMessage(const v1::DetectorConfig& m,
+                                                   DetectorConfig c) {
+  constexpr std::string_view w = "detector";
+  if (m.has_sample_rate_hz()) c.sample_rate_hz = m.sample_rate_hz();
+  const double rate = c.sample_rate_hz;
+  if (m.has_delta_t_s() && m.has_delta_t_samples()) {
+    return InvalidOption(w, "delta_t_s", std::to_string(m.delta_t_s()),
+                         "exactly one of delta_t_s and delta_t_samples");
+  }
+  if (m.has_delta_t_s()) c.delta_t_s = m.delta_t_s();
+  if (m.has_delta_t_samples()) {
+    if (!(rate > 0)) return InvalidOption(w, "sample_rate_hz", std::to_string(rate), "sample_rate_hz > 0");
+    c.delta_t_s = m.delta_t_samples() / rate;
+  }
+  if (m.has_delta_f()) c.delta_f = m.delta_f();
+  PMON_RETURN_IF_ERROR(Time(w, "holdoff", m.has_holdoff_s(), m.holdoff_s(), m.has_holdoff_samples(),
+                            m.holdoff_samples(), rate, c.holdoff_samples));
+  PMON_RETURN_IF_ERROR(Time(w, "pretrigger", m.has_pretrigger_s(), m.pretrigger_s(),
+                            m.has_pretrigger_samples(), m.pretrigger_samples(), rate,
+                            c.pretrigger_samples));
+  if (m.has_channel_x()) c.channel_x = m.channel_x();
+  if (m.has_channel_y()) c.channel_y = m.channel_y();
+  PMON_RETURN_IF_ERROR(ValidateDetectorConfig(c));
+  return c;
+}
+
+absl::StatusOr<DetectorConfig> ParseDetectorConfig(std::string_view json, DetectorConfig defaults) {
+  v1::DetectorConfig m;
+  PMON_RETURN_IF_ERROR(ParseJsonMessage(json, "detector", &m));
+  return DetectorFromMessage(m, defaults);
+}
+
+absl::StatusOr<std::unique_ptr<FeatureStage>> MakeFeatureStage(const v1::FeatureConfig& m,
+                                                               double sample_rate_hz) {
+  constexpr std::string_view w = "features";
+  std::vector<int> channels(m.channels().begin(), m.channels().end());
+  if (m.type() == v1::FeatureConfig::spectral) {
+    if (m.has_mode()) return NotForStage("mode", "spectral", "window windows channels frequencies_hz dc_floor");
+    if (m.has_frames()) return NotForStage("frames", "spectral", "window windows channels frequencies_hz dc_floor");
+    SpectralConfig c;
+    c.sample_rate_hz = sample_rate_hz;
+    PMON_RETURN_IF_ERROR(Time(w, "window", m.has_window_s(), m.window_s(), m.has_window(),
+                              m.window(), sample_rate_hz, c.window));
+    if (m.has_windows()) c.windows = m.windows();
+    if (!channels.empty()) c.channels = channels;
+    c.frequencies_hz.assign(m.frequencies_hz().begin(), m.frequencies_hz().end());
+    if (m.has_dc_floor()) c.dc_floor = m.dc_floor();
+    PMON_ASSIGN_OR_RETURN(auto stage, SpectralFeatureStage::Create(std::move(c)));
+    return std::unique_ptr<FeatureStage>(std::move(stage));
+  }
+  if (m.has_windows()) return NotForStage("windows", "raw", "mode frames window channels");
+  if (m.frequencies_hz_size() > 0) return NotForStage("frequencies_hz", "raw", "mode frames window channels");
+  if (m.has_dc_floor()) return NotForStage("dc_floor", "raw", "mode frames window channels");
+  RawConfig c;
+  c.mode = m.mode() == v1::FeatureConfig::window_means ? RawConfig::Mode::kWindowMeans
+                                                        : RawConfig::Mode::kSamples;
+  if (m.has_frames()) c.frames = m.frames();
+  PMON_RETURN_IF_ERROR(Time(w, "window", m.has_window_s(), m.window_s(), m.has_window(),
+                            m.window(), sample_rate_hz, c.window));
+  if (!channels.empty()) c.channels = channels;
+  PMON_ASSIGN_OR_RETURN(auto stage, RawFeatureStage::Create(std::move(c)));
+  return std::unique_ptr<FeatureStage>(std::move(stage));
+}
+
+absl::StatusOr<std::unique_ptr<FeatureStage>> MakeFeatureStage(std::string_view json,
+                                                               double sample_rate_hz) {
+  v1::FeatureConfig m;
+  PMON_RETURN_IF_ERROR(ParseJsonMessage(json, "features", &m));
+  return MakeFeatureStage(m, sample_rate_hz);
+}
+
+absl::StatusOr<WindowPlacement> WindowPlacementFromMessage(const v1::WindowPlacementConfig& m,
+                                                           double sample_rate_hz,
+                                                           const DetectorConfig* detector) {
+  constexpr std::string_view w = "window_placement";
+  WindowPlacement p;
+  p.detector = detector;
+  PMON_RETURN_IF_ERROR(Time(w, "max_early", m.has_max_early_s(), m.max_early_s(),
+                            m.has_max_early_samples(), m.max_early_samples(), sample_rate_hz,
+                            p.max_early_samples));
+  PMON_RETURN_IF_ERROR(Time(w, "max_late", m.has_max_late_s(), m.max_late_s(),
+                            m.has_max_late_samples(), m.max_late_samples(), sample_rate_hz,
+                            p.max_late_samples));
+  v1::WindowPlacementConfig resolved = m;
+  resolved.set_max_early_samples(p.max_early_samples);
+  resolved.set_max_late_samples(p.max_late_samples);
+  static const OptionTable rules = {
+      PMON_OPTION_GE(max_early_samples, 0),
+      PMON_OPTION_GE(max_late_samples, 0),
+  };
+  PMON_RETURN_IF_ERROR(CheckOptions(resolved, w, rules));
+  for (int i = 0; i < m.extra_offsets_size(); ++i) {
+    if (m.extra_offsets(i) == 0) {
+      return InvalidOption(w, "extra_offsets[" + std::to_string(i) + "]", "0", "extra_offsets != 0");
+    }
+  }
+  p.extra_offsets.assign(m.extra_offsets().begin(), m.extra_offsets().end());
+  return p;
+}
+
+absl::StatusOr<FusionOptions> FusionOptionsFromMessage(const v1::FusionOptions& m,
+                                                       std::span<const std::string> monitors) {
+  static const OptionTable rules = {
+      PMON_OPTION_GE(confidence_bins, 1),
+      PMON_OPTION_GT(laplace, 0),
+      PMON_OPTION_GE(posterior_grid, 1),
+      PMON_OPTION_GT(lambda_us, 0),
+      PMON_OPTION_GT(tau, 0),
+      PMON_OPTION_LE(tau, 1),
+  };
+  FusionOptions o;
+  v1::FusionOptions resolved = m;
+  if (!m.has_confidence_bins()) resolved.set_confidence_bins(o.confidence_bins);
+  if (!m.has_laplace()) resolved.set_laplace(o.laplace);
+  if (!m.has_posterior_grid()) resolved.set_posterior_grid(o.posterior_grid);
+  if (!m.has_lambda_us()) resolved.set_lambda_us(o.lambda_us);
+  if (!m.has_tau()) resolved.set_tau(o.tau);
+  PMON_RETURN_IF_ERROR(CheckOptions(resolved, "fusion", rules));
+  o.confidence_bins = resolved.confidence_bins();
+  o.laplace = resolved.laplace();
+  o.posterior_grid = resolved.posterior_grid();
+  o.lambda_us = resolved.lambda_us();
+  o.tau = resolved.tau();
+  for (int i = 0; i < m.order_size(); ++i) {
+    const std::string& n = m.order(i);
+    const auto it = std::find(monitors.begin(), monitors.end(), n);
+    if (it == monitors.end())
+      return InvalidOption("fusion", "order[" + std::to_string(i) + "]", "\"" + n + "\"",
+                           "names of the loaded monitors");
+    const int idx = static_cast<int>(it - monitors.begin());
+    if (std::find(o.order.begin(), o.order.end(), idx) != o.order.end())
+      return InvalidOption("fusion", "order[" + std::to_string(i) + "]", "\"" + n + "\"",
+                           "each monitor once");
+    o.order.push_back(idx);
+  }
+  if (!o.order.empty() && o.order.size() != monitors.size())
+    return InvalidOption("fusion", "order", std::to_string(o.order.size()) + " names",
+                         "every monitor, once each");
+  return o;
+}
+
+absl::StatusOr<FusionOptions> ParseFusionOptions(std::string_view json,
+                                                 std::span<const std::string> monitors) {
+  v1::FusionOptions m;
+  PMON_RETURN_IF_ERROR(ParseJsonMessage(json, "fusion", &m));
+  return FusionOptionsFromMessage(m, monitors);
+}
+
+absl::Status ValidateServerConfig(const v1::ServerConfig& c) {
+  PMON_RETURN_IF_ERROR(CheckOptions(c, "", ServerRules()));
+  if (c.listen().rfind(':') == std::string::npos) {
+    return InvalidOption("", "listen", "'" + c.listen() + "'", "HOST:PORT");
+  }
+  if (c.plugin_dirs_size() == 0) return InvalidOption("", "plugin_dirs", "[]", "at least one directory");
+  static const std::regex name_re("[a-z0-9_]+");
+  for (int i = 0; i < c.plugins_size(); ++i) {
+    if (!std::regex_match(c.plugins(i).name(), name_re)) {
+      return InvalidOption("", "plugins[" + std::to_string(i) + "].name",
+                           "'" + c.plugins(i).name() + "'", "matches [a-z0-9_]+");
+    }
+  }
+  if (c.train_windows() != "onset" && c.train_windows() != "trigger") {
+    return InvalidOption("", "train_windows", "'" + c.train_windows() + "'", "onset or trigger");
+  }
+  DetectorConfig d;
+  d.sample_rate_hz = c.sample_rate_hz();
+  PMON_RETURN_IF_ERROR(DetectorFromMessage(c.detector(), d).status());
+  PMON_RETURN_IF_ERROR(MakeFeatureStage(c.features(), c.sample_rate_hz()).status());
+  return absl::OkStatus();
+}
+
+absl::StatusOr<v1::ServerConfig> ParseServerConfig(std::string_view json) {
+  v1::ServerConfig c;
+  PMON_RETURN_IF_ERROR(ParseJsonMessage(json, "", &c));
+  PMON_RETURN_IF_ERROR(ValidateServerConfig(c));
+  return c;
+}
+
+absl::StatusOr<v1::ServerConfig> ReadServerConfigFile(const std::filesystem::path& path) {
+  PMON_ASSIGN_OR_RETURN(std::string text, ReadConfigText(path));
+  auto c = ParseServerConfig(text);
+  if (!c.ok()) {
+    return absl::Status(c.status().code(),
+                        path.filename().string() + ": " + std::string(c.status().message()));
+  }
+  return c;
+}
+
+}  // namespace pmon
