@@ -4,11 +4,11 @@
 #include <cmath>
 #include <fstream>
 #include <limits>
-#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "pmon/eval/cross_validation.h"
 #include "pmon/eval/naive_bayes.h"
+#include "pmon/framework/config.h"
 #include "pmon/framework/status.h"
 
 namespace pmon::eval {
@@ -18,32 +18,6 @@ using Clock = std::chrono::steady_clock;
 
 double SecondsSince(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
-}
-
-absl::Status CheckKeys(const nlohmann::json& j, std::string_view where,
-                       std::initializer_list<const char*> known) {
-  for (auto& [k, v] : j.items()) {
-    bool ok = false;
-    std::string list;
-    for (const char* n : known) {
-      ok = ok || k == n;
-      list += std::string(list.empty() ? "" : " ") + n;
-    }
-    if (!ok)
-      return InvalidField(std::string(where) + "." + k, v.dump(), "a known key (" + list + ")");
-  }
-  return absl::OkStatus();
-}
-
-absl::Status IntOf(const nlohmann::json& j, const char* key, std::string_view where, int min,
-                   int& out) {
-  if (!j.contains(key)) return absl::OkStatus();
-  if (!j[key].is_number_integer() || j[key].get<long long>() < min) {
-    return InvalidField(std::string(where) + "." + key, j[key].dump(),
-                        "an integer >= " + std::to_string(min));
-  }
-  out = j[key].get<int>();
-  return absl::OkStatus();
 }
 
 // One candidate setting prepared on the dataset: its windows (features computed once; the
@@ -263,101 +237,77 @@ std::string Setting::Describe() const {
 
 namespace {
 
-absl::StatusOr<Normalisation> ParseNormalisation(const nlohmann::json& v,
-                                                 const std::string& where) {
+absl::StatusOr<Normalisation> ParseNormalisation(const std::string& v, const std::string& field) {
   if (v == "zscore") return Normalisation::kZscore;
   if (v == "signed_log_zscore") return Normalisation::kSignedLogZscore;
   if (v == "none") return Normalisation::kNone;
-  return InvalidField(where, v.dump(), "\"zscore\", \"signed_log_zscore\" or \"none\"");
-}
-
-absl::Status CheckList(const nlohmann::json& v, const std::string& where) {
-  if (!v.is_array() || v.empty()) return InvalidField(where, v.dump(), "a non-empty list");
-  return absl::OkStatus();
+  return InvalidOption("config", field, "\"" + v + "\"",
+                       "\"zscore\", \"signed_log_zscore\" or \"none\"");
 }
 
 }  // namespace
 
 absl::StatusOr<EvalConfig> ParseEvalConfig(std::string_view text) {
-  nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (j.is_discarded() || !j.is_object()) {
-    return absl::InvalidArgumentError("eval config: not a JSON object");
-  }
-  PMON_RETURN_IF_ERROR(CheckKeys(j, "config",
-                                 {"comment", "features", "normalise", "monitor", "naive_bayes",
-                                  "folds", "repeats", "seed", "permutation_repeats"}));
+  v1::UciEvalConfig m;
+  PMON_RETURN_IF_ERROR(ParseJsonMessage(text, "config", &m));
   EvalConfig c;
-  Setting base;
-  if (j.contains("features")) {
-    if (!j["features"].is_object()) {
-      return InvalidField("config.features", j["features"].dump(), "an object");
-    }
-    base.features_json = j["features"].dump();
+  if (!m.has_folds()) m.set_folds(c.folds);
+  if (!m.has_repeats()) m.set_repeats(c.repeats);
+  if (!m.monitor().has_inner_folds()) m.mutable_monitor()->set_inner_folds(c.inner_folds);
+  if (!m.naive_bayes().has_var_smoothing())
+    m.mutable_naive_bayes()->set_var_smoothing(c.nb_var_smoothing);
+  static const OptionTable rules = {PMON_OPTION_GE(folds, 2), PMON_OPTION_GE(repeats, 1)};
+  PMON_RETURN_IF_ERROR(CheckOptions(m, "config", rules));
+  PMON_RETURN_IF_ERROR(
+      CheckOptions(m.monitor(), "config.monitor", {PMON_OPTION_GE(inner_folds, 2)}));
+  PMON_RETURN_IF_ERROR(
+      CheckOptions(m.naive_bayes(), "config.naive_bayes", {PMON_OPTION_GT(var_smoothing, 0)}));
+  if (m.has_permutation_repeats() && m.permutation_repeats() < 0) {
+    return InvalidOption("config", "permutation_repeats", std::to_string(m.permutation_repeats()),
+                         "permutation_repeats >= 0");
   }
-  if (j.contains("normalise")) {
-    PMON_ASSIGN_OR_RETURN(base.normalisation,
-                          ParseNormalisation(j["normalise"], "config.normalise"));
+  Setting base;
+  if (m.has_features()) base.features_json = MessageToJson(m.features());
+  if (m.has_normalise()) {
+    PMON_ASSIGN_OR_RETURN(base.normalisation, ParseNormalisation(m.normalise(), "normalise"));
+  }
+  const v1::UciEvalConfig::Monitor& mon = m.monitor();
+  if (mon.has_plugin()) {
+    if (mon.plugin().empty())
+      return InvalidOption("config", "monitor.plugin", "\"\"", "a plugin name");
+    c.plugin = mon.plugin();
   }
   std::vector<std::string> feature_grid = {base.features_json};
-  std::vector<Normalisation> normalise_grid = {base.normalisation};
-  nlohmann::json plugin_config = nlohmann::json::object();
-  std::vector<std::pair<std::string, nlohmann::json>> grid;  // key → list of values
-  if (j.contains("monitor")) {
-    const auto& m = j["monitor"];
-    if (!m.is_object()) return InvalidField("config.monitor", m.dump(), "an object");
-    PMON_RETURN_IF_ERROR(CheckKeys(
-        m, "config.monitor",
-        {"comment", "plugin", "config", "grid", "feature_grid", "normalise_grid", "inner_folds"}));
-    if (m.contains("plugin")) {
-      if (!m["plugin"].is_string() || m["plugin"].get<std::string>().empty()) {
-        return InvalidField("config.monitor.plugin", m["plugin"].dump(), "a plugin name");
-      }
-      c.plugin = m["plugin"].get<std::string>();
-    }
-    if (m.contains("config")) {
-      if (!m["config"].is_object()) {
-        return InvalidField("config.monitor.config", m["config"].dump(), "an object");
-      }
-      plugin_config = m["config"];
-    }
-    if (m.contains("grid")) {
-      if (!m["grid"].is_object() || m["grid"].empty()) {
-        return InvalidField("config.monitor.grid", m["grid"].dump(),
-                            "an object of plugin keys to lists of values");
-      }
-      for (auto& [k, v] : m["grid"].items()) {
-        PMON_RETURN_IF_ERROR(CheckList(v, "config.monitor.grid." + k));
-        grid.emplace_back(k, v);
-      }
-    }
-    if (m.contains("feature_grid")) {
-      PMON_RETURN_IF_ERROR(CheckList(m["feature_grid"], "config.monitor.feature_grid"));
-      feature_grid.clear();
-      for (const auto& f : m["feature_grid"]) {
-        if (!f.is_object())
-          return InvalidField("config.monitor.feature_grid[]", f.dump(), "an object");
-        feature_grid.push_back(f.dump());
-      }
-    }
-    if (m.contains("normalise_grid")) {
-      PMON_RETURN_IF_ERROR(CheckList(m["normalise_grid"], "config.monitor.normalise_grid"));
-      normalise_grid.clear();
-      for (const auto& v : m["normalise_grid"]) {
-        PMON_ASSIGN_OR_RETURN(Normalisation n,
-                              ParseNormalisation(v, "config.monitor.normalise_grid[]"));
-        normalise_grid.push_back(n);
-      }
-    }
-    PMON_RETURN_IF_ERROR(IntOf(m, "inner_folds", "config.monitor", 2, c.inner_folds));
+  if (mon.feature_grid_size() > 0) {
+    feature_grid.clear();
+    for (const auto& f : mon.feature_grid()) feature_grid.push_back(MessageToJson(f));
   }
-  // The plugin configurations of the grid, last key fastest.
-  std::vector<nlohmann::json> configs = {plugin_config};
-  for (const auto& [k, values] : grid) {
-    std::vector<nlohmann::json> next;
+  std::vector<Normalisation> normalise_grid = {base.normalisation};
+  if (mon.normalise_grid_size() > 0) {
+    normalise_grid.clear();
+    for (int i = 0; i < mon.normalise_grid_size(); ++i) {
+      PMON_ASSIGN_OR_RETURN(
+          Normalisation n, ParseNormalisation(mon.normalise_grid(i),
+                                              "monitor.normalise_grid[" + std::to_string(i) + "]"));
+      normalise_grid.push_back(n);
+    }
+  }
+  c.inner_folds = mon.inner_folds();
+  // The plugin configurations of the grid: keys in name order, the last key fastest.
+  std::vector<std::string> keys;
+  for (const auto& [k, values] : mon.grid()) {
+    if (values.values_size() == 0)
+      return InvalidOption("config", "monitor.grid." + k, "[]", "a non-empty list");
+    keys.push_back(k);
+  }
+  std::sort(keys.begin(), keys.end());
+  std::vector<google::protobuf::Struct> configs = {mon.config()};
+  for (const std::string& k : keys) {
+    std::vector<google::protobuf::Struct> next;
     for (const auto& cfg : configs) {
-      for (const auto& v : values) {
-        nlohmann::json x = cfg;
-        x[k] = v;
+      for (const auto& v : mon.grid().at(k).values()) {
+        google::protobuf::Struct x = cfg;
+        (*x.mutable_fields())[k] = v;
         next.push_back(std::move(x));
       }
     }
@@ -366,30 +316,14 @@ absl::StatusOr<EvalConfig> ParseEvalConfig(std::string_view text) {
   c.candidates.clear();
   for (const auto& f : feature_grid) {
     for (Normalisation n : normalise_grid) {
-      for (const auto& cfg : configs) c.candidates.push_back(Setting{f, n, cfg.dump()});
+      for (const auto& cfg : configs) c.candidates.push_back(Setting{f, n, MessageToJson(cfg)});
     }
   }
-  if (j.contains("naive_bayes")) {
-    const auto& nb = j["naive_bayes"];
-    if (!nb.is_object()) return InvalidField("config.naive_bayes", nb.dump(), "an object");
-    PMON_RETURN_IF_ERROR(CheckKeys(nb, "config.naive_bayes", {"var_smoothing"}));
-    if (nb.contains("var_smoothing")) {
-      if (!nb["var_smoothing"].is_number() || !(nb["var_smoothing"].get<double>() > 0)) {
-        return InvalidField("config.naive_bayes.var_smoothing", nb["var_smoothing"].dump(),
-                            "a number > 0");
-      }
-      c.nb_var_smoothing = nb["var_smoothing"].get<double>();
-    }
-  }
-  PMON_RETURN_IF_ERROR(IntOf(j, "folds", "config", 2, c.folds));
-  PMON_RETURN_IF_ERROR(IntOf(j, "repeats", "config", 1, c.repeats));
-  PMON_RETURN_IF_ERROR(IntOf(j, "permutation_repeats", "config", 0, c.permutation_repeats));
-  if (j.contains("seed")) {
-    if (!j["seed"].is_number_unsigned()) {
-      return InvalidField("config.seed", j["seed"].dump(), "an unsigned integer");
-    }
-    c.seed = j["seed"].get<std::uint64_t>();
-  }
+  c.nb_var_smoothing = m.naive_bayes().var_smoothing();
+  c.folds = m.folds();
+  c.repeats = m.repeats();
+  if (m.has_permutation_repeats()) c.permutation_repeats = m.permutation_repeats();
+  if (m.has_seed()) c.seed = m.seed();
   return c;
 }
 

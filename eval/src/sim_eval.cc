@@ -14,6 +14,7 @@
 #include <random>
 #include <sstream>
 
+#include "pmon/framework/config.h"
 #include "pmon/framework/dataset.h"
 #include "pmon/framework/features.h"
 #include "pmon/framework/plugin_loader.h"
@@ -24,7 +25,6 @@
 namespace pmon::eval {
 namespace {
 
-using Json = nlohmann::json;
 using OJson = nlohmann::ordered_json;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
@@ -170,66 +170,29 @@ TestResult Score(const std::string& file, const TaskModel& task, const Windows& 
 }  // namespace
 
 absl::StatusOr<SimEvalConfig> ParseSimEvalConfig(std::string_view text) {
+  static const OptionTable rules = {
+      PMON_OPTION_GE(pretrigger, 0),
+      PMON_OPTION_GT(calibration_fraction, 0),
+      PMON_OPTION_LT(calibration_fraction, 1),
+      PMON_OPTION_GT(lambda_sweep, 0),
+  };
   SimEvalConfig c;
-  Json j = Json::parse(text, nullptr, false);
-  if (j.is_discarded() || !j.is_object())
-    return absl::InvalidArgumentError("sim eval config: not a JSON object");
-  try {
-    for (auto it = j.begin(); it != j.end(); ++it) {
-      const std::string& k = it.key();
-      const Json& v = it.value();
-      if (k == "comment") continue;
-      if (k == "features") {
-        if (!v.is_object()) return InvalidField("features", v.dump(), "a JSON object");
-        c.features_json = v.dump();
-      } else if (k == "pretrigger") {
-        c.pretrigger = v.get<int>();
-        if (c.pretrigger < 0) return InvalidField("pretrigger", c.pretrigger, ">= 0");
-      } else if (k == "calibration_fraction") {
-        c.calibration_fraction = v.get<double>();
-        if (!(c.calibration_fraction > 0 && c.calibration_fraction < 1))
-          return InvalidField("calibration_fraction", c.calibration_fraction, "0 < f < 1");
-      } else if (k == "seed") {
-        c.seed = v.get<std::uint64_t>();
-      } else if (k == "monitors") {
-        if (!v.is_object()) return InvalidField("monitors", v.dump(), "an object name → config");
-        for (auto m = v.begin(); m != v.end(); ++m) {
-          if (!m.value().is_object())
-            return InvalidField("monitors." + m.key(), m.value().dump(), "a JSON object");
-          c.monitor_config[m.key()] = m.value().dump();
-        }
-      } else if (k == "fusion") {
-        for (auto f = v.begin(); f != v.end(); ++f) {
-          const std::string& fk = f.key();
-          if (fk == "confidence_bins")
-            c.fusion.confidence_bins = f.value().get<int>();
-          else if (fk == "laplace")
-            c.fusion.laplace = f.value().get<double>();
-          else if (fk == "posterior_grid")
-            c.fusion.posterior_grid = f.value().get<int>();
-          else if (fk == "lambda_us")
-            c.fusion.lambda_us = f.value().get<double>();
-          else if (fk == "tau")
-            c.fusion.tau = f.value().get<double>();
-          else if (fk == "order")
-            c.fusion_order = f.value().get<std::vector<std::string>>();
-          else if (fk != "comment")
-            return InvalidField("fusion." + fk, f.value().dump(), "a known key");
-        }
-      } else if (k == "lambda_sweep") {
-        c.lambda_sweep = v.get<std::vector<double>>();
-        for (double l : c.lambda_sweep)
-          if (!(l > 0 && std::isfinite(l))) return InvalidField("lambda_sweep", l, "each > 0");
-      } else {
-        return InvalidField(k, v.dump(),
-                            "a known key (features, pretrigger, "
-                            "calibration_fraction, seed, monitors, fusion, "
-                            "lambda_sweep)");
-      }
-    }
-  } catch (const Json::exception& e) {
-    return absl::InvalidArgumentError(std::string("sim eval config: ") + e.what());
-  }
+  v1::SimEvalConfig m;
+  PMON_RETURN_IF_ERROR(ParseJsonMessage(text, "", &m));
+  if (!m.has_pretrigger()) m.set_pretrigger(c.pretrigger);
+  if (!m.has_calibration_fraction()) m.set_calibration_fraction(c.calibration_fraction);
+  PMON_RETURN_IF_ERROR(CheckOptions(m, "", rules));
+  if (m.has_features()) c.features_json = MessageToJson(m.features());
+  c.pretrigger = m.pretrigger();
+  c.calibration_fraction = m.calibration_fraction();
+  if (m.has_seed()) c.seed = m.seed();
+  for (const auto& [name, config] : m.monitors()) c.monitor_config[name] = MessageToJson(config);
+  v1::FusionOptions fusion = m.fusion();
+  fusion.clear_order();  // names, resolved against the monitors once they are known
+  PMON_ASSIGN_OR_RETURN(c.fusion, FusionOptionsFromMessage(fusion, {}));
+  c.fusion_order.assign(m.fusion().order().begin(), m.fusion().order().end());
+  if (m.lambda_sweep_size() > 0)
+    c.lambda_sweep.assign(m.lambda_sweep().begin(), m.lambda_sweep().end());
   return c;
 }
 

@@ -38,7 +38,8 @@ class KnnMonitor final : public pmon::MonitorPlugin {
 
   absl::Status Configure(std::string_view json, const pmon::TaskModel& task) override {
     static const pmon::OptionTable rules = {PMON_OPTION_IN(k, 1, kMaxK)};
-    PMON_ASSIGN_OR_RETURN(auto o, pmon::ParseOptions<pmon::knn::v1::KnnOptions>(json, "knn", rules));
+    PMON_ASSIGN_OR_RETURN(auto o,
+                          pmon::ParseOptions<pmon::knn::v1::KnnOptions>(json, "knn", rules));
     k_ = o.k();
     examples_.clear();
     dim_ = 0;

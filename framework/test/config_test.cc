@@ -84,15 +84,16 @@ TEST(WindowPlacementConfigTest, LimitsInSecondsOrSamples) {
 
 TEST(FusionOptionsConfigTest, RangesAndOrder) {
   const std::vector<std::string> monitors = {"energy", "hmm"};
-  auto o = ParseFusionOptions(R"({"tau": 0.8, "order": ["hmm", "energy"], "comment": "x"})", monitors);
+  auto o =
+      ParseFusionOptions(R"({"tau": 0.8, "order": ["hmm", "energy"], "comment": "x"})", monitors);
   ASSERT_TRUE(o.ok()) << o.status();
   EXPECT_EQ(o->tau, 0.8);
   EXPECT_EQ(o->order, (std::vector<int>{1, 0}));
   EXPECT_EQ(ParseFusionOptions(R"({"tau": 1.5})", monitors).status().message(),
             "fusion.tau = 1.5. Violated constraint: tau <= 1");
-  EXPECT_NE(ParseFusionOptions(R"({"lamda_us": 3})", monitors).status().message().find(
-                "fusion.lamda_us"),
-            std::string::npos);
+  EXPECT_NE(
+      ParseFusionOptions(R"({"lamda_us": 3})", monitors).status().message().find("fusion.lamda_us"),
+      std::string::npos);
   EXPECT_FALSE(ParseFusionOptions(R"({"order": ["hmm"]})", monitors).ok());
 }
 
@@ -131,10 +132,12 @@ train_window_offsets: [-25, 50]
   ASSERT_TRUE(a.ok()) << a.status();
   ASSERT_TRUE(b.ok()) << b.status();
   EXPECT_TRUE(google::protobuf::util::MessageDifferencer::Equals(*a, *b))
-      << a->DebugString() << "\n" << b->DebugString();
+      << a->DebugString() << "\n"
+      << b->DebugString();
   EXPECT_EQ(a->max_streams(), 1024);  // the .proto's default
   EXPECT_EQ(a->plugins(0).config().fields().at("covariance_floor").number_value(), 0.1);
-  auto d = DetectorFromMessage(a->detector(), DetectorConfig{.sample_rate_hz = a->sample_rate_hz()});
+  auto d =
+      DetectorFromMessage(a->detector(), DetectorConfig{.sample_rate_hz = a->sample_rate_hz()});
   ASSERT_TRUE(d.ok());
   EXPECT_EQ(d->holdoff_samples, 300);
 }

@@ -11,7 +11,8 @@ namespace pmon {
 namespace {
 
 TaskModel Task() {
-  auto m = TaskModel::FromTextFile(std::string(PMON_SOURCE_DIR) + "/tasks/l_shape_planar.textproto");
+  auto m =
+      TaskModel::FromTextFile(std::string(PMON_SOURCE_DIR) + "/tasks/l_shape_planar.textproto");
   EXPECT_TRUE(m.ok()) << m.status();
   return *m;
 }
@@ -20,7 +21,9 @@ TaskModel Task() {
 class Recorder final : public MonitorPlugin {
  public:
   explicit Recorder(bool needs_training) : needs_training_(needs_training) {}
-  PluginInfo Info() const override { return {"recorder", "1", "test", kNeedsFeatures, needs_training_}; }
+  PluginInfo Info() const override {
+    return {"recorder", "1", "test", kNeedsFeatures, needs_training_};
+  }
   absl::Status Configure(std::string_view json, const TaskModel&) override {
     calls.push_back("Configure");
     trained_ = !needs_training_;
@@ -84,8 +87,8 @@ TEST(GuardedMonitorTest, CallsOutOfOrderAreHostErrorsAndNeverReachThePlugin) {
   EXPECT_FALSE(g.Configure("bad", task).ok());
   EXPECT_EQ(g.state(), Lifecycle::kCreated);
   EXPECT_EQ(g.Recognize(w, adm, r), RecognizeCode::kNotTrained);
-  EXPECT_EQ(plugin->calls,
-            (std::vector<std::string>{"Configure", "Train", "Recognize", "SaveModel", "Configure"}));
+  EXPECT_EQ(plugin->calls, (std::vector<std::string>{"Configure", "Train", "Recognize", "SaveModel",
+                                                     "Configure"}));
 
   // Configure then LoadModel is the other way to trained.
   ASSERT_TRUE(g.Configure("{}", task).ok());

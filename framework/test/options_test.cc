@@ -30,11 +30,13 @@ TEST(ParseOptionsTest, RejectsUnknownKeysAndWrongTypesWithTheFieldsPath) {
        "(sample_rate_hz delta_t_s delta_t_samples delta_f holdoff_samples holdoff_s "
        "pretrigger_samples pretrigger_s channel_x channel_y)"},
       {R"({"delta_f": "3"})", "detector.delta_f = \"3\". Violated constraint: a number"},
-      {R"({"holdoff_samples": 2.5})", "detector.holdoff_samples = 2.5. Violated constraint: an integer"},
+      {R"({"holdoff_samples": 2.5})",
+       "detector.holdoff_samples = 2.5. Violated constraint: an integer"},
       {R"({"holdoff_samples": 3e10})",
        "detector.holdoff_samples = 30000000000. Violated constraint: an integer"},
       {R"({"channel_x": "fq"})",
-       "detector.channel_x = \"fq\". Violated constraint: one of fx, fy, fz, tx, ty, tz, mx, my, mz"},
+       "detector.channel_x = \"fq\". Violated constraint: one of fx, fy, fz, tx, ty, tz, mx, my, "
+       "mz"},
       {R"({"channel_x": 9})",
        "detector.channel_x = 9. Violated constraint: one of fx, fy, fz, tx, ty, tz, mx, my, mz"},
       {R"([1, 2])", "detector = [1,2]. Violated constraint: a JSON object"},
@@ -53,8 +55,9 @@ TEST(ParseOptionsTest, RejectsUnknownKeysAndWrongTypesWithTheFieldsPath) {
   EXPECT_NE(list.status().message().find("features.channels[1] = \"up\""), std::string::npos)
       << list.status();
   auto not_list = ParseOptions<v1::FeatureConfig>(R"({"channels": "fx"})", "features");
-  EXPECT_NE(not_list.status().message().find("features.channels = \"fx\". Violated constraint: a list"),
-            std::string::npos)
+  EXPECT_NE(
+      not_list.status().message().find("features.channels = \"fx\". Violated constraint: a list"),
+      std::string::npos)
       << not_list.status();
   EXPECT_EQ(ParseOptions<v1::DetectorConfig>("{not json", "detector").status().code(),
             absl::StatusCode::kInvalidArgument);

@@ -106,9 +106,9 @@ TEST(PluginLoaderTest, EachBadLibraryHasItsOwnError) {
   auto version = loader.LoadByName("wrong_version");
   EXPECT_EQ(version.status().code(), absl::StatusCode::kFailedPrecondition);
   // wrong_version_plugin.cc exports kMonitorApiVersion + 1000.
-  EXPECT_NE(version.status().message().find("API version " +
-                                            std::to_string(kMonitorApiVersion + 1000)),
-            std::string::npos);
+  EXPECT_NE(
+      version.status().message().find("API version " + std::to_string(kMonitorApiVersion + 1000)),
+      std::string::npos);
 
   auto null = loader.LoadByName("null_factory");
   EXPECT_EQ(null.status().code(), absl::StatusCode::kInternal);

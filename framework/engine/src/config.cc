@@ -17,11 +17,21 @@ void EmitJsonString(std::string_view s, std::string& out) {
   out += '"';
   for (char c : s) {
     switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\t': out += "\\t"; break;
-      case '\r': out += "\\r"; break;
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
+      case '\r':
+        out += "\\r";
+        break;
       default:
         if (static_cast<unsigned char>(c) < 0x20) {
           char buf[8];
@@ -45,7 +55,9 @@ bool IsNumber(const std::string& s) {
 void EmitYaml(const YAML::Node& n, std::string& out) {
   switch (n.Type()) {
     case YAML::NodeType::Null:
-    case YAML::NodeType::Undefined: out += "null"; return;
+    case YAML::NodeType::Undefined:
+      out += "null";
+      return;
     case YAML::NodeType::Scalar: {
       const std::string& v = n.Scalar();
       if (n.Tag() == "!") {  // quoted: a string whatever it reads as
@@ -88,15 +100,17 @@ void EmitYaml(const YAML::Node& n, std::string& out) {
   }
 }
 
-std::optional<double> Opt(bool has, double v) { return has ? std::optional<double>(v) : std::nullopt; }
+std::optional<double> Opt(bool has, double v) {
+  return has ? std::optional<double>(v) : std::nullopt;
+}
 std::optional<std::int64_t> OptI(bool has, std::int64_t v) {
   return has ? std::optional<std::int64_t>(v) : std::nullopt;
 }
 
 // *_s or *_samples of one time field into `out` (samples), when given.
 template <typename T>
-absl::Status Time(std::string_view where, std::string_view name, bool has_s, double s,
-                  bool has_n, std::int64_t n, double rate, T& out) {
+absl::Status Time(std::string_view where, std::string_view name, bool has_s, double s, bool has_n,
+                  std::int64_t n, double rate, T& out) {
   PMON_ASSIGN_OR_RETURN(std::optional<std::int64_t> v,
                         SamplesFromTime(where, name, Opt(has_s, s), OptI(has_n, n), rate));
   if (v) {
@@ -148,15 +162,15 @@ absl::StatusOr<std::string> ReadConfigText(const std::filesystem::path& path) {
   const std::string ext = path.extension().string();
   if (ext == ".yaml" || ext == ".yml") {
     auto j = YamlToJson(ss.str());
-    if (!j.ok()) return absl::InvalidArgumentError(path.filename().string() + ": " +
-                                                   std::string(j.status().message()));
+    if (!j.ok())
+      return absl::InvalidArgumentError(path.filename().string() + ": " +
+                                        std::string(j.status().message()));
     return j;
   }
   return ss.str();
 }
 
-absl::StatusOr<DetectorConfig> DetectorFromMessage(const v1::DetectorConfig& m,
-                                                   DetectorConfig c) {
+absl::StatusOr<DetectorConfig> DetectorFromMessage(const v1::DetectorConfig& m, DetectorConfig c) {
   constexpr std::string_view w = "detector";
   if (m.has_sample_rate_hz()) c.sample_rate_hz = m.sample_rate_hz();
   const double rate = c.sample_rate_hz;
@@ -166,7 +180,8 @@ absl::StatusOr<DetectorConfig> DetectorFromMessage(const v1::DetectorConfig& m,
   }
   if (m.has_delta_t_s()) c.delta_t_s = m.delta_t_s();
   if (m.has_delta_t_samples()) {
-    if (!(rate > 0)) return InvalidOption(w, "sample_rate_hz", std::to_string(rate), "sample_rate_hz > 0");
+    if (!(rate > 0))
+      return InvalidOption(w, "sample_rate_hz", std::to_string(rate), "sample_rate_hz > 0");
     c.delta_t_s = m.delta_t_samples() / rate;
   }
   if (m.has_delta_f()) c.delta_f = m.delta_f();
@@ -192,8 +207,10 @@ absl::StatusOr<std::unique_ptr<FeatureStage>> MakeFeatureStage(const v1::Feature
   constexpr std::string_view w = "features";
   std::vector<int> channels(m.channels().begin(), m.channels().end());
   if (m.type() == v1::FeatureConfig::spectral) {
-    if (m.has_mode()) return NotForStage("mode", "spectral", "window windows channels frequencies_hz dc_floor");
-    if (m.has_frames()) return NotForStage("frames", "spectral", "window windows channels frequencies_hz dc_floor");
+    if (m.has_mode())
+      return NotForStage("mode", "spectral", "window windows channels frequencies_hz dc_floor");
+    if (m.has_frames())
+      return NotForStage("frames", "spectral", "window windows channels frequencies_hz dc_floor");
     SpectralConfig c;
     c.sample_rate_hz = sample_rate_hz;
     PMON_RETURN_IF_ERROR(Time(w, "window", m.has_window_s(), m.window_s(), m.has_window(),
@@ -206,14 +223,15 @@ absl::StatusOr<std::unique_ptr<FeatureStage>> MakeFeatureStage(const v1::Feature
     return std::unique_ptr<FeatureStage>(std::move(stage));
   }
   if (m.has_windows()) return NotForStage("windows", "raw", "mode frames window channels");
-  if (m.frequencies_hz_size() > 0) return NotForStage("frequencies_hz", "raw", "mode frames window channels");
+  if (m.frequencies_hz_size() > 0)
+    return NotForStage("frequencies_hz", "raw", "mode frames window channels");
   if (m.has_dc_floor()) return NotForStage("dc_floor", "raw", "mode frames window channels");
   RawConfig c;
   c.mode = m.mode() == v1::FeatureConfig::window_means ? RawConfig::Mode::kWindowMeans
-                                                        : RawConfig::Mode::kSamples;
+                                                       : RawConfig::Mode::kSamples;
   if (m.has_frames()) c.frames = m.frames();
-  PMON_RETURN_IF_ERROR(Time(w, "window", m.has_window_s(), m.window_s(), m.has_window(),
-                            m.window(), sample_rate_hz, c.window));
+  PMON_RETURN_IF_ERROR(Time(w, "window", m.has_window_s(), m.window_s(), m.has_window(), m.window(),
+                            sample_rate_hz, c.window));
   if (!channels.empty()) c.channels = channels;
   PMON_ASSIGN_OR_RETURN(auto stage, RawFeatureStage::Create(std::move(c)));
   return std::unique_ptr<FeatureStage>(std::move(stage));
@@ -248,7 +266,8 @@ absl::StatusOr<WindowPlacement> WindowPlacementFromMessage(const v1::WindowPlace
   PMON_RETURN_IF_ERROR(CheckOptions(resolved, w, rules));
   for (int i = 0; i < m.extra_offsets_size(); ++i) {
     if (m.extra_offsets(i) == 0) {
-      return InvalidOption(w, "extra_offsets[" + std::to_string(i) + "]", "0", "extra_offsets != 0");
+      return InvalidOption(w, "extra_offsets[" + std::to_string(i) + "]", "0",
+                           "extra_offsets != 0");
     }
   }
   p.extra_offsets.assign(m.extra_offsets().begin(), m.extra_offsets().end());
@@ -257,27 +276,13 @@ absl::StatusOr<WindowPlacement> WindowPlacementFromMessage(const v1::WindowPlace
 
 absl::StatusOr<FusionOptions> FusionOptionsFromMessage(const v1::FusionOptions& m,
                                                        std::span<const std::string> monitors) {
-  static const OptionTable rules = {
-      PMON_OPTION_GE(confidence_bins, 1),
-      PMON_OPTION_GT(laplace, 0),
-      PMON_OPTION_GE(posterior_grid, 1),
-      PMON_OPTION_GT(lambda_us, 0),
-      PMON_OPTION_GT(tau, 0),
-      PMON_OPTION_LE(tau, 1),
-  };
   FusionOptions o;
-  v1::FusionOptions resolved = m;
-  if (!m.has_confidence_bins()) resolved.set_confidence_bins(o.confidence_bins);
-  if (!m.has_laplace()) resolved.set_laplace(o.laplace);
-  if (!m.has_posterior_grid()) resolved.set_posterior_grid(o.posterior_grid);
-  if (!m.has_lambda_us()) resolved.set_lambda_us(o.lambda_us);
-  if (!m.has_tau()) resolved.set_tau(o.tau);
-  PMON_RETURN_IF_ERROR(CheckOptions(resolved, "fusion", rules));
-  o.confidence_bins = resolved.confidence_bins();
-  o.laplace = resolved.laplace();
-  o.posterior_grid = resolved.posterior_grid();
-  o.lambda_us = resolved.lambda_us();
-  o.tau = resolved.tau();
+  if (m.has_confidence_bins()) o.confidence_bins = m.confidence_bins();
+  if (m.has_laplace()) o.laplace = m.laplace();
+  if (m.has_posterior_grid()) o.posterior_grid = m.posterior_grid();
+  if (m.has_lambda_us()) o.lambda_us = m.lambda_us();
+  if (m.has_tau()) o.tau = m.tau();
+  PMON_RETURN_IF_ERROR(ValidateFusionOptions(o, "fusion"));
   for (int i = 0; i < m.order_size(); ++i) {
     const std::string& n = m.order(i);
     const auto it = std::find(monitors.begin(), monitors.end(), n);
@@ -308,7 +313,8 @@ absl::Status ValidateServerConfig(const v1::ServerConfig& c) {
   if (c.listen().rfind(':') == std::string::npos) {
     return InvalidOption("", "listen", "'" + c.listen() + "'", "HOST:PORT");
   }
-  if (c.plugin_dirs_size() == 0) return InvalidOption("", "plugin_dirs", "[]", "at least one directory");
+  if (c.plugin_dirs_size() == 0)
+    return InvalidOption("", "plugin_dirs", "[]", "at least one directory");
   static const std::regex name_re("[a-z0-9_]+");
   for (int i = 0; i < c.plugins_size(); ++i) {
     if (!std::regex_match(c.plugins(i).name(), name_re)) {

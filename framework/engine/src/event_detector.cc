@@ -8,6 +8,9 @@
 
 namespace pmon {
 
+namespace {
+
+// The struct as its message, for the rule table (channels must already be in 0…5).
 v1::DetectorConfig DetectorToMessage(const DetectorConfig& c) {
   v1::DetectorConfig m;
   m.set_sample_rate_hz(c.sample_rate_hz);
@@ -15,11 +18,12 @@ v1::DetectorConfig DetectorToMessage(const DetectorConfig& c) {
   m.set_delta_f(c.delta_f);
   m.set_holdoff_samples(c.holdoff_samples);
   m.set_pretrigger_samples(c.pretrigger_samples);
-  // Out-of-range axes are kept as numbers so that the table below names them.
-  m.GetReflection()->SetEnumValue(&m, m.GetDescriptor()->FindFieldByName("channel_x"), c.channel_x);
-  m.GetReflection()->SetEnumValue(&m, m.GetDescriptor()->FindFieldByName("channel_y"), c.channel_y);
+  m.set_channel_x(static_cast<v1::WrenchAxis::Name>(c.channel_x));  // checked before
+  m.set_channel_y(static_cast<v1::WrenchAxis::Name>(c.channel_y));
   return m;
 }
+
+}  // namespace
 
 absl::Status ValidateDetectorConfig(const DetectorConfig& c) {
   static const OptionTable rules = {
@@ -28,14 +32,15 @@ absl::Status ValidateDetectorConfig(const DetectorConfig& c) {
       PMON_OPTION_GT(delta_f, 0),
       PMON_OPTION_GE(holdoff_samples, 0),
       PMON_OPTION_GE(pretrigger_samples, 0),
-      PMON_OPTION_IN(channel_x, 0, 5),
-      PMON_OPTION_IN(channel_y, 0, 5),
   };
+  // The axes first, as code: an out-of-range enum number does not survive into the message.
   if (c.channel_x < 0 || c.channel_x >= kWrenchAxes) {
-    return InvalidOption("detector", "channel_x", std::to_string(c.channel_x), "0 <= channel_x <= 5");
+    return InvalidOption("detector", "channel_x", std::to_string(c.channel_x),
+                         "0 <= channel_x <= 5");
   }
   if (c.channel_y < 0 || c.channel_y >= kWrenchAxes) {
-    return InvalidOption("detector", "channel_y", std::to_string(c.channel_y), "0 <= channel_y <= 5");
+    return InvalidOption("detector", "channel_y", std::to_string(c.channel_y),
+                         "0 <= channel_y <= 5");
   }
   PMON_RETURN_IF_ERROR(CheckOptions(DetectorToMessage(c), "detector", rules));
   if (c.delta_t_s * c.sample_rate_hz < 0.5) {

@@ -8,8 +8,10 @@
 #include <nlohmann/json.hpp>
 #include <numeric>
 
+#include "pmon/framework/options.h"
 #include "pmon/framework/pipeline.h"
 #include "pmon/framework/status.h"
+#include "pmon/v1/config.pb.h"
 
 namespace pmon {
 namespace {
@@ -196,16 +198,7 @@ absl::StatusOr<FusionModel> FusionModel::Calibrate(const TaskModel& task,
     if (!(std::isfinite(cost_us[i]) && cost_us[i] >= 0))
       return InvalidField("cost_us[" + monitors[i] + "]", cost_us[i], "finite and >= 0");
   }
-  if (options.confidence_bins < 1)
-    return InvalidField("confidence_bins", options.confidence_bins, ">= 1");
-  if (!(options.laplace > 0 && std::isfinite(options.laplace)))
-    return InvalidField("laplace", options.laplace, "> 0");
-  if (options.posterior_grid < 1)
-    return InvalidField("posterior_grid", options.posterior_grid, ">= 1");
-  if (!(options.lambda_us > 0 && std::isfinite(options.lambda_us)))
-    return InvalidField("lambda_us", options.lambda_us, "> 0");
-  if (!(options.tau > 0 && options.tau <= 1))
-    return InvalidField("tau", options.tau, "0 < tau <= 1");
+  PMON_RETURN_IF_ERROR(ValidateFusionOptions(options, ""));
   {
     std::vector<int> seen(m, 0);
     for (int o : options.order) {
@@ -672,6 +665,24 @@ absl::StatusOr<FusionModel> FusionModel::FromJson(std::string_view text, const T
   } catch (const Json::exception& e) {
     return absl::InvalidArgumentError(std::string("fusion model: ") + e.what());
   }
+}
+
+absl::Status ValidateFusionOptions(const FusionOptions& o, std::string_view where) {
+  static const OptionTable rules = {
+      PMON_OPTION_GE(confidence_bins, 1),
+      PMON_OPTION_GT(laplace, 0),
+      PMON_OPTION_GE(posterior_grid, 1),
+      PMON_OPTION_GT(lambda_us, 0),
+      PMON_OPTION_GT(tau, 0),
+      PMON_OPTION_LE(tau, 1),
+  };
+  v1::FusionOptions m;
+  m.set_confidence_bins(o.confidence_bins);
+  m.set_laplace(o.laplace);
+  m.set_posterior_grid(o.posterior_grid);
+  m.set_lambda_us(o.lambda_us);
+  m.set_tau(o.tau);
+  return CheckOptions(m, where, rules);
 }
 
 absl::StatusOr<Policy> ParsePolicy(std::string_view name, std::span<const std::string> monitors) {

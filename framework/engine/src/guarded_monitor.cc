@@ -4,9 +4,12 @@ namespace pmon {
 
 const char* LifecycleName(Lifecycle s) {
   switch (s) {
-    case Lifecycle::kCreated: return "created";
-    case Lifecycle::kConfigured: return "configured";
-    case Lifecycle::kTrained: return "trained";
+    case Lifecycle::kCreated:
+      return "created";
+    case Lifecycle::kConfigured:
+      return "configured";
+    case Lifecycle::kTrained:
+      return "trained";
   }
   return "?";
 }
@@ -41,21 +44,23 @@ bool GuardedMonitor::trained() const {
   }
 }
 
-#define PMON_GUARD(call, label)                                                       \
-  try {                                                                              \
-    return call;                                                                     \
-  } catch (const std::exception& e) {                                                \
-    Fault(std::string(label) + " threw: " + e.what());                                \
-  } catch (...) {                                                                    \
-    Fault(std::string(label) + " threw a non-standard exception");                    \
-  }                                                                                  \
+#define PMON_GUARD(call, label)                                    \
+  try {                                                            \
+    return call;                                                   \
+  } catch (const std::exception& e) {                              \
+    Fault(std::string(label) + " threw: " + e.what());             \
+  } catch (...) {                                                  \
+    Fault(std::string(label) + " threw a non-standard exception"); \
+  }                                                                \
   return absl::InternalError("monitor '" + info_.name + "' faulted: " + fault_)
 
 absl::Status GuardedMonitor::Configure(std::string_view json, const TaskModel& task) {
   faulted_ = false;
   fault_.clear();
   state_ = Lifecycle::kCreated;
-  absl::Status s = [&]() -> absl::Status { PMON_GUARD(plugin_->Configure(json, task), "Configure"); }();
+  absl::Status s = [&]() -> absl::Status {
+    PMON_GUARD(plugin_->Configure(json, task), "Configure");
+  }();
   if (s.ok()) state_ = info_.needs_training ? Lifecycle::kConfigured : Lifecycle::kTrained;
   return s;
 }

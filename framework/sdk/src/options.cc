@@ -3,7 +3,10 @@
 #include <google/protobuf/struct.pb.h>
 #include <google/protobuf/util/json_util.h>
 
+#include <algorithm>
+#include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <sstream>
 
@@ -32,13 +35,20 @@ std::string ValueText(const pb::Value& v) {
 
 const char* JsonKind(const pb::Value& v) {
   switch (v.kind_case()) {
-    case pb::Value::kNullValue: return "null";
-    case pb::Value::kNumberValue: return "a number";
-    case pb::Value::kStringValue: return "a string";
-    case pb::Value::kBoolValue: return "a bool";
-    case pb::Value::kStructValue: return "an object";
-    case pb::Value::kListValue: return "a list";
-    default: return "nothing";
+    case pb::Value::kNullValue:
+      return "null";
+    case pb::Value::kNumberValue:
+      return "a number";
+    case pb::Value::kStringValue:
+      return "a string";
+    case pb::Value::kBoolValue:
+      return "a bool";
+    case pb::Value::kStructValue:
+      return "an object";
+    case pb::Value::kListValue:
+      return "a list";
+    default:
+      return "nothing";
   }
 }
 
@@ -53,7 +63,8 @@ absl::Status CheckStruct(const pb::Struct& s, const pb::Descriptor* d, std::stri
 
 absl::Status CheckValue(const pb::FieldDescriptor* f, const pb::Value& v, std::string_view where,
                         const std::string& path) {
-  if (v.kind_case() == pb::Value::kNullValue) return absl::OkStatus();  // unset, as protobuf reads it
+  if (v.kind_case() == pb::Value::kNullValue)
+    return absl::OkStatus();  // unset, as protobuf reads it
   auto wrong = [&](std::string_view rule) {
     return InvalidOption(where, path, ValueText(v), rule);
   };
@@ -70,9 +81,16 @@ absl::Status CheckValue(const pb::FieldDescriptor* f, const pb::Value& v, std::s
           lo = std::numeric_limits<std::int32_t>::min();
           hi = std::numeric_limits<std::int32_t>::max();
           break;
-        case pb::FieldDescriptor::CPPTYPE_UINT32: hi = std::numeric_limits<std::uint32_t>::max(); break;
-        case pb::FieldDescriptor::CPPTYPE_INT64: lo = -9.007199254740992e15; hi = 9.007199254740992e15; break;
-        default: hi = 9.007199254740992e15; break;  // exactly representable in a JSON number
+        case pb::FieldDescriptor::CPPTYPE_UINT32:
+          hi = std::numeric_limits<std::uint32_t>::max();
+          break;
+        case pb::FieldDescriptor::CPPTYPE_INT64:
+          lo = -9.007199254740992e15;
+          hi = 9.007199254740992e15;
+          break;
+        default:
+          hi = 9.007199254740992e15;
+          break;  // exactly representable in a JSON number
       }
       if (x != std::floor(x) || x < lo || x > hi) {
         return wrong(lo < 0 ? "an integer" : "an integer >= 0");
@@ -90,8 +108,8 @@ absl::Status CheckValue(const pb::FieldDescriptor* f, const pb::Value& v, std::s
       const pb::EnumDescriptor* e = f->enum_type();
       if (v.kind_case() == pb::Value::kStringValue && e->FindValueByName(v.string_value()))
         return absl::OkStatus();
-      if (v.kind_case() == pb::Value::kNumberValue && v.number_value() == std::floor(v.number_value()) &&
-          std::abs(v.number_value()) < 1e9 &&
+      if (v.kind_case() == pb::Value::kNumberValue &&
+          v.number_value() == std::floor(v.number_value()) && std::abs(v.number_value()) < 1e9 &&
           e->FindValueByNumber(static_cast<int>(v.number_value())))
         return absl::OkStatus();
       std::string names = "one of ";
@@ -151,11 +169,16 @@ absl::Status CheckStruct(const pb::Struct& s, const pb::Descriptor* d, std::stri
 bool Holds(OptionOp op, double lo, double hi, double x) {
   if (!std::isfinite(x)) return false;
   switch (op) {
-    case OptionOp::kGt: return x > lo;
-    case OptionOp::kGe: return x >= lo;
-    case OptionOp::kLt: return x < lo;
-    case OptionOp::kLe: return x <= lo;
-    case OptionOp::kIn: return x >= lo && x <= hi;
+    case OptionOp::kGt:
+      return x > lo;
+    case OptionOp::kGe:
+      return x >= lo;
+    case OptionOp::kLt:
+      return x < lo;
+    case OptionOp::kLe:
+      return x <= lo;
+    case OptionOp::kIn:
+      return x >= lo && x <= hi;
   }
   return false;
 }
@@ -178,7 +201,8 @@ double NumberAt(const pb::Message& m, const pb::FieldDescriptor* f, int index) {
       return rep ? r->GetRepeatedFloat(m, f, index) : r->GetFloat(m, f);
     case pb::FieldDescriptor::CPPTYPE_ENUM:
       return rep ? r->GetRepeatedEnumValue(m, f, index) : r->GetEnumValue(m, f);
-    default: return std::numeric_limits<double>::quiet_NaN();
+    default:
+      return std::numeric_limits<double>::quiet_NaN();
   }
 }
 
@@ -187,11 +211,16 @@ double NumberAt(const pb::Message& m, const pb::FieldDescriptor* f, int index) {
 std::string OptionRuleText(std::string_view field, OptionOp op, double lo, double hi) {
   const std::string f(field);
   switch (op) {
-    case OptionOp::kGt: return f + " > " + Number(lo);
-    case OptionOp::kGe: return f + " >= " + Number(lo);
-    case OptionOp::kLt: return f + " < " + Number(lo);
-    case OptionOp::kLe: return f + " <= " + Number(lo);
-    case OptionOp::kIn: return Number(lo) + " <= " + f + " <= " + Number(hi);
+    case OptionOp::kGt:
+      return f + " > " + Number(lo);
+    case OptionOp::kGe:
+      return f + " >= " + Number(lo);
+    case OptionOp::kLt:
+      return f + " < " + Number(lo);
+    case OptionOp::kLe:
+      return f + " <= " + Number(lo);
+    case OptionOp::kIn:
+      return Number(lo) + " <= " + f + " <= " + Number(hi);
   }
   return f;
 }
@@ -202,7 +231,8 @@ absl::Status InvalidOption(std::string_view where, std::string_view field, std::
                                     ". Violated constraint: " + std::string(rule));
 }
 
-absl::Status CheckOptions(const pb::Message& msg, std::string_view where, const OptionTable& table) {
+absl::Status CheckOptions(const pb::Message& msg, std::string_view where,
+                          const OptionTable& table) {
   const pb::Descriptor* d = msg.GetDescriptor();
   for (const OptionRule& rule : table) {
     const pb::FieldDescriptor* f = d->FindFieldByName(std::string(rule.field));
@@ -250,19 +280,86 @@ absl::Status ParseJsonMessage(std::string_view json, std::string_view where, pb:
   return absl::OkStatus();
 }
 
+void MergeOptionsOver(const pb::Message& given, pb::Message* defaults) {
+  const pb::Reflection* r = given.GetReflection();
+  const pb::Descriptor* d = given.GetDescriptor();
+  for (int i = 0; i < d->field_count(); ++i) {
+    const pb::FieldDescriptor* f = d->field(i);
+    if (f->is_repeated() && r->FieldSize(given, f) > 0)
+      defaults->GetReflection()->ClearField(defaults, f);
+  }
+  defaults->MergeFrom(given);
+}
+
+namespace {
+
+// Compact JSON with the keys of every object sorted and integral numbers without a fraction, so
+// that equal options print alike (protobuf's printer leaves map order, e.g. a Struct's, open).
+void PrintCanonical(const pb::Value& v, std::string& out) {
+  switch (v.kind_case()) {
+    case pb::Value::kNumberValue: {
+      const double x = v.number_value();
+      char buf[32];
+      if (x == std::floor(x) && std::abs(x) < 1e15) {
+        std::snprintf(buf, sizeof buf, "%lld", static_cast<long long>(x));
+      } else {
+        auto r = std::to_chars(buf, buf + sizeof buf, x);
+        *r.ptr = '\0';
+      }
+      out += buf;
+      return;
+    }
+    case pb::Value::kStringValue: out += ValueText(v); return;
+    case pb::Value::kBoolValue: out += v.bool_value() ? "true" : "false"; return;
+    case pb::Value::kStructValue: {
+      std::vector<const std::string*> keys;
+      for (const auto& [k, unused] : v.struct_value().fields()) keys.push_back(&k);
+      std::sort(keys.begin(), keys.end(), [](auto* a, auto* b) { return *a < *b; });
+      out += '{';
+      for (std::size_t i = 0; i < keys.size(); ++i) {
+        if (i) out += ',';
+        pb::Value key;
+        key.set_string_value(*keys[i]);
+        out += ValueText(key);
+        out += ':';
+        PrintCanonical(v.struct_value().fields().at(*keys[i]), out);
+      }
+      out += '}';
+      return;
+    }
+    case pb::Value::kListValue: {
+      out += '[';
+      for (int i = 0; i < v.list_value().values_size(); ++i) {
+        if (i) out += ',';
+        PrintCanonical(v.list_value().values(i), out);
+      }
+      out += ']';
+      return;
+    }
+    default: out += "null"; return;
+  }
+}
+
+}  // namespace
+
 std::string MessageToJson(const pb::Message& msg) {
   pb::util::JsonPrintOptions options;
   options.preserve_proto_field_names = true;
+  std::string text;
+  pb::Value v;
+  if (!pb::util::MessageToJsonString(msg, &text, options).ok() ||
+      !pb::util::JsonStringToMessage(text, &v).ok())
+    return "{}";
   std::string out;
-  if (!pb::util::MessageToJsonString(msg, &out, options).ok()) return "{}";
+  PrintCanonical(v, out);
   return out;
 }
 
 absl::StatusOr<std::optional<std::int64_t>> SamplesFromTime(std::string_view where,
-                                                           std::string_view name,
-                                                           std::optional<double> seconds,
-                                                           std::optional<std::int64_t> samples,
-                                                           double sample_rate_hz) {
+                                                            std::string_view name,
+                                                            std::optional<double> seconds,
+                                                            std::optional<std::int64_t> samples,
+                                                            double sample_rate_hz) {
   const std::string s_key = std::string(name) + "_s";
   const std::string n_key = std::string(name) + "_samples";
   if (seconds && samples) {

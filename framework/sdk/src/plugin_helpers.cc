@@ -22,9 +22,9 @@ RecognizeCode CheckRecognizeInput(const EventWindow& window, std::span<const int
 RecognizeCode FinishRecognition(std::span<const int> admissible,
                                 std::chrono::steady_clock::time_point t0, Recognition& out) {
   out.best = ArgmaxConfidence(out.log_scores.first(admissible.size()), &out.confidence);
-  out.compute_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                       std::chrono::steady_clock::now() - t0)
-                       .count();
+  out.compute_ns =
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0)
+          .count();
   return RecognizeCode::kOk;
 }
 

@@ -1,5 +1,6 @@
 // A minimal real monitor for the loader's tests: nearest centroid of the host's features.
-// Config: pmon.centroid.v1.CentroidOptions {"throw_in_recognize": bool, "throw_in_configure": bool}.
+// Config: pmon.centroid.v1.CentroidOptions {"throw_in_recognize": bool, "throw_in_configure":
+// bool}.
 #include <chrono>
 #include <cstring>
 #include <map>

@@ -64,18 +64,12 @@ using Options = v1::EnergyOptions;
 // rules across fields follow in ParseConfig.
 const OptionTable& Rules() {
   static const OptionTable t = {
-      PMON_OPTION_GE(skip_s, 0),
-      PMON_OPTION_GT(duration_s, 0),
-      PMON_OPTION_GT(block_s, 0),
-      PMON_OPTION_GT(sigma_force_n, 0),
-      PMON_OPTION_GT(length_scale_m, 0),
-      PMON_OPTION_GT(sigma_velocity_mps, 0),
-      PMON_OPTION_GE(sigma_gap_m, 0),
-      PMON_OPTION_GE(nu_range_m, 0),
-      PMON_OPTION_GE(nu_range_rad, 0),
-      PMON_OPTION_LE(friction, 2),  // or < 0: the task's
-      PMON_OPTION_GT(score_sigma, 0),
-      PMON_OPTION_IN(passes, 0, 10),
+      PMON_OPTION_GE(skip_s, 0),           PMON_OPTION_GT(duration_s, 0),
+      PMON_OPTION_GT(block_s, 0),          PMON_OPTION_GT(sigma_force_n, 0),
+      PMON_OPTION_GT(length_scale_m, 0),   PMON_OPTION_GT(sigma_velocity_mps, 0),
+      PMON_OPTION_GE(sigma_gap_m, 0),      PMON_OPTION_GE(nu_range_m, 0),
+      PMON_OPTION_GE(nu_range_rad, 0),     PMON_OPTION_LE(friction, 2),  // or < 0: the task's
+      PMON_OPTION_GT(score_sigma, 0),      PMON_OPTION_IN(passes, 0, 10),
       PMON_OPTION_IN(golden_steps, 1, 60),
   };
   return t;
@@ -101,16 +95,13 @@ Options ToOptions(const EnergyConfig& c) {
 }
 
 absl::StatusOr<EnergyConfig> ParseConfig(std::string_view text) {
-  PMON_ASSIGN_OR_RETURN(Options given, ParseOptions<Options>(text, "energy"));
-  if (given.sensor_offset_m_size() != 0 && given.sensor_offset_m_size() != 2) {
+  PMON_ASSIGN_OR_RETURN(
+      Options o, ParseOptionsOver<Options>(text, "energy", ToOptions(EnergyConfig{}), Rules()));
+  if (o.sensor_offset_m_size() != 2) {
     return InvalidOption("energy", "sensor_offset_m",
-                         std::to_string(given.sensor_offset_m_size()) + " numbers",
+                         std::to_string(o.sensor_offset_m_size()) + " numbers",
                          "an array of two numbers [dx, dy]");
   }
-  Options o = ToOptions(EnergyConfig{});  // the defaults, overridden by what is given
-  if (given.sensor_offset_m_size() == 2) o.clear_sensor_offset_m();
-  o.MergeFrom(given);
-  PMON_RETURN_IF_ERROR(CheckOptions(o, "energy", Rules()));
   EnergyConfig c;
   c.skip_s = o.skip_s();
   c.duration_s = o.duration_s();
@@ -128,7 +119,8 @@ absl::StatusOr<EnergyConfig> ParseConfig(std::string_view text) {
   c.golden_steps = o.golden_steps();
   if (!std::isfinite(c.sensor_offset_m[0]) || !std::isfinite(c.sensor_offset_m[1]) ||
       std::hypot(c.sensor_offset_m[0], c.sensor_offset_m[1]) > 1.0) {
-    return InvalidField("energy.sensor_offset_m", MessageToJson(o), "finite, within 1 m of the grasp");
+    return InvalidField("energy.sensor_offset_m", MessageToJson(o),
+                        "finite, within 1 m of the grasp");
   }
   if (!std::isfinite(c.friction)) return InvalidField("energy.friction", c.friction, "finite");
   if (c.block_s > c.duration_s) {
@@ -281,7 +273,8 @@ class EnergyMonitor final : public MonitorPlugin {
       bk.mo = acc[8] + Cross({s.x - bk.pose.x, s.y - bk.pose.y}, {bk.fx, bk.fy});
     }
     for (std::size_t i = 0; i < admissible.size(); ++i) {
-      const double err = MinimisedError(task_->event_to(admissible[i]), std::span(b.data(), blocks));
+      const double err =
+          MinimisedError(task_->event_to(admissible[i]), std::span(b.data(), blocks));
       out.log_scores[i] =
           std::isfinite(err) ? -err / (2 * config_.score_sigma * config_.score_sigma) : kNegInf;
     }

@@ -73,7 +73,8 @@ TrainOptions Options(const HmmConfig& c) {
   return o;
 }
 
-absl::Status OneOf(const char* field, const std::string& v, std::initializer_list<const char*> allowed) {
+absl::Status OneOf(const char* field, const std::string& v,
+                   std::initializer_list<const char*> allowed) {
   std::string list;
   for (const char* a : allowed) {
     if (v == a) return absl::OkStatus();
@@ -88,7 +89,8 @@ absl::StatusOr<HmmConfig> ParseConfig(std::string_view text) {
   if (c.topology() == "paper" && c.states() != kPaperStates) {
     return InvalidField("hmm.states", c.states(), "7 with topology \"paper\"");
   }
-  PMON_RETURN_IF_ERROR(OneOf("covariance", c.covariance(), {"full", "diagonal", "shrinkage", "floor"}));
+  PMON_RETURN_IF_ERROR(
+      OneOf("covariance", c.covariance(), {"full", "diagonal", "shrinkage", "floor"}));
   PMON_RETURN_IF_ERROR(OneOf("init", c.init(), {"paper", "segments"}));
   if (c.init() == "paper" && c.states() != kPaperStates) {
     return InvalidField("hmm.init", c.init(), "\"paper\" needs 7 states; use \"segments\"");
@@ -172,7 +174,7 @@ class HmmMonitor final : public MonitorPlugin {
       const SequenceSet data = SequenceSet::FromRowMajor(blocks, lengths, dim);
       const std::string name = task_->event(e).name();
       auto init = config_.init() == "paper" ? InitPaper(Topology(config_), data, options)
-                                          : InitSegments(Topology(config_), data, options);
+                                            : InitSegments(Topology(config_), data, options);
       if (!init.ok())
         return absl::Status(init.status().code(),
                             "event " + name + ": " + std::string(init.status().message()));

@@ -113,8 +113,8 @@ TEST_F(HmmPluginTest, PriorFramesIsAcceptedCheckedAndUsed) {
   const Windows train = Make(events, 6, 1000);  // few frames per state: the prior matters
   const Windows test = Make(events, 1, 5000);
   std::vector<double> a(admissible.size()), b(admissible.size());
-  for (auto [json, out] : {std::pair{R"({"prior_frames":1})", &a},
-                           std::pair{R"({"prior_frames":200})", &b}}) {
+  for (auto [json, out] :
+       {std::pair{R"({"prior_frames":1})", &a}, std::pair{R"({"prior_frames":200})", &b}}) {
     ASSERT_TRUE(plugin_->Configure(json, task_).ok()) << json;
     ASSERT_TRUE(plugin_->Train({train.windows}).ok()) << json;
     Recognition r{*out};

@@ -41,19 +41,26 @@ using Options = v1::QualitativeOptions;
 // filled in).
 const OptionTable& Rules() {
   static const OptionTable t = {
-      PMON_OPTION_GT(k_sigma, 0),         PMON_OPTION_LE(k_sigma, 100),
-      PMON_OPTION_GT(pre_s, 0),           PMON_OPTION_LE(pre_s, 5),
+      PMON_OPTION_GT(k_sigma, 0),
+      PMON_OPTION_LE(k_sigma, 100),
+      PMON_OPTION_GT(pre_s, 0),
+      PMON_OPTION_LE(pre_s, 5),
       PMON_OPTION_IN(delay_s, 0, 5),
-      PMON_OPTION_GT(post_s, 0),          PMON_OPTION_LE(post_s, 5),
-      PMON_OPTION_GT(laplace, 0),         PMON_OPTION_LE(laplace, 1e6),
+      PMON_OPTION_GT(post_s, 0),
+      PMON_OPTION_LE(post_s, 5),
+      PMON_OPTION_GT(laplace, 0),
+      PMON_OPTION_LE(laplace, 1e6),
       PMON_OPTION_IN(prior_weight, 0, 1e6),
       PMON_OPTION_GT(predict_confidence, 1.0 / 3),
       PMON_OPTION_LT(predict_confidence, 1),  // no score may be -inf
-      PMON_OPTION_GT(sigma_floor_n, 0),   PMON_OPTION_LE(sigma_floor_n, 100),
-      PMON_OPTION_GT(sigma_floor_nm, 0),  PMON_OPTION_LE(sigma_floor_nm, 10),
+      PMON_OPTION_GT(sigma_floor_n, 0),
+      PMON_OPTION_LE(sigma_floor_n, 100),
+      PMON_OPTION_GT(sigma_floor_nm, 0),
+      PMON_OPTION_LE(sigma_floor_nm, 10),
       PMON_OPTION_IN(deadband_n, 0, 1000),
       PMON_OPTION_IN(deadband_nm, 0, 100),
-      PMON_OPTION_GT(accommodation, 0),   PMON_OPTION_LE(accommodation, 1),
+      PMON_OPTION_GT(accommodation, 0),
+      PMON_OPTION_LE(accommodation, 1),
       PMON_OPTION_IN(friction, -1, 2),
   };
   return t;
@@ -80,16 +87,14 @@ Options ToOptions(const QualitativeConfig& c) {
 }
 
 absl::StatusOr<QualitativeConfig> ParseConfig(std::string_view text) {
-  PMON_ASSIGN_OR_RETURN(Options given, ParseOptions<Options>(text, "qualitative"));
-  if (given.sensor_offset_m_size() != 0 && given.sensor_offset_m_size() != 2) {
+  PMON_ASSIGN_OR_RETURN(
+      Options o,
+      ParseOptionsOver<Options>(text, "qualitative", ToOptions(QualitativeConfig{}), Rules()));
+  if (o.sensor_offset_m_size() != 2) {
     return InvalidOption("qualitative", "sensor_offset_m",
-                         std::to_string(given.sensor_offset_m_size()) + " numbers",
+                         std::to_string(o.sensor_offset_m_size()) + " numbers",
                          "an array of two finite numbers");
   }
-  Options o = ToOptions(QualitativeConfig{});  // the defaults, overridden by what is given
-  if (given.sensor_offset_m_size() == 2) o.clear_sensor_offset_m();
-  o.MergeFrom(given);
-  PMON_RETURN_IF_ERROR(CheckOptions(o, "qualitative", Rules()));
   QualitativeConfig c;
   if (o.mode() == "predict") {
     c.mode = Mode::kPredict;

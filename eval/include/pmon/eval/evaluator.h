@@ -29,7 +29,7 @@
 #include "absl/status/statusor.h"
 #include "pmon/eval/metrics.h"
 #include "pmon/framework/dataset.h"
-#include "pmon/framework/monitor_plugin.h"
+#include "pmon/framework/guarded_monitor.h"
 #include "pmon/framework/task_model.h"
 
 namespace pmon::eval {
@@ -71,6 +71,7 @@ struct EvalConfig {
   std::string source;            // where the configuration came from (file path or "built-in")
 };
 
+// The configuration file (pmon.v1.UciEvalConfig, docs/config.md):
 // {"features":{…}, "normalise":"zscore"|"signed_log_zscore"|"none",
 //  "monitor":{"plugin":"hmm", "config":{…},
 //             "grid":{"states":[1,3,5], "covariance":["diagonal","shrinkage"], …},
@@ -79,8 +80,9 @@ struct EvalConfig {
 //  "folds":5, "repeats":10, "seed":…, "permutation_repeats":…}
 // The candidates are the Cartesian product of feature_grid (default: [features]), normalise_grid
 // (default: [normalise]) and grid (each key's values override that key of "config"), in that
-// nesting order with the last grid key varying fastest. Every key is optional (defaults above);
-// unknown keys are INVALID_ARGUMENT naming them; "comment" keys are ignored.
+// nesting order, grid keys in name order with the last varying fastest. Every key is optional
+// (defaults above); unknown keys and wrong types are INVALID_ARGUMENT naming them; "comment" keys
+// are ignored.
 absl::StatusOr<EvalConfig> ParseEvalConfig(std::string_view json);
 absl::StatusOr<EvalConfig> LoadEvalConfig(const std::string& path);
 

@@ -50,7 +50,7 @@ struct SimEvalOptions {
   std::function<void(std::string_view)> progress;
 };
 
-// The configuration file: every key optional.
+// The configuration file (pmon.v1.SimEvalConfig, docs/config.md): every key optional.
 //   {"features": {…MakeFeatureStage JSON…}, "pretrigger": 150, "calibration_fraction": 0.25,
 //    "seed": 7, "monitors": {"hmm": {…plugin config…}, "qualitative": {…}, "energy": {…}},
 //    "fusion": {"confidence_bins":3, "laplace":1, "posterior_grid":20, "lambda_us":20000,

@@ -11,7 +11,8 @@
 // same file.
 //
 //   PMON_ASSIGN_OR_RETURN(pmon::v1::ServerConfig c, pmon::ReadServerConfigFile("monitor.yaml"));
-//   PMON_ASSIGN_OR_RETURN(DetectorConfig d, pmon::ParseDetectorConfig(R"({"holdoff_s": 0.6})", {}));
+//   PMON_ASSIGN_OR_RETURN(DetectorConfig d, pmon::ParseDetectorConfig(R"({"holdoff_s": 0.6})",
+//   {}));
 //
 // Threading: re-entrant. Allocation: configuration time only.
 

@@ -198,6 +198,11 @@ class FusionModel {
   std::vector<StateModel> states_;
 };
 
+// The rule table of the options (pmon.v1.FusionOptions): confidence_bins >= 1, laplace > 0,
+// posterior_grid >= 1, lambda_us > 0, 0 < tau <= 1. Calibrate and ParseFusionOptions check it;
+// INVALID_ARGUMENT "<where>.<field> = <v>. Violated constraint: <rule>".
+absl::Status ValidateFusionOptions(const FusionOptions& options, std::string_view where);
+
 // The policy a name denotes: a monitor's name (that monitor alone) or one of "product",
 // "calibrated_product", "majority", "highest_confidence", "fixed_order", "controller" (the names
 // Policy::Name gives). INVALID_ARGUMENT naming the value and the allowed names otherwise.

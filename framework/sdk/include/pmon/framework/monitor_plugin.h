@@ -135,8 +135,8 @@ class MonitorPlugin {
   // outlives the plugin's use of it (the host keeps it alive).
   virtual absl::Status Configure(std::string_view json, const TaskModel& task) = 0;
 
-  // Called only once configured (the host checks). Learns from labelled windows of the configured task. Monitors without training return an
-  // empty report.
+  // Called only once configured (the host checks). Learns from labelled windows of the configured
+  // task. Monitors without training return an empty report.
   virtual absl::StatusOr<TrainReport> Train(const TrainingSet& set) = 0;
 
   virtual bool trained() const = 0;

@@ -9,7 +9,8 @@
 // fractional or out-of-range integer, an enum name that does not exist) is INVALID_ARGUMENT naming
 // the field's path, the value and the rule, e.g.
 //   hmm.covariance = "ful". Violated constraint: one of full, diagonal, shrinkage, floor
-//   detector.delta_ff = 1. Violated constraint: a field of pmon.v1.DetectorConfig (sample_rate_hz …)
+//   detector.delta_ff = 1. Violated constraint: a field of pmon.v1.DetectorConfig (sample_rate_hz
+//   …)
 // "" means "{}". google.protobuf.Struct / Value fields take any JSON (a plugin's own options).
 //
 // Rules (OptionRule, CheckOptions). One table per message, one row per rule, in the Ceres
@@ -76,9 +77,10 @@ using OptionTable = std::vector<OptionRule>;
 
 std::string OptionRuleText(std::string_view field, OptionOp op, double lo, double hi);
 
-#define PMON_OPTION_RULE_(field, op, lo, hi) \
-  ::pmon::OptionRule{#field, op, double(lo), double(hi), \
-                     ::pmon::OptionRuleText(#field, op, double(lo), double(hi))}
+#define PMON_OPTION_RULE_(field, op, lo, hi)                                                       \
+  ::pmon::OptionRule {                                                                             \
+#field, op, double(lo), double(hi), ::pmon::OptionRuleText(#field, op, double(lo), double(hi)) \
+  }
 #define PMON_OPTION_GT(field, bound) PMON_OPTION_RULE_(field, ::pmon::OptionOp::kGt, bound, 0)
 #define PMON_OPTION_GE(field, bound) PMON_OPTION_RULE_(field, ::pmon::OptionOp::kGe, bound, 0)
 #define PMON_OPTION_LT(field, bound) PMON_OPTION_RULE_(field, ::pmon::OptionOp::kLt, bound, 0)
@@ -99,7 +101,9 @@ absl::Status CheckOptions(const google::protobuf::Message& msg, std::string_view
 absl::Status ParseJsonMessage(std::string_view json, std::string_view where,
                               google::protobuf::Message* msg);
 
-// A message as compact JSON (field names as in the .proto; defaults not printed).
+// A message as compact JSON: field names as in the .proto, unset fields not printed, the keys of
+// every object sorted (maps and Structs too) and integral numbers without a fraction, so equal
+// options print alike.
 std::string MessageToJson(const google::protobuf::Message& msg);
 
 // ParseJsonMessage + CheckOptions.
@@ -112,13 +116,32 @@ absl::StatusOr<Msg> ParseOptions(std::string_view json, std::string_view where,
   return msg;
 }
 
+// `given` over `defaults`: every field set in `given` replaces the default's (a non-empty repeated
+// field replaces the whole list, it is not appended to). Both must be the same message type.
+void MergeOptionsOver(const google::protobuf::Message& given, google::protobuf::Message* defaults);
+
+// Options whose defaults live in the plugin's own struct: JSON parsed strictly, laid over
+// `defaults` (the struct's values as a message), then `table` checked on the result, so a rule
+// also holds for the defaults.
+//   PMON_ASSIGN_OR_RETURN(Options o, ParseOptionsOver<Options>(json, "energy", ToOptions({}),
+//   kRules));
+template <typename Msg>
+absl::StatusOr<Msg> ParseOptionsOver(std::string_view json, std::string_view where, Msg defaults,
+                                     const OptionTable& table) {
+  Msg given;
+  if (absl::Status s = ParseJsonMessage(json, where, &given); !s.ok()) return s;
+  MergeOptionsOver(given, &defaults);
+  if (absl::Status s = CheckOptions(defaults, where, table); !s.ok()) return s;
+  return defaults;
+}
+
 // A time the user gave in seconds or in samples (config.proto "Times"): the samples, rounded to the
 // nearest at `sample_rate_hz`, or nullopt when neither is given. Both given, a non-finite or
 // negative time, or a rate <= 0 are INVALID_ARGUMENT naming `<where>.<name>_s`/`_samples`.
 absl::StatusOr<std::optional<std::int64_t>> SamplesFromTime(std::string_view where,
-                                                           std::string_view name,
-                                                           std::optional<double> seconds,
-                                                           std::optional<std::int64_t> samples,
-                                                           double sample_rate_hz);
+                                                            std::string_view name,
+                                                            std::optional<double> seconds,
+                                                            std::optional<std::int64_t> samples,
+                                                            double sample_rate_hz);
 
 }  // namespace pmon
