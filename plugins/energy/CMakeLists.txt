@@ -2,6 +2,7 @@
 # pmon::geometry (geometry/), linked statically. docs/energy.md.
 
 pmon_add_plugin(pmon_energy src/energy_plugin.cc)
+pmon_plugin_options(pmon_energy src/energy_options.proto)
 target_link_libraries(pmon_energy PRIVATE pmon::geometry nlohmann_json::nlohmann_json)
 
 if(PMON_BUILD_TESTS AND EXISTS ${CMAKE_SOURCE_DIR}/sim/CMakeLists.txt)

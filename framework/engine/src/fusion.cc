@@ -8,8 +8,10 @@
 #include <nlohmann/json.hpp>
 #include <numeric>
 
+#include "pmon/framework/options.h"
 #include "pmon/framework/pipeline.h"
 #include "pmon/framework/status.h"
+#include "pmon/v1/config.pb.h"
 
 namespace pmon {
 namespace {
@@ -183,16 +185,7 @@ absl::StatusOr<FusionModel> FusionModel::Calibrate(const TaskModel& task,
     if (!(std::isfinite(cost_us[i]) && cost_us[i] >= 0))
       return InvalidField("cost_us[" + monitors[i] + "]", cost_us[i], "finite and >= 0");
   }
-  if (options.confidence_bins < 1)
-    return InvalidField("confidence_bins", options.confidence_bins, ">= 1");
-  if (!(options.laplace > 0 && std::isfinite(options.laplace)))
-    return InvalidField("laplace", options.laplace, "> 0");
-  if (options.posterior_grid < 1)
-    return InvalidField("posterior_grid", options.posterior_grid, ">= 1");
-  if (!(options.lambda_us > 0 && std::isfinite(options.lambda_us)))
-    return InvalidField("lambda_us", options.lambda_us, "> 0");
-  if (!(options.tau > 0 && options.tau <= 1))
-    return InvalidField("tau", options.tau, "0 < tau <= 1");
+  PMON_RETURN_IF_ERROR(ValidateFusionOptions(options, ""));
   {
     std::vector<int> seen(m, 0);
     for (int o : options.order) {
@@ -450,19 +443,12 @@ Decision FusionModel::Decide(const Policy& policy, int state,
       return d;
     }
     case PolicyKind::kProduct: {
-      std::fill(lp.begin(), lp.end(), 0.0);
-      int used = 0;
+      ProductRule rule(lp);
       for (int j = 0; j < m; ++j) {
         const auto& a = call(j);
-        if (!a.ok() || static_cast<int>(a.log_scores.size()) != st.k) continue;
-        const double z = LogSumExp(a.log_scores);
-        if (!std::isfinite(z)) continue;
-        for (int e = 0; e < st.k; ++e) lp[e] += a.log_scores[e] - z;
-        ++used;
+        if (a.ok()) rule.Add(a.log_scores);
       }
-      if (used == 0) return d;
-      Normalise(lp);
-      finish();
+      d.best = rule.Finish(&d.confidence);
       return d;
     }
     case PolicyKind::kCalibratedProduct: {
@@ -668,6 +654,24 @@ absl::StatusOr<FusionModel> FusionModel::FromJson(std::string_view text, const T
   }
 }
 
+absl::Status ValidateFusionOptions(const FusionOptions& o, std::string_view where) {
+  static const OptionTable rules = {
+      PMON_OPTION_GE(confidence_bins, 1),
+      PMON_OPTION_GT(laplace, 0),
+      PMON_OPTION_GE(posterior_grid, 1),
+      PMON_OPTION_GT(lambda_us, 0),
+      PMON_OPTION_GT(tau, 0),
+      PMON_OPTION_LE(tau, 1),
+  };
+  v1::FusionOptions m;
+  m.set_confidence_bins(o.confidence_bins);
+  m.set_laplace(o.laplace);
+  m.set_posterior_grid(o.posterior_grid);
+  m.set_lambda_us(o.lambda_us);
+  m.set_tau(o.tau);
+  return CheckOptions(m, where, rules);
+}
+
 absl::StatusOr<Policy> ParsePolicy(std::string_view name, std::span<const std::string> monitors) {
   Policy p;
   if (AllowedKind(name, &p.kind)) return p;
@@ -680,48 +684,6 @@ absl::StatusOr<Policy> ParsePolicy(std::string_view name, std::span<const std::s
   for (const auto& m : monitors) allowed += ", " + m;
   allowed += " (a monitor's name: that monitor alone)";
   return InvalidField("policy", "'" + std::string(name) + "'", allowed);
-}
-
-absl::StatusOr<FusionOptions> ParseFusionOptions(std::string_view text,
-                                                 std::span<const std::string> monitors) {
-  FusionOptions o;
-  if (text.empty()) return o;
-  const Json j = Json::parse(text, nullptr, false);
-  if (j.is_discarded() || !j.is_object())
-    return InvalidField("fusion options", std::string(text.substr(0, 60)), "a JSON object");
-  for (auto it = j.begin(); it != j.end(); ++it) {
-    const std::string& k = it.key();
-    const Json& v = it.value();
-    const bool number = v.is_number();
-    if (k == "comment") continue;
-    if (k == "confidence_bins" || k == "posterior_grid") {
-      if (!v.is_number_integer()) return InvalidField("fusion." + k, v.dump(), "an integer");
-      (k == "confidence_bins" ? o.confidence_bins : o.posterior_grid) = v.get<int>();
-    } else if (k == "laplace" || k == "lambda_us" || k == "tau") {
-      if (!number) return InvalidField("fusion." + k, v.dump(), "a number");
-      (k == "laplace" ? o.laplace : k == "lambda_us" ? o.lambda_us : o.tau) = v.get<double>();
-    } else if (k == "order") {
-      if (!v.is_array()) return InvalidField("fusion.order", v.dump(), "a list of monitor names");
-      for (const Json& n : v) {
-        const auto m = n.is_string()
-                           ? std::find(monitors.begin(), monitors.end(), n.get<std::string>())
-                           : monitors.end();
-        if (m == monitors.end())
-          return InvalidField("fusion.order", n.dump(), "names of the loaded monitors");
-        const int idx = static_cast<int>(m - monitors.begin());
-        if (std::find(o.order.begin(), o.order.end(), idx) != o.order.end())
-          return InvalidField("fusion.order", n.dump(), "each monitor once");
-        o.order.push_back(idx);
-      }
-      if (!o.order.empty() && o.order.size() != monitors.size())
-        return InvalidField("fusion.order", v.dump(), "every monitor, once each");
-    } else {
-      return InvalidField("fusion." + k, v.dump(),
-                          "a known key (confidence_bins, laplace, posterior_grid, lambda_us, "
-                          "tau, order)");
-    }
-  }
-  return o;
 }
 
 int FusionModel::admissible_size(int state) const {
