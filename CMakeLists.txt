@@ -34,6 +34,7 @@ endif()
 
 add_subdirectory(proto)
 add_subdirectory(framework)
+add_subdirectory(paths)
 
 # The remaining rooms are added as they exist, so each component can land on its own.
 foreach(dir report geometry plugins/hmm plugins/qualitative plugins/energy sim logs eval services demo tools
@@ -42,3 +43,6 @@ foreach(dir report geometry plugins/hmm plugins/qualitative plugins/energy sim l
     add_subdirectory(${dir})
   endif()
 endforeach()
+
+# Installing the tools, the plugins and their data, and the Debian package (after every target).
+include(PmonPackage)

@@ -2,7 +2,7 @@
 """Same-start comparison of `pmon hmm fit` with pomegranate's Baum-Welch (Debian's
 python3-pomegranate 0.14.8, a published HMM toolkit).
 
-Both run K iterations of plain maximum-likelihood EM (`--covariance-floor 0 --tolerance 0` on our
+Both run K iterations of plain maximum-likelihood EM (`--covariance full --tolerance 0` on our
 side; no pseudocounts, no inertia, no stopping threshold on pomegranate's) from the same initial
 model on the same sequences. The script prints both log-likelihood sequences (the score of the
 model entering each iteration, which is what both report) and the largest relative difference of
@@ -77,7 +77,7 @@ def read_csv(path):
 def run_pmon(pmon, model, data, iterations, out, threads):
     r = subprocess.run([pmon, "hmm", "fit", "--model", model, "--data", data,
                         "--iterations", str(iterations), "--tolerance", "0",
-                        "--covariance-floor", "0", "--threads", str(threads), "--out", out],
+                        "--covariance", "full", "--threads", str(threads), "--out", out],
                        capture_output=True, text=True)
     if r.returncode != 0:
         sys.exit("pmon hmm fit failed: " + r.stderr)

@@ -2,7 +2,7 @@
 # that registers itself (pmon/commands.h), so a new group needs no edit here.
 file(GLOB PMON_COMMAND_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/pmon/*_commands.cc)
 add_executable(pmon pmon/main.cc pmon/command_support.cc ${PMON_COMMAND_SOURCES})
-target_link_libraries(pmon PRIVATE pmon::framework pmon::flags CLI11::CLI11
+target_link_libraries(pmon PRIVATE pmon::framework pmon::paths pmon::flags CLI11::CLI11
                       nlohmann_json::nlohmann_json absl::strings)
 target_compile_definitions(pmon PRIVATE PMON_VERSION="${PROJECT_VERSION}")
 # Command groups that need more than the framework: their libraries are linked when they exist

@@ -20,7 +20,11 @@ import sys
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.normpath(os.path.join(HERE, "..", ".."))
 PROTO_DIR = os.path.join(REPO, "proto")
-HEALTH_DIR = os.path.join(REPO, "services", "monitor", "test", "protos", "grpc", "health", "v1")
+# health.proto: beside pmon's protos when installed (share/pmon/proto/grpc/health/v1), else the
+# source tree's copy.
+HEALTH_DIR = os.path.join(PROTO_DIR, "grpc", "health", "v1")
+if not os.path.exists(os.path.join(HEALTH_DIR, "health.proto")):
+    HEALTH_DIR = os.path.join(REPO, "services", "monitor", "test", "protos", "grpc", "health", "v1")
 
 
 def proto_files():

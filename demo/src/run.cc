@@ -127,16 +127,14 @@ absl::StatusOr<DemoSetup> PrepareDemo(const DemoOptions& o) {
   if (ec) {
     return absl::InvalidArgumentError(absl::StrCat("--out = ", o.out, ": ", ec.message()));
   }
-  const fs::path bin =
-      o.bin_dir.empty() ? fs::canonical("/proc/self/exe").parent_path() : fs::absolute(o.bin_dir);
+  const fs::path bin = o.bin_dir.empty() ? paths::ExecutableDir() : fs::absolute(o.bin_dir);
   for (const char* b : {"pmon-scorbot", "pmon-monitor", "pmon-dec"}) {
     if (!fs::exists(bin / b)) {
       return absl::NotFoundError(absl::StrCat(
           (bin / b).string(), " not found (build the targets pmon-scorbot pmon-monitor pmon-dec)"));
     }
   }
-  const fs::path plugins =
-      o.plugin_dir.empty() ? bin.parent_path() / "plugins" : fs::absolute(o.plugin_dir);
+  const fs::path plugins = o.plugin_dir.empty() ? paths::PluginDir() : fs::absolute(o.plugin_dir);
   const std::string goal = task->state(task->goal_state()).name();
   return DemoSetup{o, *std::move(task), task_path, out, bin, plugins, std::move(monitors), goal};
 }

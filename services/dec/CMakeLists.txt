@@ -20,7 +20,7 @@ target_link_libraries(pmon_dec
   PRIVATE pmon::flags)
 
 add_executable(pmon-dec src/main.cc)
-target_link_libraries(pmon-dec PRIVATE pmon::dec pmon::flags CLI11::CLI11)
+target_link_libraries(pmon-dec PRIVATE pmon::dec pmon::paths pmon::flags CLI11::CLI11)
 
 if(PMON_BUILD_TESTS)
   pmon_add_test(dec_test test/decide_test.cc test/trial_test.cc LIBS pmon::dec_core)

@@ -8,7 +8,7 @@ target_link_libraries(pmon_monitor_server
   PRIVATE pmon::flags gRPC::grpc++_reflection nlohmann_json::nlohmann_json)
 
 add_executable(pmon-monitor main.cc)
-target_link_libraries(pmon-monitor PRIVATE pmon::monitor_server pmon::flags CLI11::CLI11
+target_link_libraries(pmon-monitor PRIVATE pmon::monitor_server pmon::paths pmon::flags CLI11::CLI11
                       nlohmann_json::nlohmann_json)
 
 if(PMON_BUILD_TESTS)

@@ -3,24 +3,10 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
-#include <filesystem>
 #include <iostream>
 
 #include "monitor_server.h"
-
-namespace fs = std::filesystem;
-
-namespace {
-
-// <dir of the binary>/../plugins, i.e. <build>/plugins for <build>/bin/pmon-monitor.
-fs::path DefaultPluginDir() {
-  std::error_code ec;
-  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  if (ec) return "plugins";
-  return exe.parent_path().parent_path() / "plugins";
-}
-
-}  // namespace
+#include "pmon/paths/paths.h"
 
 int main(int argc, char** argv) {
   using pmon::monitor::ServerConfig;
@@ -29,7 +15,8 @@ int main(int argc, char** argv) {
       "server reflection). Prints 'listening on HOST:PORT' on stdout once it serves; stops on "
       "SIGINT/SIGTERM. Flags override the --config file."};
   ServerConfig defaults;
-  defaults.plugin_dirs = {DefaultPluginDir()};
+  defaults.plugin_dirs = {pmon::paths::PluginDir()};
+  defaults.task_file = pmon::paths::DataFile(pmon::paths::kDefaultTask);
 
   std::string config_file, listen, model_dir, task, features, detector, fusion, policy;
   std::vector<std::string> plugin_dirs, plugins, plugin_configs;

@@ -20,7 +20,7 @@ if(TARGET pmon_sim)
 endif()
 
 add_executable(pmon-scorbot src/main.cc)
-target_link_libraries(pmon-scorbot PRIVATE pmon::scorbot pmon::flags CLI11::CLI11)
+target_link_libraries(pmon-scorbot PRIVATE pmon::scorbot pmon::paths pmon::flags CLI11::CLI11)
 
 if(PMON_BUILD_TESTS)
   add_subdirectory(test)

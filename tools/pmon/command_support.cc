@@ -6,12 +6,15 @@
 #include <charconv>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <string>
 
 #include "absl/strings/str_cat.h"
 #include "commands.h"
+#include "pmon/framework/plugin_loader.h"
+#include "pmon/paths/paths.h"
 
 namespace pmon::cli {
 namespace {
@@ -68,6 +71,20 @@ absl::Status CheckOutputFolder(std::string_view flag, const fs::path& path) {
         absl::StrCat(std::string(flag), " = ", path.string(), ": folder is not writable"));
   }
   return absl::OkStatus();
+}
+
+std::vector<std::filesystem::path> PluginDirs(const std::vector<std::string>& flag_values) {
+  if (!flag_values.empty()) return {flag_values.begin(), flag_values.end()};
+  if (const char* env = std::getenv("PMON_PLUGIN_DIR"); env && *env) return SplitPathList(env);
+  return {paths::PluginDir()};
+}
+
+std::filesystem::path ConfigFile(const std::string& flag_value) {
+  if (flag_value.empty() || flag_value.find('/') != std::string::npos ||
+      flag_value.ends_with(".json")) {
+    return flag_value;
+  }
+  return paths::DataFile("eval/configs/" + flag_value + ".json");
 }
 
 const CLI::Validator& SeedValidator() {

@@ -23,6 +23,7 @@
 #include <mutex>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "absl/status/status.h"
 
@@ -51,6 +52,16 @@ absl::Status CheckOutputFile(std::string_view flag, const std::filesystem::path&
 // Creates the folder `path` (and its parents) now, so a bad path fails before the work;
 // INVALID_ARGUMENT naming the flag, the value and the reason. An empty path is OK.
 absl::Status CheckOutputFolder(std::string_view flag, const std::filesystem::path& path);
+
+// The plugin folders of a command: its --plugin-dir values, else PMON_PLUGIN_DIR (':'-separated),
+// else the resolver's default beside the binary (pmon/paths/paths.h: <prefix>/lib/pmon/plugins
+// installed, <build>/plugins in the build tree).
+std::vector<std::filesystem::path> PluginDirs(const std::vector<std::string>& flag_values);
+
+// The value of an --config flag: a path as given, or a shipped configuration by name — "paper",
+// "sim_default", "uci_hmm" … (no '/' and no ".json") is <data root>/eval/configs/NAME.json
+// (pmon/paths/paths.h).
+std::filesystem::path ConfigFile(const std::string& flag_value);
 
 // Rejects a seed that is not an unsigned decimal integer below 2^64 ("-1", "1e3", "x").
 const CLI::Validator& SeedValidator();

@@ -24,6 +24,7 @@
 #include "pmon/eval/uci.h"
 #include "pmon/framework/dataset.h"
 #include "pmon/framework/plugin_loader.h"
+#include "pmon/paths/paths.h"
 
 namespace pmon::cli {
 namespace {
@@ -38,16 +39,6 @@ struct EvalOptions {
   bool json = false;
   bool quiet = false;
 };
-
-// Plugin directories: --plugin-dir, else PMON_PLUGIN_DIR, else <dir of pmon>/../plugins.
-std::vector<std::filesystem::path> PluginDirs(const EvalOptions& o) {
-  if (!o.plugin_dirs.empty()) return {o.plugin_dirs.begin(), o.plugin_dirs.end()};
-  if (const char* env = std::getenv("PMON_PLUGIN_DIR"); env && *env) return SplitPathList(env);
-  std::error_code ec;
-  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
-  if (ec) return {"plugins"};
-  return {exe.parent_path().parent_path() / "plugins"};
-}
 
 nlohmann::json MatrixJson(const eval::ConfusionMatrix& m) {
   nlohmann::json rows = nlohmann::json::array();
@@ -213,7 +204,7 @@ int RunUci(const EvalOptions& o) {
   if (o.repeats > 0) cfg.repeats = o.repeats;
   if (o.permutation_repeats >= -1) cfg.permutation_repeats = o.permutation_repeats;
 
-  PluginLoader loader(PluginDirs(o));
+  PluginLoader loader(PluginDirs(o.plugin_dirs));
   auto loaded = loader.LoadByName(cfg.plugin);
   if (!loaded.ok()) {
     std::cerr << "pmon eval: plugin '" << cfg.plugin << "': " << loaded.status().message()
@@ -310,8 +301,11 @@ void AddEvalCommands(CLI::App& app) {
                  "UCI Robot Execution Failures file lpN.data (repeatable; each file is its own "
                  "problem)");
   ev->add_option("--config", o->config,
-                 "Evaluation configuration JSON (eval/configs/*.json): feature stage, "
-                 "normalisation, plugin and its configuration, folds, repeats, seed");
+                 "Evaluation configuration: a JSON file, or a shipped one by name (paper, "
+                 "sim_default, uci_hmm, uci_centroid: <share/pmon>/eval/configs/NAME.json): feature "
+                 "stage, plugins and their configuration, folds, repeats, seed. Default: sim mode "
+                 "eval/configs/sim_default.json (the validated setup; --config paper for the "
+                 "paper's settings), UCI mode the built-in defaults");
   ev->add_option("--folds", o->folds, "Folds of the stratified CV (overrides the configuration)")
       ->check(CLI::Range(2, 1000));
   ev->add_option("--repeats", o->repeats, "Repeats of the CV (overrides the configuration)")
@@ -320,7 +314,8 @@ void AddEvalCommands(CLI::App& app) {
                  "Repeats of the label-permutation run (-1: as --repeats, 0: none)")
       ->check(CLI::Range(-1, 1000));
   ev->add_option("--plugin-dir", o->plugin_dirs,
-                 "Plugin directory (repeatable; default PMON_PLUGIN_DIR or <pmon>/../plugins)");
+                 "Plugin directory (repeatable; default PMON_PLUGIN_DIR, else "
+                 "<prefix>/lib/pmon/plugins installed or <build>/plugins)");
   ev->add_flag("--json", o->json,
                "One JSON object per file and line (JSONL): {\"file\":\"lp1\",\"n\":…,"
                "\"accuracy_mean\":…,\"accuracy_sd\":…,\"macro_f1_mean\":…,"
@@ -328,6 +323,7 @@ void AddEvalCommands(CLI::App& app) {
   ev->add_flag("--quiet", o->quiet, "No progress lines on stderr");
   // Simulated-data mode (eval/include/pmon/eval/sim_eval.h, docs/eval.md): --train/--test.
   auto so = std::make_shared<eval::SimEvalOptions>();
+  so->task = paths::DataFile(paths::kDefaultTask);
   ev->add_option("--train", so->train, "Sim mode: training dataset (.pmds)");
   ev->add_option("--test", so->test, "Sim mode: independent test dataset (.pmds, other seeds)");
   ev->add_option("--calibration", so->calibration,
@@ -344,7 +340,10 @@ void AddEvalCommands(CLI::App& app) {
   ev->add_option("--csv", so->csv, "Sim mode: write the table as CSV");
   ev->add_option("--fusion-out", so->fusion_out, "Sim mode: write the calibrated fusion (JSON)");
   OnRun(ev, [o, so]() {
-    if (so->train.empty() && so->test.empty()) return RunEval(*o);
+    if (so->train.empty() && so->test.empty()) {
+      o->config = ConfigFile(o->config).string();
+      return RunEval(*o);
+    }
     if (!o->uci.empty()) {
       std::cerr << "pmon eval: --uci and --train/--test are different modes\n";
       return 2;
@@ -356,8 +355,9 @@ void AddEvalCommands(CLI::App& app) {
     if (auto st = CheckOutputFolder("--report", so->report_dir); !st.ok()) {
       return Fail("pmon eval", st, 2);
     }
-    so->config = o->config;
-    so->plugin_dirs.assign(o->plugin_dirs.begin(), o->plugin_dirs.end());
+    so->config = o->config.empty() ? paths::DataFile(paths::kDefaultSimEvalConfig)
+                                   : ConfigFile(o->config);
+    so->plugin_dirs = PluginDirs(o->plugin_dirs);
     so->json = o->json;
     Progress lines("pmon eval", o->quiet);
     so->progress = [&lines](std::string_view l) { lines.Note(l); };

@@ -1,6 +1,7 @@
 // pmon hmm fit|score|sample: a general Gaussian-HMM command line over pmon::hmm_core, for use on
 // its own and for comparison with other toolkits (docs/hmm.md).
 //   pmon hmm fit --model INIT.json --data SEQS.csv --iterations K [--tolerance X]
+//                [--covariance shrinkage|floor|diagonal|full] [--prior-frames P] [--shrinkage S]
 //                [--covariance-floor X] [--threads N] --out MODEL.json
 //   pmon hmm score --model MODEL.json --data SEQS.csv
 //   pmon hmm sample --model M.json --sequences S --length T --seed X --out SEQS.csv
@@ -11,7 +12,7 @@
 // `pmon eval --train/--test`: eval::LoadSimEvalConfig, MakeFeatureStage, BuildWindows), then
 // recognises every window of B from its first t of T feature frames (the plugin's
 // "anytime_frames" = t; terminal weights only at t = T) and prints the accuracy for t = 1 … T.
-// With --covariance-floor 0 and --tolerance 0 fit is plain maximum-likelihood EM for exactly K
+// With --covariance full and --tolerance 0 fit is plain maximum-likelihood EM for exactly K
 // iterations (full covariance, every parameter re-estimated, δ too when "final" is given).
 #include <time.h>
 
@@ -30,12 +31,13 @@
 #include "pmon/hmm/baum_welch.h"
 #include "pmon/hmm/gaussian_hmm.h"
 #include "pmon/hmm/model_io.h"
+#include "pmon/paths/paths.h"
 
 namespace pmon::cli {
 namespace {
 
 struct AnytimeArgs {
-  std::string train, test, task = "tasks/l_shape_planar.textproto", config;
+  std::string train, test, task = paths::DataFile(paths::kDefaultTask).string(), config;
   std::vector<std::string> plugin_dirs;
   bool json = false;
 };
@@ -51,15 +53,6 @@ double ThreadCpuUs() {
   return ts.tv_sec * 1e6 + ts.tv_nsec * 1e-3;
 }
 
-std::vector<std::filesystem::path> AnytimePluginDirs(const AnytimeArgs& a) {
-  if (!a.plugin_dirs.empty()) return {a.plugin_dirs.begin(), a.plugin_dirs.end()};
-  if (const char* env = std::getenv("PMON_PLUGIN_DIR"); env && *env) return SplitPathList(env);
-  std::error_code ec;
-  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
-  if (ec) return {"plugins"};
-  return {exe.parent_path().parent_path() / "plugins"};
-}
-
 // Returns the process exit code: 0 ok, 1 training/recognition failed, 2 bad input.
 int RunAnytime(const AnytimeArgs& a) {
   auto fail = [](int code, const absl::Status& s) {
@@ -68,7 +61,7 @@ int RunAnytime(const AnytimeArgs& a) {
   };
   eval::SimEvalConfig cfg;
   if (!a.config.empty()) {
-    auto c = eval::LoadSimEvalConfig(a.config);
+    auto c = eval::LoadSimEvalConfig(ConfigFile(a.config));
     if (!c.ok()) return fail(2, c.status());
     cfg = *c;
   }
@@ -86,7 +79,7 @@ int RunAnytime(const AnytimeArgs& a) {
   if (!test.ok()) return fail(2, test.status());
   const int frames = (*stage)->frames();
 
-  PluginLoader loader(AnytimePluginDirs(a));
+  PluginLoader loader(PluginDirs(a.plugin_dirs));
   auto loaded = loader.LoadByName("hmm");
   if (!loaded.ok()) return fail(2, loaded.status());
   GuardedMonitor mon(loaded->plugin);
@@ -177,7 +170,12 @@ void AddHmmCommands(CLI::App& app) {
     std::string model, data, out;
     int iterations = 0;
     double tolerance = 0.0;
-    double floor = 0.0;
+    // The hmm plugin's defaults (plugins/hmm/src/hmm_plugin.cc, docs/hmm.md): a prior of 30
+    // pseudo-frames toward the pooled covariance, shrinkage 0.3 toward the diagonal, a 1e-3 floor.
+    std::string covariance = "shrinkage";
+    double shrinkage = 0.3;
+    double prior_frames = 30.0;
+    double floor = 1e-3;
     int threads = 0;
     bool json = false;
   };
@@ -191,8 +189,25 @@ void AddHmmCommands(CLI::App& app) {
   fit->add_option("--tolerance", fa->tolerance,
                   "Stop when |S^k - S^(k-1)| <= X·|S^(k-1)| (0 = run all K)")
       ->check(CLI::NonNegativeNumber);
-  fit->add_option("--covariance-floor", fa->floor, "Add X·I to every re-estimated covariance")
-      ->check(CLI::NonNegativeNumber);
+  fit->add_option("--covariance", fa->covariance,
+                  "Covariance re-estimation, as the hmm plugin's \"covariance\": shrinkage (prior "
+                  "+ shrinkage + floor, the plugin's default), floor (ML + floor), diagonal "
+                  "(diagonal ML + floor) or full (plain maximum likelihood: no prior, shrinkage or "
+                  "floor)")
+      ->check(CLI::IsMember({"shrinkage", "floor", "diagonal", "full"}))
+      ->capture_default_str();
+  fit->add_option("--prior-frames", fa->prior_frames,
+                  "--covariance shrinkage: pseudo-frames of the prior toward the pooled covariance")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  fit->add_option("--shrinkage", fa->shrinkage,
+                  "--covariance shrinkage: Σ ← (1−s)·Σ + s·diag(Σ) after the prior")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  fit->add_option("--covariance-floor", fa->floor,
+                  "Add X·I to every re-estimated covariance (all but --covariance full)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   fit->add_option("--threads", fa->threads, "E-step threads (0 = all cores)")
       ->check(CLI::Range(0, 256));
   fit->add_option("--out", fa->out, "Trained model (MODEL.json)")->required();
@@ -215,7 +230,12 @@ void AddHmmCommands(CLI::App& app) {
     hmm::TrainOptions o;
     o.max_iterations = fa->iterations;
     o.tolerance = fa->tolerance;
-    o.covariance_floor = fa->floor;
+    // The plugin's mapping of its "covariance" choice onto the trainer's options.
+    o.covariance = fa->covariance == "diagonal" ? hmm::CovarianceKind::kDiagonal
+                                                : hmm::CovarianceKind::kFull;
+    o.prior_frames = fa->covariance == "shrinkage" ? fa->prior_frames : 0.0;
+    o.shrinkage = fa->covariance == "shrinkage" ? fa->shrinkage : 0.0;
+    o.covariance_floor = fa->covariance == "full" ? 0.0 : fa->floor;
     o.threads = fa->threads;
     auto bw = hmm::BaumWelch::Create(*data, model->dim(), o);
     if (!bw.ok()) {
@@ -352,11 +372,12 @@ void AddHmmCommands(CLI::App& app) {
   anytime->add_option("--test", aa->test, "Test dataset (.pmds, other seeds)")->required();
   anytime->add_option("--task", aa->task, "Task file")->capture_default_str();
   anytime->add_option("--config", aa->config,
-                      "Evaluation configuration (eval/configs/sim_*.json): features, pretrigger, "
-                      "hmm configuration; default: eval's built-in defaults");
+                      "Evaluation configuration, a file or a shipped name (sim_default, paper): "
+                      "features, pretrigger, hmm configuration; default: eval's built-in defaults");
   anytime->add_option(
       "--plugin-dir", aa->plugin_dirs,
-      "Plugin directory (repeatable; default PMON_PLUGIN_DIR or <pmon>/../plugins)");
+      "Plugin directory (repeatable; default PMON_PLUGIN_DIR, else "
+      "<prefix>/lib/pmon/plugins installed or <build>/plugins)");
   anytime->add_flag("--json", aa->json, "One JSON object instead of the table");
   OnRun(anytime, [aa]() { return RunAnytime(*aa); });
 }

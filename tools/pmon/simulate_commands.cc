@@ -18,6 +18,7 @@
 #include "pmon/framework/dataset.h"
 #include "pmon/framework/event_detector.h"
 #include "pmon/geometry/transfer.h"
+#include "pmon/paths/paths.h"
 #include "pmon/sim/chain.h"
 #include "pmon/sim/generator.h"
 #include "pmon/sim/pictures.h"
@@ -47,7 +48,7 @@ bool ParseRange(const std::string& s, sim::Range* r, const char* flag) {
 }
 
 struct SimArgs {
-  std::string task = "tasks/l_shape_planar.textproto";
+  std::string task = paths::DataFile(paths::kDefaultTask).string();
   int per_event = 20;
   std::uint64_t seed = 1;
   std::string out;

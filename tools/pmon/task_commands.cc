@@ -1,9 +1,11 @@
-// pmon task check FILE [--json]
+// pmon task check [FILE | --task FILE] [--json]; the default task is the installed (or source
+// tree's) tasks/l_shape_planar.textproto (pmon/paths/paths.h).
 #include <iostream>
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
 #include "pmon/framework/task_model.h"
+#include "pmon/paths/paths.h"
 
 namespace pmon::cli {
 
@@ -12,10 +14,10 @@ void AddTaskCommands(CLI::App& app) {
   task->require_subcommand(1);
   CLI::App* check = task->add_subcommand(
       "check", "Validate a task file and list its contact states and events (exit 1 if invalid)");
-  auto file = std::make_shared<std::string>();
+  auto file = std::make_shared<std::string>(paths::DataFile(paths::kDefaultTask).string());
   auto json = std::make_shared<bool>(false);
-  check->add_option("FILE", *file, "Task file (protobuf text format, e.g. tasks/l_shape_planar.textproto)")
-      ->required();
+  check->add_option("FILE", *file, "Task file (protobuf text format)")->capture_default_str();
+  check->add_option("--task", *file, "Task file, as FILE (the flag every other command uses)");
   check->add_flag("--json", *json,
                   "Print {\"states\":[…],\"events\":[{\"name\",\"from\",\"to\"},…]} in file order");
   OnRun(check, [file, json]() {

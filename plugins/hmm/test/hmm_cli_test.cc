@@ -9,12 +9,14 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <regex>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "pmon/hmm/gaussian_hmm.h"
+#include "pmon/hmm/init.h"
 #include "pmon/hmm/model_io.h"
 
 namespace pmon::hmm {
@@ -129,7 +131,7 @@ double ParseScore(const std::string& out) {
 TEST_F(HmmCliTest, FitPrintsIterationsAndScoreMatches) {
   const fs::path model = Write("init.json", kModel), data = WriteData();
   const std::string common = "--model " + model.string() + " --data " + data.string() +
-                             " --tolerance 0 --covariance-floor 0 --threads 1";
+                             " --tolerance 0 --covariance full --threads 1";
   const CliRun fit = Pmon("hmm fit " + common + " --iterations " + std::to_string(kIterations) +
                           " --out " + (dir_ / "fitted.json").string());
   ASSERT_EQ(fit.exit_code, 0) << fit.err;
@@ -237,6 +239,59 @@ TEST_F(HmmCliTest, BadCsvNamesTheField) {
       EXPECT_TRUE(r.out.empty()) << r.out;
     }
   }
+}
+
+// The paper's training-set size (issue 18): 20 sequences × T = 4 frames of a 30-vector from a
+// known 7-state model of the paper's topology, the Fig. 12 initial model, and 500 held-out
+// sequences of the same model. Plain ML (--covariance full) stops with "not positive definite";
+// the defaults (the plugin's prior + shrinkage + floor) finish, and on held-out data beat both the
+// initial model and a λI floor alone, which fits the 20 sequences and collapses (docs/hmm.md).
+TEST_F(HmmCliTest, FitDefaultsAreThePluginsRegularisationOnThePapersTwentySequences) {
+  constexpr int kDim = 30;
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  GaussianHmm truth = PaperTopology();
+  for (int j = 0; j < kPaperStates; ++j) {
+    Vector mean(kDim);
+    Matrix a(kDim, kDim);
+    for (int i = 0; i < kDim; ++i) mean[i] = 1.5 * normal(rng);
+    for (int i = 0; i < kDim * kDim; ++i) a(i) = normal(rng);
+    truth.means.push_back(mean);
+    truth.covariances.push_back(a * a.transpose() / kDim + 0.5 * Matrix::Identity(kDim, kDim));
+  }
+  const SequenceSet train = Sample(truth, 20, 4, 12);
+  const fs::path init = dir_ / "init.json", data = dir_ / "train.csv", held = dir_ / "held.csv";
+  auto initial = InitPaper(PaperTopology(), train, TrainOptions{});
+  ASSERT_TRUE(initial.ok()) << initial.status();
+  ASSERT_TRUE(WriteModel(init, *initial).ok());
+  ASSERT_TRUE(WriteSequencesCsv(data, train).ok());
+  ASSERT_TRUE(WriteSequencesCsv(held, Sample(truth, 500, 4, 13)).ok());
+  const std::string common = "--model " + init.string() + " --data " + data.string() +
+                             " --iterations 100 --tolerance 1e-4 --threads 1 --json";
+  auto held_out = [&](const fs::path& model) {
+    const CliRun r = Pmon("hmm score --json --model " + model.string() + " --data " + held.string());
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    std::smatch m;
+    return std::regex_search(r.out, m, std::regex(R"("loglik":([^,]+),)")) ? std::stod(m[1]) : NAN;
+  };
+
+  const CliRun ml = Pmon("hmm fit " + common + " --covariance full --out " +
+                         (dir_ / "ml.json").string());
+  EXPECT_EQ(ml.exit_code, 1);
+  EXPECT_NE(ml.err.find("not positive definite"), std::string::npos) << ml.err;
+
+  const CliRun def = Pmon("hmm fit " + common + " --out " + (dir_ / "default.json").string());
+  ASSERT_EQ(def.exit_code, 0) << def.err;
+  const CliRun floor = Pmon("hmm fit " + common + " --covariance floor --covariance-floor 0.1 " +
+                            "--out " + (dir_ / "floor.json").string());
+  ASSERT_EQ(floor.exit_code, 0) << floor.err;
+
+  const double l_init = held_out(init), l_default = held_out(dir_ / "default.json"),
+               l_floor = held_out(dir_ / "floor.json");
+  std::printf("held-out loglik (500 x T=4): initial %.1f, default %.1f, floor 0.1 %.1f\n", l_init,
+              l_default, l_floor);
+  EXPECT_GT(l_default, l_init);
+  EXPECT_GT(l_default, l_floor);
 }
 
 }  // namespace

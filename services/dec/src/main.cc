@@ -3,10 +3,11 @@
 
 #include "CLI/CLI.hpp"
 #include "pmon/dec/service.h"
+#include "pmon/paths/paths.h"
 
 int main(int argc, char** argv) {
   pmon::dec::ControllerOptions o;
-  o.task = "tasks/l_shape_planar.textproto";
+  o.task = pmon::paths::DataFile(pmon::paths::kDefaultTask);
   std::string listen = "127.0.0.1:0";
   CLI::App app{
       "pmon-dec: the discrete event controller (pmon.v1.ControllerService).\n"

@@ -3,10 +3,12 @@
 #include <map>
 
 #include "CLI/CLI.hpp"
+#include "pmon/paths/paths.h"
 #include "pmon/scorbot/server.h"
 
 int main(int argc, char** argv) {
   pmon::scorbot::RunOptions o;
+  o.task = pmon::paths::DataFile(pmon::paths::kDefaultTask);
   double watchdog_ms = o.driver.watchdog_timeout_s * 1e3;
   std::string clock = "realtime";
   CLI::App app{

@@ -24,6 +24,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "pmon/framework/task_model.h"
+#include "pmon/paths/paths.h"
 #include "pmon/v1/controller.pb.h"
 #include "pmon/v1/monitor.grpc.pb.h"
 
@@ -34,7 +35,7 @@ struct DemoOptions {
   int trials = 10;     // nominal trials (≥ 1)
   int per_event = 20;  // simulated training examples per event
   std::uint64_t seed = 1;
-  std::string task = "tasks/l_shape_planar.textproto";
+  std::string task = paths::DataFile(paths::kDefaultTask).string();  // installed or source tree
   std::string out = "demo_report";
   bool disturbances = true;
   double pace = 0.0;
@@ -75,7 +76,8 @@ struct DemoOptions {
   std::string train_window_offsets = "-75,-50,-25,25,50,75";
   std::string fusion = "controller";
   // Where pmon-scorbot, pmon-monitor and pmon-dec are, and the plugin folder; "" = beside the
-  // running executable (and <its folder>/../plugins).
+  // running executable, and pmon::paths::PluginDir() (<prefix>/lib/pmon/plugins installed,
+  // <build>/plugins in the build tree).
   std::filesystem::path bin_dir, plugin_dir;
 };
 
