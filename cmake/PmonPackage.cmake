@@ -70,7 +70,7 @@ install(FILES ${PROJECT_SOURCE_DIR}/services/monitor/test/protos/grpc/health/v1/
   DESTINATION ${PMON_INSTALL_DATADIR}/proto/grpc/health/v1 COMPONENT runtime)
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/clients/python/ DESTINATION ${PMON_INSTALL_DATADIR}/clients/python
   COMPONENT runtime
-  PATTERN "__pycache__" EXCLUDE PATTERN "*.egg-info" EXCLUDE PATTERN "build" EXCLUDE
+  PATTERN "__pycache__" EXCLUDE PATTERN "*.egg-info" EXCLUDE PATTERN "build" EXCLUDE PATTERN ".gitignore" EXCLUDE
   PATTERN "CMakeLists.txt" EXCLUDE PATTERN "tests" EXCLUDE)
 
 # The Debian package: one pmon_<version>_<arch>.deb with every component, installed under /usr.

@@ -59,5 +59,5 @@ check(0 "${P}/share/pmon/eval/configs/sim_default.json|sim_default" pmon eval --
 check(0 "pmon-monitor" pmon-monitor --help)
 check(0 "pmon-scorbot" pmon-scorbot --help)
 check(0 "pmon-dec" pmon-dec --help)
-check(0 "hmm" pmon demo --trials 1 --examples-per-event 2 --no-disturbances --quiet
+check(0 "reached the goal[^\n]*1 \\(nominal 1/1" pmon demo --trials 1 --examples-per-event 2 --no-disturbances --quiet
       --out ${WORK}/demo)
