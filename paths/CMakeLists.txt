@@ -9,4 +9,5 @@ target_compile_definitions(pmon_paths PRIVATE PMON_SOURCE_TREE="${PROJECT_SOURCE
 
 if(PMON_BUILD_TESTS)
   pmon_add_test(paths_test test/paths_test.cc LIBS pmon::paths)
+  target_compile_definitions(paths_test PRIVATE PMON_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()

@@ -1,6 +1,6 @@
-// The resolver from a folder that holds no pmon data: the build tree's answers (ctest sets
-// PMON_SOURCE_DIR to the source folder and PMON_PLUGIN_DIR to <build>/plugins, independently of
-// the resolver), and the installed path named when nothing exists.
+// The resolver from a folder that holds no pmon data: the build tree's answers (the source folder
+// comes from the test's own definition PMON_TEST_SOURCE_DIR, <build>/plugins from ctest's
+// PMON_PLUGIN_DIR), and the installed path named when nothing exists.
 #include "pmon/paths/paths.h"
 
 #include <gtest/gtest.h>
@@ -30,8 +30,7 @@ class PathsTest : public ::testing::Test {
 };
 
 TEST_F(PathsTest, DefaultTaskFromTheSourceTreeNotTheCurrentFolder) {
-  const fs::path source = Env("PMON_SOURCE_DIR");
-  ASSERT_FALSE(source.empty()) << "run through ctest (PMON_SOURCE_DIR)";
+  const fs::path source = fs::canonical(PMON_TEST_SOURCE_DIR);
   const fs::path task = DataFile(kDefaultTask);
   EXPECT_TRUE(task.is_absolute()) << task;
   EXPECT_EQ(fs::canonical(task), source / kDefaultTask);
@@ -49,7 +48,7 @@ TEST_F(PathsTest, DataRootsInstalledFirstThenSourceTree) {
   const auto roots = DataRoots();
   ASSERT_EQ(roots.size(), 2u);
   EXPECT_EQ(roots[0], (ExecutableDir().parent_path() / "share/pmon").lexically_normal());
-  EXPECT_EQ(fs::canonical(roots[1]), Env("PMON_SOURCE_DIR"));
+  EXPECT_EQ(fs::canonical(roots[1]), fs::canonical(PMON_TEST_SOURCE_DIR));
 }
 
 TEST_F(PathsTest, PluginDirIsTheBuildTreesPluginFolder) {
