@@ -100,6 +100,7 @@ if(PMON_BUILD_TESTS)
   add_test(NAME install_smoke
     COMMAND ${CMAKE_COMMAND} -DMODE=install -DBUILD=${PROJECT_BINARY_DIR}
             -DWORK=${PROJECT_BINARY_DIR}/install_smoke
+            -DCLIENT_TEST=${PROJECT_SOURCE_DIR}/clients/python/tests/install_venv.py
             -P ${CMAKE_CURRENT_LIST_DIR}/pmon_install_smoke.cmake)
   add_test(NAME deb_smoke
     COMMAND ${CMAKE_COMMAND} -DMODE=deb -DBUILD=${PROJECT_BINARY_DIR} -DCPACK=${CMAKE_CPACK_COMMAND}

@@ -6,7 +6,9 @@
 # The checks: `pmon task check` without a task finds the installed default (named in its --help),
 # `pmon-monitor --help` runs (its libraries resolve), `pmon eval --help` names the default
 # configuration, and the smallest `pmon demo` (one trial, 2 examples per event, no disturbances)
-# trains all three plugins found in lib/pmon/plugins and runs a trial on the installed task.
+# trains all three plugins found in lib/pmon/plugins and runs a trial on the installed task. With
+# -DCLIENT_TEST=<clients/python/tests/install_venv.py>, the installed Python client is also
+# pip-installed (offline) into a venv and imported with its stubs, health_pb2 included.
 cmake_minimum_required(VERSION 3.25)
 file(REMOVE_RECURSE ${WORK})
 file(MAKE_DIRECTORY ${WORK})
@@ -61,3 +63,13 @@ check(0 "pmon-scorbot" pmon-scorbot --help)
 check(0 "pmon-dec" pmon-dec --help)
 check(0 "reached the goal[^\n]*1 \\(nominal 1/1" pmon demo --trials 1 --examples-per-event 2 --no-disturbances --quiet
       --out ${WORK}/demo)
+
+if(DEFINED CLIENT_TEST)
+  execute_process(COMMAND /usr/bin/python3 ${CLIENT_TEST} --venv ${WORK}/venv
+                          --package ${P}/share/pmon/clients/python
+                  RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "pip install ${P}/share/pmon/clients/python failed (${rc}):\n${out}${err}")
+  endif()
+  message(STATUS "ok: pip install ${P}/share/pmon/clients/python; ${out}")
+endif()

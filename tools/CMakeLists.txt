@@ -97,6 +97,25 @@ if(PMON_BUILD_TESTS)
                   --examples-per-event 1 --seed 3 --json --out ${_cli_out}/one.pmds EXIT 0 NO_CR
                   MATCH "^\\{\"examples\":1,\"dropped_attempts\":[0-9]+,\"failed_examples\":0,\"simulated_s\":[0-9.e+-]+,\"wall_s\":[0-9.e+-]+,\"cpu_s\":[0-9.e+-]+,\"out\":\"[^\"]*one.pmds\",\"per_event\":\\{\"e1\":\\{\"from\":\"g1\",\"to\":\"g2\",\"examples\":1,\"attempts\":[0-9]+,\"dropped\":\\{[^}]*\\}\\}\\}\\}\n.*pmon simulate: 1/1 examples \\([0-9.]+ s\\)\n")
   endif()
+  # The defaults are found beside the binary, never through the current folder (pmon/paths):
+  # `pmon task check` without a task, from `/`.
+  add_test(NAME pmon_cli_task_check_default COMMAND pmon task check WORKING_DIRECTORY /)
+  set_tests_properties(pmon_cli_task_check_default PROPERTIES
+    PASS_REGULAR_EXPRESSION "^task l_shape_planar: valid")
+  if(TARGET pmon_sim AND TARGET pmon_hmm)
+    # pmon eval without --config uses the validated eval/configs/sim_default.json; --config paper
+    # is the shipped eval/configs/paper.json (the e4/e5 sets of eval/CMakeLists.txt).
+    set(_sim ${CMAKE_BINARY_DIR}/sim_eval_data)
+    pmon_cli_test(pmon_cli_eval_default_config eval --train ${_sim}/s101.pmds
+                  --calibration ${_sim}/s202.pmds --test ${_sim}/s303.pmds --monitors hmm --json
+                  --quiet EXIT 0 MATCH "\"config\":\"[^\"]*/eval/configs/sim_default.json\"")
+    pmon_cli_test(pmon_cli_eval_config_by_name eval --train ${_sim}/s101.pmds
+                  --calibration ${_sim}/s202.pmds --test ${_sim}/s303.pmds --monitors hmm
+                  --config paper --json --quiet EXIT 0
+                  MATCH "\"config\":\"[^\"]*/eval/configs/paper.json\"")
+    set_tests_properties(pmon_cli_eval_default_config pmon_cli_eval_config_by_name PROPERTIES
+                         FIXTURES_REQUIRED sim_eval_data)
+  endif()
   if(TARGET pmon_hmm_core)
     pmon_cli_test(pmon_cli_hmm_sample_json hmm sample
                   --model ${CMAKE_CURRENT_SOURCE_DIR}/test/hmm_model.json --sequences 4 --length 6

@@ -62,7 +62,9 @@ def generate(out):
     """Writes the stubs under `out` (with the __init__.py files of the pmon.v1 package)."""
     os.makedirs(out, exist_ok=True)
     files = proto_files()
-    includes = sorted({d for d, _ in files})
+    # The deepest include folder first: installed, health.proto's folder lies inside PROTO_DIR,
+    # and protoc names a file after the first include that holds it (health_pb2, top level).
+    includes = sorted({d for d, _ in files}, key=len, reverse=True)
     _compile(["-I" + d for d in includes] + ["--python_out=" + out, "--grpc_python_out=" + out] +
              [p for _, p in files])
     for pkg in ("pmon", os.path.join("pmon", "v1")):
