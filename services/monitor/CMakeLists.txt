@@ -15,7 +15,7 @@ target_link_libraries(pmon_monitor_server
   PRIVATE pmon::flags nlohmann_json::nlohmann_json)
 
 add_executable(pmon-monitor src/main.cc)
-target_link_libraries(pmon-monitor PRIVATE pmon::monitor_server pmon::flags CLI11::CLI11
+target_link_libraries(pmon-monitor PRIVATE pmon::monitor_server pmon::paths pmon::flags CLI11::CLI11
                       nlohmann_json::nlohmann_json)
 
 if(PMON_BUILD_TESTS)

@@ -3,25 +3,11 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
-#include <filesystem>
 #include <iostream>
 
 #include "pmon/monitor/monitor_server.h"
+#include "pmon/paths/paths.h"
 #include "pmon/service/serve.h"
-
-namespace fs = std::filesystem;
-
-namespace {
-
-// <dir of the binary>/../plugins, i.e. <build>/plugins for <build>/bin/pmon-monitor.
-fs::path DefaultPluginDir() {
-  std::error_code ec;
-  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  if (ec) return "plugins";
-  return exe.parent_path().parent_path() / "plugins";
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
   using pmon::monitor::ServerConfig;
@@ -31,7 +17,8 @@ int main(int argc, char** argv) {
       "SIGINT/SIGTERM. Flags override the --config file."};
   app.set_version_flag("--version", pmon::service::VersionLine("pmon-monitor"));
   ServerConfig defaults;
-  defaults.plugin_dirs = {DefaultPluginDir()};
+  defaults.plugin_dirs = {pmon::paths::PluginDir()};
+  defaults.task_file = pmon::paths::DataFile(pmon::paths::kDefaultTask);
 
   std::string config_file, listen, model_dir, task, features, detector, fusion, policy;
   std::vector<std::string> plugin_dirs, plugins, plugin_configs;

@@ -3,11 +3,13 @@
 #include <map>
 
 #include "CLI/CLI.hpp"
+#include "pmon/paths/paths.h"
 #include "pmon/scorbot/server.h"
 #include "pmon/service/serve.h"
 
 int main(int argc, char** argv) {
   pmon::scorbot::RunOptions o;
+  o.task = pmon::paths::DataFile(pmon::paths::kDefaultTask);
   double watchdog_ms = o.driver.watchdog_timeout_s * 1e3;
   std::string clock = "realtime";
   CLI::App app{
