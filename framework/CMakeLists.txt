@@ -8,6 +8,7 @@
 # path pmon/framework/<name>.h. Shared, so that the host and every plugin share one copy of the
 # code and of the protobuf descriptors it registers.
 add_library(pmon_sdk SHARED
+  sdk/src/atomic_file.cc
   sdk/src/model_blob.cc
   sdk/src/monitor_plugin.cc
   sdk/src/options.cc
@@ -24,7 +25,6 @@ target_link_libraries(pmon_sdk
 
 find_package(yaml-cpp REQUIRED)
 add_library(pmon_engine SHARED
-  engine/src/atomic_file.cc
   engine/src/config.cc
   engine/src/dataset.cc
   engine/src/event_detector.cc
