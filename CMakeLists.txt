@@ -36,7 +36,7 @@ add_subdirectory(proto)
 add_subdirectory(framework)
 
 # The remaining rooms are added as they exist, so each component can land on its own.
-foreach(dir report geometry plugins/hmm plugins/qualitative plugins/energy sim logs eval services tools bench
+foreach(dir report geometry belief novelty plugins/hmm plugins/qualitative plugins/energy sim logs eval services tools bench
             clients/python tests fuzz)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})

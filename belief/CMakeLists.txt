@@ -1,0 +1,12 @@
+# pmon::belief — a probability over a task's contact states, kept by a forward filter over the
+# contact network at every detected event (false alarms and missed events included). Links the
+# framework's task model only. See docs/standalone.md.
+add_library(pmon_belief STATIC src/belief_tracker.cc)
+add_library(pmon::belief ALIAS pmon_belief)
+target_include_directories(pmon_belief PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(pmon_belief PUBLIC pmon::framework PRIVATE pmon::flags)
+
+if(PMON_BUILD_TESTS)
+  pmon_add_test(belief_test test/belief_tracker_test.cc LIBS pmon::belief)
+  target_compile_definitions(belief_test PRIVATE PMON_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+endif()
