@@ -13,6 +13,7 @@ add_library(pmon_sim STATIC
   src/cell.cc
   src/chain.cc
   src/generator.cc
+  src/physical_fault.cc
   src/pictures.cc)
 add_library(pmon::sim ALIAS pmon_sim)
 target_include_directories(pmon_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
@@ -20,7 +21,7 @@ target_link_libraries(pmon_sim PUBLIC pmon::framework pmon::geometry PRIVATE muj
                                                       Threads::Threads)
 
 if(PMON_BUILD_TESTS)
-  pmon_add_test(sim_test test/sim_test.cc LIBS pmon::sim pmon::framework)
+  pmon_add_test(sim_test test/sim_test.cc test/physical_fault_test.cc LIBS pmon::sim pmon::framework)
   target_compile_definitions(sim_test PRIVATE PMON_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   target_include_directories(sim_test PRIVATE ${CMAKE_SOURCE_DIR}/geometry/test)  # hand_poses.h
 endif()

@@ -1,3 +1,5 @@
+// Over 600 lines: the MJCF builder, the controller, the sensor model and the labeller share the
+// model indices and the physical faults' hooks of one MuJoCo model.
 #include "pmon/sim/cell.h"
 
 #include <mujoco/mujoco.h>
@@ -159,6 +161,14 @@ absl::Status Cell::Build() {
       x << BoxXml(r, b.thickness_m() / 2, ("fix" + std::to_string(gi++)).c_str(), 2, 1);
     }
   }
+  if (options_.fault == PhysicalFault::kCollision) {
+    // Not in the task file: the labeller maps only fixture (world body) contacts. Parked out of
+    // reach; collides with the workpiece only (as the fixture does).
+    x << "<body name=\"obstacle\" mocap=\"true\" pos=\"10 10 0\"><geom name=\"obstacle\" "
+      << "type=\"box\" size=\"" << kObstacleHalfSideM << " " << kObstacleHalfSideM
+      << " 0.05\" contype=\"2\" conaffinity=\"1\" condim=\"3\" margin=\"" << kContactMarginM
+      << "\" gap=\"" << kContactMarginM << "\"/></body>\n";
+  }
   auto link = [&](double len, double mass) {
     std::ostringstream os;
     os.precision(9);
@@ -204,6 +214,14 @@ absl::Status Cell::Build() {
     << " 0\" quat=\"0.70710678118654757 0 0 0.70710678118654757\">\n"
     << "<inertial pos=\"" << (bx0 + bx1) / 2 << " " << (by0 + by1) / 2 << " 0\" mass=\""
     << wp.mass_kg() << "\" diaginertia=\"" << iw << " " << iw << " " << iw << "\"/>\n";
+  if (options_.fault == PhysicalFault::kSlip) {
+    // Held by friction only (physical_fault.h): the tool axis is the workpiece's y axis here.
+    x << "<joint name=\"slip_axial\" type=\"slide\" axis=\"0 1 0\" limited=\"true\" range=\""
+      << -kSlipRangeM << " " << kSlipRangeM << "\" damping=\"2\" frictionloss=\"" << kDefaultSlipForce
+      << "\"/>\n<joint name=\"slip_turn\" type=\"hinge\" axis=\"0 0 1\" pos=\"" << gx << " " << gy
+      << " 0\" limited=\"true\" range=\"" << -kSlipRangeRad << " " << kSlipRangeRad
+      << "\" damping=\"0.002\" frictionloss=\"" << kDefaultSlipTorque << "\"/>\n";
+  }
   for (int p = 0; p < wp.convex_pieces_size(); ++p) {
     PMON_ASSIGN_OR_RETURN(Rect r, PieceRect(wp, p));
     x << BoxXml(r, wp.thickness_m() / 2, ("wp" + std::to_string(p)).c_str(), 1, 2);
@@ -246,6 +264,16 @@ absl::Status Cell::Build() {
     }
   }
   tool_mass_ = m_->body_subtreemass[grip_body_];
+  for (int i = 0; i < 3; ++i) wp_pos0_[i] = m_->body_pos[3 * wp_body_ + i];
+  for (int i = 0; i < 4; ++i) wp_quat0_[i] = m_->body_quat[4 * wp_body_ + i];
+  if (options_.fault == PhysicalFault::kSlip) {
+    slip_dof_[0] = m_->jnt_dofadr[mj_name2id(m_, mjOBJ_JOINT, "slip_axial")];
+    slip_dof_[1] = m_->jnt_dofadr[mj_name2id(m_, mjOBJ_JOINT, "slip_turn")];
+  }
+  if (options_.fault == PhysicalFault::kCollision) {
+    obstacle_body_ = mj_name2id(m_, mjOBJ_BODY, "obstacle");
+    obstacle_mocap_ = m_->body_mocapid[obstacle_body_];
+  }
   return absl::OkStatus();
 }
 
@@ -315,9 +343,49 @@ absl::Status Cell::Reset(const Pose& pose, const pmon::v1::ScenarioParameters& p
     m_->geom_friction[3 * g] = friction;
     m_->geom_solref[2 * g] = tc;
   }
+  auto extra = [&](const char* key, double dflt) {
+    const auto it = params.extra().find(key);
+    return it == params.extra().end() ? dflt : it->second;
+  };
+  const double fix_friction = options_.fault == PhysicalFault::kJam
+                                  ? extra(kJamFriction, kDefaultJamFriction)
+                                  : friction;
+  if (!(fix_friction > 0 && fix_friction < 2))
+    return InvalidField(std::string("scenario.extra.") + kJamFriction, fix_friction, "in (0, 2)");
   for (int g : fix_geoms_) {
-    m_->geom_friction[3 * g] = friction;
+    m_->geom_friction[3 * g] = fix_friction;
     m_->geom_solref[2 * g] = tc;
+  }
+  // Misgrasp: the part's placement in the gripper, rotated about the grasp point and shifted
+  // along the tool axis (the gripper's x), from the nominal placement each Reset. Other cells'
+  // models are never touched (bit-identical to a build without faults).
+  double ang = 0, off = 0;
+  if (options_.fault == PhysicalFault::kMisgrasp) {
+    ang = extra(kMisgraspAngle, kDefaultMisgraspAngle);
+    off = extra(kMisgraspOffset, kDefaultMisgraspOffset);
+    if (!(std::abs(ang) < 0.5))
+      return InvalidField(std::string("scenario.extra.") + kMisgraspAngle, ang, "|·| < 0.5 rad");
+    if (!(std::abs(off) < 0.02))
+      return InvalidField(std::string("scenario.extra.") + kMisgraspOffset, off, "|·| < 0.02 m");
+  }
+  if (options_.fault == PhysicalFault::kMisgrasp) {
+    // The grasp point sits at (grip_to_grasp, 0) in the gripper frame; rotating the body about it
+    // by ang moves the body origin by R(ang)·(origin − grasp) − (origin − grasp).
+    const double gtg = options_.arm.tool_m - options_.arm.flange_m;
+    const double rx = wp_pos0_[0] - gtg, ry = wp_pos0_[1];
+    const double c = std::cos(ang), sn = std::sin(ang);
+    m_->body_pos[3 * wp_body_] = gtg + c * rx - sn * ry + off;
+    m_->body_pos[3 * wp_body_ + 1] = sn * rx + c * ry;
+    const double hc = std::cos(ang / 2), hs = std::sin(ang / 2);  // q_ang ⊗ q0 (both about z)
+    m_->body_quat[4 * wp_body_] = hc * wp_quat0_[0] - hs * wp_quat0_[3];
+    m_->body_quat[4 * wp_body_ + 3] = hs * wp_quat0_[0] + hc * wp_quat0_[3];
+  }
+  if (options_.fault == PhysicalFault::kSlip) {
+    const double f = extra(kSlipForce, kDefaultSlipForce), t = extra(kSlipTorque, kDefaultSlipTorque);
+    if (!(f > 0)) return InvalidField(std::string("scenario.extra.") + kSlipForce, f, "> 0");
+    if (!(t > 0)) return InvalidField(std::string("scenario.extra.") + kSlipTorque, t, "> 0");
+    m_->dof_frictionloss[slip_dof_[0]] = f;
+    m_->dof_frictionloss[slip_dof_[1]] = t;
   }
   rng_.seed(params.seed());
   gauss_.reset();  // the distribution caches a value: reseeding alone is not a reset
@@ -342,6 +410,7 @@ absl::Status Cell::Reset(const Pose& pose, const pmon::v1::ScenarioParameters& p
   for (int i = 3; i < 6; ++i) bias_[i] = sp.bias_torque_nm * gauss_(rng_);
   for (int i = 0; i < 3; ++i) ripple_phase_[i] = 2 * kPi * (0.5 + 0.5 * std::erf(gauss_(rng_)));
   sample_ = Sample{};
+  obstacle_contact_ = false;
   // Labeller starts in the state at this pose.
   event_.reset();
   cand_state_ = -2;
@@ -352,6 +421,19 @@ absl::Status Cell::Reset(const Pose& pose, const pmon::v1::ScenarioParameters& p
   cand_state_ = -2;
   left_at_ = -1;
   wrench_phys_ = {};
+  return absl::OkStatus();
+}
+
+absl::Status Cell::PlaceObstacle(const Vec2& center) {
+  if (obstacle_mocap_ < 0) {
+    return absl::FailedPreconditionError("PlaceObstacle: the cell was not built with the collision "
+                                         "fault (CellOptions.fault)");
+  }
+  if (!std::isfinite(center.x) || !std::isfinite(center.y))
+    return InvalidField("obstacle centre", center.x, "finite");
+  d_->mocap_pos[3 * obstacle_mocap_] = center.x;
+  d_->mocap_pos[3 * obstacle_mocap_ + 1] = center.y;
+  d_->mocap_pos[3 * obstacle_mocap_ + 2] = 0.0;
   return absl::OkStatus();
 }
 
@@ -482,10 +564,14 @@ void Cell::SenseStep() {
 
 void Cell::LabelStep() {
   points_.clear();
+  obstacle_contact_ = false;
   for (int i = 0; i < d_->ncon; ++i) {
     const mjContact& c = d_->contact[i];
     if (c.dist > kLabelDistM) continue;
     const bool w1 = m_->geom_bodyid[c.geom1] == wp_body_, w2 = m_->geom_bodyid[c.geom2] == wp_body_;
+    if (obstacle_body_ >= 0 && (w1 || w2) &&
+        (m_->geom_bodyid[c.geom1] == obstacle_body_ || m_->geom_bodyid[c.geom2] == obstacle_body_))
+      obstacle_contact_ = true;
     const bool f1 = m_->geom_bodyid[c.geom1] == 0, f2 = m_->geom_bodyid[c.geom2] == 0;
     if ((w1 && f2) || (w2 && f1)) points_.push_back({c.pos[0], c.pos[1]});
   }

@@ -30,6 +30,46 @@ double ThreadCpuSeconds() {
 
 constexpr double kSlideSettleS = 0.7;  // press, then as long again to get up to sliding speed
 
+// Collision fault: the unmodelled box goes kObstacleGap (scenario) ahead of the workpiece vertex
+// that leads in the commanded motion (the vertex whose velocity under the twist v points furthest
+// along its own direction of travel, i.e. the fastest one projected on the mean motion), so the
+// part meets it after that much travel, before or instead of the planned contact.
+absl::Status PlaceObstacleAhead(Cell& cell, const Twist& v, const pmon::v1::ScenarioParameters& p) {
+  const auto it = p.extra().find(kObstacleGap);
+  const double gap = it == p.extra().end() ? kDefaultObstacleGap : it->second;
+  const auto& wp = cell.task().proto().workpiece();
+  const Pose pose = cell.workpiece_pose();
+  const double c = std::cos(pose.theta), s = std::sin(pose.theta);
+  const double gx = pose.x + c * wp.grasp().x() - s * wp.grasp().y();
+  const double gy = pose.y + s * wp.grasp().x() + c * wp.grasp().y();
+  double best = -1, bx = 0, by = 0, dx = 0, dy = 0;
+  for (const auto& vt : wp.vertices()) {
+    const double px = pose.x + c * vt.p().x() - s * vt.p().y();
+    const double py = pose.y + s * vt.p().x() + c * vt.p().y();
+    const double ux = v.vx - v.wz * (py - gy), uy = v.vy + v.wz * (px - gx);  // vertex velocity
+    const double sp = std::hypot(ux, uy);
+    if (sp <= 0) continue;
+    // Lead along the vertex's own travel: how far ahead of the other vertices it is.
+    double lead = 0;
+    for (const auto& o : wp.vertices()) {
+      const double ox = pose.x + c * o.p().x() - s * o.p().y();
+      const double oy = pose.y + s * o.p().x() + c * o.p().y();
+      lead = std::min(lead, ((px - ox) * ux + (py - oy) * uy) / sp);
+    }
+    const double score = sp * (1.0 + 100.0 * lead);  // lead ≤ 0; 0 for a leading vertex
+    if (score > best) {
+      best = score;
+      bx = px;
+      by = py;
+      dx = ux / sp;
+      dy = uy / sp;
+    }
+  }
+  if (best < 0) return absl::FailedPreconditionError("collision fault: the primitive does not move");
+  const double r = gap + kObstacleHalfSideM;
+  return cell.PlaceObstacle({bx + r * dx, by + r * dy});
+}
+
 }  // namespace
 
 pmon::v1::ScenarioParameters DrawScenario(const GeneratorOptions& o, int event, int index,
@@ -49,6 +89,24 @@ pmon::v1::ScenarioParameters DrawScenario(const GeneratorOptions& o, int event, 
   p.set_stiffness_scale(in(o.stiffness));
   p.set_noise_scale(o.noise_scale);
   (*p.mutable_extra())["attempt"] = attempt;
+  // Drawn after the nominal parameters, so a faulty example shares them with the nominal one of
+  // the same seed, event, index and attempt.
+  auto& x = *p.mutable_extra();
+  const auto& f = o.fault_ranges;
+  switch (o.fault) {
+    case PhysicalFault::kNone: break;
+    case PhysicalFault::kJam: x[kJamFriction] = in(f.jam_friction); break;
+    case PhysicalFault::kMisgrasp:
+      x[kMisgraspAngle] = sign * in(f.misgrasp_angle_rad);
+      x[kMisgraspOffset] = f.misgrasp_offset_m.lo +
+                           (f.misgrasp_offset_m.hi - f.misgrasp_offset_m.lo) * u(rng);
+      break;
+    case PhysicalFault::kSlip:
+      x[kSlipForce] = in(f.slip_force_n);
+      x[kSlipTorque] = in(f.slip_torque_nm);
+      break;
+    case PhysicalFault::kCollision: x[kObstacleGap] = in(f.obstacle_gap_m); break;
+  }
   return p;
 }
 
@@ -61,7 +119,9 @@ absl::StatusOr<pmon::v1::EventExample> RunExample(Cell& cell, int event,
   const auto& prim = ev.primitive();
   const int from = task.event_from(event), to = task.event_to(event);
   PMON_RETURN_IF_ERROR(cell.Reset(geometry::PrimitiveStartPose(task, event), params));
-  if (cell.contact_state() != from) {
+  const PhysicalFault fault = cell.options().fault;
+  const bool faulty = fault != PhysicalFault::kNone;
+  if (!faulty && cell.contact_state() != from) {
     *reason = "reset";
     return absl::FailedPreconditionError("start pose is not in the source state");
   }
@@ -77,7 +137,7 @@ absl::StatusOr<pmon::v1::EventExample> RunExample(Cell& cell, int event,
   const auto hold_n = static_cast<std::int64_t>(std::lround(o.hold_s * rate));
   for (std::int64_t i = 0; i < hold_n; ++i) {
     samples.push_back(cell.StepToNextSample());
-    if (auto e = cell.TakeEvent()) {
+    if (auto e = cell.TakeEvent(); e && !faulty) {
       *reason = "hold:" + (e->to >= 0 ? task.state(e->to).name() : std::string("?"));
       *simulated_s += cell.time_s();
       return absl::AbortedError("attempt dropped: " + *reason);
@@ -90,14 +150,38 @@ absl::StatusOr<pmon::v1::EventExample> RunExample(Cell& cell, int event,
   v.vy = k * (std::sin(a) * prim.vx() + std::cos(a) * prim.vy());
   v.wz = k * prim.wz();
   PMON_RETURN_IF_ERROR(cell.SetCartesianVelocity(v));
+  if (fault == PhysicalFault::kCollision) PMON_RETURN_IF_ERROR(PlaceObstacleAhead(cell, v, params));
   const int pre = static_cast<int>(std::ceil(o.pre_s * rate));
   const int post = static_cast<int>(std::ceil(o.post_s * rate));
   const double timeout = prim.timeout_s() > 0 ? prim.timeout_s() : 5.0;
   const auto unknown_limit = static_cast<std::int64_t>(kUnknownLimitS * cell.options().physics_hz);
   std::int64_t onset = -1;
+  int labelled_to = -1;
   while (true) {
     samples.push_back(cell.StepToNextSample());
-    if (onset < 0) {
+    if (onset < 0 && faulty) {
+      // The first sign of anything: a labelled event, an impact on the obstacle, or a contact set
+      // the task does not know that lasts (onset where it began).
+      std::int64_t at = -1;
+      if (auto e = cell.TakeEvent()) {
+        at = e->onset_step;
+        labelled_to = e->to;
+      } else if (cell.obstacle_contact()) {
+        at = cell.step_count();
+      } else if (cell.unknown_steps() > unknown_limit) {
+        at = cell.step_count() - cell.unknown_steps();
+      } else if (cell.time_s() - t_start > timeout) {
+        *reason = "timeout";
+        break;
+      }
+      if (at >= 0) {
+        onset = at / cell.steps_per_sample();
+        if (onset < pre || onset < hold_n) {
+          *reason = "early";
+          break;
+        }
+      }
+    } else if (onset < 0) {
       if (auto e = cell.TakeEvent()) {
         if (e->to != to) {
           *reason = "wrong:" + (e->to >= 0 ? task.state(e->to).name() : std::string("?"));
@@ -129,7 +213,12 @@ absl::StatusOr<pmon::v1::EventExample> RunExample(Cell& cell, int event,
   pmon::v1::EventExample ex;
   ex.set_event(ev.name());
   ex.set_from_state(task.state(from).name());
-  ex.set_to_state(task.state(to).name());
+  if (!faulty) {
+    ex.set_to_state(task.state(to).name());
+  } else {
+    ex.set_fault(std::string(PhysicalFaultName(fault)));
+    if (labelled_to >= 0) ex.set_to_state(task.state(labelled_to).name());
+  }
   ex.set_onset_index(static_cast<int>(onset - first));
   if (hold_n > first) ex.set_motion_start_index(static_cast<int>(hold_n - first));
   *ex.mutable_scenario() = params;
@@ -173,7 +262,9 @@ absl::StatusOr<Dataset> GenerateDataset(const TaskModel& task, const GeneratorOp
   const auto t0 = std::chrono::steady_clock::now();
   auto worker = [&]() {
     const double cpu0 = ThreadCpuSeconds();
-    auto cell_or = Cell::Create(task, DrawScenario(o, 0, 0, 0), o.cell);
+    CellOptions co = o.cell;
+    co.fault = o.fault;
+    auto cell_or = Cell::Create(task, DrawScenario(o, 0, 0, 0), co);
     if (!cell_or.ok()) {
       std::lock_guard<std::mutex> l(mu);
       first_error = cell_or.status();

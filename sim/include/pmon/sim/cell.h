@@ -49,6 +49,7 @@
 #include "pmon/framework/task_model.h"
 #include "pmon/geometry/contact_map.h"
 #include "pmon/geometry/planar.h"
+#include "pmon/sim/physical_fault.h"
 #include "pmon/v1/dataset.pb.h"
 
 struct mjModel_;
@@ -124,6 +125,9 @@ struct CellOptions {
   WristParams wrist;
   ControlParams control;
   SensorParams sensor;
+  // A physical fault built into the model (physical_fault.h); its magnitudes come from the
+  // scenario at each Reset.
+  PhysicalFault fault = PhysicalFault::kNone;
 };
 
 inline constexpr double kDebounceS = 0.010;  // a contact set must hold 10 ms to count (chatter of
@@ -198,6 +202,12 @@ class Cell {
   // Workspace check: can the arm put the workpiece at `pose` within its joint limits?
   bool InWorkspace(const Pose& pose) const;
 
+  // Collision fault: puts the unmodelled box's centre at `center` (task frame, m) until the next
+  // Reset (which parks it out of reach). FAILED_PRECONDITION unless built with kCollision.
+  absl::Status PlaceObstacle(const Vec2& center);
+  // True while the part touches the unmodelled box (this physics step).
+  bool obstacle_contact() const { return obstacle_contact_; }
+
   FaultConfig& faults() { return faults_; }
   const TaskModel& task() const { return task_; }
   const ContactMapper& mapper() const { return mapper_; }
@@ -242,6 +252,11 @@ class Cell {
   int sens_force_adr_ = 0, sens_torque_adr_ = 0, site_ = 0, wp_body_ = 0, grip_body_ = 0;
   std::vector<int> wp_geoms_, fix_geoms_;
   double tool_mass_ = 0.0;
+  // Physical faults: the workpiece's nominal placement in the gripper (misgrasp offsets it), the
+  // slip joints' dofs, the obstacle's mocap index.
+  double wp_pos0_[3] = {0, 0, 0}, wp_quat0_[4] = {1, 0, 0, 0};
+  int slip_dof_[2] = {-1, -1}, obstacle_mocap_ = -1, obstacle_body_ = -1;
+  bool obstacle_contact_ = false;
 
   // Labeller.
   std::vector<Vec2> points_;  // contact points, task frame

@@ -15,6 +15,11 @@
 //      is e → kept; another event ("wrong"), an unknown contact set for > kUnknownLimitS
 //      ("unknown"), no event before p.timeout_s ("timeout"), or an onset earlier than the
 //      pre-onset window ("early") → dropped and retried with the next attempt seed;
+//   3b. with a physical fault (GeneratorOptions.fault, physical_fault.h) the reset's state is not
+//      checked and hold events are ignored (the fault may change the contacts), and the onset is
+//      the first of: any labelled event, the first touch of the unmodelled obstacle (collision),
+//      an unknown contact set lasting kUnknownLimitS (its start); "timeout" otherwise. The example
+//      keeps the planned event and source state and records the fault (EventExample.fault);
 //   4. the F/T stream (500 Hz) from pre_s before to post_s after the onset sample is stored, with
 //      the workpiece pose/twist, onset_index, from/to and the scenario (record_hold: from the
 //      reset on); motion_start_index marks the primitive's first sample when the record holds it.
@@ -43,6 +48,16 @@ struct Range {
   double lo = 1, hi = 1;
 };
 
+// Per-attempt magnitudes of the physical faults (drawn uniformly into ScenarioParameters.extra).
+struct FaultRanges {
+  Range jam_friction = {0.9, 1.3};          // nominal 0.25…0.35
+  Range misgrasp_angle_rad = {0.03, 0.06};  // sign alternates with the example index
+  Range misgrasp_offset_m = {-0.003, 0.003};
+  Range slip_force_n = {3.0, 6.0};  // the hold presses with ≈ 16 N: the grip gives way
+  Range slip_torque_nm = {0.03, 0.08};
+  Range obstacle_gap_m = {0.001, 0.004};
+};
+
 struct GeneratorOptions {
   int examples_per_event = 20;
   std::uint64_t seed = 1;
@@ -64,6 +79,8 @@ struct GeneratorOptions {
   int max_attempts = 12;             // per example
   int threads = 2;
   CellOptions cell;
+  PhysicalFault fault = PhysicalFault::kNone;  // built into every cell (overrides cell.fault)
+  FaultRanges fault_ranges;
   // Called from worker threads (serialised) after each finished example: done, total.
   std::function<void(int, int)> progress;
 };
