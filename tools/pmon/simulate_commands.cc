@@ -65,6 +65,7 @@ struct SimArgs {
   int trials = 5;
   double transfer_speed = 0.01, transfer_rate = 0.3, after_trigger = 0.512;
   bool keep_rotation = false;
+  std::string fault;
 };
 
 // pmon simulate --chain: the task's trajectory (or --events, a path) run primitive after primitive
@@ -203,6 +204,9 @@ void AddSimulateCommands(CLI::App& app) {
       ->capture_default_str();
   sub->add_flag("--keep-rotation", a->keep_rotation,
                 "--chain: keep the whole primitive (with its rotation) after the event");
+  sub->add_option("--fault", a->fault,
+                  "A physical fault in every example, labelled (jam, misgrasp, slip, collision; "
+                  "sim/include/pmon/sim/physical_fault.h)");
   OnRun(sub, [a]() {
     auto task = TaskModel::FromTextFile(a->task);
     if (!task.ok()) {
@@ -218,6 +222,12 @@ void AddSimulateCommands(CLI::App& app) {
     o.angle_jitter_rad = a->angle_jitter;
     o.record_hold = a->record_hold;
     o.threads = a->threads;
+    if (auto f = sim::ParsePhysicalFault(a->fault); f.ok()) {
+      o.fault = *f;
+    } else {
+      std::cerr << "pmon simulate: --" << f.status().message() << "\n";
+      return 2;
+    }
     if (!ParseRange(a->vary_friction, &o.friction, "--vary-friction") ||
         !ParseRange(a->vary_speed, &o.speed, "--vary-speed") ||
         !ParseRange(a->vary_stiffness, &o.stiffness, "--vary-stiffness")) {
