@@ -7,3 +7,12 @@ if(TARGET pmon_belief AND TARGET pmon_novelty)
                         benchmark::benchmark)
   target_compile_definitions(belief_bench PRIVATE PMON_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 endif()
+
+# novelty_measure: novelty ROC AUC on left-out events and on each physical fault kind with the HMM
+# plugin, threshold chosen on a calibration set (docs/standalone.md has the commands).
+if(TARGET pmon_novelty AND TARGET pmon_eval AND TARGET pmon_hmm)
+  add_executable(novelty_measure ${CMAKE_CURRENT_LIST_DIR}/novelty_measure.cc)
+  target_link_libraries(novelty_measure PRIVATE pmon::novelty pmon::eval pmon::framework
+                        pmon::report pmon::flags)
+  add_dependencies(novelty_measure pmon_hmm)
+endif()

@@ -33,7 +33,8 @@ constexpr double kSlideSettleS = 0.7;  // press, then as long again to get up to
 // Collision fault: the unmodelled box goes kObstacleGap (scenario) ahead of the workpiece vertex
 // that leads in the commanded motion (the vertex whose velocity under the twist v points furthest
 // along its own direction of travel, i.e. the fastest one projected on the mean motion), so the
-// part meets it after that much travel, before or instead of the planned contact.
+// part meets it after that much travel, before or instead of the planned contact. A primitive
+// without motion: under the lowest vertex.
 absl::Status PlaceObstacleAhead(Cell& cell, const Twist& v, const pmon::v1::ScenarioParameters& p) {
   const auto it = p.extra().find(kObstacleGap);
   const double gap = it == p.extra().end() ? kDefaultObstacleGap : it->second;
@@ -65,7 +66,21 @@ absl::Status PlaceObstacleAhead(Cell& cell, const Twist& v, const pmon::v1::Scen
       dy = uy / sp;
     }
   }
-  if (best < 0) return absl::FailedPreconditionError("collision fault: the primitive does not move");
+  if (best < 0) {
+    // A primitive that commands no motion (the part is released or left to settle): the box goes
+    // under the lowest vertex, where gravity takes the part.
+    best = 0;
+    dx = 0;
+    dy = -1;
+    by = 1e9;
+    for (const auto& vt : wp.vertices()) {
+      const double py = pose.y + s * vt.p().x() + c * vt.p().y();
+      if (py < by) {
+        by = py;
+        bx = pose.x + c * vt.p().x() - s * vt.p().y();
+      }
+    }
+  }
   const double r = gap + kObstacleHalfSideM;
   return cell.PlaceObstacle({bx + r * dx, by + r * dy});
 }
