@@ -21,6 +21,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <map>
+#include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -40,6 +42,7 @@ struct Args {
   std::string task, config, train, calibration, test, plugin_dir, pictures;
   std::string picture_example = "e8-0";  // the example id drawn nominal vs faulty
   std::vector<std::pair<std::string, std::string>> faults;  // kind, file
+  std::vector<std::string> monitors = {"hmm"};  // first: the one left-one-event-out runs on
   double alpha = 0.01;
   bool json = false;
 };
@@ -203,28 +206,63 @@ int Run(const Args& a) {
     faults.emplace_back(kind, std::move(*s));
   }
   PluginLoader loader({a.plugin_dir});
-  auto loaded = loader.LoadByName("hmm");
-  if (!loaded.ok()) {
-    std::fprintf(stderr, "novelty_measure: %s\n", std::string(loaded.status().message()).c_str());
-    return 2;
+  struct Mon {
+    std::string name, conf;
+    std::unique_ptr<GuardedMonitor> mon;
+    std::optional<novelty::NoveltyModel> model;
+  };
+  std::vector<Mon> mons;
+  for (const auto& name : a.monitors) {
+    auto loaded = loader.LoadByName(name);
+    if (!loaded.ok()) {
+      std::fprintf(stderr, "novelty_measure: %s\n", std::string(loaded.status().message()).c_str());
+      return 2;
+    }
+    Mon m{name, "{}", std::make_unique<GuardedMonitor>(loaded->plugin), std::nullopt};
+    if (const auto it = cfg->monitor_config.find(name); it != cfg->monitor_config.end())
+      m.conf = it->second;
+    // All 25 events.
+    if (auto st = Train(*m.mon, *task, m.conf, *train, -1); !st.ok()) {
+      std::fprintf(stderr, "novelty_measure: train %s: %s\n", name.c_str(),
+                   std::string(st.message()).c_str());
+      return 1;
+    }
+    auto model = Calibrate(*m.mon, *task, *calib, -1, a.alpha);
+    if (!model.ok()) {
+      std::fprintf(stderr, "novelty_measure: %s: %s\n", name.c_str(),
+                   std::string(model.status().message()).c_str());
+      return 1;
+    }
+    m.model = std::move(*model);
+    mons.push_back(std::move(m));
   }
-  GuardedMonitor mon(loaded->plugin);
-  const auto it = cfg->monitor_config.find("hmm");
-  const std::string conf = it == cfg->monitor_config.end() ? "{}" : it->second;
-
-  // All 25 events.
-  if (auto st = Train(mon, *task, conf, *train, -1); !st.ok()) {
-    std::fprintf(stderr, "novelty_measure: train: %s\n", std::string(st.message()).c_str());
-    return 1;
-  }
-  auto model = Calibrate(mon, *task, *calib, -1, a.alpha);
-  if (!model.ok()) {
-    std::fprintf(stderr, "novelty_measure: %s\n", std::string(model.status().message()).c_str());
-    return 1;
-  }
-  const auto good = Novelty(mon, *task, *test, *model, -1);
-  int errors = static_cast<int>(std::count(good.begin(), good.end(), -1.0));
-  const double fa = Rate(good, *model);
+  GuardedMonitor& mon = *mons[0].mon;
+  const std::string conf = mons[0].conf;
+  const novelty::NoveltyModel* model = &*mons[0].model;
+  // Several monitors: novelty = the max over monitors, thresholded at the (1 − α) quantile of the
+  // calibration windows' own max (scored as test windows are, best admissible event).
+  auto combined = [&](const Set& set, int* errors) {
+    std::vector<double> out;
+    for (const auto& m : mons) {
+      const auto v = Novelty(*m.mon, *task, set, *m.model, -1);
+      *errors += static_cast<int>(std::count(v.begin(), v.end(), -1.0));
+      if (out.empty()) out = v;
+      for (std::size_t i = 0; i < v.size(); ++i) out[i] = std::max(out[i], v[i]);
+    }
+    return out;
+  };
+  int errors = 0;
+  const auto calib_max = combined(*calib, &errors);
+  const double tau = mons.size() == 1 ? model->threshold()
+                                      : novelty::ThresholdForFalseAlarm(calib_max, a.alpha);
+  auto rate = [&](const std::vector<double>& v) -> double {
+    if (v.empty()) return NAN;
+    int n = 0;
+    for (double x : v) n += x > tau;
+    return static_cast<double>(n) / v.size();
+  };
+  const auto good = combined(*test, &errors);
+  const double fa = rate(good);
   struct FaultRow {
     std::string kind;
     int n;
@@ -233,13 +271,14 @@ int Run(const Args& a) {
   };
   std::vector<FaultRow> rows;
   for (const auto& [kind, set] : faults) {
-    FaultRow r{kind, 0, 0, 0, Novelty(mon, *task, set, *model, -1)};
-    errors += static_cast<int>(std::count(r.nov.begin(), r.nov.end(), -1.0));
+    FaultRow r{kind, 0, 0, 0, combined(set, &errors)};
     r.n = static_cast<int>(r.nov.size());
     r.auc = novelty::RocAuc(good, r.nov);
-    r.detected = Rate(r.nov, *model);
+    r.detected = rate(r.nov);
     rows.push_back(std::move(r));
   }
+  std::string names;
+  for (const auto& m : mons) names += (names.empty() ? "" : "+") + m.name;
   // Leave one event out.
   std::vector<double> loo_auc, loo_det, loo_fa, loo_pooled_good, loo_pooled_novel;
   for (int k = 0; k < task->num_events(); ++k) {
@@ -263,9 +302,9 @@ int Run(const Args& a) {
   };
   const double loo_min = loo_auc.empty() ? NAN : *std::min_element(loo_auc.begin(), loo_auc.end());
   if (a.json) {
-    std::printf("{\"alpha\":%g,\"threshold\":%.6f,\"calibration_windows\":%d,\"good_windows\":%zu,"
-                "\"good_flagged\":%.6f,\"errors\":%d,\"faults\":{",
-                a.alpha, model->threshold(), model->calibration_windows(), good.size(), fa, errors);
+    std::printf("{\"monitors\":\"%s\",\"alpha\":%g,\"threshold\":%.6f,\"calibration_windows\":%d,"
+                "\"good_windows\":%zu,\"good_flagged\":%.6f,\"errors\":%d,\"faults\":{",
+                names.c_str(), a.alpha, tau, model->calibration_windows(), good.size(), fa, errors);
     for (std::size_t i = 0; i < rows.size(); ++i)
       std::printf("%s\"%s\":{\"windows\":%d,\"auc\":%.6f,\"detected\":%.6f}", i ? "," : "",
                   rows[i].kind.c_str(), rows[i].n, rows[i].auc, rows[i].detected);
@@ -275,14 +314,14 @@ int Run(const Args& a) {
     for (std::size_t k = 0; k < loo_auc.size(); ++k) std::printf("%s%.4f", k ? "," : "", loo_auc[k]);
     std::printf("]}}\n");
   } else {
-    std::printf("novelty (hmm log-likelihood quantiles), alpha = %g: threshold %.4f from %d "
-                "calibration windows\n", a.alpha, model->threshold(), model->calibration_windows());
+    std::printf("novelty (%s log-score quantiles), alpha = %g: threshold %.4f from %d "
+                "calibration windows\n", names.c_str(), a.alpha, tau, model->calibration_windows());
     std::printf("good test windows: %zu, flagged unknown %.2f %%\n", good.size(), 100 * fa);
     std::printf("%-12s %8s %8s %10s\n", "fault", "windows", "ROC AUC", "detected");
     for (const auto& r : rows)
       std::printf("%-12s %8d %8.4f %9.1f %%\n", r.kind.c_str(), r.n, r.auc, 100 * r.detected);
-    std::printf("leave-one-event-out: ROC AUC mean %.4f, min %.4f; detected %.1f %%; good flagged "
-                "%.2f %%\n", mean(loo_auc), loo_min, 100 * mean(loo_det), 100 * mean(loo_fa));
+    std::printf("leave-one-event-out (%s alone): ROC AUC mean %.4f, min %.4f; detected %.1f %%; good flagged "
+                "%.2f %%\n", mons[0].name.c_str(), mean(loo_auc), loo_min, 100 * mean(loo_det), 100 * mean(loo_fa));
     std::printf("per event AUC:");
     for (std::size_t k = 0; k < loo_auc.size(); ++k)
       std::printf(" %s %.3f", task->event(k).name().c_str(), loo_auc[k]);
@@ -293,12 +332,12 @@ int Run(const Args& a) {
     report::Figure f;
     f.title = "Novelty of good test windows and of faulty ones (empirical CDF)";
     report::LinePanel p;
-    p.title = "novelty (hmm), threshold for alpha = " + std::to_string(a.alpha);
+    p.title = "novelty (" + names + "), threshold for alpha = " + std::to_string(a.alpha);
     p.xlabel = "novelty";
     p.ylabel = "fraction of windows ≤ x";
     p.series.push_back(Cdf(good, "good (test)"));
     for (const auto& r : rows) p.series.push_back(Cdf(r.nov, r.kind));
-    p.vlines.push_back({model->threshold(), "unknown above"});
+    p.vlines.push_back({tau, "unknown above"});
     f.panels.push_back(std::move(p));
     if (auto st = report::WriteSvg(std::filesystem::path(a.pictures) / "novelty_cdf.svg", f);
         !st.ok())
@@ -333,7 +372,18 @@ int main(int argc, char** argv) {
     else if (k == "--test") a.test = next();
     else if (k == "--plugin-dir") a.plugin_dir = next();
     else if (k == "--pictures") a.pictures = next();
-    else if (k == "--picture-example") a.picture_example = next();
+    else if (k == "--monitors") {
+      a.monitors.clear();
+      std::string v = next(), name;
+      for (char ch : v + ",") {
+        if (ch != ',') {
+          name += ch;
+        } else if (!name.empty()) {
+          a.monitors.push_back(name);
+          name.clear();
+        }
+      }
+    } else if (k == "--picture-example") a.picture_example = next();
     else if (k == "--alpha") a.alpha = std::atof(next().c_str());
     else if (k == "--json") a.json = true;
     else if (k == "--fault") {

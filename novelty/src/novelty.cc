@@ -67,9 +67,7 @@ absl::StatusOr<NoveltyModel> NoveltyModel::Fit(std::span<const int> true_event,
   // lie above it.
   std::vector<double> nov(m.pooled_.size());
   for (std::size_t i = 0; i < nov.size(); ++i) nov[i] = m.Cdf(m.pooled_[i]);
-  const auto n = static_cast<double>(nov.size());
-  const auto keep = static_cast<std::size_t>(std::ceil((1.0 - o.false_alarm_rate) * n));
-  m.threshold_ = nov[std::clamp<std::size_t>(keep, 1, nov.size()) - 1];
+  m.threshold_ = ThresholdForFalseAlarm(nov, o.false_alarm_rate);
   return m;
 }
 
@@ -103,6 +101,14 @@ double NoveltyModel::Score(std::span<const int> admissible, std::span<const doub
     }
   }
   return Score(best, top);
+}
+
+double ThresholdForFalseAlarm(std::span<const double> good, double alpha) {
+  if (good.empty()) return std::numeric_limits<double>::quiet_NaN();
+  std::vector<double> v(good.begin(), good.end());
+  std::sort(v.begin(), v.end());
+  const auto keep = static_cast<std::size_t>(std::ceil((1.0 - alpha) * static_cast<double>(v.size())));
+  return v[std::clamp<std::size_t>(keep, 1, v.size()) - 1];
 }
 
 double RocAuc(std::span<const double> good, std::span<const double> novel) {

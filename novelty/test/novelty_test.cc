@@ -60,6 +60,15 @@ TEST(NoveltyTest, RejectsBadCalibration) {
                    .ok());
 }
 
+TEST(NoveltyTest, ThresholdFlagsAtMostAlpha) {
+  // 10 scores 0.1 … 1.0: α = 0.2 → keep ceil(8) = 8 → τ = 0.8 (0.9 and 1.0 flagged).
+  std::vector<double> g;
+  for (int i = 10; i >= 1; --i) g.push_back(0.1 * i);
+  EXPECT_NEAR(ThresholdForFalseAlarm(g, 0.2), 0.8, kTol);
+  EXPECT_NEAR(ThresholdForFalseAlarm(g, 0.01), 1.0, kTol);  // 1 % of 10: nothing flagged
+  EXPECT_TRUE(std::isnan(ThresholdForFalseAlarm(std::vector<double>{}, 0.1)));
+}
+
 TEST(NoveltyTest, RocAucIsMannWhitney) {
   // Pairs (novel, good): 0.2>0.1 (1), 0.2=0.2 (½), 0.9>both (2) → 3.5 / 4.
   EXPECT_NEAR(RocAuc(std::vector<double>{0.1, 0.2}, std::vector<double>{0.2, 0.9}), 0.875, kTol);

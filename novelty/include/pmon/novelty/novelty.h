@@ -74,6 +74,11 @@ class NoveltyModel {
   double threshold_ = 1.0;
 };
 
+// The threshold τ that flags at most a fraction `alpha` of `good` scores (score > τ): their
+// (1 − α) empirical quantile. For combining several novelty scores (e.g. the max over monitors)
+// on calibration windows. NaN when `good` is empty.
+double ThresholdForFalseAlarm(std::span<const double> good, double alpha);
+
 // Area under the ROC curve of `novel` scores against `good` scores (the probability that a novel
 // window scores above a good one, ties counting half): the Mann–Whitney U statistic / (n1·n0).
 // NaN when either set is empty.
