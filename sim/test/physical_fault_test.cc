@@ -17,15 +17,7 @@ namespace {
 // noise σ (0.08 N), so that no noise draw can pass for it (the noise draws are equal anyway).
 constexpr double kMinForceChangeN = 1.0;
 
-const TaskModel& Task() {
-  static const TaskModel* t = [] {
-    auto m = TaskModel::FromTextFile(std::string(PMON_SOURCE_DIR) +
-                                     "/tasks/l_shape_planar.textproto");
-    EXPECT_TRUE(m.ok()) << m.status();
-    return new TaskModel(*m);
-  }();
-  return *t;
-}
+const std::string kTaskFile = std::string(PMON_SOURCE_DIR) + "/tasks/l_shape_planar.textproto";
 
 struct Attempt {
   pmon::v1::EventExample ex;
@@ -34,14 +26,15 @@ struct Attempt {
 
 // The first attempt (same scenario for both) at which both the nominal and the faulty run of
 // `event` give an example; the records start at the reset (record_hold) so they align.
-bool RunPair(PhysicalFault fault, int event, Attempt* nominal, Attempt* faulty) {
+bool RunPair(const TaskModel& task, PhysicalFault fault, int event, Attempt* nominal,
+             Attempt* faulty) {
   GeneratorOptions o;
   o.record_hold = true;
   o.fault = fault;
   CellOptions fo;
   fo.fault = fault;
-  auto cn = Cell::Create(Task(), DrawScenario(o, event, 0, 0));
-  auto cf = Cell::Create(Task(), DrawScenario(o, event, 0, 0), fo);
+  auto cn = Cell::Create(task, DrawScenario(o, event, 0, 0));
+  auto cf = Cell::Create(task, DrawScenario(o, event, 0, 0), fo);
   EXPECT_TRUE(cn.ok() && cf.ok());
   for (int attempt = 0; attempt < 6; ++attempt) {
     const auto params = DrawScenario(o, event, 0, attempt);
@@ -73,9 +66,11 @@ class PhysicalFaultTest : public ::testing::TestWithParam<PhysicalFault> {};
 
 TEST_P(PhysicalFaultTest, ChangesTheContactPhysicsAndIsLabelled) {
   const PhysicalFault fault = GetParam();
-  const int e8 = Task().EventIndex("e8");  // g3 → g4: slide right over the corner K1
+  const auto task = TaskModel::FromTextFile(kTaskFile);
+  ASSERT_TRUE(task.ok()) << task.status();
+  const int e8 = task->EventIndex("e8");  // g3 → g4: slide right over the corner K1
   Attempt nominal, faulty;
-  ASSERT_TRUE(RunPair(fault, e8, &nominal, &faulty))
+  ASSERT_TRUE(RunPair(*task, fault, e8, &nominal, &faulty))
       << "no attempt gave both runs: nominal '" << nominal.reason << "', faulty '" << faulty.reason
       << "'";
   EXPECT_EQ(nominal.ex.fault(), "");
@@ -116,9 +111,11 @@ TEST(PhysicalFaultNames, ParseRoundTripAndErrors) {
 }
 
 TEST(PhysicalFaultNames, ObstacleNeedsACollisionCell) {
+  const auto task = TaskModel::FromTextFile(kTaskFile);
+  ASSERT_TRUE(task.ok()) << task.status();
   pmon::v1::ScenarioParameters p;
   p.set_seed(1);
-  auto cell = Cell::Create(Task(), p);
+  auto cell = Cell::Create(*task, p);
   ASSERT_TRUE(cell.ok());
   EXPECT_EQ((*cell)->PlaceObstacle({0, 0}).code(), absl::StatusCode::kFailedPrecondition);
 }
