@@ -37,8 +37,8 @@ add_subdirectory(framework)
 add_subdirectory(paths)
 
 # The remaining rooms are added as they exist, so each component can land on its own.
-foreach(dir report geometry plugins/hmm plugins/qualitative plugins/energy sim logs eval services demo tools
-            bench clients tests fuzz)
+foreach(dir report geometry belief novelty plugins/hmm plugins/qualitative plugins/energy sim logs eval
+            services demo tools bench clients tests fuzz)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()
