@@ -1,3 +1,8 @@
+// The calibrated fusion model in one file (≈ 800 lines, over the project's ~600): calibration tables,
+// the backward-induction solver over the posterior grid, the policies run on line and the model's
+// JSON form all share the private grid helpers below (Compositions, GridKey, Snap, SmallBuffer);
+// splitting them would put those helpers in a header for one user. The JSON reader/writer is the
+// part that could move out first.
 #include "pmon/framework/fusion.h"
 
 #include <algorithm>
