@@ -36,8 +36,11 @@ for t in "${targets[@]}"; do
   fi
   grep -E "stat::number_of_executed_units|Done [0-9]+ runs" "build-fuzz/$t.log" | tail -1 || true
 done
+passed=$(( ${#targets[@]} - ${#failed[@]} ))
 if [ ${#failed[@]} -gt 0 ]; then
   echo "fuzz: FAILED: ${failed[*]} (inputs in build-fuzz/crashes/)"
+  echo "fuzz: ${passed} passed, ${#failed[@]} failed"
   exit 1
 fi
-echo "fuzz: ${#targets[@]} targets, no crash"
+echo "fuzz: ${#targets[@]} targets for ${seconds}s each, no crash"
+echo "fuzz: ${passed} passed, 0 failed"
