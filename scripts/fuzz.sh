@@ -4,6 +4,9 @@
 # build-fuzz/corpus/<target>/ (the repo's corpus is never written); a crash leaves its input in
 # build-fuzz/crashes/ and makes this script exit 1.
 # Usage: scripts/fuzz.sh [SECONDS] [TARGET...]
+# With PMON_FUZZ_RUNS=N each target instead runs N inputs from a fixed seed (-seed=1; SECONDS stays
+# the time cap): the same inputs on every machine, which is what CI runs, so a green CI is
+# reproducible. Without it each run is time-bounded and randomly seeded (longer runs on demand).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds="${1:-60}"
@@ -28,7 +31,9 @@ for t in "${targets[@]}"; do
   work="build-fuzz/corpus/$t"
   mkdir -p "$work"
   echo "fuzz: $t for ${seconds}s"
-  if ! "build-fuzz/bin/$t" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
+  bound=()
+  if [ -n "${PMON_FUZZ_RUNS:-}" ]; then bound=(-runs="$PMON_FUZZ_RUNS" -seed=1); fi
+  if ! "build-fuzz/bin/$t" -max_total_time="$seconds" "${bound[@]}" -timeout=10 -rss_limit_mb=2048 \
       -artifact_prefix="build-fuzz/crashes/$t-" -print_final_stats=1 \
       "$work" "fuzz/corpus/$t" > "build-fuzz/$t.log" 2>&1; then
     failed+=("$t")
