@@ -12,6 +12,7 @@ add_library(pmon_eval
   src/sha256.cc
   src/sim_eval.cc
   src/sim_eval_pictures.cc
+  src/standardiser.cc
   src/uci.cc)
 add_library(pmon::eval ALIAS pmon_eval)
 target_include_directories(pmon_eval PUBLIC

@@ -8,6 +8,7 @@
 
 #include "pmon/eval/cross_validation.h"
 #include "pmon/eval/naive_bayes.h"
+#include "pmon/eval/standardiser.h"
 #include "pmon/framework/config.h"
 #include "pmon/framework/status.h"
 
@@ -163,35 +164,12 @@ class Runner {
   static void Normalise(Prepared& p, const std::vector<int>& train, const std::vector<int>& test) {
     if (p.setting.normalisation == Normalisation::kNone) return;
     const auto& feats = p.ws.features;
-    const int d = feats[train.front()].dim;
-    std::vector<double> mean(d, 0.0), var(d, 0.0);
-    std::int64_t rows = 0;
-    for (int i : train) {
-      for (int t = 0; t < feats[i].frames; ++t) {
-        for (int j = 0; j < d; ++j) mean[j] += feats[i].row(t)[j];
-      }
-      rows += feats[i].frames;
-    }
-    for (double& m : mean) m /= static_cast<double>(rows);
-    for (int i : train) {
-      for (int t = 0; t < feats[i].frames; ++t) {
-        for (int j = 0; j < d; ++j) {
-          var[j] += (feats[i].row(t)[j] - mean[j]) * (feats[i].row(t)[j] - mean[j]);
-        }
-      }
-    }
-    std::vector<double> scale(d);
-    for (int j = 0; j < d; ++j) {
-      const double sd = std::sqrt(var[j] / static_cast<double>(rows));
-      scale[j] = sd < kZscoreMinSd ? 1.0 : 1.0 / sd;
-    }
-    auto apply = [&](int i) {
-      const auto& f = feats[i];
-      p.normed[i] = FeatureMatrix(f.frames, f.dim);
-      for (int t = 0; t < f.frames; ++t) {
-        for (int j = 0; j < d; ++j) p.normed[i].row(t)[j] = (f.row(t)[j] - mean[j]) * scale[j];
-      }
-    };
+    std::vector<const FeatureMatrix*> fit;
+    fit.reserve(train.size());
+    for (int i : train) fit.push_back(&feats[i]);
+    Standardiser z;
+    z.Fit(fit);
+    auto apply = [&](int i) { p.normed[i] = z.Apply(feats[i]); };
     for (int i : train) apply(i);
     for (int i : test) apply(i);
   }

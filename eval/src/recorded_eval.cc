@@ -10,6 +10,7 @@
 
 #include "pmon/eval/detector_calibration.h"
 #include "pmon/eval/grouped_folds.h"
+#include "pmon/eval/standardiser.h"
 #include "pmon/framework/plugin_loader.h"
 #include "pmon/framework/status.h"
 #include "pmon/logs/log_import.h"
@@ -18,43 +19,6 @@ namespace pmon::eval {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-// A feature column whose training spread is below this is centred, not scaled (constant in the
-// training folds; dividing by ~0 would blow test values up).
-constexpr double kMinSd = 1e-12;
-
-// Per-column mean and scale of the training windows' frames, applied to any window.
-struct Standardiser {
-  std::vector<double> mean, scale;
-  void Fit(const std::vector<const FeatureMatrix*>& train) {
-    const int d = train.front()->dim;
-    mean.assign(d, 0.0);
-    std::vector<double> m2(d, 0.0);
-    std::int64_t n = 0;
-    for (const FeatureMatrix* f : train) {
-      for (int t = 0; t < f->frames; ++t) {
-        ++n;
-        for (int j = 0; j < d; ++j) {
-          const double x = f->row(t)[j], delta = x - mean[j];
-          mean[j] += delta / static_cast<double>(n);
-          m2[j] += delta * (x - mean[j]);
-        }
-      }
-    }
-    scale.resize(d);
-    for (int j = 0; j < d; ++j) {
-      const double sd = std::sqrt(m2[j] / static_cast<double>(std::max<std::int64_t>(n, 1)));
-      scale[j] = sd < kMinSd ? 1.0 : 1.0 / sd;
-    }
-  }
-  FeatureMatrix Apply(const FeatureMatrix& f) const {
-    FeatureMatrix out(f.frames, f.dim);
-    for (int t = 0; t < f.frames; ++t) {
-      for (int j = 0; j < f.dim; ++j) out.row(t)[j] = (f.row(t)[j] - mean[j]) * scale[j];
-    }
-    return out;
-  }
-};
 
 // One candidate setting's windows: at the onset, and detector-placed.
 struct Prepared {
@@ -113,7 +77,7 @@ class NearestCentroid {
       for (std::size_t j = 0; j < d; ++j)
         sd_[j] += (r[j] - mean_[j]) * (r[j] - mean_[j]) / x.size();
     }
-    for (double& s : sd_) s = std::sqrt(s) < kMinSd ? 1.0 : std::sqrt(s);
+    for (double& s : sd_) s = std::sqrt(s) < kZscoreMinSd ? 1.0 : std::sqrt(s);
     centroid_.assign(k, std::vector<double>(d, 0.0));
     count_.assign(k, 0);
     for (std::size_t i = 0; i < x.size(); ++i) {

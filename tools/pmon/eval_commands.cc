@@ -19,6 +19,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "commands.h"
+#include "eval_json.h"
 #include "pmon/eval/evaluator.h"
 #include "pmon/eval/sim_eval.h"
 #include "pmon/eval/uci.h"
@@ -27,6 +28,16 @@
 #include "pmon/paths/paths.h"
 
 namespace pmon::cli {
+
+nlohmann::json ConfusionJson(const eval::ConfusionMatrix& m) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (int t = 0; t < m.classes; ++t) {
+    nlohmann::json row = nlohmann::json::array();
+    for (int p = 0; p < m.classes; ++p) row.push_back(m.at(t, p));
+    rows.push_back(row);
+  }
+  return rows;
+}
 
 // The recorded-data mode (--data), tools/pmon/eval_data_commands.cc.
 void AddEvalDataOptions(CLI::App* ev);
@@ -48,16 +59,6 @@ struct EvalOptions {
   bool quiet = false;
 };
 
-nlohmann::json MatrixJson(const eval::ConfusionMatrix& m) {
-  nlohmann::json rows = nlohmann::json::array();
-  for (int t = 0; t < m.classes; ++t) {
-    nlohmann::json row = nlohmann::json::array();
-    for (int p = 0; p < m.classes; ++p) row.push_back(m.at(t, p));
-    rows.push_back(row);
-  }
-  return rows;
-}
-
 nlohmann::json MethodJson(const eval::MethodResult& m) {
   nlohmann::json j = nlohmann::ordered_json::object();
   j["accuracy_mean"] = m.Accuracy().mean;
@@ -65,7 +66,7 @@ nlohmann::json MethodJson(const eval::MethodResult& m) {
   j["macro_f1_mean"] = m.MacroF1().mean;
   j["macro_f1_sd"] = m.MacroF1().sd;
   j["accuracy_per_repeat"] = m.accuracy;
-  j["confusion"] = MatrixJson(m.confusion);
+  j["confusion"] = ConfusionJson(m.confusion);
   return j;
 }
 

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "commands.h"
+#include "eval_json.h"
 #include "pmon/eval/recorded_eval.h"
 #include "pmon/eval/uci.h"
 #include "pmon/framework/dataset.h"
@@ -37,13 +38,7 @@ nlohmann::json Figures(const eval::ClassFigures& c, const std::vector<std::strin
     j["per_class"][classes[e]] =
         std::isnan(c.per_class[e]) ? nlohmann::json() : nlohmann::json(c.per_class[e]);
   }
-  nlohmann::json rows = nlohmann::json::array();
-  for (int t = 0; t < c.confusion.classes; ++t) {
-    nlohmann::json row = nlohmann::json::array();
-    for (int p = 0; p < c.confusion.classes; ++p) row.push_back(c.confusion.at(t, p));
-    rows.push_back(row);
-  }
-  j["confusion"] = rows;
+  j["confusion"] = ConfusionJson(c.confusion);
   return j;
 }
 

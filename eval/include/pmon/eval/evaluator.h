@@ -36,11 +36,6 @@ namespace pmon::eval {
 
 inline constexpr std::uint64_t kPermutationSeedOffset = 1'000'000;
 inline constexpr std::uint64_t kInnerSeedOffset = 2'000'000;
-// A feature column whose training-fold standard deviation is below this (in the feature's unit,
-// here raw counts) is centred but not scaled: it is constant in the training data, and dividing
-// by ~0 would blow test values up. Raw counts are integers, so a real spread is ≥ ~0.2.
-inline constexpr double kZscoreMinSd = 1e-9;
-
 // kZscore: per feature column, (x − mean) / sd with the training folds' statistics.
 // kSignedLogZscore: first the fixed (unfitted) map x → sign(x)·log(1 + |x|), which compresses the
 // raw counts' large collision transients, then kZscore.
