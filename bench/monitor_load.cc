@@ -337,8 +337,8 @@ int main(int argc, char** argv) {
   // The server's stderr goes to a log in the bench's scratch folder.
   pmon::demo::ChildProcess server;
   if (auto st = server.Start(
-          {server_bin, "--listen", "127.0.0.1:0", "--plugin-dir", plugin_dir, "--task",
-           task_path.string(), "--features",
+          {server_bin, "--config", "paper", "--listen", "127.0.0.1:0", "--plugin-dir", plugin_dir,
+           "--task", task_path.string(), "--features",
            spectral ? R"({"type":"spectral"})" : R"({"type":"raw","mode":"samples","frames":15})",
            "--detector", detector.str(), "--sample-rate", rate_s.str(), "--plugin", plugin,
            "--max-streams", "2048"},

@@ -21,6 +21,7 @@ import sys
 import time
 
 from pmon_client.client import MonitorClient
+from pmon_client.config import fusion_options
 from pmon_client.dataset import read_dataset
 from pmon.v1 import signal_pb2
 
@@ -41,7 +42,8 @@ def main():
     a = ap.parse_args()
     cfg = json.load(open(a.config))
     srv = subprocess.Popen(
-        [a.server, "--listen", "127.0.0.1:0", "--plugin-dir", a.plugin_dir, "--task", a.task,
+        [a.server, "--config", "paper", "--listen", "127.0.0.1:0", "--plugin-dir", a.plugin_dir,
+         "--task", a.task,
          "--features", json.dumps(cfg["features"]),
          "--detector", json.dumps({"pretrigger_samples": cfg["pretrigger"]}),
          "--plugin", "hmm", "--plugin-config", json.dumps(cfg["monitors"]["hmm"]),
@@ -54,7 +56,7 @@ def main():
             c.train_from_file(p, os.path.abspath(a.train))
         t0 = time.time()
         done = c.calibrate(a.policy, dataset_path=os.path.abspath(a.calibration),
-                           options_json=json.dumps(cfg.get("fusion", {})))
+                           options=fusion_options(cfg))
         print("calibration %.1f s: %s" % (time.time() - t0, done.fusion))
         _, test = read_dataset(a.test)
         right = used = rec_ns = 0

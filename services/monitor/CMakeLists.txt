@@ -12,11 +12,10 @@ add_library(pmon::monitor_server ALIAS pmon_monitor_server)
 target_include_directories(pmon_monitor_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(pmon_monitor_server
   PUBLIC pmon::framework pmon::grpc_monitor pmon::service_common gRPC::grpc++
-  PRIVATE pmon::flags nlohmann_json::nlohmann_json)
+  PRIVATE pmon::flags pmon::paths)
 
 add_executable(pmon-monitor src/main.cc)
-target_link_libraries(pmon-monitor PRIVATE pmon::monitor_server pmon::paths pmon::flags CLI11::CLI11
-                      nlohmann_json::nlohmann_json)
+target_link_libraries(pmon-monitor PRIVATE pmon::monitor_server pmon::paths pmon::flags CLI11::CLI11)
 
 if(PMON_BUILD_TESTS)
   add_subdirectory(test)

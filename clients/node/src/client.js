@@ -6,7 +6,7 @@
 //   const c = new MonitorClient('127.0.0.1:50051');
 //   await c.waitReady();
 //   const { available } = await c.listPlugins();
-//   await c.loadPlugin('hmm');
+//   await c.loadPlugin('hmm', { covariance: 'floor', covariance_floor: 0.1 });   // its options
 //   const progress = await c.trainFromFile('hmm', '/data/train.pmds');   // a file on the server
 //   for await (const r of c.monitor(requests())) if (r.verdict) console.log(r.verdict.event);
 const grpc = require('@grpc/grpc-js');
@@ -30,6 +30,45 @@ function grpcPackage() {
 const type = (name) => reflectionRoot().lookupType(name);
 const outbound = (name, obj) => forWire(type(name), structuredClone(obj));
 const inbound = (name, obj) => withBigInts(type(name), obj);
+
+// google.protobuf.Struct (a plugin's options: LoadPluginRequest.config, PluginStatus.config) from
+// and to a plain JSON object, so that a caller never sees the Struct's wire form. protobufjs
+// bundles the well-known types with lowerCamelCase field names (numberValue …) despite keepCase.
+function toValue(v) {
+  if (v === null || v === undefined) return { nullValue: 'NULL_VALUE' };
+  if (typeof v === 'number') return { numberValue: v };
+  if (typeof v === 'string') return { stringValue: v };
+  if (typeof v === 'boolean') return { boolValue: v };
+  if (Array.isArray(v)) return { listValue: { values: v.map(toValue) } };
+  if (typeof v === 'object') return { structValue: toStruct(v) };
+  throw new TypeError(`plugin options: ${typeof v} is not a JSON value`);
+}
+
+function toStruct(obj = {}) {
+  if (obj === null || typeof obj !== 'object' || Array.isArray(obj)) {
+    throw new TypeError('plugin options: a JSON object, e.g. { states: 4 }');
+  }
+  return { fields: Object.fromEntries(Object.entries(obj).map(([k, v]) => [k, toValue(v)])) };
+}
+
+function fromValue(v) {
+  switch (v.kind) {
+    case 'numberValue': return v.numberValue;
+    case 'stringValue': return v.stringValue;
+    case 'boolValue': return v.boolValue;
+    case 'structValue': return fromStruct(v.structValue);
+    case 'listValue': return (v.listValue.values || []).map(fromValue);
+    default: return null;
+  }
+}
+
+function fromStruct(s) {
+  const fields = (s && s.fields) || {};
+  return Object.fromEntries(Object.entries(fields).map(([k, v]) => [k, fromValue(v)]));
+}
+
+// A PluginStatus with its `config` as a plain object.
+const plainStatus = (st) => ({ ...st, config: fromStruct(st.config) });
 
 // The samples [start, stop) of a SensorBatch object, present columns only.
 function samplesToBatch(batch, start, stop) {
@@ -86,14 +125,31 @@ class MonitorClient {
     return r.status === 'SERVING';
   }
 
-  listPlugins() {
-    return this.unary(this.stub, 'ListPlugins', 'pmon.v1.ListPluginsRequest', {},
+  async listPlugins() {
+    const r = await this.unary(this.stub, 'ListPlugins', 'pmon.v1.ListPluginsRequest', {},
       'pmon.v1.ListPluginsResponse');
+    return { ...r, loaded: r.loaded.map(plainStatus) };
   }
 
-  loadPlugin(name, configJson = '{}') {
-    return this.unary(this.stub, 'LoadPlugin', 'pmon.v1.LoadPluginRequest',
-      { name, config_json: configJson }, 'pmon.v1.PluginStatus');
+  // `config`: the plugin's own options, a plain object ({} = its defaults). The plugin checks it
+  // against its options message: a bad key or value is INVALID_ARGUMENT naming the field.
+  async loadPlugin(name, config = {}) {
+    return plainStatus(await this.unary(this.stub, 'LoadPlugin', 'pmon.v1.LoadPluginRequest',
+      { name, config: toStruct(config) }, 'pmon.v1.PluginStatus'));
+  }
+
+  // Calibrate: `options` are pmon.v1.FusionOptions ({ tau: 0.8, order: [...] }, config.proto).
+  calibrate(policy, { datasetPath = '', options = null, saveModel = false,
+    timeoutMs = 300000 } = {}) {
+    const req = { policy, dataset_path: datasetPath, save_model: saveModel };
+    if (options) req.options = options;
+    return new Promise((resolve, reject) => {
+      this.stub.Calibrate(outbound('pmon.v1.CalibrateRequest', req),
+        { deadline: this.deadline(timeoutMs) }, (err, r) => {
+          if (err) reject(err);
+          else resolve(inbound('pmon.v1.CalibrateResponse', r));
+        });
+    });
   }
 
   recognize(state, window, onsetIndex = 0) {
@@ -101,13 +157,14 @@ class MonitorClient {
       { state, window, onset_index: onsetIndex }, 'pmon.v1.Verdict');
   }
 
-  stats() {
-    return this.unary(this.stub, 'GetStats', 'pmon.v1.GetStatsRequest', {}, 'pmon.v1.Stats');
+  async stats() {
+    const s = await this.unary(this.stub, 'GetStats', 'pmon.v1.GetStatsRequest', {},
+      'pmon.v1.Stats');
+    return { ...s, plugins: s.plugins.map(plainStatus) };
   }
 
-  // Train: `start` is a TrainStart ({plugin, dataset_path, save_model, calibration_dataset_path,
-  // fusion_policy, fusion_config_json}); `examples` (EventExample objects, e.g. from readDataset)
-  // are streamed after it. Resolves to the TrainProgress messages.
+  // Train: `start` is a TrainStart ({plugin, dataset_path, save_model}); `examples` (EventExample
+  // objects, e.g. from readDataset) are streamed after it. Resolves to the TrainProgress messages.
   async train(start, examples = [], { timeoutMs = 300000 } = {}) {
     const call = this.stub.Train({ deadline: this.deadline(timeoutMs) });
     const progress = [];
@@ -158,4 +215,4 @@ async function writeAll(call, messages) {
   call.end();
 }
 
-module.exports = { MonitorClient, batches, samplesToBatch };
+module.exports = { MonitorClient, batches, samplesToBatch, toStruct, fromStruct };

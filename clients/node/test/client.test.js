@@ -91,15 +91,23 @@ function startServer(args) {
 
 test('the client against a live pmon-monitor', async (t) => {
   const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'pmon_node_srv_'));
-  const server = await startServer(['--listen', '127.0.0.1:0', '--plugin-dir', env('PMON_PLUGIN_DIR'),
-    '--task', env('PMON_TASK'), '--model-dir', path.join(dir, 'models')]);
+  const server = await startServer(['--config', 'paper', '--listen', '127.0.0.1:0',
+    '--plugin-dir', env('PMON_PLUGIN_DIR'), '--task', env('PMON_TASK'),
+    '--model-dir', path.join(dir, 'models')]);
   const c = new MonitorClient(server.address);
   try {
     await c.waitReady();
     assert.equal(await c.serving(), false);
     assert.ok((await c.listPlugins()).available.includes('centroid'));
     await assert.rejects(c.loadPlugin('nope'), (e) => e.code === grpc.status.NOT_FOUND);
-    assert.equal((await c.loadPlugin('centroid')).trained, false);
+    // Typed plugin options: a Struct on the wire, checked by the plugin against its own message.
+    await assert.rejects(c.loadPlugin('centroid', { throw_in_recognise: true }),
+      (e) => e.code === grpc.status.INVALID_ARGUMENT
+        && e.details.includes('centroid.throw_in_recognise'));
+    const loaded = await c.loadPlugin('centroid', { throw_in_recognize: false });
+    assert.equal(loaded.trained, false);
+    assert.deepEqual(loaded.config, { throw_in_recognize: false });
+    assert.deepEqual((await c.listPlugins()).loaded[0].config, { throw_in_recognize: false });
 
     const file = env('PMON_DATASET');
     const { examples } = readDataset(file);
@@ -150,6 +158,13 @@ test('the client against a live pmon-monitor', async (t) => {
     assert.equal(typeof stats.verdicts_total, 'bigint');
     assert.ok(stats.verdicts_total >= BigInt(verdicts));
     assert.equal(stats.streams_total, BigInt(examples.length));
+    assert.deepEqual(stats.plugins[0].config, { throw_in_recognize: false });
+    // Typed fusion options: a violated rule names field, value and rule; nothing changes.
+    const bad = { datasetPath: file, options: { tau: 1.5 } };
+    await assert.rejects(c.calibrate('calibrated_product', bad),
+      (e) => e.code === grpc.status.INVALID_ARGUMENT
+        && e.details.includes('options.tau = 1.5. Violated constraint: tau <= 1'));
+    assert.equal((await c.stats()).fusion.policy, 'product');
   } finally {
     c.close();
     server.proc.kill('SIGTERM');

@@ -5,12 +5,12 @@ checkout's protos), or used from a build tree with <build>/clients/python/gen an
 on PYTHONPATH. See clients/python/README.md.
 """
 from pmon_client.client import MonitorClient, batches, samples_to_batch
-from pmon_client.config import (ConfigError, features_json, fusion_config_json, parse_message,
-                                plugin_config_json, read_json_config, read_task)
+from pmon_client.config import (ConfigError, features_json, fusion_options, parse_message,
+                                plugin_config, plugin_options, read_json_config, read_task)
 from pmon_client.dataset import (Dataset, DatasetError, columns, iter_examples, read_dataset,
                                  read_header, write_dataset)
 
 __all__ = ["MonitorClient", "batches", "samples_to_batch", "read_dataset", "write_dataset",
            "Dataset", "DatasetError", "columns", "iter_examples", "read_header", "ConfigError",
-           "read_task", "parse_message", "read_json_config", "plugin_config_json",
-           "fusion_config_json", "features_json"]
+           "read_task", "parse_message", "read_json_config", "plugin_config", "plugin_options",
+           "fusion_options", "features_json"]

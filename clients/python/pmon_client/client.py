@@ -5,7 +5,8 @@ import grpc
 
 import health_pb2
 import health_pb2_grpc
-from pmon.v1 import monitor_pb2, monitor_pb2_grpc, signal_pb2
+from pmon.v1 import config_pb2, monitor_pb2, monitor_pb2_grpc, signal_pb2
+from pmon_client.config import parse_message, plugin_options
 
 WRENCH = ("fx", "fy", "fz", "tx", "ty", "tz")
 MOTION = ("x", "y", "theta", "vx", "vy", "wz")
@@ -52,9 +53,11 @@ class MonitorClient:
     def list_plugins(self):
         return self.stub.ListPlugins(monitor_pb2.ListPluginsRequest(), timeout=self.timeout)
 
-    def load_plugin(self, name, config_json="{}"):
+    def load_plugin(self, name, config=None):
+        """LoadPlugin. `config`: the plugin's options, a dict, JSON text or a Struct (None: its
+        defaults); a bad key or value is the server's INVALID_ARGUMENT naming the field."""
         return self.stub.LoadPlugin(
-            monitor_pb2.LoadPluginRequest(name=name, config_json=config_json),
+            monitor_pb2.LoadPluginRequest(name=name, config=plugin_options(config)),
             timeout=self.timeout)
 
     def unload_plugin(self, name):
@@ -68,17 +71,22 @@ class MonitorClient:
         reqs = iter([monitor_pb2.TrainRequest(start=start)])
         return list(self.stub.Train(reqs, timeout=timeout))
 
-    def calibrate(self, policy="", dataset_path="", options_json="", save_model=False,
+    def calibrate(self, policy="", dataset_path="", options=None, save_model=False,
                   timeout=300.0):
         """The Calibrate RPC. With dataset_path (a .pmds file on the server, another recording
         than the training set) the server calibrates the fusion of all loaded, trained plugins on
         it and switches to `policy` ("" = "controller"); without it, it switches the policy on
         the installed calibration ("product" returns to the plain product rule). Returns the
-        CalibrateResponse: `fusion` describes the fusion now in effect (docs/monitor.md)."""
-        return self.stub.Calibrate(
-            monitor_pb2.CalibrateRequest(dataset_path=dataset_path, policy=policy,
-                                         options_json=options_json, save_model=save_model),
-            timeout=timeout)
+        CalibrateResponse: `fusion` describes the fusion now in effect (docs/monitor.md).
+        `options`: fusion options, a pmon.v1.FusionOptions or a dict ({"tau": 0.8, ...}; an
+        unknown key is a ConfigError naming it); None keeps the server's defaults."""
+        req = monitor_pb2.CalibrateRequest(dataset_path=dataset_path, policy=policy,
+                                           save_model=save_model)
+        if options is not None:
+            if not isinstance(options, config_pb2.FusionOptions):
+                options = parse_message(options, config_pb2.FusionOptions, "options")
+            req.options.CopyFrom(options)
+        return self.stub.Calibrate(req, timeout=timeout)
 
     def train_examples(self, plugin, examples, save_model=False, timeout=300.0):
         """Streams EventExample messages to the server and trains on them."""

@@ -3,8 +3,8 @@
     task = read_task("tasks/l_shape_planar.textproto")      # a pmon.v1.Task
     task.events[0].name, [s.name for s in task.states]
     cfg = read_json_config("eval/configs/sim_default.json")  # the eval/server configuration
-    client.load_plugin("hmm", plugin_config_json(cfg, "hmm"))
-    client.train_from_file("hmm", path, fusion_config_json=fusion_config_json(cfg), ...)
+    client.load_plugin("hmm", plugin_config(cfg, "hmm"))       # a google.protobuf.Struct
+    client.calibrate("controller", dataset_path=cal, options=fusion_options(cfg))
     msg = parse_message('{"sampleRateHz": 500}', dataset_pb2.DatasetHeader)
 
 A message is read through protobuf's own JSON mapping (google.protobuf.json_format), so a typed
@@ -14,9 +14,9 @@ key list here; an unknown or mistyped field is a ConfigError naming it.
 import json
 from typing import Any, Dict, Type, Union
 
-from google.protobuf import json_format, text_format
+from google.protobuf import json_format, struct_pb2, text_format
 
-from pmon.v1 import task_pb2
+from pmon.v1 import config_pb2, task_pb2
 
 
 class ConfigError(ValueError):
@@ -56,20 +56,42 @@ def read_json_config(path: str) -> Dict[str, Any]:
     return cfg
 
 
-def plugin_config_json(config: Dict[str, Any], plugin: str) -> str:
-    """The plugin's own configuration (config["monitors"][plugin]) as LoadPlugin's config_json;
-    "{}" (the plugin's defaults) when the configuration does not name the plugin."""
+def plugin_options(options: Union[None, str, Dict[str, Any], "struct_pb2.Struct"],
+                   where: str = "config") -> "struct_pb2.Struct":
+    """A plugin's options as LoadPluginRequest.config takes them (a google.protobuf.Struct) from a
+    dict, JSON text or a Struct; None is the plugin's defaults. The plugin checks the keys against
+    its own options message (the server answers INVALID_ARGUMENT naming the field)."""
+    if isinstance(options, struct_pb2.Struct):
+        return options
+    if options is None:
+        return struct_pb2.Struct()
+    if isinstance(options, str):
+        try:
+            options = json.loads(options) if options.strip() else {}
+        except json.JSONDecodeError as e:
+            raise ConfigError("%s: not JSON: %s" % (where, e)) from None
+    if not isinstance(options, dict):
+        raise ConfigError("%s = %r. Violated constraint: a JSON object" % (where, options))
+    s = struct_pb2.Struct()
+    s.update(options)
+    return s
+
+
+def plugin_config(config: Dict[str, Any], plugin: str) -> "struct_pb2.Struct":
+    """The plugin's own options in an evaluation config (config["monitors"][plugin]) as
+    LoadPluginRequest.config; empty (the plugin's defaults) when the config does not name it."""
     monitors = config.get("monitors", {})
     if not isinstance(monitors, dict):
         raise ConfigError("monitors = %r. Violated constraint: an object of plugin configurations"
                           % (monitors,))
-    return json.dumps(monitors.get(plugin, {}), sort_keys=True)
+    return plugin_options(monitors.get(plugin, {}), "monitors.%s" % plugin)
 
 
-def fusion_config_json(config: Dict[str, Any]) -> str:
-    """config["fusion"] as TrainStart.fusion_config_json ("" = the server's defaults)."""
+def fusion_options(config: Dict[str, Any]) -> "config_pb2.FusionOptions":
+    """config["fusion"] as CalibrateRequest.options (pmon.v1.FusionOptions); None when the config
+    has none (the server's defaults). An unknown or mistyped key is a ConfigError naming it."""
     fusion = config.get("fusion")
-    return "" if fusion is None else json.dumps(fusion, sort_keys=True)
+    return None if fusion is None else parse_message(fusion, config_pb2.FusionOptions, "fusion")
 
 
 def features_json(config: Dict[str, Any]) -> str:

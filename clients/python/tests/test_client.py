@@ -18,7 +18,8 @@ import unittest
 
 import grpc
 
-from pmon_client import MonitorClient, read_dataset, samples_to_batch, write_dataset
+from pmon_client import (ConfigError, MonitorClient, read_dataset, samples_to_batch,
+                         write_dataset)
 from pmon.v1 import dataset_pb2, signal_pb2
 
 PERIOD_NS = 21_000_000  # 315 ms / 15 samples
@@ -94,7 +95,8 @@ class ClientTest(unittest.TestCase):
         write_dataset(cls.dataset, header, examples)
         cls.examples = examples
         cls.server = ServerProcess([
-            ARGS.server, "--listen", "127.0.0.1:0", "--plugin-dir", ARGS.plugin_dir,
+            ARGS.server, "--config", "paper", "--listen", "127.0.0.1:0",
+            "--plugin-dir", ARGS.plugin_dir,
             "--model-dir", os.path.join(d, "models"), "--task", os.path.join(d, "task.textproto"),
             "--features", '{"type":"raw","mode":"samples","frames":15}',
             "--detector", '{"delta_t_s":%r,"delta_f":%r,"holdoff_samples":%d}' % (
@@ -123,8 +125,18 @@ class ClientTest(unittest.TestCase):
         with self.assertRaises(grpc.RpcError) as e:
             c.load_plugin("nope")
         self.assertEqual(e.exception.code(), grpc.StatusCode.NOT_FOUND)
-        st = c.load_plugin("centroid")
+        # Typed options: the plugin checks the Struct against its own options message.
+        with self.assertRaises(grpc.RpcError) as e:
+            c.load_plugin("centroid", {"throw_in_recognise": True})
+        self.assertEqual(e.exception.code(), grpc.StatusCode.INVALID_ARGUMENT)
+        self.assertIn("centroid.throw_in_recognise", e.exception.details())
+        with self.assertRaises(grpc.RpcError) as e:
+            c.load_plugin("centroid", {"throw_in_recognize": "yes"})
+        self.assertEqual(e.exception.code(), grpc.StatusCode.INVALID_ARGUMENT)
+        self.assertIn("centroid.throw_in_recognize = \"yes\"", e.exception.details())
+        st = c.load_plugin("centroid", {"throw_in_recognize": False})
         self.assertFalse(st.trained)
+        self.assertEqual(dict(st.config), {"throw_in_recognize": False})
         with self.assertRaises(grpc.RpcError) as e:
             c.recognize("approach", self.examples[0].samples)
         self.assertEqual(e.exception.code(), grpc.StatusCode.FAILED_PRECONDITION)
@@ -182,6 +194,12 @@ class ClientTest(unittest.TestCase):
             c.calibrate("bogus_policy", dataset_path=self.dataset)
         self.assertEqual(e.exception.code(), grpc.StatusCode.INVALID_ARGUMENT)
         self.assertIn("'bogus_policy'", e.exception.details())
+        with self.assertRaises(grpc.RpcError) as e:
+            c.calibrate("calibrated_product", dataset_path=self.dataset, options={"tau": 1.5})
+        self.assertEqual(e.exception.code(), grpc.StatusCode.INVALID_ARGUMENT)
+        self.assertIn("options.tau = 1.5. Violated constraint: tau <= 1", e.exception.details())
+        with self.assertRaises(ConfigError):
+            c.calibrate("calibrated_product", dataset_path=self.dataset, options={"taux": 1})
         done = c.calibrate("calibrated_product", dataset_path=self.dataset)
         self.assertGreater(done.windows, 0)
         self.assertTrue(done.fusion.startswith("calibrated_product: calibrated on"))

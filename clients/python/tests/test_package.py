@@ -16,8 +16,10 @@ import unittest
 
 import pmon_client
 from pmon_client import (ConfigError, Dataset, DatasetError, columns, features_json,
-                         fusion_config_json, iter_examples, parse_message, plugin_config_json,
+                         fusion_options, iter_examples, parse_message, plugin_config,
+                         plugin_options,
                          read_json_config, read_task, write_dataset)
+from google.protobuf import json_format
 from pmon.v1 import dataset_pb2
 
 ARGS = None
@@ -105,10 +107,16 @@ class ConfigTest(unittest.TestCase):
         self.assertEqual(task.events[0].name, "e1")
         cfg = read_json_config(os.path.join(ARGS.source_dir, "eval", "configs",
                                             "sim_default.json"))
-        self.assertEqual(json.loads(plugin_config_json(cfg, "hmm")),
+        self.assertEqual(json_format.MessageToDict(plugin_config(cfg, "hmm")),
                          {"covariance": "floor", "covariance_floor": 0.1})
-        self.assertEqual(plugin_config_json(cfg, "nope"), "{}")
-        self.assertEqual(json.loads(fusion_config_json(cfg))["lambda_us"], 20000)
+        self.assertEqual(len(plugin_config(cfg, "nope").fields), 0)
+        self.assertEqual(fusion_options(cfg).lambda_us, 20000)
+        self.assertIsNone(fusion_options({}))
+        with self.assertRaisesRegex(ConfigError, "lamda_us"):
+            fusion_options({"fusion": {"lamda_us": 3}})
+        self.assertEqual(plugin_options('{"k": 1}').fields["k"].number_value, 1)
+        with self.assertRaisesRegex(ConfigError, "a JSON object"):
+            plugin_options("[1]")
         self.assertEqual(json.loads(features_json(cfg))["window"], 64)
         h = parse_message('{"sampleRateHz": 500, "eventNames": ["e1"]}', dataset_pb2.DatasetHeader)
         self.assertEqual(h.sample_rate_hz, 500)

@@ -37,8 +37,9 @@ class SimDemoTest(unittest.TestCase):
                 subprocess.run([ARGS.pmon, "simulate", "--task", ARGS.task,
                                 "--examples-per-event", str(n), "--seed", str(seed),
                                 "--out", out], check=True, capture_output=True, timeout=300)
-            server = ServerProcess([ARGS.server, "--listen", "127.0.0.1:0", "--plugin-dir",
-                                    ARGS.plugin_dir, "--task", ARGS.task, "--plugin", "hmm"])
+            server = ServerProcess([ARGS.server, "--config", "paper", "--listen", "127.0.0.1:0",
+                                    "--plugin-dir", ARGS.plugin_dir, "--task", ARGS.task,
+                                    "--plugin", "hmm"])
             try:
                 c = MonitorClient(server.address)
                 c.wait_ready()

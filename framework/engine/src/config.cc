@@ -275,28 +275,29 @@ absl::StatusOr<WindowPlacement> WindowPlacementFromMessage(const v1::WindowPlace
 }
 
 absl::StatusOr<FusionOptions> FusionOptionsFromMessage(const v1::FusionOptions& m,
-                                                       std::span<const std::string> monitors) {
+                                                       std::span<const std::string> monitors,
+                                                       std::string_view where) {
   FusionOptions o;
   if (m.has_confidence_bins()) o.confidence_bins = m.confidence_bins();
   if (m.has_laplace()) o.laplace = m.laplace();
   if (m.has_posterior_grid()) o.posterior_grid = m.posterior_grid();
   if (m.has_lambda_us()) o.lambda_us = m.lambda_us();
   if (m.has_tau()) o.tau = m.tau();
-  PMON_RETURN_IF_ERROR(ValidateFusionOptions(o, "fusion"));
+  PMON_RETURN_IF_ERROR(ValidateFusionOptions(o, where));
   for (int i = 0; i < m.order_size(); ++i) {
     const std::string& n = m.order(i);
     const auto it = std::find(monitors.begin(), monitors.end(), n);
     if (it == monitors.end())
-      return InvalidOption("fusion", "order[" + std::to_string(i) + "]", "\"" + n + "\"",
+      return InvalidOption(where, "order[" + std::to_string(i) + "]", "\"" + n + "\"",
                            "names of the loaded monitors");
     const int idx = static_cast<int>(it - monitors.begin());
     if (std::find(o.order.begin(), o.order.end(), idx) != o.order.end())
-      return InvalidOption("fusion", "order[" + std::to_string(i) + "]", "\"" + n + "\"",
+      return InvalidOption(where, "order[" + std::to_string(i) + "]", "\"" + n + "\"",
                            "each monitor once");
     o.order.push_back(idx);
   }
   if (!o.order.empty() && o.order.size() != monitors.size())
-    return InvalidOption("fusion", "order", std::to_string(o.order.size()) + " names",
+    return InvalidOption(where, "order", std::to_string(o.order.size()) + " names",
                          "every monitor, once each");
   return o;
 }

@@ -270,6 +270,10 @@ absl::Status ParseJsonMessage(std::string_view json, std::string_view where, pb:
   if (any.kind_case() != pb::Value::kStructValue) {
     return InvalidOption(where, "", ValueText(any), "a JSON object");
   }
+  if (msg->GetDescriptor() == pb::Struct::descriptor()) {  // any object: a plugin's options
+    msg->CopyFrom(any.struct_value());
+    return absl::OkStatus();
+  }
   if (absl::Status s = CheckStruct(any.struct_value(), msg->GetDescriptor(), where, ""); !s.ok())
     return s;
   pb::util::JsonParseOptions options;

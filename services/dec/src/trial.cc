@@ -7,6 +7,7 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "pmon/framework/sensor_batch.h"
 #include "pmon/geometry/transfer.h"
 
 namespace pmon::dec {
@@ -45,20 +46,6 @@ std::string_view TrialStateName(TrialState s) {
     case TrialState::kDone: return "done";
   }
   return "unknown";
-}
-
-void AppendBatchColumns(const v1::SensorBatch& from, v1::SensorBatch* to) {
-  auto app = [](auto* dst, const auto& src) { dst->Add(src.begin(), src.end()); };
-  app(to->mutable_stamp_ns(), from.stamp_ns());
-  app(to->mutable_fx(), from.fx());
-  app(to->mutable_fy(), from.fy());
-  app(to->mutable_fz(), from.fz());
-  app(to->mutable_tx(), from.tx());
-  app(to->mutable_ty(), from.ty());
-  app(to->mutable_tz(), from.tz());
-  app(to->mutable_x(), from.x());
-  app(to->mutable_y(), from.y());
-  app(to->mutable_theta(), from.theta());
 }
 
 Trial::Trial(const TrialContext& context, const v1::RunTaskRequest& request, TrialPlan plan,
@@ -241,7 +228,8 @@ std::optional<Stop> Trial::StreamChunk(const v1::Twist2* twist, int n) {
     }
     sim_elapsed_ns_ += static_cast<std::int64_t>(m) * sample_ns_;
     if (req_.record_samples()) {
-      AppendBatchColumns(*batch, &recording_);
+      ToSamples(*batch, &recorded_rows_);
+      AppendSamples(recorded_rows_, &recording_);
       for (int i = 0; i < m; ++i) {
         const int s = i < b.contact_state_size() ? b.contact_state(i) : -1;
         recording_truth_.push_back(StateName(task_, s));

@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "pmon/framework/atomic_file.h"
+#include "pmon/framework/config.h"
 #include "pmon/framework/fusion_calibration.h"
 #include "pmon/framework/status.h"
 #include "pmon/monitor/monitor_host.h"
@@ -117,20 +118,18 @@ absl::StatusOr<CalibrateResult> MonitorHost::Calibrate(const CalibrateRequest& r
       return absl::InvalidArgumentError("policy: " + std::string(p.status().message()));
     }
   }
-  PMON_ASSIGN_OR_RETURN(FusionOptions options, [&]() -> absl::StatusOr<FusionOptions> {
-    auto o = MakeFusionOptions(req.options_json, names);
-    if (!o.ok()) return absl::InvalidArgumentError("options_json: " + std::string(o.status().message()));
-    return o;
-  }());
+  PMON_ASSIGN_OR_RETURN(
+      FusionOptions options,
+      FusionOptionsFromMessage(req.options.value_or(v1::FusionOptions()), names, "options"));
   CalibrateResult result;
   if (req.dataset_path.empty()) {
     if (req.policy.empty()) {
       return InvalidField("dataset_path", "''",
                           "a calibration dataset, or a policy to switch to (policy)");
     }
-    if (!req.options_json.empty()) {
+    if (req.options) {
       return absl::InvalidArgumentError(
-          "options_json is given without dataset_path: the options apply to a calibration");
+          "options is given without dataset_path: the options apply to a calibration");
     }
     if (req.policy == "product") {
       PMON_ASSIGN_OR_RETURN(result.fusion,

@@ -1,75 +1,99 @@
 // pmon-monitor: the monitor server. `pmon-monitor --help` lists every flag; docs/monitor.md has
-// the walk-through.
+// the walk-through. Exit codes: 0 after a clean shutdown, 2 for a bad flag or configuration (the
+// message names the field, the value and the rule), 1 when the server fails.
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
 #include <iostream>
 
+#include "pmon/framework/options.h"
 #include "pmon/monitor/monitor_server.h"
 #include "pmon/paths/paths.h"
 #include "pmon/service/serve.h"
 
+namespace {
+
+constexpr int kExitUsage = 2;
+
+int Usage(std::string_view what, const absl::Status& s) {
+  std::cerr << "pmon-monitor: " << what << (what.empty() ? "" : ": ") << s.message() << "\n";
+  return kExitUsage;
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
-  using pmon::monitor::ServerConfig;
+  namespace fs = std::filesystem;
+  namespace monitor = pmon::monitor;
   CLI::App app{
       "pmon-monitor: the pmon monitor server (gRPC pmon.v1.MonitorService, grpc.health.v1, "
       "server reflection). Prints 'listening on HOST:PORT' on stdout once it serves; stops on "
-      "SIGINT/SIGTERM. Flags override the --config file."};
+      "SIGINT/SIGTERM. Runs the --config configuration (default: '" +
+      std::string(monitor::kDefaultConfigName) +
+      "', the closed-loop demo's validated setup); flags override it."};
   app.set_version_flag("--version", pmon::service::VersionLine("pmon-monitor"));
-  ServerConfig defaults;
-  defaults.plugin_dirs = {pmon::paths::PluginDir()};
-  defaults.task_file = pmon::paths::DataFile(pmon::paths::kDefaultTask);
+  const std::vector<fs::path> default_dirs = {pmon::paths::PluginDir()};
+  const fs::path default_task = pmon::paths::DataFile(pmon::paths::kDefaultTask);
 
-  std::string config_file, listen, model_dir, task, features, detector, fusion, policy;
+  std::string config_file(monitor::kDefaultConfigName), listen, model_dir, task, features, detector,
+      fusion, policy;
   std::vector<std::string> plugin_dirs, plugins, plugin_configs;
   double rate = 0;
   int max_streams = 0, max_message = 0, max_queued = 0;
-  app.add_option("--config", config_file,
-                 "JSON config file: {\"listen\", \"plugin_dirs\":[..], \"model_dir\", \"task\", "
-                 "\"features\":{..}, \"detector\":{..}, \"sample_rate_hz\", "
-                 "\"plugins\":[{\"name\",\"config\":{..}}], \"max_streams\", "
-                 "\"max_message_bytes\", \"max_queued_responses\", \"fusion\", \"policy\"}")
-      ->check(CLI::ExistingFile);
-  auto* o_listen = app.add_option(
-      "--listen", listen,
-      "HOST:PORT to listen on; port 0 picks a free one (default " + defaults.listen + ")");
+  app.add_option(
+         "--config", config_file,
+         "Configuration: a name or a JSON/YAML file (config.proto pmon.v1.ServerConfig, "
+         "docs/config.md; an unknown key, a wrong type or a value out of range is an error naming "
+         "it). Names: 'default' = " +
+             monitor::ConfigFile(monitor::kDefaultConfigName).string() +
+             " (the demo's setup: hmm, qualitative and energy, detector dF 20 with 150 samples "
+             "before the trigger, spectral Fx Fy Mz, training windows at the trigger with shifted "
+             "copies); 'paper' = " +
+             monitor::ConfigFile("paper").string() +
+             " (the paper's detector dF 9.5 and features, onset windows, no plugin)")
+      ->capture_default_str();
+  auto* o_listen = app.add_option("--listen", listen,
+                                  "HOST:PORT to listen on; port 0 picks a free one (default " +
+                                      monitor::ServerConfig().listen + ")");
   auto* o_dirs = app.add_option("--plugin-dir", plugin_dirs,
                                 "Directory searched for libpmon_<name>.so; repeatable; only these "
                                 "are loaded from (default " +
-                                    defaults.plugin_dirs[0].string() + ")");
+                                    default_dirs[0].string() + ")");
   auto* o_models = app.add_option("--model-dir", model_dir,
                                   "Directory of saved models <plugin>.pmodel, loaded with each "
                                   "plugin and written atomically by Train/PutModel (default: "
                                   "none, models are not kept)");
-  auto* o_task = app.add_option(
-      "--task", task, "Task file, protobuf text (default " + defaults.task_file.string() + ")");
-  auto* o_features =
-      app.add_option("--features", features,
-                     "Feature stage, JSON for pmon::MakeFeatureStage, e.g. "
-                     "{\"type\":\"spectral\",\"window\":64,\"windows\":4} or "
-                     "{\"type\":\"raw\",\"mode\":\"samples\",\"frames\":15} (default " +
-                         defaults.features_json + ")");
+  auto* o_task = app.add_option("--task", task,
+                                "Task file, protobuf text (default " + default_task.string() + ")");
+  auto* o_features = app.add_option(
+      "--features", features,
+      "Feature stage, JSON of config.proto FeatureConfig, e.g. "
+      "{\"type\":\"spectral\",\"window\":64,\"windows\":4} or "
+      "{\"type\":\"raw\",\"mode\":\"samples\",\"frames\":15}; replaces the configuration's");
   auto* o_detector = app.add_option(
       "--detector", detector,
-      "Event detector, JSON: {\"delta_t_s\":0.333,\"delta_f\":9.5,\"holdoff_samples\":256,"
-      "\"pretrigger_samples\":0,\"channel_x\":\"fx\",\"channel_y\":\"fy\"}; absent keys keep "
-      "the paper's values");
+      "Event detector, JSON of config.proto DetectorConfig, e.g. {\"delta_t_s\":0.333,"
+      "\"delta_f\":9.5,\"holdoff_samples\":256,\"pretrigger_samples\":0,\"channel_x\":\"fx\","
+      "\"channel_y\":\"fy\"}; replaces the configuration's, absent keys keep the paper's values");
   auto* o_rate = app.add_option("--sample-rate", rate, "Sensor rate in Hz (default 500)");
-  auto* o_plugins =
-      app.add_option("--plugin", plugins, "Plugin to load at start, by name; repeatable");
+  auto* o_plugins = app.add_option("--plugin", plugins,
+                                   "Plugin to load at start, by name; repeatable; replaces the "
+                                   "configuration's list");
   auto* o_pconf = app.add_option("--plugin-config", plugin_configs,
-                                 "JSON config of the --plugin at the same position; repeatable");
+                                 "Options (a JSON object) of the --plugin at the same position; "
+                                 "repeatable");
   auto* o_streams = app.add_option("--max-streams", max_streams,
                                    "Concurrent Monitor streams before RESOURCE_EXHAUSTED "
                                    "(default " +
-                                       std::to_string(defaults.max_streams) + ")");
-  auto* o_msg = app.add_option(
-      "--max-message-bytes", max_message,
-      "Largest request or response (default " + std::to_string(defaults.max_message_bytes) + ")");
-  auto* o_queue = app.add_option("--max-queued-responses", max_queued,
-                                 "Per-stream response queue; beyond it the server stops reading "
-                                 "that stream (default " +
-                                     std::to_string(defaults.max_queued_responses) + ")");
+                                       std::to_string(monitor::ServerConfig().max_streams) + ")");
+  auto* o_msg = app.add_option("--max-message-bytes", max_message,
+                               "Largest request or response (default " +
+                                   std::to_string(monitor::ServerConfig().max_message_bytes) + ")");
+  auto* o_queue =
+      app.add_option("--max-queued-responses", max_queued,
+                     "Per-stream response queue; beyond it the server stops reading "
+                     "that stream (default " +
+                         std::to_string(monitor::ServerConfig().max_queued_responses) + ")");
   auto* o_fusion = app.add_option(
       "--fusion", fusion,
       "Calibrated fusion model (JSON, e.g. from `pmon eval --fusion-out` or the Calibrate RPC with "
@@ -83,8 +107,8 @@ int main(int argc, char** argv) {
   auto* o_train_windows = app.add_option(
       "--train-windows", train_windows,
       "Where Train and Calibrate cut the examples' windows: onset (the labelled onset, as "
-      "pmon eval; default) or trigger (where this server's detector first triggers around the "
-      "onset, as on line)");
+      "pmon eval) or trigger (where this server's detector first triggers around the onset, as "
+      "on line)");
   std::vector<int> train_offsets;
   auto* o_train_offsets =
       app.add_option("--train-window-offsets", train_offsets,
@@ -92,44 +116,61 @@ int main(int argc, char** argv) {
                      "comma-separated, e.g. -25,25,50) from the placed one — augmentation for an "
                      "on-line trigger whose position varies; calibration windows are not shifted")
           ->delimiter(',');
-  CLI11_PARSE(app, argc, argv);
-
-  ServerConfig config = defaults;
-  if (!config_file.empty()) {
-    auto c = pmon::monitor::ReadServerConfig(config_file, defaults);
-    if (!c.ok()) {
-      std::cerr << "pmon-monitor: " << c.status() << "\n";
-      return 2;
-    }
-    config = *c;
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : kExitUsage;
   }
-  if (o_listen->count()) config.listen = listen;
-  if (o_dirs->count()) config.plugin_dirs.assign(plugin_dirs.begin(), plugin_dirs.end());
-  if (o_models->count()) config.model_dir = model_dir;
-  if (o_task->count()) config.task_file = task;
-  if (o_features->count()) config.features_json = features;
-  if (o_detector->count()) config.detector_json = detector;
-  if (o_train_windows->count()) config.train_windows = train_windows;
-  if (o_train_offsets->count()) config.train_window_offsets = train_offsets;
-  if (o_rate->count()) config.sample_rate_hz = rate;
-  if (o_streams->count()) config.max_streams = max_streams;
-  if (o_msg->count()) config.max_message_bytes = max_message;
-  if (o_queue->count()) config.max_queued_responses = max_queued;
-  if (o_fusion->count()) config.fusion_file = fusion;
-  if (o_policy->count()) config.fusion_policy = policy;
+
+  const fs::path file = monitor::ConfigFile(config_file);
+  auto read = monitor::ReadConfigMessage(file, default_dirs, default_task);
+  if (!read.ok()) return Usage("--config " + config_file, read.status());
+  pmon::v1::ServerConfig m = std::move(*read);
+  if (o_listen->count()) m.set_listen(listen);
+  if (o_dirs->count()) m.mutable_plugin_dirs()->Assign(plugin_dirs.begin(), plugin_dirs.end());
+  if (o_models->count()) m.set_model_dir(model_dir);
+  if (o_task->count()) m.set_task(task);
+  if (o_features->count()) {
+    if (auto s = pmon::ParseJsonMessage(features, "features", m.mutable_features()); !s.ok()) {
+      return Usage("--features", s);
+    }
+  }
+  if (o_detector->count()) {
+    if (auto s = pmon::ParseJsonMessage(detector, "detector", m.mutable_detector()); !s.ok()) {
+      return Usage("--detector", s);
+    }
+  }
+  if (o_train_windows->count()) m.set_train_windows(train_windows);
+  if (o_train_offsets->count()) {
+    m.mutable_train_window_offsets()->Assign(train_offsets.begin(), train_offsets.end());
+  }
+  if (o_rate->count()) m.set_sample_rate_hz(rate);
+  if (o_streams->count()) m.set_max_streams(max_streams);
+  if (o_msg->count()) m.set_max_message_bytes(max_message);
+  if (o_queue->count()) m.set_max_queued_responses(max_queued);
+  if (o_fusion->count()) m.set_fusion(fusion);
+  if (o_policy->count()) m.set_policy(policy);
   if (o_pconf->count() && plugin_configs.size() > plugins.size()) {
     std::cerr << "pmon-monitor: --plugin-config given " << plugin_configs.size() << " times for "
               << plugins.size() << " --plugin\n";
-    return 2;
+    return kExitUsage;
   }
   if (o_plugins->count()) {
-    config.plugins.clear();
+    m.clear_plugins();
     for (std::size_t i = 0; i < plugins.size(); ++i) {
-      pmon::monitor::PluginSpec s;
-      s.name = plugins[i];
-      if (i < plugin_configs.size()) s.config_json = plugin_configs[i];
-      config.plugins.push_back(s);
+      auto* p = m.add_plugins();
+      p->set_name(plugins[i]);
+      if (i >= plugin_configs.size()) continue;
+      const std::string where = "plugins[" + std::to_string(i) + "].config";
+      if (auto s = pmon::ParseJsonMessage(plugin_configs[i], where, p->mutable_config()); !s.ok()) {
+        return Usage("--plugin-config", s);
+      }
     }
   }
-  return pmon::monitor::RunServer(config);
+  const monitor::ServerConfig config = monitor::FromMessage(m);
+  if (auto s = monitor::ValidateServerConfig(config); !s.ok()) {
+    return Usage("--config " + config_file + " with the flags", s);
+  }
+  return monitor::RunServer(config);
 }

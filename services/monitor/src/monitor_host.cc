@@ -10,6 +10,7 @@
 #include <iterator>
 
 #include "pmon/framework/atomic_file.h"
+#include "pmon/framework/options.h"
 #include "pmon/framework/status.h"
 
 namespace pmon::monitor {
@@ -109,9 +110,9 @@ absl::Status MonitorHost::CheckLoaded(const std::string& name) const {
   return Find(name).status();
 }
 
-absl::StatusOr<PluginReport> MonitorHost::Load(const std::string& name, std::string config_json) {
+absl::StatusOr<PluginReport> MonitorHost::Load(const std::string& name,
+                                               const google::protobuf::Struct& config) {
   PMON_RETURN_IF_ERROR(ValidPluginName(name));
-  if (config_json.empty()) config_json = "{}";
   std::lock_guard<std::mutex> admin(admin_mu_);
   {
     std::lock_guard<std::mutex> l(mu_);
@@ -132,11 +133,11 @@ absl::StatusOr<PluginReport> MonitorHost::Load(const std::string& name, std::str
   PMON_ASSIGN_OR_RETURN(LoadedPlugin lp, loader_.LoadByName(name));
   auto h = std::make_shared<HostedPlugin>();
   h->name = name;
-  h->config_json = config_json;
+  h->config = config;
   h->path = lp.path;
   h->info = lp.info;
   GuardedMonitor g(lp.plugin);
-  PMON_RETURN_IF_ERROR(ConfigurePlugin(g, config_json, task_));
+  PMON_RETURN_IF_ERROR(ConfigurePlugin(g, config, task_));
   const fs::path model = ModelPath(name);
   if (!model.empty() && fs::exists(model)) {
     absl::StatusOr<std::string> blob = ReadFile(model);
@@ -195,7 +196,7 @@ absl::StatusOr<TrainStep> MonitorHost::Train(const std::string& name, const Data
   if (cancelled()) return absl::CancelledError("training cancelled by the client");
   PMON_ASSIGN_OR_RETURN(LoadedPlugin lp, loader_.LoadByName(name));
   GuardedMonitor g(lp.plugin);
-  PMON_RETURN_IF_ERROR(ConfigurePlugin(g, h->config_json, task_));
+  PMON_RETURN_IF_ERROR(ConfigurePlugin(g, h->config, task_));
   p.stage = "training";
   p.message = "training " + name + " on " + std::to_string(n) + " examples";
   progress(p);
@@ -254,7 +255,7 @@ absl::StatusOr<PluginReport> MonitorHost::PutModel(const std::string& name, std:
   PMON_ASSIGN_OR_RETURN(std::shared_ptr<HostedPlugin> h, Find(name));
   PMON_ASSIGN_OR_RETURN(LoadedPlugin lp, loader_.LoadByName(name));
   GuardedMonitor g(lp.plugin);
-  PMON_RETURN_IF_ERROR(ConfigurePlugin(g, h->config_json, task_));
+  PMON_RETURN_IF_ERROR(ConfigurePlugin(g, h->config, task_));
   PMON_RETURN_IF_ERROR(g.LoadModel(blob));
   if (save) PMON_RETURN_IF_ERROR(SaveModelFile(name, blob));
   {
@@ -274,7 +275,7 @@ PluginReport MonitorHost::Report(const HostedPlugin& h) const {
   r.description = h.info.description;
   r.needs = h.info.needs;
   r.needs_training = h.info.needs_training;
-  r.config_json = h.config_json;
+  r.config = h.config;
   r.path = h.path;
   const fs::path model = ModelPath(h.name);
   if (!model.empty() && fs::exists(model)) r.model_path = model;
@@ -344,7 +345,7 @@ HostStats MonitorHost::Stats() const {
   HostStats s;
   s.uptime_s = static_cast<double>(SteadyNowNs() - started_ns_) * 1e-9;
   s.task = task_.name();
-  s.feature_stage = config_.features_json;
+  s.feature_stage = MessageToJson(config_.features);
   {
     std::lock_guard<std::mutex> l(streams_mu_);
     s.streams_active = streams_.size();

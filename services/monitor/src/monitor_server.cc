@@ -61,7 +61,7 @@ absl::StatusOr<std::unique_ptr<MonitorServer>> MonitorServer::Start(const Server
   auto server = std::unique_ptr<MonitorServer>(new MonitorServer());
   server->host_ = std::make_unique<MonitorHost>(config, std::move(task), detector);
   for (const auto& p : config.plugins) {
-    auto s = server->host_->Load(p.name, p.config_json);
+    auto s = server->host_->Load(p.name, p.config);
     if (!s.ok()) return WithContext(s.status(), "--plugin " + p.name);
   }
   PMON_RETURN_IF_ERROR(InstallFusionFile(config, *server->host_));

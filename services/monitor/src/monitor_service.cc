@@ -21,7 +21,7 @@ grpc::Status MonitorServiceImpl::ListPlugins(grpc::ServerContext*, const v1::Lis
 grpc::Status MonitorServiceImpl::LoadPlugin(grpc::ServerContext*,
                                             const v1::LoadPluginRequest* req,
                                             v1::PluginStatus* out) {
-  auto s = host_->Load(req->name(), req->config_json());
+  auto s = host_->Load(req->name(), req->config());
   if (!s.ok()) return ToGrpcStatus(s.status());
   ToProto(*s, out);
   return grpc::Status::OK;

@@ -23,7 +23,7 @@ void ToProto(const PluginReport& r, v1::PluginStatus* s) {
   AddNeeds(r.needs, s);
   s->set_needs_training(r.needs_training);
   s->set_trained(r.trained);
-  s->set_config_json(r.config_json);
+  *s->mutable_config() = r.config;
   s->set_path(r.path.string());
   s->set_model_path(r.model_path.string());
   s->set_recognitions(r.recognitions);
@@ -148,7 +148,7 @@ CalibrateRequest FromProto(const v1::CalibrateRequest& in) {
   CalibrateRequest r;
   r.dataset_path = in.dataset_path();
   r.policy = in.policy();
-  r.options_json = in.options_json();
+  if (in.has_options()) r.options = in.options();
   r.save_model = in.save_model();
   return r;
 }

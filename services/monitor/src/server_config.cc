@@ -1,11 +1,11 @@
 #include "pmon/monitor/server_config.h"
 
-#include <fstream>
-#include <iterator>
-#include <nlohmann/json.hpp>
+#include <regex>
 
-#include "pmon/framework/pipeline.h"
+#include "pmon/framework/config.h"
+#include "pmon/framework/options.h"
 #include "pmon/framework/status.h"
+#include "pmon/paths/paths.h"
 
 namespace pmon::monitor {
 namespace fs = std::filesystem;
@@ -25,102 +25,85 @@ absl::Status ValidPluginName(std::string_view name) {
                       "[a-z0-9_]{1," + std::to_string(kMaxPluginNameLength) + "}");
 }
 
-absl::Status ValidateServerConfig(const ServerConfig& c) {
-  if (c.listen.rfind(':') == std::string::npos) {
-    return InvalidField("listen", "'" + c.listen + "'", "HOST:PORT");
-  }
-  if (c.plugin_dirs.empty()) return InvalidField("plugin_dirs", "[]", "at least one directory");
-  if (!(c.sample_rate_hz > 0)) return InvalidField("sample_rate_hz", c.sample_rate_hz, "> 0");
-  if (c.max_streams < 1) return InvalidField("max_streams", c.max_streams, ">= 1");
-  if (c.max_message_bytes < 1024) {
-    return InvalidField("max_message_bytes", c.max_message_bytes, ">= 1024");
-  }
-  if (c.max_queued_responses < 2) {
-    return InvalidField("max_queued_responses", c.max_queued_responses,
-                        ">= 2 (an event and its verdict)");
-  }
-  for (const auto& p : c.plugins) PMON_RETURN_IF_ERROR(ValidPluginName(p.name));
-  if (c.train_windows != "onset" && c.train_windows != "trigger") {
-    return InvalidField("train_windows", "'" + c.train_windows + "'", "onset or trigger");
-  }
-  for (int off : c.train_window_offsets) {
-    if (off < -500 || off > 500) {
-      return InvalidField("train_window_offsets", off, "-500 <= offset <= 500 samples");
-    }
-  }
-  return absl::OkStatus();
+fs::path ConfigFile(std::string_view name_or_path) {
+  static const std::regex name_re("[a-z0-9_]+");
+  const std::string s(name_or_path);
+  if (!std::regex_match(s, name_re)) return fs::path(s);
+  return paths::DataFile("eval/configs/monitor_" + s + ".json");
 }
 
-absl::StatusOr<ServerConfig> ReadServerConfig(const fs::path& path, ServerConfig c) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return absl::NotFoundError("cannot open " + path.string());
-  const std::string text(std::istreambuf_iterator<char>(in), {});
-  auto j = nlohmann::json::parse(text, nullptr, false);
-  if (j.is_discarded() || !j.is_object()) {
-    return absl::InvalidArgumentError(path.string() + ": not a JSON object");
+absl::StatusOr<v1::ServerConfig> ReadConfigMessage(const fs::path& file,
+                                                   const std::vector<fs::path>& default_plugin_dirs,
+                                                   const fs::path& default_task) {
+  PMON_ASSIGN_OR_RETURN(v1::ServerConfig m, ReadConfigFile<v1::ServerConfig>(file, ""));
+  if (m.plugin_dirs_size() == 0) {
+    for (const auto& d : default_plugin_dirs) m.add_plugin_dirs(d.string());
   }
-  auto json_text = [](const nlohmann::json& v) {
-    return v.is_string() ? v.get<std::string>() : v.dump();
-  };
-  for (auto& [k, v] : j.items()) {
-    const std::string field = path.filename().string() + ": " + k;
-    try {
-      if (k == "listen") {
-        c.listen = v.get<std::string>();
-      } else if (k == "plugin_dirs") {
-        c.plugin_dirs.clear();
-        for (const auto& d : v) c.plugin_dirs.emplace_back(d.get<std::string>());
-      } else if (k == "model_dir") {
-        c.model_dir = v.get<std::string>();
-      } else if (k == "task") {
-        c.task_file = v.get<std::string>();
-      } else if (k == "features") {
-        c.features_json = json_text(v);
-      } else if (k == "detector") {
-        c.detector_json = json_text(v);
-      } else if (k == "sample_rate_hz") {
-        c.sample_rate_hz = v.get<double>();
-      } else if (k == "plugins") {
-        c.plugins.clear();
-        for (const auto& p : v) {
-          PluginSpec s;
-          s.name = p.at("name").get<std::string>();
-          if (p.contains("config")) s.config_json = json_text(p["config"]);
-          c.plugins.push_back(s);
-        }
-      } else if (k == "max_streams") {
-        c.max_streams = v.get<int>();
-      } else if (k == "max_message_bytes") {
-        c.max_message_bytes = v.get<int>();
-      } else if (k == "max_queued_responses") {
-        c.max_queued_responses = v.get<int>();
-      } else if (k == "fusion") {
-        c.fusion_file = v.get<std::string>();
-      } else if (k == "policy") {
-        c.fusion_policy = v.get<std::string>();
-      } else if (k == "train_windows") {
-        c.train_windows = v.get<std::string>();
-      } else if (k == "train_window_offsets") {
-        c.train_window_offsets = v.get<std::vector<int>>();
-      } else {
-        return InvalidField(field, v.dump(), "a known key (see pmon-monitor --help)");
-      }
-    } catch (const nlohmann::json::exception& e) {
-      return InvalidField(field, v.dump(), std::string("the right type: ") + e.what());
-    }
+  if (!m.has_task()) m.set_task(default_task.string());
+  if (absl::Status s = pmon::ValidateServerConfig(m); !s.ok()) {
+    return absl::Status(s.code(), file.filename().string() + ": " + std::string(s.message()));
   }
+  return m;
+}
+
+ServerConfig FromMessage(const v1::ServerConfig& m) {
+  ServerConfig c;
+  c.listen = m.listen();
+  c.plugin_dirs.assign(m.plugin_dirs().begin(), m.plugin_dirs().end());
+  c.model_dir = m.model_dir();
+  if (m.has_task()) c.task_file = m.task();
+  c.features = m.features();
+  c.detector = m.detector();
+  c.sample_rate_hz = m.sample_rate_hz();
+  for (const auto& p : m.plugins()) c.plugins.push_back({p.name(), p.config()});
+  c.max_streams = m.max_streams();
+  c.max_message_bytes = m.max_message_bytes();
+  c.max_queued_responses = m.max_queued_responses();
+  c.fusion_file = m.fusion();
+  c.fusion_policy = m.policy();
+  c.train_windows = m.train_windows();
+  c.train_window_offsets.assign(m.train_window_offsets().begin(), m.train_window_offsets().end());
   return c;
 }
 
+v1::ServerConfig ToMessage(const ServerConfig& c) {
+  v1::ServerConfig m;
+  m.set_listen(c.listen);
+  for (const auto& d : c.plugin_dirs) m.add_plugin_dirs(d.string());
+  if (!c.model_dir.empty()) m.set_model_dir(c.model_dir.string());
+  m.set_task(c.task_file.string());
+  *m.mutable_features() = c.features;
+  *m.mutable_detector() = c.detector;
+  m.set_sample_rate_hz(c.sample_rate_hz);
+  for (const auto& p : c.plugins) {
+    auto* s = m.add_plugins();
+    s->set_name(p.name);
+    *s->mutable_config() = p.config;
+  }
+  m.set_max_streams(c.max_streams);
+  m.set_max_message_bytes(c.max_message_bytes);
+  m.set_max_queued_responses(c.max_queued_responses);
+  if (!c.fusion_file.empty()) m.set_fusion(c.fusion_file.string());
+  if (!c.fusion_policy.empty()) m.set_policy(c.fusion_policy);
+  m.set_train_windows(c.train_windows);
+  for (int o : c.train_window_offsets) m.add_train_window_offsets(o);
+  return m;
+}
+
+absl::Status ValidateServerConfig(const ServerConfig& c) {
+  PMON_RETURN_IF_ERROR(pmon::ValidateServerConfig(ToMessage(c)));
+  for (const auto& p : c.plugins) PMON_RETURN_IF_ERROR(ValidPluginName(p.name));
+  return absl::OkStatus();
+}
+
 absl::StatusOr<std::unique_ptr<FeatureStage>> MakeStage(const ServerConfig& config) {
-  return MakeFeatureStage(config.features_json, config.sample_rate_hz);
+  return MakeFeatureStage(config.features, config.sample_rate_hz);
 }
 
 absl::StatusOr<DetectorConfig> MakeDetector(const ServerConfig& config) {
   DetectorConfig defaults;
   defaults.sample_rate_hz = config.sample_rate_hz;
-  PMON_ASSIGN_OR_RETURN(DetectorConfig detector,
-                        ParseDetectorConfig(config.detector_json, defaults));
+  PMON_ASSIGN_OR_RETURN(DetectorConfig detector, DetectorFromMessage(config.detector, defaults));
   if (detector.sample_rate_hz != config.sample_rate_hz) {
     return InvalidField("detector.sample_rate_hz", detector.sample_rate_hz,
                         "equal to sample_rate_hz (" + std::to_string(config.sample_rate_hz) + ")");
@@ -128,14 +111,9 @@ absl::StatusOr<DetectorConfig> MakeDetector(const ServerConfig& config) {
   return detector;
 }
 
-absl::StatusOr<FusionOptions> MakeFusionOptions(std::string_view json,
-                                                std::span<const std::string> monitors) {
-  return ParseFusionOptions(json, monitors);
-}
-
-absl::Status ConfigurePlugin(GuardedMonitor& plugin, std::string_view config_json,
+absl::Status ConfigurePlugin(GuardedMonitor& plugin, const google::protobuf::Struct& config,
                              const TaskModel& task) {
-  return plugin.Configure(config_json, task);
+  return plugin.Configure(MessageToJson(config), task);
 }
 
 }  // namespace pmon::monitor

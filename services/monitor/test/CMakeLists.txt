@@ -34,6 +34,11 @@ target_compile_definitions(monitor_edge_test PRIVATE
   PMON_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   PMON_MONITOR_BINARY="$<TARGET_FILE:pmon-monitor>")
 add_dependencies(monitor_edge_test pmon_test_centroid pmon-monitor)
+# A plain pmon-monitor loads the default configuration's plugins from <build>/plugins.
+if(TARGET pmon_hmm AND TARGET pmon_qualitative AND TARGET pmon_energy)
+  target_compile_definitions(monitor_edge_test PRIVATE PMON_REAL_PLUGINS=1)
+  add_dependencies(monitor_edge_test pmon_hmm pmon_qualitative pmon_energy)
+endif()
 
 # The SDK: install, build examples/monitor_plugin out of tree, load it in a server. One test,
 # about 20 s (most of it compiling the example).

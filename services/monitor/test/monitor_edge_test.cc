@@ -120,15 +120,23 @@ TEST_P(MonitorServerTest, CalibrateRefusesABadRequestAndChangesNothing) {
   EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
   EXPECT_NE(s.error_message().find("dataset_path"), std::string::npos) << s.error_message();
   v1::CalibrateRequest options = CalibrateOn("", "product");
-  options.set_options_json(R"({"laplace": 2})");
+  options.mutable_options()->set_laplace(2);
   s = Calibrate(stub_.get(), options, &resp);
   EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
-  EXPECT_NE(s.error_message().find("options_json"), std::string::npos) << s.error_message();
+  EXPECT_NE(s.error_message().find("options is given without dataset_path"), std::string::npos)
+      << s.error_message();
+  // Typed options: a misspelt key cannot reach the server (the typed reader names it), and a
+  // value out of range is the server's INVALID_ARGUMENT naming field, value and rule.
   options = CalibrateOn(dir_ / "lp1.pmds", "");
-  options.set_options_json(R"({"lapalce": 2})");
+  const absl::Status typo =
+      ParseJsonMessage(R"({"lapalce": 2})", "options", options.mutable_options());
+  EXPECT_EQ(typo.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(typo.message().find("options.lapalce"), std::string::npos) << typo.message();
+  options.mutable_options()->set_laplace(-2);
   s = Calibrate(stub_.get(), options, &resp);
   EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
-  EXPECT_NE(s.error_message().find("lapalce"), std::string::npos) << s.error_message();
+  EXPECT_EQ(s.error_message(), "options.laplace = -2. Violated constraint: laplace > 0")
+      << s.error_message();
   s = Calibrate(stub_.get(), CalibrateOn(dir_ / "no_such.pmds", ""), &resp);
   EXPECT_EQ(s.error_code(), grpc::StatusCode::NOT_FOUND);
   EXPECT_NE(s.error_message().find("dataset_path"), std::string::npos) << s.error_message();
@@ -274,8 +282,8 @@ TEST(MonitorProcessTest, PrintsItsAddressAndShutsDownOnSigtermWithAStreamOpen) {
     EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
     fclose(v.out);
   }
-  Child c = Spawn({PMON_MONITOR_BINARY, "--listen", "127.0.0.1:0", "--plugin-dir",
-                   PMON_TEST_PLUGIN_DIR, "--task",
+  Child c = Spawn({PMON_MONITOR_BINARY, "--config", "paper", "--listen", "127.0.0.1:0",
+                   "--plugin-dir", PMON_TEST_PLUGIN_DIR, "--task",
                    std::string(PMON_SOURCE_DIR) + "/tasks/l_shape_planar.textproto"},
                   err);
   ASSERT_GT(c.pid, 0);
@@ -319,6 +327,156 @@ TEST(MonitorProcessTest, PrintsItsAddressAndShutsDownOnSigtermWithAStreamOpen) {
       << ReadAll(err);
   fclose(c.out);
   fs::remove(err);
+}
+
+// ---- pmon-monitor's configuration (--config, the typed flags): exit code 2 naming the field.
+
+struct Exit {
+  int code = -1;
+  std::string out, err;
+};
+
+// Runs the binary to its end (it must not start serving).
+Exit RunToExit(const std::vector<std::string>& args, const fs::path& err) {
+  Child c = Spawn(args, err);
+  Exit e;
+  if (c.pid <= 0) return e;
+  char buf[512];
+  while (fgets(buf, sizeof buf, c.out)) e.out += buf;
+  fclose(c.out);
+  int status = 0;
+  waitpid(c.pid, &status, 0);
+  e.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  e.err = ReadAll(err);
+  return e;
+}
+
+class MonitorConfigProcessTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("pmon_monitor_cfg_" + std::to_string(::getpid()));
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  fs::path Write(const std::string& name, const std::string& text) {
+    std::ofstream(dir_ / name) << text;
+    return dir_ / name;
+  }
+  // Starts the server on `config`, reads its loaded plugins from GetStats, stops it (exit 0).
+  std::vector<std::string> ServeAndListPlugins(const std::vector<std::string>& args) {
+    std::vector<std::string> argv = {PMON_MONITOR_BINARY};
+    argv.insert(argv.end(), args.begin(), args.end());
+    Child c = Spawn(argv, dir_ / "serve.err");
+    char line[256] = {};
+    EXPECT_NE(fgets(line, sizeof line, c.out), nullptr) << ReadAll(dir_ / "serve.err");
+    const std::string l(line);
+    std::vector<std::string> names;
+    if (l.rfind("listening on ", 0) == 0) {
+      auto stub = v1::MonitorService::NewStub(
+          grpc::CreateChannel(l.substr(13, l.find('\n') - 13), grpc::InsecureChannelCredentials()));
+      v1::Stats stats;
+      auto ctx = Ctx();
+      EXPECT_TRUE(stub->GetStats(ctx.get(), {}, &stats).ok());
+      for (const auto& p : stats.plugins()) names.push_back(p.name());
+      feature_stage_ = stats.feature_stage();
+    }
+    kill(c.pid, SIGTERM);
+    int status = 0;
+    waitpid(c.pid, &status, 0);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status;
+    fclose(c.out);
+    return names;
+  }
+  fs::path dir_;
+  std::string feature_stage_;
+};
+
+TEST_F(MonitorConfigProcessTest, JsonAndYamlFilesConfigureTheServer) {
+  const std::string task = std::string(PMON_SOURCE_DIR) + "/tasks/l_shape_planar.textproto";
+  const fs::path json =
+      Write("server.json", R"({"listen": "127.0.0.1:0", "plugin_dirs": [")" +
+                               std::string(PMON_TEST_PLUGIN_DIR) + R"("], "task": ")" + task + R"(",
+      "detector": {"delta_f": 12, "holdoff_s": 0.6},
+      "features": {"type": "raw", "mode": "samples", "frames": 15},
+      "plugins": [{"name": "centroid", "config": {}}]})");
+  const fs::path yaml =
+      Write("server.yaml", "listen: \"127.0.0.1:0\"\nplugin_dirs: [" +
+                               std::string(PMON_TEST_PLUGIN_DIR) + "]\ntask: " + task +
+                               "\ndetector: {delta_f: 12, holdoff_s: 0.6}\n"
+                               "features: {type: raw, mode: samples, frames: "
+                               "15}\nplugins:\n  - name: centroid\n");
+  EXPECT_EQ(ServeAndListPlugins({"--config", json.string()}), std::vector<std::string>{"centroid"});
+  EXPECT_EQ(feature_stage_, R"({"frames":15,"mode":"samples","type":"raw"})");
+  EXPECT_EQ(ServeAndListPlugins({"--config", yaml.string()}), std::vector<std::string>{"centroid"});
+  EXPECT_EQ(feature_stage_, R"({"frames":15,"mode":"samples","type":"raw"})");
+  // A flag replaces the file's value.
+  EXPECT_EQ(
+      ServeAndListPlugins({"--config", yaml.string(), "--features", R"({"type":"spectral"})"}),
+      std::vector<std::string>{"centroid"});
+  EXPECT_EQ(feature_stage_, R"({"type":"spectral"})");
+}
+
+TEST_F(MonitorConfigProcessTest, BadConfigurationsExitTwoNamingFieldValueAndRule) {
+  struct Case {
+    std::vector<std::string> args;
+    std::string message;
+  } cases[] = {
+      {{"--config", Write("unknown.json", R"({"detector": {"delta_ff": 1}})").string()},
+       "unknown.json: detector.delta_ff = 1. Violated constraint: a field of "
+       "pmon.v1.DetectorConfig"},
+      {{"--config", Write("type.yaml", "max_streams: many\n").string()},
+       "type.yaml: max_streams = \"many\". Violated constraint:"},
+      {{"--config", Write("range.json", R"({"max_streams": 0})").string()},
+       "range.json: max_streams = 0. Violated constraint: max_streams >= 1"},
+      {{"--config", Write("detector.yaml", "detector: {holdoff_samples: -3}\n").string()},
+       "detector.yaml: detector.holdoff_samples = -3. Violated constraint: holdoff_samples >= 0"},
+      {{"--detector", R"({"delta_f": -1})"},
+       "with the flags: detector.delta_f = -1. Violated constraint: delta_f > 0"},
+      {{"--features", R"({"windwos": 4})"},
+       "--features: features.windwos = 4. Violated constraint: a field of pmon.v1.FeatureConfig"},
+      {{"--plugin", "hmm", "--plugin-config", "[1]"}, "--plugin-config: plugins[0].config"},
+      {{"--max-streams", "0"}, "max_streams = 0. Violated constraint: max_streams >= 1"},
+      {{"--config", "no_such_name"}, "monitor_no_such_name.json"},
+      {{"--no-such-flag"}, "--no-such-flag"},
+  };
+  for (const Case& c : cases) {
+    std::vector<std::string> argv = {PMON_MONITOR_BINARY};
+    argv.insert(argv.end(), c.args.begin(), c.args.end());
+    const Exit e = RunToExit(argv, dir_ / "bad.err");
+    EXPECT_EQ(e.code, 2) << c.args[0] << " " << c.args.back() << "\n" << e.err;
+    EXPECT_NE(e.err.find(c.message), std::string::npos) << e.err;
+    EXPECT_EQ(e.out, "");
+  }
+}
+
+// #18: a plain `pmon-monitor` is the demo's validated setup; `--config paper` the paper's.
+TEST_F(MonitorConfigProcessTest, TheShippedConfigurationsAreValid) {
+  auto d = ReadConfigMessage(ConfigFile(kDefaultConfigName), {"plugins"}, "task.textproto");
+  ASSERT_TRUE(d.ok()) << d.status();
+  const ServerConfig def = FromMessage(*d);
+  ASSERT_EQ(def.plugins.size(), 3u);
+  EXPECT_EQ(def.plugins[0].name, "hmm");
+  EXPECT_EQ(def.detector.delta_f(), 20);
+  EXPECT_EQ(def.detector.pretrigger_samples(), 150);
+  EXPECT_EQ(def.train_windows, "trigger");
+  EXPECT_EQ(def.train_window_offsets, (std::vector<int>{-75, -50, -25, 25, 50, 75}));
+  auto p = ReadConfigMessage(ConfigFile("paper"), {"plugins"}, "task.textproto");
+  ASSERT_TRUE(p.ok()) << p.status();
+  const ServerConfig paper = FromMessage(*p);
+  EXPECT_TRUE(paper.plugins.empty());
+  EXPECT_EQ(paper.train_windows, "onset");
+  // The paper's values are the engine's defaults.
+  auto det = MakeDetector(paper);
+  ASSERT_TRUE(det.ok()) << det.status();
+  EXPECT_EQ(det->delta_f, DetectorConfig{}.delta_f);
+  EXPECT_EQ(det->holdoff_samples, DetectorConfig{}.holdoff_samples);
+  EXPECT_EQ(det->delta_t_s, DetectorConfig{}.delta_t_s);
+  EXPECT_EQ(ConfigFile("./x.yaml"), fs::path("./x.yaml"));  // not a name: a path
+#ifdef PMON_REAL_PLUGINS
+  // No flag at all: the default configuration with the build's plugin folder.
+  const auto names = ServeAndListPlugins({});
+  EXPECT_EQ(names, (std::vector<std::string>{"energy", "hmm", "qualitative"}));
+#endif
 }
 
 INSTANTIATE_TEST_SUITE_P(Channels, MonitorServerTest, ::testing::Values(false, true),

@@ -11,10 +11,11 @@
 #include <fstream>
 #include <thread>
 
-#include "pmon/monitor/monitor_server.h"
 #include "pmon/framework/dataset.h"
 #include "pmon/framework/fusion.h"
+#include "pmon/framework/options.h"
 #include "pmon/framework/task_model.h"
+#include "pmon/monitor/monitor_server.h"
 #include "pmon/v1/monitor.grpc.pb.h"
 
 namespace pmon::monitor {
@@ -70,7 +71,9 @@ CalibrateResult Calibrate(v1::MonitorService::Stub& stub, const std::string& dat
   v1::CalibrateRequest req;
   if (!dataset.empty()) req.set_dataset_path(Data(dataset).string());
   req.set_policy(policy);
-  req.set_options_json(options);
+  if (!options.empty()) {
+    EXPECT_TRUE(ParseJsonMessage(options, "options", req.mutable_options()).ok()) << options;
+  }
   req.set_save_model(save);
   grpc::ClientContext ctx;
   ctx.set_deadline(Deadline());
@@ -127,8 +130,8 @@ ServerConfig Config(const fs::path& models) {
   c.plugin_dirs = {PluginDir()};
   c.task_file = fs::path(PMON_SOURCE_DIR) / "tasks/l_shape_planar.textproto";
   c.model_dir = models;
-  c.detector_json = R"({"pretrigger_samples": 150})";
-  c.plugins = {{"hmm", "{}"}, {"qualitative", "{}"}, {"energy", "{}"}};
+  c.detector.set_pretrigger_samples(150);
+  c.plugins = {{"hmm", {}}, {"qualitative", {}}, {"energy", {}}};
   return c;
 }
 
@@ -143,7 +146,7 @@ TEST(MonitorFusionTest, CalibrateThroughTheRpcAndVerdictsComeFromThePolicy) {
 
   // Start with two of the three plugins; energy is loaded later.
   ServerConfig two = Config(tmp / "models");
-  two.plugins = {{"hmm", "{}"}, {"qualitative", "{}"}};
+  two.plugins = {{"hmm", {}}, {"qualitative", {}}};
   auto server = MonitorServer::Start(two);
   ASSERT_TRUE(server.ok()) << server.status();
   auto stub = v1::MonitorService::NewStub(
@@ -321,7 +324,7 @@ TEST(MonitorFusionTest, CalibrateThroughTheRpcAndVerdictsComeFromThePolicy) {
   // naming the missing monitor.
   {
     ServerConfig c = Config(tmp / "models");
-    c.plugins = {{"hmm", "{}"}, {"qualitative", "{}"}};
+    c.plugins = {{"hmm", {}}, {"qualitative", {}}};
     c.fusion_file = tmp / "models/fusion.json";
     c.fusion_policy = "controller";
     auto s = MonitorServer::Start(c);

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <thread>
 
+#include "pmon/framework/options.h"
 #include "pmon/monitor/monitor_server.h"
 #include "pmon/v1/monitor.grpc.pb.h"
 #include "uci_lp1.h"
@@ -35,10 +36,12 @@ TEST(MonitorHmmTest, TrainsAndStreamsWithTheHmmPlugin) {
   config.plugin_dirs = {PMON_PLUGIN_OUTPUT_DIR};
   config.task_file = tmp / "task.textproto";
   config.model_dir = tmp / "models";
-  config.features_json = R"({"type":"raw","mode":"samples","frames":15})";
-  config.detector_json = R"({"holdoff_samples": 30})";
+  ASSERT_TRUE(
+      ParseJsonMessage(R"({"type":"raw","mode":"samples","frames":15})", "", &config.features)
+          .ok());
+  config.detector.set_holdoff_samples(30);
   config.sample_rate_hz = kUciRateHz;
-  config.plugins = {{"hmm", "{}"}};
+  config.plugins = {{"hmm", {}}};
   auto server = MonitorServer::Start(config);
   ASSERT_TRUE(server.ok()) << server.status();
   auto stub = v1::MonitorService::NewStub(

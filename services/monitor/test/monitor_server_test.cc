@@ -469,30 +469,61 @@ TEST(ServerConfigTest, BadConfigNamesTheField) {
   EXPECT_NE(ValidateServerConfig(c).message().find("max_queued_responses"), std::string::npos);
   const fs::path f =
       fs::temp_directory_path() / ("pmon_cfg_" + std::to_string(::getpid()) + ".json");
+  const std::vector<fs::path> dirs = {"."};
   std::ofstream(f) << R"({"listen": "127.0.0.1:0", "max_streamz": 3})";
-  auto r = ReadServerConfig(f, c);
+  auto r = ReadConfigMessage(f, dirs, "task.textproto");
   EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(r.status().message().find("max_streamz"), std::string::npos);
   std::ofstream(f)
       << R"({"listen": "127.0.0.1:7", "plugins": [{"name": "hmm", "config": {"a": 1}}]})";
-  r = ReadServerConfig(f, c);
+  r = ReadConfigMessage(f, dirs, "task.textproto");
   ASSERT_TRUE(r.ok()) << r.status();
-  EXPECT_EQ(r->listen, "127.0.0.1:7");
-  ASSERT_EQ(r->plugins.size(), 1u);
-  EXPECT_EQ(r->plugins[0].config_json, R"({"a":1})");
+  ServerConfig read = FromMessage(*r);
+  EXPECT_EQ(read.listen, "127.0.0.1:7");
+  EXPECT_EQ(read.plugin_dirs, dirs);  // absent: the binary's default
+  EXPECT_EQ(read.task_file, "task.textproto");
+  ASSERT_EQ(read.plugins.size(), 1u);
+  EXPECT_EQ(MessageToJson(read.plugins[0].config), R"({"a":1})");
   std::ofstream(f) << R"({"train_windows": "trigger", "train_window_offsets": [-25, 50]})";
-  r = ReadServerConfig(f, c);
+  r = ReadConfigMessage(f, dirs, "task.textproto");
   ASSERT_TRUE(r.ok()) << r.status();
-  EXPECT_EQ(r->train_window_offsets, (std::vector<int>{-25, 50}));
-  r->max_queued_responses = 64;  // `c` carries the bad value tested above
-  EXPECT_TRUE(ValidateServerConfig(*r).ok()) << ValidateServerConfig(*r);
-  r->train_window_offsets = {25, 900};
-  const auto bad = ValidateServerConfig(*r);
+  read = FromMessage(*r);
+  EXPECT_EQ(read.train_window_offsets, (std::vector<int>{-25, 50}));
+  EXPECT_TRUE(ValidateServerConfig(read).ok()) << ValidateServerConfig(read);
+  read.train_window_offsets = {25, 900};
+  const auto bad = ValidateServerConfig(read);
   EXPECT_EQ(bad.code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_NE(bad.message().find("train_window_offsets = 900"), std::string::npos) << bad.message();
+  EXPECT_NE(bad.message().find("train_window_offsets[1] = 900"), std::string::npos)
+      << bad.message();
   std::ofstream(f) << R"({"train_window_offsets": "25"})";
-  EXPECT_EQ(ReadServerConfig(f, c).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(ReadConfigMessage(f, dirs, "t").status().code(), absl::StatusCode::kInvalidArgument);
   fs::remove(f);
+}
+
+// The message and the server's configuration carry the same values both ways.
+TEST(ServerConfigTest, MessageRoundTrip) {
+  ServerConfig c;
+  c.plugin_dirs = {"a", "b"};
+  c.model_dir = "models";
+  c.detector.set_delta_f(12);
+  c.features.set_windows(3);
+  c.plugins = {{"hmm", {}}};
+  (*c.plugins[0].config.mutable_fields())["states"].set_number_value(4);
+  c.fusion_file = "f.json";
+  c.fusion_policy = "majority";
+  c.train_window_offsets = {-5, 5};
+  const ServerConfig back = FromMessage(ToMessage(c));
+  EXPECT_EQ(MessageToJson(ToMessage(back)), MessageToJson(ToMessage(c)));
+  EXPECT_EQ(back.plugin_dirs, c.plugin_dirs);
+  EXPECT_EQ(back.detector.delta_f(), 12);
+  EXPECT_EQ(back.plugins[0].config.fields().at("states").number_value(), 4);
+  EXPECT_EQ(back.fusion_policy, "majority");
+  // The struct's defaults are the message's.
+  const ServerConfig d = FromMessage(v1::ServerConfig());
+  EXPECT_EQ(d.listen, ServerConfig().listen);
+  EXPECT_EQ(d.max_streams, ServerConfig().max_streams);
+  EXPECT_EQ(d.max_message_bytes, ServerConfig().max_message_bytes);
+  EXPECT_EQ(d.train_windows, ServerConfig().train_windows);
 }
 
 INSTANTIATE_TEST_SUITE_P(Channels, MonitorServerTest, ::testing::Values(false, true),

@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <fstream>
 
+#include "pmon/framework/options.h"
 #include "pmon/monitor/monitor_server.h"
 #include "pmon/v1/monitor.grpc.pb.h"
 #include "uci_lp1.h"
@@ -53,10 +54,14 @@ TEST(SdkExampleTest, OutOfTreePluginBuildsAgainstTheInstalledSdkAndServes) {
   config.listen = "127.0.0.1:0";
   config.plugin_dirs = {tmp / "build/plugins"};
   config.task_file = tmp / "task.textproto";
-  config.features_json = R"({"type":"raw","mode":"samples","frames":15})";
-  config.detector_json = R"({"holdoff_samples": 30})";
+  ASSERT_TRUE(
+      ParseJsonMessage(R"({"type":"raw","mode":"samples","frames":15})", "", &config.features)
+          .ok());
+  config.detector.set_holdoff_samples(30);
   config.sample_rate_hz = kUciRateHz;
-  config.plugins = {{"knn", R"({"k": 1})"}};
+  PluginSpec knn{"knn", {}};
+  (*knn.config.mutable_fields())["k"].set_number_value(1);
+  config.plugins = {knn};
   auto server = MonitorServer::Start(config);
   ASSERT_TRUE(server.ok()) << server.status();
   auto stub = v1::MonitorService::NewStub(

@@ -2,8 +2,6 @@
 // The fixture of the monitor server's tests: the UCI lp1 windows (uci_lp1.h) streamed back to
 // back, the `centroid` test plugin, a server on loopback or in process (the test parameter),
 // and helpers for its RPCs. Shared by monitor_server_test.cc and monitor_edge_test.cc.
-#include "pmon/monitor/monitor_server.h"
-
 #include <google/protobuf/dynamic_message.h>
 #include <grpcpp/impl/codegen/sync_stream.h>
 #include <gtest/gtest.h>
@@ -18,6 +16,8 @@
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "pmon/framework/dataset.h"
 #include "pmon/framework/event_detector.h"
+#include "pmon/framework/options.h"
+#include "pmon/monitor/monitor_server.h"
 #include "pmon/v1/monitor.grpc.pb.h"
 #include "uci_lp1.h"
 
@@ -116,10 +116,12 @@ class MonitorServerTest : public ::testing::TestWithParam<bool> {  // true: loop
     config_.plugin_dirs = {PMON_TEST_PLUGIN_DIR};
     config_.model_dir = dir_ / "models";
     config_.task_file = dir_ / "task.textproto";
-    config_.features_json = R"({"type":"raw","mode":"samples","frames":15})";
-    config_.detector_json = R"({"delta_t_s":)" + std::to_string(1.0 / kRateHz) + R"(,"delta_f":)" +
-                            std::to_string(20 * kRateHz) + R"(,"holdoff_samples":)" +
-                            std::to_string(kHoldoff) + "}";
+    ASSERT_TRUE(
+        ParseJsonMessage(R"({"type":"raw","mode":"samples","frames":15})", "", &config_.features)
+            .ok());
+    config_.detector.set_delta_t_s(1.0 / kRateHz);
+    config_.detector.set_delta_f(20 * kRateHz);
+    config_.detector.set_holdoff_samples(kHoldoff);
     config_.sample_rate_hz = kRateHz;
   }
 
@@ -138,10 +140,11 @@ class MonitorServerTest : public ::testing::TestWithParam<bool> {  // true: loop
     stub_ = v1::MonitorService::NewStub(channel_);
   }
 
+  // `config`: the plugin's options as JSON text (a client's typed helper makes the Struct).
   grpc::Status Load(const std::string& name, const std::string& config, v1::PluginStatus* out) {
     v1::LoadPluginRequest req;
     req.set_name(name);
-    req.set_config_json(config);
+    EXPECT_TRUE(ParseJsonMessage(config, "config", req.mutable_config()).ok()) << config;
     auto ctx = Ctx();
     return stub_->LoadPlugin(ctx.get(), req, out);
   }

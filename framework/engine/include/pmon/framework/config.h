@@ -65,9 +65,11 @@ absl::StatusOr<WindowPlacement> WindowPlacementFromMessage(const v1::WindowPlace
                                                            double sample_rate_hz,
                                                            const DetectorConfig* detector);
 
-// Fusion options from a message; `order` names are resolved against `monitors`.
+// Fusion options from a message; `order` names are resolved against `monitors`. Errors name the
+// field as `<where>.<field>` (e.g. "options.tau" for the Calibrate RPC's field).
 absl::StatusOr<FusionOptions> FusionOptionsFromMessage(const v1::FusionOptions& m,
-                                                       std::span<const std::string> monitors);
+                                                       std::span<const std::string> monitors,
+                                                       std::string_view where = "fusion");
 
 // The monitor server's configuration: parsed, its rule table checked, and its nested detector and
 // feature stage validated at its sample rate. The rules: listen is HOST:PORT, at least one plugin

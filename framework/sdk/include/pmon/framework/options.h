@@ -11,7 +11,8 @@
 //   hmm.covariance = "ful". Violated constraint: one of full, diagonal, shrinkage, floor
 //   detector.delta_ff = 1. Violated constraint: a field of pmon.v1.DetectorConfig (sample_rate_hz
 //   …)
-// "" means "{}". google.protobuf.Struct / Value fields take any JSON (a plugin's own options).
+// "" means "{}". google.protobuf.Struct / Value fields take any JSON (a plugin's own options), and
+// so does a google.protobuf.Struct parsed itself (any JSON object; anything else is rejected).
 //
 // Rules (OptionRule, CheckOptions). One table per message, one row per rule, in the Ceres
 // OPTION_GT habit — the check and its message are one line:

@@ -59,6 +59,7 @@
 #include "pmon/dec/links.h"
 #include "pmon/dec/options.h"
 #include "pmon/dec/stop.h"
+#include "pmon/framework/signal.h"
 #include "pmon/framework/task_model.h"
 #include "pmon/geometry/contact_map.h"
 #include "pmon/geometry/planar.h"
@@ -168,7 +169,8 @@ class Trial {
   bool cancelled_ = false;
   Clock::time_point wall0_;
   pmon::v1::TaskProgress final_;
-  pmon::v1::SensorBatch recording_;
+  pmon::v1::SensorBatch recording_;    // record_samples: every batch, appended (sensor_batch.h)
+  std::vector<Sample> recorded_rows_;  // one batch as rows on its way into recording_
   std::vector<std::string> recording_truth_;
 
   // Streaming state.
@@ -198,9 +200,5 @@ class Trial {
   std::optional<pmon::v1::Verdict> verdict_;
   Clock::time_point verdict_at_;
 };
-
-// Appends the columns of `from` to `to` (the trial's recording); the DEC's one use of the
-// SensorBatch column layout.
-void AppendBatchColumns(const pmon::v1::SensorBatch& from, pmon::v1::SensorBatch* to);
 
 }  // namespace pmon::dec

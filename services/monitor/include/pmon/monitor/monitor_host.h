@@ -56,7 +56,7 @@ struct PluginReport {
   std::uint32_t needs = 0;  // SignalNeeds bits
   bool needs_training = true;
   bool trained = false;
-  std::string config_json;
+  google::protobuf::Struct config;   // the options it was configured with
   std::filesystem::path path;        // the library
   std::filesystem::path model_path;  // empty when none is saved
   std::uint64_t recognitions = 0, faults = 0;
@@ -110,7 +110,7 @@ using TrainProgressFn = std::function<void(const TrainStep&)>;
 struct CalibrateRequest {
   std::filesystem::path dataset_path;  // empty: switch the policy only
   std::string policy;                  // "" = "controller" with a dataset
-  std::string options_json;            // fusion options ("" = defaults)
+  std::optional<v1::FusionOptions> options;  // fusion options (absent: the defaults)
   bool save_model = false;             // write <model_dir>/fusion.json
 };
 
@@ -124,7 +124,7 @@ struct CalibrateResult {
 // A plugin as hosted. `plugin` and `last_fault` are guarded by the host.
 struct HostedPlugin {
   std::string name;
-  std::string config_json;
+  google::protobuf::Struct config;  // the plugin's options, as given
   std::filesystem::path path;
   PluginInfo info;
   std::shared_ptr<MonitorPlugin> plugin;
@@ -191,7 +191,9 @@ class MonitorHost {
   absl::Status ReadyToRecognize() const;
 
   // ---- Registry and models (monitor_host.cc).
-  absl::StatusOr<PluginReport> Load(const std::string& name, std::string config_json);
+  // `config`: the plugin's own options (ConfigurePlugin); a bad one is the plugin's error.
+  absl::StatusOr<PluginReport> Load(const std::string& name,
+                                    const google::protobuf::Struct& config);
   absl::Status Unload(const std::string& name);
   // NOT_FOUND unless `name` is loaded.
   absl::Status CheckLoaded(const std::string& name) const;
