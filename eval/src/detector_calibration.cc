@@ -38,9 +38,9 @@ struct Point {
   double h2;
 };
 
-// One (channel pair, ΔT) over every record.
+// One (channel set, ΔT) over every record.
 struct Combo {
-  int x, y;
+  ChannelSet ch;
   double delta_t_s;
   double cutoff_h2 = 0;
   std::vector<std::vector<Point>> points;  // per record, h2 ≥ cutoff
@@ -49,21 +49,34 @@ struct Combo {
   std::vector<std::int64_t> quiet_n;
 };
 
-// Matches triggers to changes (MatchChanges) and adds to `counts` (and per event / lags).
+// A sample the detector skips (event_detector.h: a NaN channel; the norm when every force axis is).
+bool Missing(const Sample& s, const ChannelSet& c) {
+  if (c.force_norm) {
+    return std::isnan(s.wrench[kFx]) && std::isnan(s.wrench[kFy]) && std::isnan(s.wrench[kFz]);
+  }
+  return std::isnan(s.wrench[c.x]) || std::isnan(s.wrench[c.y]);
+}
+
+// Matches triggers to changes (MatchChanges) and adds to `counts` (and, in `rep`, per event and
+// the lags).
 void Match(const std::vector<Change>& changes, const std::vector<std::int64_t>& triggers,
-           std::int64_t tol, double rate, DetectionCounts& counts, std::vector<double>* lags,
-           std::map<std::string, DetectionCounts>* per_event) {
+           std::int64_t tol, double rate, DetectionCounts& counts, DetectionReport* rep,
+           std::vector<double>* lags) {
   std::vector<std::int64_t> at(changes.size());
   for (std::size_t c = 0; c < changes.size(); ++c) at[c] = changes[c].index;
   const std::vector<int> hit = MatchChanges(at, triggers, tol);
   int hits = 0;
+  std::vector<bool> used(triggers.size(), false);
   for (std::size_t c = 0; c < changes.size(); ++c) {
     if (hit[c] >= 0) {
       ++hits;
-      if (lags) lags->push_back(static_cast<double>(triggers[hit[c]] - at[c]) / rate);
+      used[hit[c]] = true;
+      const double lag = static_cast<double>(triggers[hit[c]] - at[c]) / rate;
+      if (lags) lags->push_back(lag);
+      if (rep) rep->lags_per_event[changes[c].event].push_back(lag);
     }
-    if (per_event) {
-      auto& pe = (*per_event)[changes[c].event];
+    if (rep) {
+      auto& pe = rep->per_event[changes[c].event];
       ++pe.labelled;
       pe.hits += hit[c] >= 0;
     }
@@ -71,6 +84,20 @@ void Match(const std::vector<Change>& changes, const std::vector<std::int64_t>& 
   counts.labelled += static_cast<int>(changes.size());
   counts.hits += hits;
   counts.false_alarms += static_cast<int>(triggers.size()) - hits;
+  // Each false alarm: before the first change whose tolerance window it does not pass, or after
+  // the last.
+  std::size_t c = 0;
+  for (std::size_t t = 0; t < triggers.size(); ++t) {
+    if (used[t]) continue;
+    while (c < changes.size() && triggers[t] > at[c] + tol) ++c;
+    const bool after = c == changes.size();
+    (after ? counts.false_alarms_after : counts.false_alarms_before)++;
+    if (rep && !changes.empty()) {
+      auto& pe = rep->per_event[changes[after ? changes.size() - 1 : c].event];
+      ++pe.false_alarms;
+      (after ? pe.false_alarms_after : pe.false_alarms_before)++;
+    }
+  }
 }
 
 // Lexicographic: within budget first, then F1, then fewer false alarms per minute.
@@ -91,8 +118,9 @@ DetectorConfig Config(const DetectorSearch& s, const Combo& c, double delta_f, d
   d.delta_f = delta_f;
   d.holdoff_samples = static_cast<int>(std::lround(holdoff_s * s.sample_rate_hz));
   d.pretrigger_samples = s.pretrigger_samples;
-  d.channel_x = c.x;
-  d.channel_y = c.y;
+  d.channel_x = c.ch.force_norm ? kFx : c.ch.x;
+  d.channel_y = c.ch.force_norm ? kFy : c.ch.y;
+  d.force_norm = c.ch.force_norm;
   return d;
 }
 
@@ -115,7 +143,7 @@ class Search {
   Search(std::vector<Rec> recs, const DetectorSearch& s) : recs_(std::move(recs)), s_(s) {}
 
   absl::Status Prepare() {
-    std::vector<std::pair<int, int>> sets = s_.channels;
+    std::vector<ChannelSet> sets = s_.channels;
     if (sets.empty()) {
       std::vector<int> present;
       for (int a = 0; a < kWrenchAxes; ++a) {
@@ -133,15 +161,17 @@ class Search {
       }
       if (present.empty()) return absl::InvalidArgumentError("records: every wrench axis is NaN");
       for (std::size_t i = 0; i < present.size(); ++i) {
-        for (std::size_t j = i; j < present.size(); ++j) sets.emplace_back(present[i], present[j]);
+        for (std::size_t j = i; j < present.size(); ++j) {
+          sets.push_back({present[i], present[j], false});
+        }
       }
+      if (present.front() <= kFz) sets.push_back({kFx, kFy, true});
     }
     const std::int64_t margin = std::llround(s_.quiet_margin_s * s_.sample_rate_hz);
-    for (auto [x, y] : sets) {
+    for (const ChannelSet& set : sets) {
       for (double dt : s_.delta_t_s) {
         Combo c;
-        c.x = x;
-        c.y = y;
+        c.ch = set;
         c.delta_t_s = dt;
         DetectorConfig probe = Config(s_, c, 1.0, 0.0);
         PMON_RETURN_IF_ERROR(ValidateDetectorConfig(probe));
@@ -159,7 +189,7 @@ class Search {
           const std::int64_t last = rec.changes.empty() ? -1 : rec.changes.back().index + margin;
           for (std::size_t i = 0; i < rec.samples.size(); ++i) {
             const Sample& smp = rec.samples[i];
-            if (std::isnan(smp.wrench[x]) || std::isnan(smp.wrench[y])) continue;
+            if (Missing(smp, set)) continue;
             d.Push(smp);
             const std::int64_t k = count++;
             if (k < d.lag_samples()) continue;
@@ -336,6 +366,8 @@ void DetectionCounts::Add(const DetectionCounts& o) {
   labelled += o.labelled;
   hits += o.hits;
   false_alarms += o.false_alarms;
+  false_alarms_before += o.false_alarms_before;
+  false_alarms_after += o.false_alarms_after;
   minutes += o.minutes;
 }
 
@@ -354,8 +386,8 @@ DetectionReport ScoreDetector(const DetectorConfig& config,
     const Rec rec = ToRec(r, rate);
     TrialDetection t;
     t.trial = rec.trial;
-    Match(rec.changes, TriggersOf(config, rec.samples, rec.first), tol, rate, t.counts, &t.lags_s,
-          &rep.per_event);
+    Match(rec.changes, TriggersOf(config, rec.samples, rec.first), tol, rate, t.counts, &rep,
+          &t.lags_s);
     t.counts.minutes = rec.minutes;
     rep.total.Add(t.counts);
     rep.lags_s.insert(rep.lags_s.end(), t.lags_s.begin(), t.lags_s.end());
@@ -414,6 +446,10 @@ absl::StatusOr<CalibrationResult> CalibrateDetectorOnRecords(
     out.cross_validated.total.Add(rep.total);
     for (auto& t : rep.trials) out.cross_validated.trials.push_back(std::move(t));
     for (const auto& [e, k] : rep.per_event) out.cross_validated.per_event[e].Add(k);
+    for (const auto& [e, l] : rep.lags_per_event) {
+      auto& to = out.cross_validated.lags_per_event[e];
+      to.insert(to.end(), l.begin(), l.end());
+    }
     out.cross_validated.lags_s.insert(out.cross_validated.lags_s.end(), rep.lags_s.begin(),
                                       rep.lags_s.end());
   }
@@ -427,9 +463,31 @@ std::string DetectorJson(const DetectorConfig& c) {
   j["delta_f"] = c.delta_f;
   j["holdoff_samples"] = c.holdoff_samples;
   j["pretrigger_samples"] = c.pretrigger_samples;
-  j["channel_x"] = AxisName(c.channel_x);
-  j["channel_y"] = AxisName(c.channel_y);
+  if (c.force_norm) {
+    j["force_norm"] = true;
+  } else {
+    j["channel_x"] = AxisName(c.channel_x);
+    j["channel_y"] = AxisName(c.channel_y);
+  }
   return j.dump();
+}
+
+std::string ChannelSetName(const ChannelSet& c) {
+  if (c.force_norm) return "norm";
+  return c.x == c.y ? std::string(AxisName(c.x))
+                    : std::string(AxisName(c.x)) + "+" + AxisName(c.y);
+}
+
+absl::StatusOr<ChannelSet> ParseChannelSet(std::string_view text) {
+  if (text == "norm") return ChannelSet{kFx, kFy, true};
+  const auto plus = text.find('+');
+  const int x = AxisFromName(text.substr(0, plus));
+  const int y = plus == std::string_view::npos ? x : AxisFromName(text.substr(plus + 1));
+  if (x < 0 || y < 0) {
+    return InvalidField("channels", std::string(text),
+                        "AXIS, AXIS+AXIS of fx fy fz tx ty tz, or norm (the force norm)");
+  }
+  return ChannelSet{x, y, false};
 }
 
 }  // namespace pmon::eval

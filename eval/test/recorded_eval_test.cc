@@ -90,8 +90,9 @@ TEST(DetectorCalibration, FindsEveryStepWithoutFalseAlarmsCrossValidated) {
   EXPECT_EQ(r->cross_validated.trials.size(), 10u);
   EXPECT_EQ(r->cross_validated.per_event.at("up").hits, 20);
   EXPECT_EQ(r->folds.size(), 5u);
-  // Only fx and fy are present: pairs (fx,fx), (fx,fy), (fy,fy) × 4 ΔT × 16 thresholds × 3.
-  EXPECT_EQ(r->candidates, 3 * 4 * 16 * 3);
+  // Only fx and fy are present: pairs (fx,fx), (fx,fy), (fy,fy) and the force norm × 6 ΔT × 16
+  // thresholds × 3 hold-offs.
+  EXPECT_EQ(r->candidates, 4 * 6 * 16 * 3);
   // The search's fast scan and the real detector agree on the chosen configuration.
   const DetectionReport real = ScoreDetector(r->detector, recs, s.tolerance_s);
   EXPECT_EQ(real.total.hits, r->all_train.hits);
@@ -117,6 +118,8 @@ TEST(DetectorCalibration, SigmaRuleAndMatching) {
   // The hold-off is written in samples at the records' rate; the JSON reads back.
   EXPECT_EQ(r->detector.holdoff_samples, 250);
   EXPECT_NE(DetectorJson(r->detector).find("\"channel_x\":\"fx\""), std::string::npos);
+  EXPECT_EQ(r->cross_validated.total.false_alarms_before + r->cross_validated.total.false_alarms_after,
+            r->cross_validated.total.false_alarms);
   // Each trigger hits at most one change, and only within the tolerance.
   const std::vector<std::int64_t> changes = {100, 110, 300};
   const std::vector<std::int64_t> triggers = {95, 250, 420};

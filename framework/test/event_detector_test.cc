@@ -4,6 +4,8 @@
 
 #include <random>
 
+#include "pmon/framework/pipeline.h"
+
 namespace pmon {
 namespace {
 
@@ -89,6 +91,36 @@ TEST(EventDetectorTest, NaNSamplesAreSkipped) {
   for (int i = 0; i < 300; ++i) {
     EXPECT_FALSE(d.Push(At(i, kNaN, 0.0)).has_value());
   }
+}
+
+TEST(EventDetectorTest, ForceNormSeesMagnitudeNotDirection) {
+  // A 3-4-5 triangle: the force turns from (5, 0) N to (3, 4) N (same norm: H = 0, while the
+  // channel pair sees |ΔF| = √(2² + 4²) / ΔT = 44.7 N/s), then grows to (6, 8) N (norm 5 → 10:
+  // H = 5 N / 0.1 s = 50 N/s). With ΔF = 40 the pair triggers at the turn, the norm only at the
+  // growth; fz NaN throughout is left out of the norm.
+  DetectorConfig c = Config(40.0);
+  std::vector<std::int64_t> pair, norm;
+  EventDetector dp(c);
+  c.force_norm = true;
+  EventDetector dn(c);
+  for (int i = 0; i < 800; ++i) {
+    Sample s = i < 200 ? At(i, 5, 0) : i < 500 ? At(i, 3, 4) : At(i, 6, 8);
+    s.wrench[kFz] = kNaN;
+    if (auto t = dp.Push(s)) pair.push_back(t->sample_index);
+    if (auto t = dn.Push(s)) norm.push_back(t->sample_index);
+  }
+  EXPECT_EQ(pair, (std::vector<std::int64_t>{200, 500}));
+  EXPECT_EQ(norm, (std::vector<std::int64_t>{500}));
+  EXPECT_NEAR(dn.last_h2(), 0.0, 1e-9);  // steady again
+  // Every force axis NaN: the sample is skipped.
+  Sample none = At(900, kNaN, kNaN);
+  none.wrench[kFz] = kNaN;
+  EXPECT_FALSE(dn.Push(none).has_value());
+  // The typed config reads it; the rule table still checks the rest.
+  auto parsed = ParseDetectorConfig(R"({"force_norm": true, "delta_f": 30})", DetectorConfig{});
+  ASSERT_TRUE(parsed.ok()) << parsed.status();
+  EXPECT_TRUE(parsed->force_norm);
+  EXPECT_FALSE(ParseDetectorConfig(R"({"force_norm": true, "delta_f": 0})", DetectorConfig{}).ok());
 }
 
 TEST(EventDetectorTest, ValidationNamesTheField) {

@@ -92,15 +92,12 @@ int RunCalibrate(const CalibrateArgs& a) {
     std::stringstream ss(a.channels);
     std::string tok;
     while (std::getline(ss, tok, ',')) {
-      const auto plus = tok.find('+');
-      const int x = AxisFromName(tok.substr(0, plus));
-      const int y = plus == std::string::npos ? x : AxisFromName(tok.substr(plus + 1));
-      if (x < 0 || y < 0) {
-        std::cerr << "pmon detector calibrate: --channels: '" << tok
-                  << "'. Violated constraint: AXIS or AXIS+AXIS of fx fy fz tx ty tz\n";
+      auto c = eval::ParseChannelSet(tok);
+      if (!c.ok()) {
+        std::cerr << "pmon detector calibrate: --" << c.status().message() << "\n";
         return 2;
       }
-      s.channels.emplace_back(x, y);
+      s.channels.push_back(*c);
     }
   }
   const std::vector<pmon::v1::TrialRecord> records = logs::RecordsOf(*d);
@@ -140,8 +137,17 @@ int RunCalibrate(const CalibrateArgs& a) {
                   {"min", Quantile(cv.lags_s, 0.0)},
                   {"max", Quantile(cv.lags_s, 1.0)}};
     for (const auto& [e, c] : cv.per_event) {
-      j["per_event"][e] = {{"labelled", c.labelled}, {"hits", c.hits}};
+      const auto l = cv.lags_per_event.find(e);
+      j["per_event"][e] = {
+          {"labelled", c.labelled},
+          {"hits", c.hits},
+          {"false_alarms_before", c.false_alarms_before},
+          {"false_alarms_after", c.false_alarms_after},
+          {"lag_p50_s", l == cv.lags_per_event.end() ? nlohmann::json()
+                                                     : nlohmann::json(Quantile(l->second, 0.5))}};
     }
+    j["false_alarms_before"] = cv.total.false_alarms_before;
+    j["false_alarms_after"] = cv.total.false_alarms_after;
     for (const auto& t : cv.trials) {
       j["per_trial"].push_back({{"trial", t.trial},
                                 {"labelled", t.counts.labelled},
@@ -163,18 +169,25 @@ int RunCalibrate(const CalibrateArgs& a) {
     std::printf("%-20s %8d %5d %6d %12d\n", t.trial.c_str(), t.counts.labelled, t.counts.hits,
                 t.counts.labelled - t.counts.hits, t.counts.false_alarms);
   }
-  std::printf("\n%-20s %8s %5s %7s\n", "event", "labelled", "hits", "hit_%");
+  // Where the false alarms are: before each change (in its trials, from the labelled span's start
+  // or the previous change) or after the record's last change; the lag of the hits.
+  std::printf("\n%-20s %8s %5s %7s %9s %8s %10s\n", "event", "labelled", "hits", "hit_%",
+              "fa_before", "fa_after", "lag_p50_s");
   for (const auto& [e, c] : cv.per_event) {
-    std::printf("%-20s %8d %5d %6.1f%%\n", e.c_str(), c.labelled, c.hits,
-                c.labelled ? 100.0 * c.hits / c.labelled : 0.0);
+    const auto l = cv.lags_per_event.find(e);
+    std::printf("%-20s %8d %5d %6.1f%% %9d %8d %10.3f\n", e.c_str(), c.labelled, c.hits,
+                c.labelled ? 100.0 * c.hits / c.labelled : 0.0, c.false_alarms_before,
+                c.false_alarms_after,
+                l == cv.lags_per_event.end() ? std::nan("") : Quantile(l->second, 0.5));
   }
   std::printf(
       "\ncross-validated: %d / %d changes hit within ±%.3f s (%.1f %%), %d false alarms "
-      "(%.2f per trial, %.2f per minute over %.1f min), F1 %.3f\n",
+      "(%.2f per trial, %.2f per minute over %.1f min; %d before a change, %d after the last), "
+      "F1 %.3f\n",
       cv.total.hits, cv.total.labelled, a.tolerance,
       cv.total.labelled ? 100.0 * cv.total.hits / cv.total.labelled : 0.0, cv.total.false_alarms,
       double(cv.total.false_alarms) / trials, cv.total.FalseAlarmsPerMinute(), cv.total.minutes,
-      cv.total.F1());
+      cv.total.false_alarms_before, cv.total.false_alarms_after, cv.total.F1());
   std::printf(
       "trigger lag (trigger − label), s: p5 %.3f, p50 %.3f, p95 %.3f (min %.3f, max %.3f)\n",
       Quantile(cv.lags_s, 0.05), Quantile(cv.lags_s, 0.5), Quantile(cv.lags_s, 0.95),
@@ -213,10 +226,12 @@ void AddDetectorCommands(CLI::App& app) {
       ->capture_default_str();
   cal->add_option("--budget-per-min", a->budget, "False-alarm budget per minute of record")
       ->capture_default_str();
-  cal->add_option("--delta-t-s", a->delta_t, "Candidate ΔT values, s (default 0.05,0.1,0.2,1/3)");
+  cal->add_option("--delta-t-s", a->delta_t,
+                  "Candidate ΔT values, s (default 0.01,0.02,0.05,0.1,0.2,1/3)");
   cal->add_option("--holdoff-s", a->holdoff, "Candidate hold-offs, s (default 0.25,0.5,1)");
   cal->add_option("--channels", a->channels,
-                  "Candidate channel sets, e.g. fx+fy,fz (default: every pair of present axes)");
+                  "Candidate channel sets, e.g. fx+fy,fz,norm (default: every pair of present "
+                  "axes and the force norm)");
   cal->add_option("--out", a->out,
                   "Write the chosen detector JSON (pmon-monitor --detector, "
                   "pmon eval --detector) here");

@@ -192,6 +192,7 @@ absl::StatusOr<DetectorConfig> DetectorFromMessage(const v1::DetectorConfig& m, 
                             c.pretrigger_samples));
   if (m.has_channel_x()) c.channel_x = m.channel_x();
   if (m.has_channel_y()) c.channel_y = m.channel_y();
+  if (m.has_force_norm()) c.force_norm = m.force_norm();
   PMON_RETURN_IF_ERROR(ValidateDetectorConfig(c));
   return c;
 }

@@ -20,7 +20,20 @@ v1::DetectorConfig DetectorToMessage(const DetectorConfig& c) {
   m.set_pretrigger_samples(c.pretrigger_samples);
   m.set_channel_x(static_cast<v1::WrenchAxis::Name>(c.channel_x));  // checked before
   m.set_channel_y(static_cast<v1::WrenchAxis::Name>(c.channel_y));
+  m.set_force_norm(c.force_norm);
   return m;
+}
+
+// ‖(fx, fy, fz)‖ over the axes present; NaN when none is.
+double ForceNorm(const Sample& s) {
+  double sum = 0;
+  bool any = false;
+  for (int a : {kFx, kFy, kFz}) {
+    if (std::isnan(s.wrench[a])) continue;
+    sum += s.wrench[a] * s.wrench[a];
+    any = true;
+  }
+  return any ? std::sqrt(sum) : std::nan("");
 }
 
 }  // namespace
@@ -63,8 +76,9 @@ void EventDetector::Reset() {
 }
 
 std::optional<Trigger> EventDetector::Push(const Sample& s) {
-  const double fx = s.wrench[config_.channel_x];
-  const double fy = s.wrench[config_.channel_y];
+  // With force_norm, y is the same value as x and its H is not added (below).
+  const double fx = config_.force_norm ? ForceNorm(s) : s.wrench[config_.channel_x];
+  const double fy = config_.force_norm ? fx : s.wrench[config_.channel_y];
   if (std::isnan(fx) || std::isnan(fy)) return std::nullopt;
   const std::int64_t i = count_++;
   const std::size_t slot = static_cast<std::size_t>(i % lag_);
@@ -73,7 +87,7 @@ std::optional<Trigger> EventDetector::Push(const Sample& s) {
     // The sample ΔT ago sits in the slot this sample is about to overwrite.
     const double dt = static_cast<double>(lag_) / config_.sample_rate_hz;
     const double hx = (fx - hist_x_[slot]) / dt;
-    const double hy = (fy - hist_y_[slot]) / dt;
+    const double hy = config_.force_norm ? 0.0 : (fy - hist_y_[slot]) / dt;
     last_h2_ = hx * hx + hy * hy;
     if (last_h2_ >= threshold2_ && i > holdoff_until_) {
       trigger = Trigger{i, s.stamp_ns, last_h2_};
@@ -98,7 +112,9 @@ absl::StatusOr<DetectorCalibration> CalibrateDetector(std::span<const Sample> sl
   double mean = 0, m2 = 0;
   std::int64_t n = 0;
   for (const Sample& s : sliding) {
-    if (std::isnan(s.wrench[c.channel_x]) || std::isnan(s.wrench[c.channel_y])) continue;
+    const bool nan = c.force_norm ? std::isnan(ForceNorm(s))
+                                  : std::isnan(s.wrench[c.channel_x]) || std::isnan(s.wrench[c.channel_y]);
+    if (nan) continue;
     d.Push(s);
     if (++n <= d.lag_samples()) continue;  // no H until ΔT of history exists
     const double h2 = d.last_h2();

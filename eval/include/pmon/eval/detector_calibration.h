@@ -20,7 +20,8 @@
 //
 // Search (on the training trials of each fold only): channel sets — every pair (x, y) of the
 // axes present in the records (an axis NaN throughout is absent), x = y giving a single axis
-// (H² = 2·H_x², so ΔF carries a factor √2) — × delta_t_s × holdoff_s × a threshold. Thresholds:
+// (H² = 2·H_x², so ΔF carries a factor √2), and the force norm ‖(fx, fy, fz)‖ when a force axis
+// is present — × delta_t_s × holdoff_s × a threshold. Thresholds:
 //   kF1Search: 16 geometric steps of ΔF between the 95th percentile of √(H_x²+H_y²) over the
 //     training samples and its maximum;
 //   kSigmaRule: the paper's ΔF² = mean + k·σ of H² over "quiet" samples — those farther than
@@ -51,12 +52,18 @@ namespace pmon::eval {
 
 enum class ThresholdRule { kF1Search, kSigmaRule };
 
+// What a detector watches: a pair of wrench axes (x == y: that axis alone), or the force norm.
+struct ChannelSet {
+  int x = kFx, y = kFy;
+  bool force_norm = false;  // ‖(fx, fy, fz)‖ (x, y unused)
+};
+
 struct DetectorSearch {
   double sample_rate_hz = 0;  // the records' (dataset header)
-  std::vector<double> delta_t_s = {0.05, 0.1, 0.2, 1.0 / 3.0};
+  std::vector<double> delta_t_s = {0.01, 0.02, 0.05, 0.1, 0.2, 1.0 / 3.0};
   std::vector<double> holdoff_s = {0.25, 0.5, 1.0};
-  // Channel sets as (x, y) axis pairs; empty: every pair of the axes present.
-  std::vector<std::pair<int, int>> channels;
+  // Channel sets; empty: every pair of the axes present and the force norm.
+  std::vector<ChannelSet> channels;
   ThresholdRule rule = ThresholdRule::kF1Search;
   double k_sigma = 3.0;
   double quiet_margin_s = 0.5;
@@ -68,6 +75,10 @@ struct DetectorSearch {
 
 struct DetectionCounts {
   int labelled = 0, hits = 0, false_alarms = 0;
+  // Where the false alarms are (per_event: in the trials of that event): before a labelled change
+  // (between the previous change, or the labelled span's start, and this change's tolerance), and
+  // after the record's last change. false_alarms = before + after.
+  int false_alarms_before = 0, false_alarms_after = 0;
   double minutes = 0;
   double F1() const;
   double FalseAlarmsPerMinute() const { return minutes > 0 ? false_alarms / minutes : 0; }
@@ -83,7 +94,9 @@ struct TrialDetection {
 struct DetectionReport {
   DetectionCounts total;
   std::vector<TrialDetection> trials;
-  std::map<std::string, DetectionCounts> per_event;  // labelled and hits per event type
+  // Per event type: labelled, hits, false alarms before it / after it as the last change.
+  std::map<std::string, DetectionCounts> per_event;
+  std::map<std::string, std::vector<double>> lags_per_event;
   std::vector<double> lags_s;
 };
 
@@ -91,6 +104,11 @@ struct DetectionReport {
 // `changes` and `triggers` are sample indices in increasing order; `tolerance` in samples.
 std::vector<int> MatchChanges(std::span<const std::int64_t> changes,
                               std::span<const std::int64_t> triggers, std::int64_t tolerance);
+
+// "fx+fy", "fz" (a pair of one axis) or "norm"; ParseChannelSet reads these back (INVALID_ARGUMENT
+// naming the text otherwise).
+std::string ChannelSetName(const ChannelSet& c);
+absl::StatusOr<ChannelSet> ParseChannelSet(std::string_view text);
 
 // Runs `config` over `records` and scores it (see above).
 DetectionReport ScoreDetector(const DetectorConfig& config,
@@ -122,7 +140,7 @@ absl::StatusOr<CalibrationResult> CalibrateDetectorOnRecords(
 
 // The pipeline's detector JSON (pipeline.h ParseDetectorConfig reads it back):
 // {"sample_rate_hz":…,"delta_t_s":…,"delta_f":…,"holdoff_samples":…,"pretrigger_samples":…,
-//  "channel_x":"fx","channel_y":"fy"}
+//  "channel_x":"fx","channel_y":"fy"} (force norm: "force_norm":true instead of the channels)
 std::string DetectorJson(const DetectorConfig& config);
 
 }  // namespace pmon::eval

@@ -4,6 +4,10 @@
 //   an event is declared when H_x² + H_y² ≥ ΔF².
 // ΔT is a filter parameter (the paper: 1/3 s, cut-off π/ΔT rad/s); ΔF² is calibrated from a record
 // of sliding along a surface as mean + 3σ of H_x² + H_y², so that friction does not trigger.
+// With `force_norm` the detector watches the force norm instead of two channels:
+//   H(t) = (‖F(t)‖ − ‖F(t − ΔT)‖) / ΔT,  ‖F‖ = √(fx² + fy² + fz²) over the axes the sample has
+//   (a NaN axis is left out), an event when H² ≥ ΔF²;
+// it sees a contact made or lost whatever its direction, and ignores a force that only turns.
 //
 // After a trigger the detector holds off for `holdoff_samples` (the event window fills meanwhile:
 // one event → one window → one verdict). Units: N and s; ΔF in N/s·s = N (H is N/s, ΔF is compared
@@ -29,6 +33,7 @@ struct DetectorConfig {
   int pretrigger_samples = 0;    // samples before the trigger a window should include
   int channel_x = kFx;
   int channel_y = kFy;
+  bool force_norm = false;  // watch ‖(fx, fy, fz)‖ instead of channel_x, channel_y
 };
 
 // Checks the rule table of pmon.v1.DetectorConfig (event_detector.cc): sample_rate_hz > 0,
@@ -49,7 +54,8 @@ class EventDetector {
   explicit EventDetector(const DetectorConfig& config);
 
   // Feeds one sample; returns the trigger if this sample declares an event. NaN samples are
-  // skipped (they neither trigger nor enter the history).
+  // skipped (they neither trigger nor enter the history); with force_norm, a sample is NaN when
+  // fx, fy and fz all are.
   std::optional<Trigger> Push(const Sample& s);
   void Reset();
   // Ends a running hold-off (the history is kept): the next sample may trigger.
@@ -58,14 +64,14 @@ class EventDetector {
   // ΔT in samples (rounded, at least 1).
   int lag_samples() const { return lag_; }
   const DetectorConfig& config() const { return config_; }
-  // H_x² + H_y² of the last pushed sample (0 until ΔT of history exists).
+  // H_x² + H_y² (force_norm: H²) of the last pushed sample (0 until ΔT of history exists).
   double last_h2() const { return last_h2_; }
 
  private:
   DetectorConfig config_;
   int lag_;
   double threshold2_;
-  std::vector<double> hist_x_, hist_y_;  // ring of the last `lag_` values
+  std::vector<double> hist_x_, hist_y_;  // ring of the last `lag_` values (force_norm: x only)
   std::int64_t count_ = 0;               // valid samples pushed
   std::int64_t holdoff_until_ = -1;
   double last_h2_ = 0.0;
