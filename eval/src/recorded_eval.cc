@@ -20,11 +20,14 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// One candidate setting's windows: at the onset, and detector-placed.
+// One candidate setting's windows: at the onset, and detector-placed (one set per outer fold's
+// detector, or one for all folds when the detector is given).
 struct Prepared {
   Setting setting;
   std::unique_ptr<FeatureStage> stage;
-  WindowSet onset, placed;
+  WindowSet onset;
+  std::vector<WindowSet> placed;
+  const WindowSet& Placed(int fold) const { return placed.size() == 1 ? placed[0] : placed[fold]; }
 };
 
 // A test window of any placement, ready to score.
@@ -207,11 +210,54 @@ absl::StatusOr<RecordedEvalResult> EvaluateRecorded(const Dataset& d, const Task
   RecordedEvalResult r;
   for (int e = 0; e < k; ++e) r.classes.push_back(task.event(e).name());
 
-  WindowPlacement placement;
-  if (o.detector) {
-    placement.detector = &*o.detector;
+  if (o.detector && o.calibrate_detector) {
+    return absl::InvalidArgumentError("give a detector or calibrate one per fold, not both");
+  }
+  const bool det = o.detector || o.calibrate_detector;
+  const std::vector<std::string> trials = TrialsOf(d.examples);
+  PMON_ASSIGN_OR_RETURN(std::vector<int> fold, GroupedFolds(trials, o.folds, o.seed));
+  r.folds = o.folds;
+  std::map<std::string, int> fold_of_trial;
+  for (std::size_t i = 0; i < trials.size(); ++i) fold_of_trial[trials[i]] = fold[i];
+  r.trials = static_cast<int>(fold_of_trial.size());
+  const std::vector<pmon::v1::TrialRecord> records = logs::RecordsOf(d);
+
+  // The detector of each fold: given, or calibrated on the records of its training trials only.
+  if (o.detector) r.fold_detectors.assign(o.folds, *o.detector);
+  if (o.calibrate_detector) {
+    DetectorSearch search = *o.calibrate_detector;
+    search.sample_rate_hz = rate;
+    for (int f = 0; f < o.folds; ++f) {
+      std::vector<pmon::v1::TrialRecord> train;
+      std::vector<std::string> seen;
+      for (const auto& rec : records) {
+        auto it = fold_of_trial.find(rec.trial());
+        if (it == fold_of_trial.end() || it->second == f) continue;
+        train.push_back(rec);
+        seen.push_back(rec.trial());
+      }
+      for (const auto& t : seen) r.calibration_saw_test_trials += fold_of_trial.at(t) == f;
+      auto cal = CalibrateDetectorOnRecords(train, search, 1, o.seed);
+      if (!cal.ok()) {
+        return absl::Status(cal.status().code(), "detector calibration on fold " +
+                                                     std::to_string(f + 1) + "'s training trials: " +
+                                                     std::string(cal.status().message()));
+      }
+      r.fold_detectors.push_back(cal->detector);
+      r.calibration_trials.push_back(std::move(seen));
+      if (o.progress) {
+        o.progress("detector of fold " + std::to_string(f + 1) + ": " + DetectorJson(cal->detector));
+      }
+    }
+  }
+  std::vector<WindowPlacement> placements;
+  for (const DetectorConfig& dc : r.fold_detectors) {
+    WindowPlacement placement;
+    placement.detector = &dc;
     placement.max_early_samples = static_cast<int>(std::lround(o.max_early_s * rate));
     placement.max_late_samples = static_cast<int>(std::lround(o.max_late_s * rate));
+    placements.push_back(placement);
+    if (o.detector) break;  // one for every fold
   }
   const int pretrigger = static_cast<int>(std::lround(o.pretrigger_s * rate));
   std::vector<Prepared> prepared;
@@ -220,11 +266,22 @@ absl::StatusOr<RecordedEvalResult> EvaluateRecorded(const Dataset& d, const Task
     p.setting = s;
     PMON_ASSIGN_OR_RETURN(p.stage, MakeFeatureStage(s.features_json, rate));
     PMON_ASSIGN_OR_RETURN(p.onset, BuildWindows(d, task, *p.stage, pretrigger));
-    if (o.detector) {
+    for (std::size_t f = 0; f < placements.size(); ++f) {
       int at_onset = 0;
-      PMON_ASSIGN_OR_RETURN(p.placed,
-                            BuildWindows(d, task, *p.stage, pretrigger, placement, &at_onset));
-      if (prepared.empty()) r.detector_at_onset = at_onset;
+      PMON_ASSIGN_OR_RETURN(WindowSet placed,
+                            BuildWindows(d, task, *p.stage, pretrigger, placements[f], &at_onset));
+      if (prepared.empty() && placements.size() == 1) r.detector_at_onset = at_onset;
+      if (prepared.empty() && placements.size() > 1) {
+        // Each example counted with its own fold's detector.
+        EventDetector detector(*placements[f].detector);
+        for (std::size_t i = 0; i < d.examples.size(); ++i) {
+          if (fold[i] != static_cast<int>(f)) continue;
+          r.detector_at_onset += PlaceWindow(d.examples[i], ToSamples(d.examples[i].samples()),
+                                             detector, placements[f],
+                                             p.stage->samples_needed()) < 0;
+        }
+      }
+      p.placed.push_back(std::move(placed));
     }
     r.settings.push_back(s.Describe());
     prepared.push_back(std::move(p));
@@ -238,12 +295,6 @@ absl::StatusOr<RecordedEvalResult> EvaluateRecorded(const Dataset& d, const Task
   }
   r.class_counts.assign(k, 0);
   for (int l : labels) ++r.class_counts[l];
-  const std::vector<std::string> trials = TrialsOf(d.examples);
-  PMON_ASSIGN_OR_RETURN(std::vector<int> fold, GroupedFolds(trials, o.folds, o.seed));
-  r.folds = o.folds;
-  std::map<std::string, int> fold_of_trial;
-  for (int i = 0; i < r.windows; ++i) fold_of_trial[trials[i]] = fold[i];
-  r.trials = static_cast<int>(fold_of_trial.size());
   // The guarantee, checked: no trial on both sides of any split.
   for (int f = 0; f < o.folds; ++f) {
     std::set<std::string> train, test;
@@ -262,8 +313,10 @@ absl::StatusOr<RecordedEvalResult> EvaluateRecorded(const Dataset& d, const Task
   std::vector<std::vector<double>> means(r.windows), means_placed(r.windows);
   for (int i = 0; i < r.windows; ++i) {
     means[i] = MeanWrench(ws.windows[i].window, length, present);
-    if (o.detector)
-      means_placed[i] = MeanWrench(prepared.front().placed.windows[i].window, length, present);
+    if (det) {
+      means_placed[i] =
+          MeanWrench(prepared.front().Placed(fold[i]).windows[i].window, length, present);
+    }
   }
   std::vector<int> pred_maj(r.windows), pred_nc(r.windows), pred_nc_placed(r.windows, -1);
   for (int f = 0; f < o.folds; ++f) {
@@ -287,15 +340,14 @@ absl::StatusOr<RecordedEvalResult> EvaluateRecorded(const Dataset& d, const Task
       }
       pred_maj[i] = maj;
       pred_nc[i] = nc.Predict(means[i], task.Admissible(states[i]));
-      if (o.detector) pred_nc_placed[i] = nc.Predict(means_placed[i], task.Admissible(states[i]));
+      if (det) pred_nc_placed[i] = nc.Predict(means_placed[i], task.Admissible(states[i]));
     }
   }
   Finish(r.majority, labels, pred_maj, k);
   Finish(r.nearest_centroid, labels, pred_nc, k);
-  if (o.detector) Finish(r.nearest_centroid_at_detector, labels, pred_nc_placed, k);
+  if (det) Finish(r.nearest_centroid_at_detector, labels, pred_nc_placed, k);
 
-  // End-to-end windows: the detector over each test trial's record.
-  const std::vector<pmon::v1::TrialRecord> records = logs::RecordsOf(d);
+  // End-to-end windows: the test fold's detector over each test trial's record.
   struct E2E {
     std::vector<Sample> samples;
     int from = 0;  // samples before the trigger
@@ -303,7 +355,7 @@ absl::StatusOr<RecordedEvalResult> EvaluateRecorded(const Dataset& d, const Task
     TestWindow t;
   };
   std::vector<E2E> e2e;
-  if (o.detector) {
+  if (det) {
     const int need = prepared.front().stage->samples_needed();
     const std::int64_t tol = std::llround(o.tolerance_s * rate);
     for (const auto& rec : records) {
@@ -321,7 +373,7 @@ absl::StatusOr<RecordedEvalResult> EvaluateRecorded(const Dataset& d, const Task
         }
         if (!l.state().empty()) prev = l.state();
       }
-      const std::vector<std::int64_t> trig = Triggers(*o.detector, rec);
+      const std::vector<std::int64_t> trig = Triggers(r.fold_detectors[it->second], rec);
       const std::vector<int> hit = MatchChanges(at, trig, tol);
       r.changes += static_cast<int>(at.size());
       int hits = 0;
@@ -441,15 +493,15 @@ absl::StatusOr<RecordedEvalResult> EvaluateRecorded(const Dataset& d, const Task
                      p.onset.windows[i].window,
                      &p.onset.features[i]};
         pred_on[i] = runner.Predict(m, z, t, &mf.failed_recognitions);
-        if (o.detector) {
+        if (det) {
           TestWindow td{ws.ids[i],
                         trials[i],
                         "detector",
                         labels[i],
                         states[i],
                         f,
-                        p.placed.windows[i].window,
-                        &p.placed.features[i]};
+                        p.Placed(f).windows[i].window,
+                        &p.Placed(f).features[i]};
           pred_det[i] = runner.Predict(m, z, td, &mf.failed_recognitions);
         }
       }
@@ -468,7 +520,7 @@ absl::StatusOr<RecordedEvalResult> EvaluateRecorded(const Dataset& d, const Task
       }
     }
     Finish(mf.at_onset, labels, pred_on, k);
-    if (o.detector) Finish(mf.at_detector, labels, pred_det, k);
+    if (det) Finish(mf.at_detector, labels, pred_det, k);
     r.monitors.push_back(std::move(mf));
   }
   r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();

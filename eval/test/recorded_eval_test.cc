@@ -126,11 +126,8 @@ TEST(DetectorCalibration, SigmaRuleAndMatching) {
   EXPECT_EQ(MatchChanges(changes, triggers, 50), (std::vector<int>{0, -1, 1}));
 }
 
-// Two event types that differ in sign of the step; the centroid test plugin on raw features.
-// Every window's trial sits in one fold only (read back from the per-window file), and the
-// reported count of trials on both sides of a split is 0.
-TEST(RecordedEval, FoldsNeverShareATrial) {
-  const char* dirs = PMON_TEST_PLUGIN_DIR;
+// Two event types that differ in sign of the step.
+TaskModel StepTask() {
   auto task = TaskModel::FromText(R"pb(
     name: "steps"
     states { name: "s0" }
@@ -139,12 +136,17 @@ TEST(RecordedEval, FoldsNeverShareATrial) {
     events { name: "down" from: "s1" to: "s0" }
     initial_state: "s0"
     goal_state: "s1")pb");
-  ASSERT_TRUE(task.ok()) << task.status();
+  EXPECT_TRUE(task.ok()) << task.status();
+  return *std::move(task);
+}
+
+// Every labelled change of StepRecords as an event example (300 samples, onset at 100).
+Dataset StepDataset(std::uint64_t seed) {
   Dataset d;
   d.header.set_sample_rate_hz(500);
   d.header.add_event_names("up");
   d.header.add_event_names("down");
-  d.records = StepRecords(8, 21);
+  d.records = StepRecords(8, seed);
   for (const auto& r : d.records) {
     for (int k = 1; k < r.labels_size(); ++k) {
       pmon::v1::EventExample e;
@@ -161,20 +163,55 @@ TEST(RecordedEval, FoldsNeverShareATrial) {
       d.examples.push_back(e);
     }
   }
+  return d;
+}
+
+// Trial → fold, read back from a per-window CSV (window,trial,fold,…).
+std::map<std::string, std::set<std::string>> FoldsOfTrials(const std::filesystem::path& csv,
+                                                           int* rows) {
+  std::ifstream in(csv);
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line, "window,trial,fold,placement,truth,monitor,predicted,confidence,log_scores");
+  std::map<std::string, std::set<std::string>> folds_of;
+  *rows = 0;
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    std::string id, trial, fold;
+    std::getline(ss, id, ',');
+    std::getline(ss, trial, ',');
+    std::getline(ss, fold, ',');
+    folds_of[trial].insert(fold);
+    ++*rows;
+  }
+  return folds_of;
+}
+
+RecordedEvalOptions CentroidOptions(const std::string& csv_name) {
   RecordedEvalOptions o;
   o.monitors = {"centroid"};
-  o.plugin_dirs = {dirs};
+  o.plugin_dirs = {PMON_TEST_PLUGIN_DIR};
   o.config.plugin = "centroid";
   o.config.candidates = {
       Setting{R"({"type":"raw","mode":"samples","frames":8,"channels":["fx","fy"]})",
               Normalisation::kNone, "{}"}};
   o.folds = 4;
+  o.per_window_csv = std::filesystem::path(::testing::TempDir()) / csv_name;
+  return o;
+}
+
+// Two event types that differ in sign of the step; the centroid test plugin on raw features.
+// Every window's trial sits in one fold only (read back from the per-window file), and the
+// reported count of trials on both sides of a split is 0.
+TEST(RecordedEval, FoldsNeverShareATrial) {
+  const TaskModel task = StepTask();
+  const Dataset d = StepDataset(21);
+  RecordedEvalOptions o = CentroidOptions("per_window.csv");
   DetectorConfig det;
   det.delta_t_s = 0.1;
   det.delta_f = 15;
   o.detector = det;
-  o.per_window_csv = std::filesystem::path(::testing::TempDir()) / "per_window.csv";
-  auto r = EvaluateRecorded(d, *task, o);
+  auto r = EvaluateRecorded(d, task, o);
   ASSERT_TRUE(r.ok()) << r.status();
   EXPECT_EQ(r->windows, 24);
   EXPECT_EQ(r->trials, 8);
@@ -185,24 +222,53 @@ TEST(RecordedEval, FoldsNeverShareATrial) {
   EXPECT_EQ(r->nearest_centroid.accuracy, 1.0);
   EXPECT_EQ(r->changes, 24);
   EXPECT_EQ(r->detected, 24);
-  std::ifstream in(o.per_window_csv);
-  std::string line;
-  std::getline(in, line);
-  EXPECT_EQ(line, "window,trial,fold,placement,truth,monitor,predicted,confidence,log_scores");
-  std::map<std::string, std::set<std::string>> folds_of;
   int rows = 0;
-  while (std::getline(in, line)) {
-    std::stringstream ss(line);
-    std::string id, trial, fold;
-    std::getline(ss, id, ',');
-    std::getline(ss, trial, ',');
-    std::getline(ss, fold, ',');
-    folds_of[trial].insert(fold);
-    ++rows;
-  }
+  const auto folds_of = FoldsOfTrials(o.per_window_csv, &rows);
   EXPECT_EQ(rows, 24 * 3);  // onset, detector and end-to-end windows
   EXPECT_EQ(folds_of.size(), 8u);
   for (const auto& [t, f] : folds_of) EXPECT_EQ(f.size(), 1u) << t;
+  ASSERT_EQ(r->fold_detectors.size(), 4u);  // the given detector in every fold
+  EXPECT_TRUE(r->calibration_trials.empty());
+}
+
+// The detector calibrated inside each outer fold: each calibration sees exactly the training
+// trials of its fold (the folds read back from the per-window file), never a test trial, and
+// its detector finds every step of the test trials.
+TEST(RecordedEval, DetectorCalibratedInsideEachFoldNeverSeesItsTestTrials) {
+  const TaskModel task = StepTask();
+  const Dataset d = StepDataset(33);
+  RecordedEvalOptions o = CentroidOptions("per_window_calibrated.csv");
+  DetectorSearch search;
+  search.delta_t_s = {0.05, 0.1};  // a small grid keeps the test fast
+  search.holdoff_s = {0.5};
+  o.calibrate_detector = search;
+  auto r = EvaluateRecorded(d, task, o);
+  ASSERT_TRUE(r.ok()) << r.status();
+  int rows = 0;
+  const auto folds_of = FoldsOfTrials(o.per_window_csv, &rows);
+  ASSERT_EQ(folds_of.size(), 8u);
+  ASSERT_EQ(r->calibration_trials.size(), 4u);
+  ASSERT_EQ(r->fold_detectors.size(), 4u);
+  EXPECT_EQ(r->calibration_saw_test_trials, 0);
+  for (int f = 0; f < 4; ++f) {
+    std::set<std::string> expected;
+    for (const auto& [t, folds] : folds_of) {
+      ASSERT_EQ(folds.size(), 1u) << t;
+      if (*folds.begin() != std::to_string(f)) expected.insert(t);
+    }
+    const std::set<std::string> seen(r->calibration_trials[f].begin(),
+                                     r->calibration_trials[f].end());
+    EXPECT_EQ(seen, expected) << "fold " << f;
+    EXPECT_EQ(seen.size(), r->calibration_trials[f].size()) << "a trial given twice";
+  }
+  EXPECT_EQ(r->changes, 24);
+  EXPECT_EQ(r->detected, 24);
+  EXPECT_EQ(r->false_alarms, 0);
+  EXPECT_EQ(r->monitors[0].end_to_end_recognised, 24);
+  EXPECT_EQ(rows, 24 * 3);
+  // Giving both a detector and a search is refused.
+  o.detector = r->fold_detectors[0];
+  EXPECT_EQ(EvaluateRecorded(d, task, o).status().code(), absl::StatusCode::kInvalidArgument);
 }
 
 }  // namespace

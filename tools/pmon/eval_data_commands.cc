@@ -21,8 +21,9 @@ namespace pmon::cli {
 namespace {
 
 struct DataArgs {
-  std::string data, detector, per_window;
+  std::string data, detector, per_window, calibrate = "auto";
   double tolerance = 0.1, max_early = 0.5, max_late = 0.3, pretrigger = 0.3;
+  double budget = 0.5;
   std::uint64_t seed = 20261217;
 };
 
@@ -53,6 +54,15 @@ void AddEvalDataOptions(CLI::App* ev) {
   ev->add_option("--detector", a.detector,
                  "Data mode: detector JSON or a file holding it (pmon detector calibrate --out): "
                  "detector-placed windows and the end-to-end figure");
+  ev->add_option("--calibrate-detector", a.calibrate,
+                 "Data mode, without --detector: calibrate a detector inside each outer fold on its "
+                 "training trials' records (pmon detector calibrate's search): yes, no, or auto "
+                 "(yes when the data holds whole-trial records: pmon log import, or pmon simulate "
+                 "--record-hold)")
+      ->capture_default_str();
+  ev->add_option("--detector-budget-per-min", a.budget,
+                 "Data mode, calibrated detector: false-alarm budget per minute of record")
+      ->capture_default_str();
   ev->add_option("--per-window", a.per_window,
                  "Data mode: write every window's scores from every monitor (CSV)");
   ev->add_option("--tolerance-s", a.tolerance,
@@ -137,6 +147,18 @@ int RunEvalData(const std::string& config, std::vector<std::filesystem::path> pl
     }
     o.detector = *det;
   }
+  if (a.calibrate != "auto" && a.calibrate != "yes" && a.calibrate != "no") {
+    return fail(absl::InvalidArgumentError("--calibrate-detector = '" + a.calibrate +
+                                           "'. Violated constraint: yes, no or auto"));
+  }
+  bool whole_trials = !d->records.empty();
+  for (const auto& e : d->examples) whole_trials = whole_trials || e.motion_start_index() > 0;
+  if (!o.detector && (a.calibrate == "yes" || (a.calibrate == "auto" && whole_trials))) {
+    eval::DetectorSearch search;
+    search.tolerance_s = a.tolerance;
+    search.false_alarm_budget_per_min = a.budget;
+    o.calibrate_detector = search;
+  }
   if (!quiet) o.progress = [](std::string_view l) { std::cerr << "eval: " << l << "\n"; };
   auto r = eval::EvaluateRecorded(*d, *task, o);
   if (!r.ok()) return fail(r.status(), 1);
@@ -156,7 +178,16 @@ int RunEvalData(const std::string& config, std::vector<std::filesystem::path> pl
     j["baselines"]["nearest_centroid"] = r->nearest_centroid.accuracy;
     j["baselines"]["details"]["majority"] = Figures(r->majority, r->classes);
     j["baselines"]["details"]["nearest_centroid"] = Figures(r->nearest_centroid, r->classes);
-    if (o.detector) {
+    const bool det = o.detector || o.calibrate_detector;
+    if (det) {
+      j["detector"]["calibrated_per_fold"] = o.calibrate_detector.has_value();
+      for (const auto& fd : r->fold_detectors) {
+        j["detector"]["folds"].push_back(nlohmann::json::parse(eval::DetectorJson(fd)));
+      }
+      if (o.calibrate_detector) {
+        j["detector"]["calibration_saw_test_trials"] = r->calibration_saw_test_trials;
+        j["detector"]["budget_per_min"] = a.budget;
+      }
       j["baselines"]["nearest_centroid_at_detector"] = r->nearest_centroid_at_detector.accuracy;
       j["end_to_end"]["changes"] = r->changes;
       j["end_to_end"]["detected"] = r->detected;
@@ -177,7 +208,7 @@ int RunEvalData(const std::string& config, std::vector<std::filesystem::path> pl
       mj["runnable"] = true;
       mj["selected"] = m.selected;
       mj["failed_recognitions"] = m.failed_recognitions;
-      if (o.detector) {
+      if (det) {
         mj["accuracy_at_detector"] = m.at_detector.accuracy;
         mj["end_to_end"] = r->changes ? double(m.end_to_end_recognised) / r->changes : 0.0;
         j["end_to_end"][m.name] = mj["end_to_end"];
@@ -193,7 +224,7 @@ int RunEvalData(const std::string& config, std::vector<std::filesystem::path> pl
       "both train and test: %d)\n",
       a.data.c_str(), r->windows, r->trials, static_cast<int>(r->classes.size()), r->folds,
       r->trials_in_train_and_test);
-  const bool det = o.detector.has_value();
+  const bool det = o.detector || o.calibrate_detector;
   std::printf("\n%-22s %9s %11s %11s\n", "method", "at onset", det ? "at detector" : "",
               det ? "end to end" : "");
   for (const auto& m : r->monitors) {
@@ -214,9 +245,18 @@ int RunEvalData(const std::string& config, std::vector<std::filesystem::path> pl
   std::printf("\n");
   if (det) {
     std::printf(
-        "\ndetector: %d / %d changes hit within ±%.3f s, %d false alarms; %d windows "
+        "\ndetector%s: %d / %d changes hit within ±%.3f s, %d false alarms; %d windows "
         "had no trigger in range and stayed at the onset\n",
-        r->detected, r->changes, a.tolerance, r->false_alarms, r->detector_at_onset);
+        o.calibrate_detector ? " (calibrated on each fold's training trials)" : "", r->detected,
+        r->changes, a.tolerance, r->false_alarms, r->detector_at_onset);
+    if (o.calibrate_detector) {
+      for (std::size_t f = 0; f < r->fold_detectors.size(); ++f) {
+        std::printf("  fold %zu: calibrated on %zu training trials: %s\n", f + 1,
+                    r->calibration_trials[f].size(),
+                    eval::DetectorJson(r->fold_detectors[f]).c_str());
+      }
+      std::printf("  test-fold trials seen by a calibration: %d\n", r->calibration_saw_test_trials);
+    }
   }
   std::printf("\n%-16s %6s", "class", "n");
   for (const auto& m : r->monitors) {

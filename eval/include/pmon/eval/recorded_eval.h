@@ -15,6 +15,12 @@
 // (detector_calibration.h MatchChanges) and the monitor, given the window at that trigger and the
 // events admissible from the change's source state, names the labelled event.
 //
+// The detector: given (`detector`, one for every fold), or calibrated inside each outer fold
+// (`calibrate_detector`): detector_calibration.h's search over the whole records of that fold's
+// training trials only — never a test-fold trial (the trials each calibration saw are returned
+// in `calibration_trials` and checked against the test folds: `calibration_saw_test_trials`) —
+// and that fold's detector places its test windows and runs the end-to-end figure.
+//
 // Nested selection: when the configuration lists several candidate settings (EvalConfig, as for
 // `pmon eval --uci`: feature_grid × normalise_grid × grid), each outer training fold chooses one by
 // an inner grouped CV on its own trials (never the test fold); the grid applies to the
@@ -32,6 +38,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "pmon/eval/detector_calibration.h"
 #include "pmon/eval/evaluator.h"
 #include "pmon/eval/metrics.h"
 #include "pmon/framework/dataset.h"
@@ -47,6 +54,9 @@ struct RecordedEvalOptions {
   int folds = 5;
   std::uint64_t seed = 20261217;
   std::optional<DetectorConfig> detector;  // detector-placed windows and the end-to-end figure
+  // Instead of `detector`: calibrate one on each outer fold's training trials (sample_rate_hz
+  // is set from the data).
+  std::optional<DetectorSearch> calibrate_detector;
   double tolerance_s = 0.1;
   double max_early_s = 0.5, max_late_s = 0.3;  // detector placement range around the onset
   // Samples before the onset (or trigger) each window carries (the qualitative monitor compares
@@ -84,6 +94,12 @@ struct RecordedEvalResult {
   // End to end (with a detector): labelled changes in the test trials, those hit by a trigger.
   int changes = 0, detected = 0, false_alarms = 0;
   int detector_at_onset = 0;          // examples whose detector window fell back to the onset
+  // The detector of each outer fold (all equal to `detector` when one was given) and, when
+  // calibrated, the trials its calibration saw and how many of them were in that fold's test set
+  // (must be 0: checked, reported).
+  std::vector<DetectorConfig> fold_detectors;
+  std::vector<std::vector<std::string>> calibration_trials;
+  int calibration_saw_test_trials = 0;
   std::vector<std::string> settings;  // Describe() of each candidate
   double seconds = 0;
 };
