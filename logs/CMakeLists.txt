@@ -41,11 +41,19 @@ if(PMON_BUILD_TESTS AND TARGET pmon_sim)
                        PASS_REGULAR_EXPRESSION "20 trials, [0-9]+ samples at 500.000 Hz, 20 event examples")
   add_test(NAME logs_cli_calibrate_finds_the_events
     COMMAND $<TARGET_FILE:pmon> detector calibrate --data ${_logs_cli}/reimported.pmds --folds 4
-            --json)
+            --json --out ${_logs_cli}/detector.json)
   set_tests_properties(logs_cli_calibrate_finds_the_events PROPERTIES
-    FIXTURES_REQUIRED logs_cli_reimported
+    FIXTURES_REQUIRED logs_cli_reimported FIXTURES_SETUP logs_cli_detector
     PASS_REGULAR_EXPRESSION "\"f1\":1\\.0,\"false_alarms\":0,.*\"hits\":20,\"in_sample\".*\"labelled\":20,\"lag_s\""
     FAIL_REGULAR_EXPRESSION "pmon detector calibrate:")
+  # The written detector, scored on the native dataset (the same trials before the text round
+  # trip): every change hit, no false alarm.
+  add_test(NAME logs_cli_score_native
+    COMMAND $<TARGET_FILE:pmon> detector score --data ${_logs_cli}/held.pmds
+            --detector ${_logs_cli}/detector.json --json)
+  set_tests_properties(logs_cli_score_native PROPERTIES FIXTURES_REQUIRED logs_cli_detector
+    PASS_REGULAR_EXPRESSION "\"f1\":1\\.0,\"false_alarms\":0,.*\"hits\":20,\"labelled\":20,"
+    FAIL_REGULAR_EXPRESSION "pmon detector score:")
   # A bad log is a usage error naming file, line and column.
   file(WRITE ${_logs_cli}/bad/bad.txt "0 1 2 3 4 5 6\n0.005 1 2 x 4 5 6\n")
   file(WRITE ${_logs_cli}/bad/manifest.csv "trial,log,labels\nA,bad.txt,\n")

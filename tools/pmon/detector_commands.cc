@@ -3,7 +3,9 @@
 //
 //   pmon detector calibrate --data D.pmds --folds 5 [--json] [--out DETECTOR.json]
 //        [--rule f1|sigma] [--tolerance-s 0.1] [--budget-per-min 0.5] [--exclude-after-last-label]
-//        [--delta-t-s 0.05,0.1,0.2,0.3333] [--holdoff-s 0.25,0.5,1] [--channels fx+fy,fz+fz]
+//        [--delta-t-s 0.01,0.02,0.05,0.1,0.2,0.3333] [--holdoff-s 0.25,0.5,1]
+//        [--channels fx+fy,fz,norm]
+//   pmon detector score --data D.pmds --detector DETECTOR.json [--json] [--tolerance-s 0.1]
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -13,9 +15,12 @@
 #include <sstream>
 
 #include "commands.h"
+#include "detector_args.h"
 #include "pmon/eval/detector_calibration.h"
 #include "pmon/framework/dataset.h"
 #include "pmon/framework/features.h"
+#include "pmon/framework/pipeline.h"
+#include "pmon/framework/status.h"
 #include "pmon/logs/log_import.h"
 
 namespace pmon::cli {
@@ -62,6 +67,69 @@ nlohmann::json CountsJson(const eval::DetectionCounts& c, int trials) {
           {"false_alarms_per_minute", c.FalseAlarmsPerMinute()},
           {"minutes", c.minutes},
           {"f1", c.F1()}};
+}
+
+// The figures of a DetectionReport as JSON: the counts, lag quantiles, per event and per trial.
+nlohmann::json ReportJson(const eval::DetectionReport& rep, int trials, double tolerance) {
+  nlohmann::json j = CountsJson(rep.total, trials);
+  j["trials"] = trials;
+  j["tolerance_s"] = tolerance;
+  j["lag_s"] = {{"p05", Quantile(rep.lags_s, 0.05)},
+                {"p50", Quantile(rep.lags_s, 0.5)},
+                {"p95", Quantile(rep.lags_s, 0.95)},
+                {"min", Quantile(rep.lags_s, 0.0)},
+                {"max", Quantile(rep.lags_s, 1.0)}};
+  for (const auto& [e, c] : rep.per_event) {
+    const auto l = rep.lags_per_event.find(e);
+    j["per_event"][e] = {
+        {"labelled", c.labelled},
+        {"hits", c.hits},
+        {"false_alarms_before", c.false_alarms_before},
+        {"false_alarms_after", c.false_alarms_after},
+        {"lag_p50_s", l == rep.lags_per_event.end() ? nlohmann::json()
+                                                     : nlohmann::json(Quantile(l->second, 0.5))}};
+  }
+  j["false_alarms_before"] = rep.total.false_alarms_before;
+  j["false_alarms_after"] = rep.total.false_alarms_after;
+  for (const auto& t : rep.trials) {
+    j["per_trial"].push_back({{"trial", t.trial},
+                              {"labelled", t.counts.labelled},
+                              {"hits", t.counts.hits},
+                              {"false_alarms", t.counts.false_alarms}});
+  }
+  return j;
+}
+
+// The tables per trial and per event, and the summary line (`what`: "cross-validated", …).
+void PrintReport(const eval::DetectionReport& rep, int trials, double tolerance, const char* what) {
+  std::printf("%-20s %8s %5s %6s %12s\n", "trial", "labelled", "hits", "misses", "false_alarms");
+  for (const auto& t : rep.trials) {
+    std::printf("%-20s %8d %5d %6d %12d\n", t.trial.c_str(), t.counts.labelled, t.counts.hits,
+                t.counts.labelled - t.counts.hits, t.counts.false_alarms);
+  }
+  // Where the false alarms are: before each change (in its trials, from the labelled span's start
+  // or the previous change) or after the record's last change; the lag of the hits.
+  std::printf("\n%-20s %8s %5s %7s %9s %8s %10s\n", "event", "labelled", "hits", "hit_%",
+              "fa_before", "fa_after", "lag_p50_s");
+  for (const auto& [e, c] : rep.per_event) {
+    const auto l = rep.lags_per_event.find(e);
+    std::printf("%-20s %8d %5d %6.1f%% %9d %8d %10.3f\n", e.c_str(), c.labelled, c.hits,
+                c.labelled ? 100.0 * c.hits / c.labelled : 0.0, c.false_alarms_before,
+                c.false_alarms_after,
+                l == rep.lags_per_event.end() ? std::nan("") : Quantile(l->second, 0.5));
+  }
+  const auto& t = rep.total;
+  std::printf(
+      "\n%s: %d / %d changes hit within ±%.3f s (%.1f %%), %d false alarms "
+      "(%.2f per trial, %.2f per minute over %.1f min; %d before a change, %d after the last), "
+      "F1 %.3f\n",
+      what, t.hits, t.labelled, tolerance, t.labelled ? 100.0 * t.hits / t.labelled : 0.0,
+      t.false_alarms, double(t.false_alarms) / std::max(1, trials), t.FalseAlarmsPerMinute(),
+      t.minutes, t.false_alarms_before, t.false_alarms_after, t.F1());
+  std::printf(
+      "trigger lag (trigger − label), s: p5 %.3f, p50 %.3f, p95 %.3f (min %.3f, max %.3f)\n",
+      Quantile(rep.lags_s, 0.05), Quantile(rep.lags_s, 0.5), Quantile(rep.lags_s, 0.95),
+      Quantile(rep.lags_s, 0.0), Quantile(rep.lags_s, 1.0));
 }
 
 int RunCalibrate(const CalibrateArgs& a) {
@@ -123,37 +191,12 @@ int RunCalibrate(const CalibrateArgs& a) {
       (s.rule == eval::ThresholdRule::kSigmaRule ? "mean + k·σ of H² over quiet samples"
                                                  : "searched");
   if (a.json) {
-    nlohmann::json j = CountsJson(cv.total, trials);
-    j["trials"] = trials;
+    nlohmann::json j = ReportJson(cv, trials, a.tolerance);
     j["folds"] = a.folds;
-    j["tolerance_s"] = a.tolerance;
     j["criterion"] = criterion;
     j["candidates"] = r->candidates;
     j["detector"] = nlohmann::json::parse(detector);
     j["in_sample"] = CountsJson(r->all_train, trials);
-    j["lag_s"] = {{"p05", Quantile(cv.lags_s, 0.05)},
-                  {"p50", Quantile(cv.lags_s, 0.5)},
-                  {"p95", Quantile(cv.lags_s, 0.95)},
-                  {"min", Quantile(cv.lags_s, 0.0)},
-                  {"max", Quantile(cv.lags_s, 1.0)}};
-    for (const auto& [e, c] : cv.per_event) {
-      const auto l = cv.lags_per_event.find(e);
-      j["per_event"][e] = {
-          {"labelled", c.labelled},
-          {"hits", c.hits},
-          {"false_alarms_before", c.false_alarms_before},
-          {"false_alarms_after", c.false_alarms_after},
-          {"lag_p50_s", l == cv.lags_per_event.end() ? nlohmann::json()
-                                                     : nlohmann::json(Quantile(l->second, 0.5))}};
-    }
-    j["false_alarms_before"] = cv.total.false_alarms_before;
-    j["false_alarms_after"] = cv.total.false_alarms_after;
-    for (const auto& t : cv.trials) {
-      j["per_trial"].push_back({{"trial", t.trial},
-                                {"labelled", t.counts.labelled},
-                                {"hits", t.counts.hits},
-                                {"false_alarms", t.counts.false_alarms}});
-    }
     for (const auto& f : r->folds) {
       j["fold_detectors"].push_back(nlohmann::json::parse(eval::DetectorJson(f.detector)));
     }
@@ -164,40 +207,61 @@ int RunCalibrate(const CalibrateArgs& a) {
       "%d trials, %d labelled changes; %d-fold CV by trial; %d detectors compared per "
       "search\ncriterion: %s\n\n",
       trials, cv.total.labelled, a.folds, r->candidates, criterion.c_str());
-  std::printf("%-20s %8s %5s %6s %12s\n", "trial", "labelled", "hits", "misses", "false_alarms");
-  for (const auto& t : cv.trials) {
-    std::printf("%-20s %8d %5d %6d %12d\n", t.trial.c_str(), t.counts.labelled, t.counts.hits,
-                t.counts.labelled - t.counts.hits, t.counts.false_alarms);
-  }
-  // Where the false alarms are: before each change (in its trials, from the labelled span's start
-  // or the previous change) or after the record's last change; the lag of the hits.
-  std::printf("\n%-20s %8s %5s %7s %9s %8s %10s\n", "event", "labelled", "hits", "hit_%",
-              "fa_before", "fa_after", "lag_p50_s");
-  for (const auto& [e, c] : cv.per_event) {
-    const auto l = cv.lags_per_event.find(e);
-    std::printf("%-20s %8d %5d %6.1f%% %9d %8d %10.3f\n", e.c_str(), c.labelled, c.hits,
-                c.labelled ? 100.0 * c.hits / c.labelled : 0.0, c.false_alarms_before,
-                c.false_alarms_after,
-                l == cv.lags_per_event.end() ? std::nan("") : Quantile(l->second, 0.5));
-  }
-  std::printf(
-      "\ncross-validated: %d / %d changes hit within ±%.3f s (%.1f %%), %d false alarms "
-      "(%.2f per trial, %.2f per minute over %.1f min; %d before a change, %d after the last), "
-      "F1 %.3f\n",
-      cv.total.hits, cv.total.labelled, a.tolerance,
-      cv.total.labelled ? 100.0 * cv.total.hits / cv.total.labelled : 0.0, cv.total.false_alarms,
-      double(cv.total.false_alarms) / trials, cv.total.FalseAlarmsPerMinute(), cv.total.minutes,
-      cv.total.false_alarms_before, cv.total.false_alarms_after, cv.total.F1());
-  std::printf(
-      "trigger lag (trigger − label), s: p5 %.3f, p50 %.3f, p95 %.3f (min %.3f, max %.3f)\n",
-      Quantile(cv.lags_s, 0.05), Quantile(cv.lags_s, 0.5), Quantile(cv.lags_s, 0.95),
-      Quantile(cv.lags_s, 0.0), Quantile(cv.lags_s, 1.0));
+  PrintReport(cv, trials, a.tolerance, "cross-validated");
   std::printf("detector (chosen on every trial): %s%s%s\n", detector.c_str(),
               a.out.empty() ? "" : " → ", a.out.c_str());
   return 0;
 }
 
+struct ScoreArgs {
+  std::string data, detector;
+  double tolerance = 0.1;
+  bool json = false;
+};
+
+int RunScore(const ScoreArgs& a) {
+  auto d = ReadDataset(a.data);
+  if (!d.ok()) return Fail("pmon detector score", d.status(), kExitUsage);
+  auto det = DetectorArg("--detector", a.detector, d->header.sample_rate_hz());
+  if (!det.ok()) return Fail("pmon detector score", det.status(), kExitUsage);
+  const std::vector<pmon::v1::TrialRecord> records = logs::RecordsOf(*d);
+  const eval::DetectionReport rep = eval::ScoreDetector(*det, records, a.tolerance);
+  const int trials = static_cast<int>(records.size());
+  if (a.json) {
+    nlohmann::json j = ReportJson(rep, trials, a.tolerance);
+    j["detector"] = nlohmann::json::parse(eval::DetectorJson(*det));
+    std::cout << j.dump() << "\n";
+    return kExitOk;
+  }
+  std::printf("%d trials, %d labelled changes; detector %s\n\n", trials, rep.total.labelled,
+              eval::DetectorJson(*det).c_str());
+  PrintReport(rep, trials, a.tolerance, "scored");
+  return kExitOk;
+}
+
 }  // namespace
+
+absl::StatusOr<DetectorConfig> DetectorArg(std::string_view flag, const std::string& value,
+                                           double rate) {
+  std::string text = value;
+  if (text.find('{') == std::string::npos) {
+    std::ifstream in(value);
+    if (!in) return absl::NotFoundError(std::string(flag) + ": cannot open " + value);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    text = ss.str();
+  }
+  DetectorConfig defaults;
+  defaults.sample_rate_hz = rate;
+  PMON_ASSIGN_OR_RETURN(DetectorConfig det, ParseDetectorConfig(text, defaults));
+  if (std::abs(det.sample_rate_hz - rate) > 1e-6 * rate) {
+    std::ostringstream os;
+    os << flag << ": sample_rate_hz = " << det.sample_rate_hz << ", the data is at " << rate
+       << " Hz. Violated constraint: the detector's rate is the data's";
+    return absl::FailedPreconditionError(os.str());
+  }
+  return det;
+}
 
 void AddDetectorCommands(CLI::App& app) {
   CLI::App* det = app.add_subcommand("detector", "The event detector (eqs. 16–17)");
@@ -239,6 +303,22 @@ void AddDetectorCommands(CLI::App& app) {
                 "One JSON object: labelled, hits, misses, false_alarms, false_alarms_per_trial, "
                 "false_alarms_per_minute, tolerance_s, detector, per_trial, per_event, lag_s");
   OnRun(cal, [a]() { return RunCalibrate(*a); });
+
+  CLI::App* sc = det->add_subcommand(
+      "score",
+      "Run one detector over continuous labelled records and print its hits, misses, false alarms "
+      "and lags (the tables of calibrate; e.g. a detector calibrated on other trials)");
+  auto b = std::make_shared<ScoreArgs>();
+  sc->add_option("--data", b->data, "Dataset (.pmds)")->required();
+  sc->add_option("--detector", b->detector,
+                 "Detector JSON, or a file holding it (pmon detector calibrate --out)")
+      ->required();
+  sc->add_option("--tolerance-s", b->tolerance, "A change is hit by a trigger within ±this")
+      ->capture_default_str();
+  sc->add_flag("--json", b->json,
+               "One JSON object: labelled, hits, misses, false_alarms, false_alarms_per_minute, "
+               "tolerance_s, detector, per_trial, per_event, lag_s");
+  OnRun(sc, [b]() { return RunScore(*b); });
 }
 
 PMON_REGISTER_COMMANDS(AddDetectorCommands, 46)

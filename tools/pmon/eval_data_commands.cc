@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "commands.h"
+#include "detector_args.h"
 #include "eval_json.h"
 #include "pmon/eval/recorded_eval.h"
 #include "pmon/eval/uci.h"
@@ -125,26 +126,8 @@ int RunEvalData(const std::string& config, std::vector<std::filesystem::path> pl
     o.config.source = "built-in";
   }
   if (!a.detector.empty()) {
-    std::string text = a.detector;
-    if (text.find('{') == std::string::npos) {
-      std::ifstream in(a.detector);
-      if (!in) return fail(absl::NotFoundError("--detector: cannot open " + a.detector));
-      std::stringstream ss;
-      ss << in.rdbuf();
-      text = ss.str();
-    }
-    DetectorConfig defaults;
-    defaults.sample_rate_hz = d->header.sample_rate_hz();
-    auto det = ParseDetectorConfig(text, defaults);
+    auto det = DetectorArg("--detector", a.detector, d->header.sample_rate_hz());
     if (!det.ok()) return fail(det.status());
-    if (std::abs(det->sample_rate_hz - d->header.sample_rate_hz()) >
-        1e-6 * d->header.sample_rate_hz()) {
-      std::ostringstream os;
-      os << "--detector: sample_rate_hz = " << det->sample_rate_hz << ", the data is at "
-         << d->header.sample_rate_hz()
-         << " Hz. Violated constraint: the detector's rate is the data's";
-      return fail(absl::FailedPreconditionError(os.str()));
-    }
     o.detector = *det;
   }
   if (a.calibrate != "auto" && a.calibrate != "yes" && a.calibrate != "no") {
