@@ -111,22 +111,20 @@ def main(argv=None):
     used = [False] * len(verdicts)
     detected = recognised = 0
     for stamp, name in changes:
-        for k, (ts, frm, ev, new) in enumerate(verdicts):
-            if used[k] or ts < stamp - tol:
-                continue
-            if ts > stamp + tol:
-                break
-            used[k] = True
-            detected += 1
-            ok = "%s->%s" % (frm, new) == name
-            recognised += ok
-            if not args.quiet:
-                print("change %-10s at %9.3f s: trigger %+6.3f s, verdict %-10s %s"
-                      % (name, stamp / 1e9, (ts - stamp) / 1e9, ev, "right" if ok else "WRONG"))
-            break
-        else:
+        hit = next((k for k, v in enumerate(verdicts)
+                    if not used[k] and stamp - tol <= v[0] <= stamp + tol), None)
+        if hit is None:
             if not args.quiet:
                 print("change %-10s at %9.3f s: missed" % (name, stamp / 1e9))
+            continue
+        ts, frm, ev, new = verdicts[hit]
+        used[hit] = True
+        detected += 1
+        ok = "%s->%s" % (frm, new) == name
+        recognised += ok
+        if not args.quiet:
+            print("change %-10s at %9.3f s: trigger %+6.3f s, verdict %-10s %s"
+                  % (name, stamp / 1e9, (ts - stamp) / 1e9, ev, "right" if ok else "WRONG"))
     false_alarms = used.count(False)
     in_hold = sum(1 for k, v in enumerate(verdicts) if not used[k] and
                   any(a <= v[0] and (b is None or v[0] < b) for a, b in holds))
