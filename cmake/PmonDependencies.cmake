@@ -4,6 +4,8 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Boost 1.74 REQUIRED COMPONENTS filesystem)
 find_package(Protobuf REQUIRED)
 find_package(gRPC REQUIRED)
+# libcrypto: the throwaway CA of pmon demo, the load bench and the security tests.
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 find_package(absl REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)

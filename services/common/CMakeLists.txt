@@ -1,14 +1,29 @@
 # pmon::service_common — what every pmon server shares: the absl ⇄ gRPC status mapping, the
 # "listening on HOST:PORT" line, stop signals and graceful shutdown, health and reflection,
-# --version. See include/pmon/service/serve.h.
-add_library(pmon_service_common STATIC src/serve.cc src/status.cc)
+# --version (include/pmon/service/serve.h); TLS, bearer tokens and roles on the server
+# (security.h) and the client (client_security.h); the files a client may name (data_dirs.h).
+add_library(pmon_service_common STATIC
+  src/client_security.cc
+  src/data_dirs.cc
+  src/security.cc
+  src/serve.cc
+  src/status.cc)
 add_library(pmon::service_common ALIAS pmon_service_common)
 target_include_directories(pmon_service_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(pmon_service_common
-  PUBLIC gRPC::grpc++ absl::status Threads::Threads
-  PRIVATE pmon::flags gRPC::grpc++_reflection)
+  PUBLIC gRPC::grpc++ absl::status absl::statusor Threads::Threads
+  PRIVATE pmon::flags gRPC::grpc++_reflection CLI11::CLI11 PkgConfig::NETTLE absl::strings)
 target_compile_definitions(pmon_service_common PRIVATE PMON_VERSION="${PROJECT_VERSION}")
+
+# pmon::throwaway_ca — a throwaway CA, server certificate and tokens (OpenSSL's libcrypto) for the
+# runs that supervise their own servers: pmon demo, the load bench, the security tests.
+add_library(pmon_throwaway_ca STATIC src/throwaway_ca.cc)
+add_library(pmon::throwaway_ca ALIAS pmon_throwaway_ca)
+target_link_libraries(pmon_throwaway_ca PUBLIC pmon::service_common
+  PRIVATE pmon::flags OpenSSL::Crypto absl::strings)
 
 if(PMON_BUILD_TESTS)
   pmon_add_test(service_common_test test/service_common_test.cc LIBS pmon::service_common)
+  pmon_add_test(security_test test/security_test.cc test/data_dirs_test.cc
+    LIBS pmon::throwaway_ca pmon::grpc_monitor pmon::grpc_scorbot pmon::grpc_controller)
 endif()
