@@ -7,7 +7,8 @@
 // the next batch was due), and CPU per stream (server process and this client process, % of one
 // core); and the sustainable K: the largest K up to which every step kept p99 < --p99-ms with
 // every verdict delivered and no late batch. Stops by itself after the steps are done; uses only
-// 127.0.0.1.
+// 127.0.0.1. With --tls the server serves TLS with bearer tokens (a throwaway CA in the scratch
+// folder) and every stream is TLS with a token, checked per call.
 //
 // Data: recorded windows only, never a formula per event. By default the UCI "Robot Execution
 // Failures" lp1 windows (CC BY 4.0, Seabra Lopes & Camarinha-Matos; 88 × 15 samples, recorded at
@@ -39,6 +40,7 @@
 #include "pmon/eval/metrics.h"
 #include "pmon/eval/uci.h"
 #include "pmon/framework/dataset.h"
+#include "pmon/service/throwaway_ca.h"
 #include "pmon/v1/monitor.grpc.pb.h"
 
 namespace {
@@ -248,6 +250,9 @@ int main(int argc, char** argv) {
   app.add_option("--nice", nice_value,
                  "Scheduling niceness of this process and the server it starts (negative needs "
                  "privilege); keeps other work on a shared machine from preempting the run");
+  bool tls = false;
+  app.add_flag("--tls", tls,
+               "TLS + bearer tokens (a throwaway CA) between the streams and the server");
   CLI11_PARSE(app, argc, argv);
 
   if (nice_value != 0 && setpriority(PRIO_PROCESS, 0, nice_value) != 0) {
@@ -335,15 +340,26 @@ int main(int argc, char** argv) {
   rate_s.precision(17);
   rate_s << rate;
   // The server's stderr goes to a log in the bench's scratch folder.
+  train_path = fs::absolute(train_path);
+  std::vector<std::string> server_argv = {
+      server_bin, "--listen", "127.0.0.1:0", "--plugin-dir", plugin_dir, "--task",
+      task_path.string(), "--features",
+      spectral ? R"({"type":"spectral"})" : R"({"type":"raw","mode":"samples","frames":15})",
+      "--detector", detector.str(), "--sample-rate", rate_s.str(), "--plugin", plugin,
+      "--max-streams", "2048", "--data-dir", train_path.parent_path().string()};
+  pmon::service::ClientSecurity client = pmon::service::ClientSecurity::Insecure();
+  if (tls) {
+    auto sec = pmon::service::WriteThrowawaySecurity(dir / "tls");
+    if (!sec.ok()) {
+      std::cerr << "monitor_load: " << sec.status() << "\n";
+      return 2;
+    }
+    server_argv.insert(server_argv.end(), {"--tls-cert", sec->cert.string(), "--tls-key",
+                                           sec->key.string(), "--auth-tokens", sec->tokens.string()});
+    client = sec->Client(pmon::service::Role::kOperate);
+  }
   pmon::demo::ChildProcess server;
-  if (auto st = server.Start(
-          {server_bin, "--listen", "127.0.0.1:0", "--plugin-dir", plugin_dir, "--task",
-           task_path.string(), "--features",
-           spectral ? R"({"type":"spectral"})" : R"({"type":"raw","mode":"samples","frames":15})",
-           "--detector", detector.str(), "--sample-rate", rate_s.str(), "--plugin", plugin,
-           "--max-streams", "2048"},
-          dir / "pmon-monitor.log", 30.0);
-      !st.ok()) {
+  if (auto st = server.Start(server_argv, dir / "pmon-monitor.log", 30.0); !st.ok()) {
     std::cerr << "monitor_load: " << st.message() << "\n";
     return 2;
   }
@@ -352,8 +368,7 @@ int main(int argc, char** argv) {
     grpc::ChannelArguments args;
     args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
     args.SetInt("pmon.bench.channel", c);  // distinct arguments: distinct connections
-    chans.push_back(
-        grpc::CreateCustomChannel(server.address(), grpc::InsecureChannelCredentials(), args));
+    chans.push_back(client.Channel(server.address(), args));
   }
   std::vector<std::unique_ptr<v1::MonitorService::Stub>> stubs;
   for (auto& c : chans) stubs.push_back(v1::MonitorService::NewStub(c));
@@ -377,9 +392,10 @@ int main(int argc, char** argv) {
 
   std::printf(
       "monitor_load: server %s (pid %d), plugin %s, %g Hz, batches of %d, %g s per step, "
-      "hold-off %d samples, %d connections, %u hardware threads, nice %d, features %s\n",
+      "hold-off %d samples, %d connections, %u hardware threads, nice %d, features %s, %s\n",
       server.address().c_str(), static_cast<int>(server.pid()), plugin.c_str(), rate, batch,
-      seconds, holdoff, channels, std::thread::hardware_concurrency(), nice_value, stage.c_str());
+      seconds, holdoff, channels, std::thread::hardware_concurrency(), nice_value, stage.c_str(),
+      tls ? "TLS + tokens" : "plaintext");
   std::printf("%6s %8s %8s %6s %9s %9s %9s %11s %11s %11s %10s  %s\n", "K", "events", "verdicts",
               "late", "p50_ms", "p99_ms", "max_ms", "srv_cpu%/K", "cli_cpu%/K", "srv_p99_us",
               "pacer_ms", "ok");

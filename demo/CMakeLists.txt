@@ -17,7 +17,7 @@ add_library(pmon::demo ALIAS pmon_demo)
 target_include_directories(pmon_demo PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(pmon_demo
   PUBLIC pmon::framework pmon::paths pmon::report pmon::grpc_controller pmon::grpc_monitor
-         pmon::service_common gRPC::grpc++
+         pmon::service_common pmon::throwaway_ca gRPC::grpc++
          absl::status absl::statusor
   PRIVATE pmon::sim pmon::eval pmon::flags absl::strings absl::str_format
           nlohmann_json::nlohmann_json)

@@ -8,7 +8,7 @@ packages=(
   libeigen3-dev libfftw3-dev nettle-dev
   libboost-dev libboost-filesystem-dev
   libprotobuf-dev protobuf-compiler
-  libgrpc++-dev protobuf-compiler-grpc libabsl-dev libssl-dev
+  libgrpc++-dev protobuf-compiler-grpc libabsl-dev libssl-dev openssl
   libgtest-dev libgmock-dev libbenchmark-dev
   libmujoco-dev
   clang libclang-rt-14-dev

@@ -7,3 +7,18 @@ if(PMON_E2E_TESTS AND TARGET pmon-dec AND TARGET pmon-scorbot AND TARGET pmon-mo
   target_compile_definitions(demo_e2e_test PRIVATE PMON_CLI="$<TARGET_FILE:pmon>")
   add_dependencies(demo_e2e_test pmon pmon-dec pmon-scorbot pmon-monitor pmon_hmm)
 endif()
+
+# The servers as processes with TLS, tokens and the listen rule (docs/security.md).
+if(TARGET pmon-dec AND TARGET pmon-scorbot AND TARGET pmon-monitor AND TARGET pmon_hmm
+   AND TARGET pmon_sim AND TARGET pmon::demo)
+  pmon_add_test(security_process_test security_process_test.cc
+    LIBS pmon::demo pmon::throwaway_ca pmon::framework pmon::grpc_monitor pmon::grpc_scorbot)
+  target_include_directories(security_process_test PRIVATE ${CMAKE_SOURCE_DIR}/services/monitor/test)
+  target_compile_definitions(security_process_test PRIVATE
+    PMON_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    PMON_PLUGIN_OUTPUT_DIR="${PMON_PLUGIN_OUTPUT_DIRECTORY}"
+    PMON_MONITOR_BINARY="$<TARGET_FILE:pmon-monitor>"
+    PMON_SCORBOT_BINARY="$<TARGET_FILE:pmon-scorbot>"
+    PMON_DEC_BINARY="$<TARGET_FILE:pmon-dec>")
+  add_dependencies(security_process_test pmon-dec pmon-scorbot pmon-monitor pmon_hmm)
+endif()

@@ -58,3 +58,16 @@ if(PMON_BUILD_TESTS AND TARGET pmon_sim AND TARGET pmon_hmm AND TARGET pmon)
   set_tests_properties(python_sim_demo_test PROPERTIES FIXTURES_REQUIRED python_venv TIMEOUT 180)
   add_dependencies(pmon_python_client_test_deps pmon pmon_hmm)
 endif()
+
+# TLS and bearer tokens from Python, with a CA made by the `openssl` CLI as docs/security.md says.
+if(PMON_BUILD_TESTS AND TARGET pmon AND TARGET pmon_sim AND TARGET pmon_hmm)
+  add_test(NAME python_client_security_test
+    COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${CMAKE_CURRENT_SOURCE_DIR}/tests
+            ${venv}/bin/python ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_security.py
+            --server $<TARGET_FILE:pmon-monitor> --plugin-dir ${PMON_PLUGIN_OUTPUT_DIRECTORY}
+            --task ${CMAKE_SOURCE_DIR}/tasks/l_shape_planar.textproto
+            --data-dir ${CMAKE_BINARY_DIR}/clients --dataset ${PMON_CLIENTS_SIM_DATASET}
+    WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+  set_tests_properties(python_client_security_test PROPERTIES
+    FIXTURES_REQUIRED "python_venv;clients_sim_dataset" TIMEOUT 120)
+endif()

@@ -11,7 +11,9 @@
 #include "pmon/demo/plan.h"
 #include "pmon/demo/supervisor.h"
 #include "pmon/framework/dataset.h"
+#include "pmon/framework/status.h"
 #include "pmon/service/status.h"
+#include "pmon/service/throwaway_ca.h"
 #include "pmon/sim/generator.h"
 #include "pmon/v1/controller.grpc.pb.h"
 
@@ -194,7 +196,21 @@ absl::StatusOr<DemoRun> RunDemo(const DemoSetup& setup, const DemoCallbacks& cb)
   run.simulation_wall_s = gr.wall_s;
   note(absl::StrCat("training set: ", ds->examples.size(), " examples in ", gr.wall_s, " s"));
 
-  // 2. The services.
+  // 2. The services: TLS + tokens of a throwaway CA (the DEC reads the monitor with the observe
+  // token and drives the arm with the operate one; this process trains and runs with operate).
+  std::vector<std::string> server_tls;
+  std::vector<std::string> dec_clients;
+  service::ClientSecurity client = service::ClientSecurity::Insecure();
+  if (a.tls) {
+    PMON_ASSIGN_OR_RETURN(service::ThrowawaySecurity sec,
+                          service::WriteThrowawaySecurity(setup.out / "tls"));
+    server_tls = {"--tls-cert", sec.cert.string(), "--tls-key", sec.key.string(),
+                  "--auth-tokens", sec.tokens.string()};
+    dec_clients = {"--monitor-tls-ca", sec.ca.string(), "--monitor-token-file",
+                   sec.observe_token_file.string(), "--scorbot-tls-ca", sec.ca.string(),
+                   "--scorbot-token-file", sec.operate_token_file.string()};
+    client = sec.Client(service::Role::kOperate);
+  }
   ChildProcess monitor, scorbot, dec;
   std::vector<std::string> margv = {(setup.bin_dir / "pmon-monitor").string(),
                                     "--listen",
@@ -203,8 +219,11 @@ absl::StatusOr<DemoRun> RunDemo(const DemoSetup& setup, const DemoCallbacks& cb)
                                     setup.task_path.string(),
                                     "--plugin-dir",
                                     setup.plugin_dir.string(),
+                                    "--data-dir",
+                                    setup.out.string(),
                                     "--detector",
                                     a.detector};
+  margv.insert(margv.end(), server_tls.begin(), server_tls.end());
   if (!a.features.empty()) margv.insert(margv.end(), {"--features", a.features});
   margv.insert(margv.end(), {"--train-windows", a.train_windows});
   if (!a.train_window_offsets.empty()) {
@@ -216,14 +235,20 @@ absl::StatusOr<DemoRun> RunDemo(const DemoSetup& setup, const DemoCallbacks& cb)
   if (auto st = monitor.Start(margv, setup.out / "pmon-monitor.log", kStartTimeoutS); !st.ok()) {
     return st;
   }
-  if (auto st = scorbot.Start(
-          {(setup.bin_dir / "pmon-scorbot").string(), "--listen", "127.0.0.1:0", "--backend", "sim",
-           "--clock", "on-demand", "--task", setup.task_path.string()},
-          setup.out / "pmon-scorbot.log", kStartTimeoutS);
-      !st.ok()) {
+  std::vector<std::string> sargv = {(setup.bin_dir / "pmon-scorbot").string(),
+                                    "--listen",
+                                    "127.0.0.1:0",
+                                    "--backend",
+                                    "sim",
+                                    "--clock",
+                                    "on-demand",
+                                    "--task",
+                                    setup.task_path.string()};
+  sargv.insert(sargv.end(), server_tls.begin(), server_tls.end());
+  if (auto st = scorbot.Start(sargv, setup.out / "pmon-scorbot.log", kStartTimeoutS); !st.ok()) {
     return st;
   }
-  const std::vector<std::string> dargv = {(setup.bin_dir / "pmon-dec").string(),
+  std::vector<std::string> dargv = {(setup.bin_dir / "pmon-dec").string(),
                                           "--listen",
                                           "127.0.0.1:0",
                                           "--scorbot",
@@ -244,15 +269,18 @@ absl::StatusOr<DemoRun> RunDemo(const DemoSetup& setup, const DemoCallbacks& cb)
                                           absl::StrCat(a.ramp_s),
                                           "--transfer-speed",
                                           absl::StrCat(a.transfer_speed)};
+  dargv.insert(dargv.end(), server_tls.begin(), server_tls.end());
+  dargv.insert(dargv.end(), dec_clients.begin(), dec_clients.end());
   if (auto st = dec.Start(dargv, setup.out / "pmon-dec.log", kStartTimeoutS); !st.ok()) return st;
   note(absl::StrCat("services: pmon-monitor ", monitor.address(), ", pmon-scorbot ",
-                    scorbot.address(), ", pmon-dec ", dec.address()));
+                    scorbot.address(), ", pmon-dec ", dec.address(),
+                    a.tls ? " (TLS + tokens, throwaway CA in " + (setup.out / "tls").string() + ")"
+                          : " (plaintext, no tokens)"));
 
   // 3. Train through the monitor's Train RPC, then calibrate the fusion.
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(kMaxReceiveBytes);
-  auto mon = v1::MonitorService::NewStub(
-      grpc::CreateCustomChannel(monitor.address(), grpc::InsecureChannelCredentials(), args));
+  auto mon = v1::MonitorService::NewStub(client.Channel(monitor.address(), args));
   const auto train0 = Clock::now();
   for (const auto& m : setup.monitors) {
     if (auto st = TrainMonitor(*mon, m, run.train_path, cb.note); !st.ok()) {
@@ -286,8 +314,7 @@ absl::StatusOr<DemoRun> RunDemo(const DemoSetup& setup, const DemoCallbacks& cb)
   }
 
   // 4. Trials.
-  auto ctl = v1::ControllerService::NewStub(
-      grpc::CreateCustomChannel(dec.address(), grpc::InsecureChannelCredentials(), args));
+  auto ctl = v1::ControllerService::NewStub(client.Channel(dec.address(), args));
   for (PlannedTrial& planned : MakeTrialPlan(a.seed, a.trials, a.disturbances)) {
     TrialResult t;
     t.name = std::move(planned.name);

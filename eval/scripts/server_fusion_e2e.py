@@ -46,7 +46,10 @@ def main():
          "--detector", json.dumps({"pretrigger_samples": cfg["pretrigger"]}),
          "--plugin", "hmm", "--plugin-config", json.dumps(cfg["monitors"]["hmm"]),
          "--plugin", "qualitative", "--plugin-config", json.dumps(cfg["monitors"]["qualitative"]),
-         "--plugin", "energy"], stdout=subprocess.PIPE, text=True)
+         "--plugin", "energy",
+         "--data-dir", os.path.dirname(os.path.abspath(a.train)),
+         "--data-dir", os.path.dirname(os.path.abspath(a.calibration))],
+        stdout=subprocess.PIPE, text=True)
     try:
         addr = srv.stdout.readline().split()[-1]
         c = MonitorClient(addr)

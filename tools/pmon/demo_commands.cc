@@ -127,6 +127,8 @@ void AddDemoCommands(CLI::App& app) {
   sub->add_option("--transfer-speed", a->transfer_speed,
                   "the DEC's transfer speed to each primitive's start pose, m/s (0: no transfers)")
       ->capture_default_str();
+  sub->add_flag("!--no-tls", a->tls,
+                "plaintext without tokens instead of TLS + tokens of a throwaway CA (<out>/tls)");
   sub->add_flag("--json", *json,
                 "print the figures as one JSON line: {\"trials\",\"reached_goal\",\"events\","
                 "\"online_recognition_rate\",\"latency_ms_p50\",\"latency_ms_p99\",…}");

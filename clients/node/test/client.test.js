@@ -92,7 +92,8 @@ function startServer(args) {
 test('the client against a live pmon-monitor', async (t) => {
   const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'pmon_node_srv_'));
   const server = await startServer(['--listen', '127.0.0.1:0', '--plugin-dir', env('PMON_PLUGIN_DIR'),
-    '--task', env('PMON_TASK'), '--model-dir', path.join(dir, 'models')]);
+    '--task', env('PMON_TASK'), '--model-dir', path.join(dir, 'models'),
+    '--data-dir', path.dirname(path.resolve(env('PMON_DATASET')))]);
   const c = new MonitorClient(server.address);
   try {
     await c.waitReady();

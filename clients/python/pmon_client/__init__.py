@@ -4,13 +4,14 @@ Installed with pip (`pip install ./clients/python`, stubs generated at install t
 checkout's protos), or used from a build tree with <build>/clients/python/gen and clients/python
 on PYTHONPATH. See clients/python/README.md.
 """
-from pmon_client.client import MonitorClient, batches, samples_to_batch
+from pmon_client.client import (MonitorClient, batches, read_token, samples_to_batch,
+                                secure_channel)
 from pmon_client.config import (ConfigError, features_json, fusion_config_json, parse_message,
                                 plugin_config_json, read_json_config, read_task)
 from pmon_client.dataset import (Dataset, DatasetError, columns, iter_examples, read_dataset,
                                  read_header, write_dataset)
 
-__all__ = ["MonitorClient", "batches", "samples_to_batch", "read_dataset", "write_dataset",
+__all__ = ["MonitorClient", "secure_channel", "read_token", "batches", "samples_to_batch", "read_dataset", "write_dataset",
            "Dataset", "DatasetError", "columns", "iter_examples", "read_header", "ConfigError",
            "read_task", "parse_message", "read_json_config", "plugin_config_json",
            "fusion_config_json", "features_json"]

@@ -29,13 +29,58 @@ def batches(batch, size):
         yield samples_to_batch(batch, i, min(n, i + size))
 
 
-class MonitorClient:
-    """A connection to a pmon-monitor server. `timeout` (s) is the deadline of every unary call."""
+def _pem(value):
+    """PEM bytes from bytes, a str of PEM text, or a path."""
+    if value is None or isinstance(value, bytes):
+        return value
+    if value.lstrip().startswith("-----BEGIN"):
+        return value.encode()
+    with open(value, "rb") as f:
+        return f.read()
 
-    def __init__(self, address, timeout=20.0):
+
+def secure_channel(address, root_ca, token=None, client_cert=None, client_key=None,
+                   server_name=None, options=None):
+    """A channel to a pmon server with TLS (docs/security.md): the server's certificate verified
+    against `root_ca` (PEM bytes, PEM text or a file path), `token` sent on every call as
+    "authorization: Bearer TOKEN" (gRPC's access-token credentials, never over plaintext), and
+    `client_cert`/`client_key` for a server that requires client certificates (--tls-client-ca).
+    `server_name` overrides the name verified in the certificate (default: the address's host)."""
+    creds = grpc.ssl_channel_credentials(root_certificates=_pem(root_ca),
+                                         private_key=_pem(client_key),
+                                         certificate_chain=_pem(client_cert))
+    if token:
+        creds = grpc.composite_channel_credentials(creds, grpc.access_token_call_credentials(token))
+    opts = list(options or [])
+    if server_name:
+        opts.append(("grpc.ssl_target_name_override", server_name))
+    return grpc.secure_channel(address, creds, opts)
+
+
+def read_token(path):
+    """The bearer token of a token file (its first line, as pmon-dec's --*-token-file)."""
+    with open(path) as f:
+        token = f.readline().strip()
+    if not token:
+        raise ValueError("%s: the first line must be the token" % path)
+    return token
+
+
+class MonitorClient:
+    """A connection to a pmon-monitor server. `timeout` (s) is the deadline of every unary call.
+    Plaintext by default; with `root_ca` TLS and the `token` (see secure_channel)."""
+
+    def __init__(self, address, timeout=20.0, root_ca=None, token=None, client_cert=None,
+                 client_key=None, server_name=None):
         self.address = address
         self.timeout = timeout
-        self.channel = grpc.insecure_channel(address)
+        if root_ca is not None:
+            self.channel = secure_channel(address, root_ca, token, client_cert, client_key,
+                                          server_name)
+        elif token:
+            raise ValueError("a token needs TLS: give root_ca (the server's CA)")
+        else:
+            self.channel = grpc.insecure_channel(address)
         self.stub = monitor_pb2_grpc.MonitorServiceStub(self.channel)
         self.health = health_pb2_grpc.HealthStub(self.channel)
 

@@ -99,7 +99,7 @@ class ClientTest(unittest.TestCase):
             "--features", '{"type":"raw","mode":"samples","frames":15}',
             "--detector", '{"delta_t_s":%r,"delta_f":%r,"holdoff_samples":%d}' % (
                 1.0 / RATE_HZ, 20 * RATE_HZ, HOLDOFF),
-            "--sample-rate", repr(RATE_HZ)])
+            "--sample-rate", repr(RATE_HZ), "--data-dir", d])
         cls.client = MonitorClient(cls.server.address)
         cls.client.wait_ready()
 

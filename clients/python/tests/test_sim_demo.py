@@ -38,7 +38,8 @@ class SimDemoTest(unittest.TestCase):
                                 "--examples-per-event", str(n), "--seed", str(seed),
                                 "--out", out], check=True, capture_output=True, timeout=300)
             server = ServerProcess([ARGS.server, "--listen", "127.0.0.1:0", "--plugin-dir",
-                                    ARGS.plugin_dir, "--task", ARGS.task, "--plugin", "hmm"])
+                                    ARGS.plugin_dir, "--task", ARGS.task, "--plugin", "hmm",
+                                    "--data-dir", d])
             try:
                 c = MonitorClient(server.address)
                 c.wait_ready()

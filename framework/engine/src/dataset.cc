@@ -66,6 +66,10 @@ absl::Status WriteDataset(const fs::path& path, const Dataset& dataset) {
 absl::StatusOr<Dataset> ReadDataset(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return absl::NotFoundError("cannot open dataset " + path.string());
+  return ReadDataset(in, path);
+}
+
+absl::StatusOr<Dataset> ReadDataset(std::istream& in, const fs::path& path) {
   char magic[8] = {};
   in.read(magic, 8);
   if (in.gcount() != 8 || std::memcmp(magic, kDatasetMagic, 8) != 0) {

@@ -21,11 +21,12 @@ std::chrono::system_clock::time_point Deadline(double s) {
 
 using service::FromGrpcStatus;
 
-std::shared_ptr<grpc::Channel> Channel(const std::string& address) {
+std::shared_ptr<grpc::Channel> Channel(const std::string& address,
+                                       const service::ClientSecurity& security) {
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(64 << 20);
   args.SetMaxSendMessageSize(64 << 20);
-  return grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args);
+  return security.Channel(address, args);
 }
 
 // Reads the Monitor stream's responses on its own thread into a queue.
@@ -92,8 +93,10 @@ class GrpcMonitorSession final : public MonitorSession {
 
 }  // namespace
 
-GrpcDriverLink::GrpcDriverLink(const std::string& address, double rpc_deadline_s)
-    : stub_(v1::ScorbotService::NewStub(Channel(address))), deadline_s_(rpc_deadline_s) {}
+GrpcDriverLink::GrpcDriverLink(const std::string& address, double rpc_deadline_s,
+                               const service::ClientSecurity& security)
+    : stub_(v1::ScorbotService::NewStub(Channel(address, security))),
+      deadline_s_(rpc_deadline_s) {}
 
 namespace {
 // A unary call with its own deadline; the RPC's status (the caller names the call).
@@ -159,8 +162,9 @@ void GrpcDriverLink::Abort() {
   (void)stub_->Abort(&c, v1::AbortRequest(), &st);
 }
 
-GrpcMonitorLink::GrpcMonitorLink(const std::string& address)
-    : stub_(v1::MonitorService::NewStub(Channel(address))) {}
+GrpcMonitorLink::GrpcMonitorLink(const std::string& address,
+                                 const service::ClientSecurity& security)
+    : stub_(v1::MonitorService::NewStub(Channel(address, security))) {}
 
 std::unique_ptr<MonitorSession> GrpcMonitorLink::Open(double deadline_s) {
   return std::make_unique<GrpcMonitorSession>(stub_.get(), deadline_s);

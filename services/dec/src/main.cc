@@ -91,8 +91,10 @@ int main(int argc, char** argv) {
   app.add_option("--rpc-deadline", o.rpc_deadline_s, "deadline of every driver call, s")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  pmon::dec::DecSecurity security;
+  pmon::dec::AddDecSecurityFlags(app, &security);
   CLI11_PARSE(app, argc, argv);
-  if (absl::Status st = pmon::dec::RunServer(o, listen); !st.ok()) {
+  if (absl::Status st = pmon::dec::RunServer(o, listen, security); !st.ok()) {
     std::cerr << "pmon-dec: " << st << "\n";
     return 1;
   }

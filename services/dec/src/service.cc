@@ -4,6 +4,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "pmon/dec/grpc_links.h"
+#include "pmon/framework/status.h"
 #include "pmon/service/serve.h"
 #include "pmon/service/status.h"
 
@@ -11,10 +12,22 @@ namespace pmon::dec {
 
 namespace v1 = pmon::v1;
 
-absl::StatusOr<std::unique_ptr<Controller>> CreateGrpcController(const ControllerOptions& o) {
+void AddDecSecurityFlags(CLI::App& app, DecSecurity* security) {
+  service::AddSecurityFlags(app, &security->server);
+  service::AddClientSecurityFlags(app, "monitor", &security->monitor);
+  service::AddClientSecurityFlags(app, "scorbot", &security->scorbot);
+}
+
+absl::StatusOr<std::unique_ptr<Controller>> CreateGrpcController(const ControllerOptions& o,
+                                                                  const DecSecurity& security) {
   if (absl::Status s = ValidateOptions(o, /*need_addresses=*/true); !s.ok()) return s;
-  return Controller::Create(o, std::make_unique<GrpcDriverLink>(o.scorbot_address, o.rpc_deadline_s),
-                            std::make_unique<GrpcMonitorLink>(o.monitor_address));
+  PMON_ASSIGN_OR_RETURN(service::ClientSecurity scorbot,
+                        service::ClientSecurity::Load(security.scorbot, "--scorbot"));
+  PMON_ASSIGN_OR_RETURN(service::ClientSecurity monitor,
+                        service::ClientSecurity::Load(security.monitor, "--monitor"));
+  return Controller::Create(
+      o, std::make_unique<GrpcDriverLink>(o.scorbot_address, o.rpc_deadline_s, scorbot),
+      std::make_unique<GrpcMonitorLink>(o.monitor_address, monitor));
 }
 
 grpc::Status ControllerServiceImpl::RunTask(grpc::ServerContext* context,
@@ -34,15 +47,18 @@ grpc::Status ControllerServiceImpl::Abort(grpc::ServerContext*,
   return grpc::Status::OK;
 }
 
-absl::Status RunServer(const ControllerOptions& options, const std::string& listen) {
+absl::Status RunServer(const ControllerOptions& options, const std::string& listen,
+                       const DecSecurity& security) {
   const service::StopSignals stop;  // before any of the server's threads exist
-  auto controller = CreateGrpcController(options);
+  auto controller = CreateGrpcController(options, security);
   if (!controller.ok()) return controller.status();
+  PMON_ASSIGN_OR_RETURN(service::ServerSecurity sec,
+                        service::MakeServerSecurity(security.server, listen, "pmon-dec"));
   ControllerServiceImpl impl(controller->get());
   service::EnableHealthAndReflection();
   grpc::ServerBuilder builder;
   int port = 0;
-  builder.AddListeningPort(listen, grpc::InsecureServerCredentials(), &port);
+  builder.AddListeningPort(listen, sec.credentials, &port);
   builder.SetMaxReceiveMessageSize(64 << 20);
   builder.SetMaxSendMessageSize(64 << 20);
   builder.RegisterService(&impl);

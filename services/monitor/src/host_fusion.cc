@@ -173,11 +173,9 @@ absl::StatusOr<CalibrateResult> MonitorHost::Calibrate(const CalibrateRequest& r
           "' has no trained model (train it first, or unload it)");
     }
   }
-  absl::StatusOr<Dataset> dataset = ReadDataset(req.dataset_path);
-  if (!dataset.ok()) {
-    return absl::Status(dataset.status().code(),
-                        "dataset_path: " + std::string(dataset.status().message()));
-  }
+  absl::StatusOr<Dataset> dataset =
+      ReadClientDataset("CalibrateRequest.dataset_path", req.dataset_path.string());
+  if (!dataset.ok()) return dataset.status();
   PMON_RETURN_IF_ERROR(CheckRate(*dataset, "calibration dataset"));
   PMON_ASSIGN_OR_RETURN(std::unique_ptr<FeatureStage> stage, MakeStage());
   PMON_ASSIGN_OR_RETURN(WindowSet windows, Windows(*dataset, *stage, /*training=*/false));

@@ -7,6 +7,8 @@
 
 #include "pmon/monitor/monitor_server.h"
 #include "pmon/paths/paths.h"
+#include "pmon/service/data_dirs.h"
+#include "pmon/service/security.h"
 #include "pmon/service/serve.h"
 
 int main(int argc, char** argv) {
@@ -92,6 +94,9 @@ int main(int argc, char** argv) {
                      "comma-separated, e.g. -25,25,50) from the placed one — augmentation for an "
                      "on-line trigger whose position varies; calibration windows are not shifted")
           ->delimiter(',');
+  pmon::service::SecurityOptions security;
+  pmon::service::AddSecurityFlags(app, &security);
+  pmon::service::AddDataDirFlags(app, &security.data_dirs);
   CLI11_PARSE(app, argc, argv);
 
   ServerConfig config = defaults;
@@ -131,5 +136,5 @@ int main(int argc, char** argv) {
       config.plugins.push_back(s);
     }
   }
-  return pmon::monitor::RunServer(config);
+  return pmon::monitor::RunServer(config, security);
 }

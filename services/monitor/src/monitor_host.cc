@@ -46,6 +46,17 @@ MonitorHost::MonitorHost(ServerConfig config, TaskModel task, DetectorConfig det
   fusion_ = std::move(f);
 }
 
+absl::StatusOr<Dataset> MonitorHost::ReadClientDataset(std::string_view field,
+                                                       const std::string& name) const {
+  PMON_ASSIGN_OR_RETURN(std::unique_ptr<std::istream> in, data_dirs_.Open(field, name));
+  absl::StatusOr<Dataset> d = ReadDataset(*in, name);
+  if (!d.ok()) {
+    return absl::Status(d.status().code(),
+                        std::string(field) + ": " + std::string(d.status().message()));
+  }
+  return d;
+}
+
 void MonitorHost::set_on_health(std::function<void(bool)> on_health) {
   on_health_ = std::move(on_health);
   UpdateHealth();

@@ -45,8 +45,10 @@ absl::Status InstallFusionFile(const ServerConfig& config, MonitorHost& host) {
 
 }  // namespace
 
-absl::StatusOr<std::unique_ptr<MonitorServer>> MonitorServer::Start(const ServerConfig& config) {
+absl::StatusOr<std::unique_ptr<MonitorServer>> MonitorServer::Start(
+    const ServerConfig& config, const service::SecurityOptions& security) {
   PMON_RETURN_IF_ERROR(ValidateServerConfig(config));
+  PMON_ASSIGN_OR_RETURN(service::DataDirs data_dirs, service::DataDirs::Create(security.data_dirs));
   PMON_ASSIGN_OR_RETURN(TaskModel task, TaskModel::FromTextFile(config.task_file));
   PMON_ASSIGN_OR_RETURN(DetectorConfig detector, MakeDetector(config));
   // Check the feature stage and the detector fit together once, before serving.
@@ -60,6 +62,7 @@ absl::StatusOr<std::unique_ptr<MonitorServer>> MonitorServer::Start(const Server
   }
   auto server = std::unique_ptr<MonitorServer>(new MonitorServer());
   server->host_ = std::make_unique<MonitorHost>(config, std::move(task), detector);
+  server->host_->set_data_dirs(std::move(data_dirs));
   for (const auto& p : config.plugins) {
     auto s = server->host_->Load(p.name, p.config_json);
     if (!s.ok()) return WithContext(s.status(), "--plugin " + p.name);
@@ -67,10 +70,12 @@ absl::StatusOr<std::unique_ptr<MonitorServer>> MonitorServer::Start(const Server
   PMON_RETURN_IF_ERROR(InstallFusionFile(config, *server->host_));
   server->service_ = std::make_unique<MonitorServiceImpl>(server->host_.get());
 
+  PMON_ASSIGN_OR_RETURN(service::ServerSecurity sec,
+                        service::MakeServerSecurity(security, config.listen, "pmon-monitor"));
   service::EnableHealthAndReflection();
   grpc::ServerBuilder builder;
   int port = 0;
-  builder.AddListeningPort(config.listen, grpc::InsecureServerCredentials(), &port);
+  builder.AddListeningPort(config.listen, sec.credentials, &port);
   builder.RegisterService(server->service_.get());
   builder.SetMaxReceiveMessageSize(config.max_message_bytes);
   builder.SetMaxSendMessageSize(config.max_message_bytes);
@@ -109,9 +114,9 @@ void MonitorServer::Wait() {
   if (server_) server_->Wait();
 }
 
-int RunServer(const ServerConfig& config) {
+int RunServer(const ServerConfig& config, const service::SecurityOptions& security) {
   const service::StopSignals stop;  // before any server thread exists
-  auto server = MonitorServer::Start(config);
+  auto server = MonitorServer::Start(config, security);
   if (!server.ok()) {
     std::cerr << "pmon-monitor: " << server.status() << "\n";
     return 2;

@@ -49,7 +49,7 @@ grpc::Status MonitorServiceImpl::Train(
   if (absl::Status s = host_->CheckLoaded(start.plugin()); !s.ok()) return ToGrpcStatus(s);
   Dataset dataset;
   if (!start.dataset_path().empty()) {
-    auto d = ReadDataset(start.dataset_path());
+    auto d = host_->ReadClientDataset("TrainStart.dataset_path", start.dataset_path());
     if (!d.ok()) return ToGrpcStatus(d.status());
     dataset = std::move(*d);
   } else {

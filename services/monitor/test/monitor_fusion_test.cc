@@ -144,7 +144,9 @@ TEST(MonitorFusionTest, CalibrateThroughTheRpcAndVerdictsComeFromThePolicy) {
   // Start with two of the three plugins; energy is loaded later.
   ServerConfig two = Config(tmp / "models");
   two.plugins = {{"hmm", "{}"}, {"qualitative", "{}"}};
-  auto server = MonitorServer::Start(two);
+  service::SecurityOptions security;
+  security.data_dirs = {PMON_SIM_EVAL_DATA};  // the calibration and training sets
+  auto server = MonitorServer::Start(two, security);
   ASSERT_TRUE(server.ok()) << server.status();
   auto stub = v1::MonitorService::NewStub(
       grpc::CreateChannel((*server)->address(), grpc::InsecureChannelCredentials()));

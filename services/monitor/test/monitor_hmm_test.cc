@@ -39,7 +39,9 @@ TEST(MonitorHmmTest, TrainsAndStreamsWithTheHmmPlugin) {
   config.detector_json = R"({"holdoff_samples": 30})";
   config.sample_rate_hz = kUciRateHz;
   config.plugins = {{"hmm", "{}"}};
-  auto server = MonitorServer::Start(config);
+  service::SecurityOptions security;
+  security.data_dirs = {tmp};
+  auto server = MonitorServer::Start(config, security);
   ASSERT_TRUE(server.ok()) << server.status();
   auto stub = v1::MonitorService::NewStub(
       grpc::CreateChannel((*server)->address(), grpc::InsecureChannelCredentials()));

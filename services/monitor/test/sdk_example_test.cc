@@ -57,7 +57,9 @@ TEST(SdkExampleTest, OutOfTreePluginBuildsAgainstTheInstalledSdkAndServes) {
   config.detector_json = R"({"holdoff_samples": 30})";
   config.sample_rate_hz = kUciRateHz;
   config.plugins = {{"knn", R"({"k": 1})"}};
-  auto server = MonitorServer::Start(config);
+  service::SecurityOptions security;
+  security.data_dirs = {tmp};
+  auto server = MonitorServer::Start(config, security);
   ASSERT_TRUE(server.ok()) << server.status();
   auto stub = v1::MonitorService::NewStub(
       grpc::CreateChannel((*server)->address(), grpc::InsecureChannelCredentials()));

@@ -129,7 +129,9 @@ class MonitorServerTest : public ::testing::TestWithParam<bool> {  // true: loop
   }
 
   void StartServer() {
-    auto s = MonitorServer::Start(config_);
+    service::SecurityOptions security;
+    security.data_dirs = {dir_};  // the datasets Train and Calibrate name
+    auto s = MonitorServer::Start(config_, security);
     ASSERT_TRUE(s.ok()) << s.status();
     server_ = std::move(*s);
     channel_ = GetParam()

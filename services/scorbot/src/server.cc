@@ -265,9 +265,11 @@ grpc::Status ScorbotServiceImpl::StreamSensors(ServerContext* ctx,
   return grpc::Status::OK;
 }
 
-absl::StatusOr<std::unique_ptr<ScorbotServer>> ScorbotServer::Start(std::unique_ptr<Driver> driver,
-                                                                    ClockMode clock,
-                                                                    const std::string& listen) {
+absl::StatusOr<std::unique_ptr<ScorbotServer>> ScorbotServer::Start(
+    std::unique_ptr<Driver> driver, ClockMode clock, const std::string& listen,
+    const service::SecurityOptions& security) {
+  PMON_ASSIGN_OR_RETURN(service::ServerSecurity sec,
+                        service::MakeServerSecurity(security, listen, "pmon-scorbot"));
   std::unique_ptr<ScorbotServer> s(new ScorbotServer());
   s->driver_ = std::move(driver);
   PMON_RETURN_IF_ERROR(s->driver_->Boot());
@@ -275,7 +277,7 @@ absl::StatusOr<std::unique_ptr<ScorbotServer>> ScorbotServer::Start(std::unique_
   s->service_ = std::make_unique<ScorbotServiceImpl>(s->driver_.get(), s->clock_.get());
   service::EnableHealthAndReflection();
   grpc::ServerBuilder builder;
-  builder.AddListeningPort(listen, grpc::InsecureServerCredentials(), &s->port_);
+  builder.AddListeningPort(listen, sec.credentials, &s->port_);
   builder.RegisterService(s->service_.get());
   s->server_ = builder.BuildAndStart();
   if (s->server_ == nullptr || s->port_ == 0) {
@@ -340,7 +342,7 @@ absl::Status RunServer(const RunOptions& o) {
   const service::StopSignals stop;  // before the server's threads exist
   PMON_ASSIGN_OR_RETURN(auto server,
                         ScorbotServer::Start(std::make_unique<Driver>(std::move(backend), o.driver),
-                                             o.clock, o.listen));
+                                             o.clock, o.listen, o.security));
   service::ServeUntilStopped(stop, "pmon-scorbot", server->address(), [&] { server->Shutdown(); });
   return absl::OkStatus();
 }

@@ -1,6 +1,8 @@
 #pragma once
 // The closed-loop demo (DESIGN §7, docs/demo.md): simulate the training set
-// (pmon::sim::GenerateDataset), start pmon-monitor, pmon-scorbot and pmon-dec (supervisor.h),
+// (pmon::sim::GenerateDataset), start pmon-monitor, pmon-scorbot and pmon-dec (supervisor.h;
+// with TLS and tokens of a throwaway CA unless DemoOptions::tls is off; the monitor's --data-dir
+// is the report folder, where the training and calibration sets are written),
 // train the monitor through its Train RPC (and calibrate its fusion on a second simulated set
 // when it hosts more than one plugin), run the trial plan (plan.h) through the DEC's RunTask and
 // collect every step. Scoring is score.h, the report report.h; `pmon demo` only parses flags.
@@ -79,6 +81,10 @@ struct DemoOptions {
   // running executable, and pmon::paths::PluginDir() (<prefix>/lib/pmon/plugins installed,
   // <build>/plugins in the build tree).
   std::filesystem::path bin_dir, plugin_dir;
+  // The three servers serve TLS with a throwaway CA and bearer tokens (written to <out>/tls;
+  // services/common throwaway_ca.h); every client (this demo, the DEC) uses them. false: plaintext
+  // on 127.0.0.1 without tokens.
+  bool tls = true;
 };
 
 // The monitors of a DemoOptions::monitors list ("hmm,energy" → {"hmm", "energy"}).

@@ -64,6 +64,9 @@ class DatasetWriter {
 
 absl::Status WriteDataset(const std::filesystem::path& path, const Dataset& dataset);
 absl::StatusOr<Dataset> ReadDataset(const std::filesystem::path& path);
+// The same from an open stream (e.g. a file a client named, opened by services/common
+// DataDirs); `name` names it in errors.
+absl::StatusOr<Dataset> ReadDataset(std::istream& in, const std::filesystem::path& name);
 
 // Checks one example against a header: INVALID_ARGUMENT naming the field.
 absl::Status ValidateExample(const pmon::v1::EventExample& example,

@@ -107,6 +107,8 @@ struct SecurityOptions {
   std::filesystem::path tls_cert, tls_key, tls_client_ca;  // PEM files
   std::filesystem::path auth_tokens;                       // the token file
   bool insecure = false;  // allow a non-loopback listen without TLS and tokens
+  // The files a client may name (data_dirs.h; AddDataDirFlags): only pmon-monitor has any.
+  std::vector<std::filesystem::path> data_dirs;
 };
 
 // Adds --tls-cert, --tls-key, --tls-client-ca, --auth-tokens and --insecure to a CLI11 app.

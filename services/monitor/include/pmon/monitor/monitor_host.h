@@ -43,6 +43,7 @@
 #include "pmon/framework/plugin_loader.h"
 #include "pmon/framework/task_model.h"
 #include "pmon/monitor/server_config.h"
+#include "pmon/service/data_dirs.h"
 
 namespace pmon::monitor {
 
@@ -205,6 +206,14 @@ class MonitorHost {
   absl::StatusOr<std::string> GetModel(const std::string& name) const;
   absl::StatusOr<PluginReport> PutModel(const std::string& name, std::string_view blob, bool save);
 
+  // ---- Files a client names (TrainStart and CalibrateRequest dataset_path).
+  // Only inside these directories (services/common data_dirs.h); none until set: every name is
+  // refused. Set once, before serving.
+  void set_data_dirs(service::DataDirs dirs) { data_dirs_ = std::move(dirs); }
+  // The dataset file `name` from the data directories; `field` names the request field. A
+  // forbidden and a missing name are the same NOT_FOUND; then ReadDataset's errors.
+  absl::StatusOr<Dataset> ReadClientDataset(std::string_view field, const std::string& name) const;
+
   // ---- Fusion (host_fusion.cc).
   // Installs a calibrated model with a policy, or (model null, policy "product") the plain product
   // rule. Returns the description. INVALID_ARGUMENT for an unknown policy name,
@@ -245,6 +254,7 @@ class MonitorHost {
   void UpdateHealth();
 
   ServerConfig config_;
+  service::DataDirs data_dirs_;
   TaskModel task_;
   DetectorConfig detector_;
   PluginLoader loader_;

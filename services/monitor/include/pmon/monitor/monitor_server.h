@@ -22,6 +22,7 @@
 
 #include "absl/status/statusor.h"
 #include "pmon/monitor/server_config.h"
+#include "pmon/service/security.h"
 
 namespace pmon::monitor {
 
@@ -30,8 +31,10 @@ class MonitorHost;
 class MonitorServer {
  public:
   // Validates the config, loads the task, the plugins and their saved models, installs the
-  // --fusion model, and starts serving. UNAVAILABLE when the address cannot be bound.
-  static absl::StatusOr<std::unique_ptr<MonitorServer>> Start(const ServerConfig& config);
+  // --fusion model, and starts serving with `security` (TLS, tokens, the listen rule and the
+  // data directories: services/common security.h). UNAVAILABLE when the address cannot be bound.
+  static absl::StatusOr<std::unique_ptr<MonitorServer>> Start(
+      const ServerConfig& config, const service::SecurityOptions& security = {});
   ~MonitorServer();
 
   const std::string& address() const { return address_; }  // HOST:PORT with the bound port
@@ -54,6 +57,6 @@ class MonitorServer {
 // The pmon-monitor process: blocks SIGINT and SIGTERM, starts the server, prints "listening on
 // HOST:PORT" (services/common serve.h), runs until a stop signal, shuts down gracefully. Returns
 // the exit code: 0 after a signal, 2 when the server cannot start (the reason on stderr).
-int RunServer(const ServerConfig& config);
+int RunServer(const ServerConfig& config, const service::SecurityOptions& security = {});
 
 }  // namespace pmon::monitor

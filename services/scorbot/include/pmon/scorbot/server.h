@@ -17,6 +17,7 @@
 #include "grpcpp/server.h"
 #include "pmon/scorbot/cell_clock.h"
 #include "pmon/scorbot/driver.h"
+#include "pmon/service/security.h"
 #include "pmon/v1/scorbot.grpc.pb.h"
 
 namespace pmon::scorbot {
@@ -73,11 +74,12 @@ void FillBatch(std::span<const StepRecord> records, const TaskModel& task, int* 
 // construction (and the reverse of destruction).
 class ScorbotServer {
  public:
-  // Boots the driver and starts serving on `listen` ("HOST:PORT"; port 0 picks a free one).
-  // UNAVAILABLE when the address cannot be bound.
-  static absl::StatusOr<std::unique_ptr<ScorbotServer>> Start(std::unique_ptr<Driver> driver,
-                                                              ClockMode clock,
-                                                              const std::string& listen);
+  // Boots the driver and starts serving on `listen` ("HOST:PORT"; port 0 picks a free one) with
+  // `security` (TLS, tokens and the listen rule: services/common security.h). UNAVAILABLE when the
+  // address cannot be bound.
+  static absl::StatusOr<std::unique_ptr<ScorbotServer>> Start(
+      std::unique_ptr<Driver> driver, ClockMode clock, const std::string& listen,
+      const service::SecurityOptions& security = {});
   ~ScorbotServer();
 
   // "HOST:PORT" with the bound port.
@@ -105,6 +107,7 @@ struct RunOptions {
   std::filesystem::path replay;  // --backend replay
   ClockMode clock = ClockMode::kRealTime;
   DriverOptions driver;
+  service::SecurityOptions security;  // --tls-cert, --auth-tokens, --insecure …
 };
 
 // Builds the back end named in `options`. INVALID_ARGUMENT for an unknown one or a missing
