@@ -9,6 +9,8 @@
 #include "pmon/framework/options.h"
 #include "pmon/monitor/monitor_server.h"
 #include "pmon/paths/paths.h"
+#include "pmon/service/data_dirs.h"
+#include "pmon/service/security.h"
 #include "pmon/service/serve.h"
 
 namespace {
@@ -116,6 +118,9 @@ int main(int argc, char** argv) {
                      "comma-separated, e.g. -25,25,50) from the placed one — augmentation for an "
                      "on-line trigger whose position varies; calibration windows are not shifted")
           ->delimiter(',');
+  pmon::service::SecurityOptions security;
+  pmon::service::AddSecurityFlags(app, &security);
+  pmon::service::AddDataDirFlags(app, &security.data_dirs);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -172,5 +177,5 @@ int main(int argc, char** argv) {
   if (auto s = monitor::ValidateServerConfig(config); !s.ok()) {
     return Usage("--config " + config_file + " with the flags", s);
   }
-  return monitor::RunServer(config);
+  return monitor::RunServer(config, security);
 }

@@ -62,7 +62,9 @@ TEST(SdkExampleTest, OutOfTreePluginBuildsAgainstTheInstalledSdkAndServes) {
   PluginSpec knn{"knn", {}};
   (*knn.config.mutable_fields())["k"].set_number_value(1);
   config.plugins = {knn};
-  auto server = MonitorServer::Start(config);
+  service::SecurityOptions security;
+  security.data_dirs = {tmp};
+  auto server = MonitorServer::Start(config, security);
   ASSERT_TRUE(server.ok()) << server.status();
   auto stub = v1::MonitorService::NewStub(
       grpc::CreateChannel((*server)->address(), grpc::InsecureChannelCredentials()));
