@@ -11,7 +11,8 @@ add_library(pmon_monitor_server STATIC
 add_library(pmon::monitor_server ALIAS pmon_monitor_server)
 target_include_directories(pmon_monitor_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(pmon_monitor_server
-  PUBLIC pmon::framework pmon::grpc_monitor pmon::service_common gRPC::grpc++
+  PUBLIC pmon::framework pmon::belief pmon::novelty pmon::grpc_monitor pmon::service_common
+         gRPC::grpc++
   PRIVATE pmon::flags nlohmann_json::nlohmann_json)
 
 add_executable(pmon-monitor src/main.cc)

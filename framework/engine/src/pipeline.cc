@@ -1,5 +1,6 @@
 #include "pmon/framework/pipeline.h"
 
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -86,57 +87,54 @@ void ProductFusion::Fuse(std::span<const MonitorAnswer> outputs, FusedVerdict& o
   out.best = rule.Finish(&out.confidence);
 }
 
-void RecognizeWindow(const TaskModel& task, int state, std::span<const Sample> window,
-                     int onset_index, double sample_rate_hz, FeatureStage& stage,
-                     std::span<const std::shared_ptr<GuardedMonitor>> monitors,
-                     const Fusion& fusion, std::span<double> features, PipelineVerdict& out) {
+namespace {
+
+// The verdict's frame: states, admissible set, stamps. False (with out.error) when the state has
+// no admissible event.
+bool StartVerdict(const TaskModel& task, int state, std::span<const Sample> window,
+                  const Fusion& fusion, PipelineVerdict& out) {
   out.from_state = state;
   out.new_state = state;
+  out.event = -1;
+  out.confidence = 0.0;
+  out.error.clear();
+  out.monitors.clear();
   out.fusion = fusion.name();
   const std::span<const int> admissible = task.Admissible(state);
   out.admissible.assign(admissible.begin(), admissible.end());
-  const std::size_t n = admissible.size();
   if (!window.empty()) {
     out.window_start_stamp_ns = window.front().stamp_ns;
     out.window_end_stamp_ns = window.back().stamp_ns;
   }
-  if (n == 0) {
+  if (admissible.empty()) {
     out.error = "state '" + task.state(state).name() + "' has no admissible events";
-    return;
+    return false;
   }
-  const int needed = stage.samples_needed();
-  if (onset_index < 0 || static_cast<int>(window.size()) - onset_index < needed) {
-    out.error = "window has " + std::to_string(window.size() - std::max(onset_index, 0)) +
-                " samples from the onset; the feature stage needs " + std::to_string(needed);
-    return;
-  }
-  const int frames = stage.frames(), dim = stage.dim();
-  const std::int64_t t0 = NowNs();
-  stage.Compute(window.subspan(onset_index), features);
-  const std::int64_t t1 = NowNs();
-  out.features_ns = t1 - t0;
-  for (int i = 0; i < frames * dim; ++i) {
-    if (!std::isfinite(features[i])) {
-      out.error = "feature " + std::to_string(i % dim) + " of frame " + std::to_string(i / dim) +
-                  " is not finite: a channel the '" + stage.name() +
-                  "' stage reads is missing (NaN) in the window";
-      return;
-    }
-  }
-  EventWindow ew;
-  ew.samples = window;
-  ew.onset_index = onset_index;
-  ew.sample_rate_hz = sample_rate_hz;
-  ew.features = FeatureView{features.data(), frames, dim};
+  return true;
+}
 
-  std::vector<int> slot(monitors.size(), -1);  // index into out.monitors, -1 until run
+// Monitors, fusion and the verdict's event over a frame StartVerdict made; t1 = when the features
+// were ready (for the timings).
+void RunMonitors(const TaskModel& task, int state, const EventWindow& ew,
+                 std::span<const std::shared_ptr<GuardedMonitor>> monitors, const Fusion& fusion,
+                 std::uint32_t always_run, std::int64_t t1, PipelineVerdict& out) {
+  const std::span<const int> admissible = task.Admissible(state);
+  const std::size_t n = admissible.size();
+  constexpr int kMaxSlots = 32;  // monitors beyond this many are never tracked in `slot`
+  std::array<int, kMaxSlots> slot;  // index into out.monitors, -1 until run
+  slot.fill(-1);
   out.monitors.reserve(monitors.size());  // never reallocates: run's references stay valid
   auto run = [&](int m) -> const MonitorAnswer& {
-    if (slot[m] >= 0) return out.monitors[slot[m]];
-    slot[m] = static_cast<int>(out.monitors.size());
+    if (m < kMaxSlots && slot[m] >= 0) return out.monitors[slot[m]];
+    if (m < kMaxSlots) slot[m] = static_cast<int>(out.monitors.size());
     MonitorAnswer& r = out.monitors.emplace_back();
     GuardedMonitor& g = *monitors[m];
     r.name = g.info().name;
+    r.code = RecognizeCode::kNotTrained;
+    r.faulted = false;
+    r.fault.clear();
+    r.best = -1;
+    r.confidence = 0.0;
     r.log_scores.assign(n, kNegInf);
     Recognition rec{std::span<double>(r.log_scores)};
     const std::int64_t m0 = NowNs();
@@ -151,13 +149,19 @@ void RecognizeWindow(const TaskModel& task, int state, std::span<const Sample> w
     return r;
   };
   out.fused.log_posterior.assign(n, kNegInf);
+  out.fused.best = -1;
+  out.fused.confidence = 0.0;
+  out.fused.monitors_used = 0;
   std::int64_t t2 = 0;
   if (fusion.sequential()) {
-    fusion.Decide(state, static_cast<int>(monitors.size()), run, out.fused);
+    fusion.Decide(state, static_cast<int>(monitors.size()), std::cref(run), out.fused);
     t2 = NowNs();
     out.recognize_ns = 0;
     for (const MonitorAnswer& r : out.monitors) out.recognize_ns += r.compute_ns;
     out.fusion_ns = t2 - t1 - out.recognize_ns;
+    for (std::size_t m = 0; m < monitors.size() && m < 32; ++m) {
+      if (always_run >> m & 1u) run(static_cast<int>(m));
+    }
   } else {
     for (std::size_t m = 0; m < monitors.size(); ++m) run(static_cast<int>(m));
     t2 = NowNs();
@@ -181,9 +185,55 @@ void RecognizeWindow(const TaskModel& task, int state, std::span<const Sample> w
   }
 }
 
+}  // namespace
+
+void RecognizeWindow(const TaskModel& task, int state, std::span<const Sample> window,
+                     int onset_index, double sample_rate_hz, FeatureStage& stage,
+                     std::span<const std::shared_ptr<GuardedMonitor>> monitors,
+                     const Fusion& fusion, std::span<double> features, PipelineVerdict& out,
+                     std::uint32_t always_run) {
+  // A state without events still gets its features (a StateTracker may score other states).
+  const bool has_events = StartVerdict(task, state, window, fusion, out);
+  const int needed = stage.samples_needed();
+  if (onset_index < 0 || static_cast<int>(window.size()) - onset_index < needed) {
+    if (!has_events) return;  // its error stands
+    out.error = "window has " + std::to_string(window.size() - std::max(onset_index, 0)) +
+                " samples from the onset; the feature stage needs " + std::to_string(needed);
+    return;
+  }
+  const int frames = stage.frames(), dim = stage.dim();
+  const std::int64_t t0 = NowNs();
+  stage.Compute(window.subspan(onset_index), features);
+  const std::int64_t t1 = NowNs();
+  out.features_ns = t1 - t0;
+  if (!has_events) return;
+  for (int i = 0; i < frames * dim; ++i) {
+    if (!std::isfinite(features[i])) {
+      out.error = "feature " + std::to_string(i % dim) + " of frame " + std::to_string(i / dim) +
+                  " is not finite: a channel the '" + stage.name() +
+                  "' stage reads is missing (NaN) in the window";
+      return;
+    }
+  }
+  EventWindow ew;
+  ew.samples = window;
+  ew.onset_index = onset_index;
+  ew.sample_rate_hz = sample_rate_hz;
+  ew.features = FeatureView{features.data(), frames, dim};
+  RunMonitors(task, state, ew, monitors, fusion, always_run, t1, out);
+}
+
+void RecognizeInState(const TaskModel& task, int state, const EventWindow& window,
+                      std::span<const std::shared_ptr<GuardedMonitor>> monitors,
+                      const Fusion& fusion, std::uint32_t always_run, PipelineVerdict& out) {
+  if (!StartVerdict(task, state, window.samples, fusion, out)) return;
+  out.features_ns = 0;
+  RunMonitors(task, state, window, monitors, fusion, always_run, NowNs(), out);
+}
+
 absl::StatusOr<std::unique_ptr<Pipeline>> Pipeline::Create(
     const TaskModel* task, DetectorConfig detector, std::unique_ptr<FeatureStage> stage,
-    MonitorSource monitors, const Fusion* fusion, int initial_state) {
+    MonitorSource monitors, const Fusion* fusion, int initial_state, StateTracker* tracker) {
   if (!task || !stage || !fusion || !monitors) {
     return absl::InvalidArgumentError("pipeline: task, stage, monitors and fusion are required");
   }
@@ -202,18 +252,21 @@ absl::StatusOr<std::unique_ptr<Pipeline>> Pipeline::Create(
                         "0 <= state < " + std::to_string(task->num_states()));
   }
   return std::unique_ptr<Pipeline>(
-      new Pipeline(task, detector, std::move(stage), std::move(monitors), fusion, initial_state));
+      new Pipeline(task, detector, std::move(stage), std::move(monitors), fusion, initial_state,
+                   tracker));
 }
 
 Pipeline::Pipeline(const TaskModel* task, DetectorConfig detector,
                    std::unique_ptr<FeatureStage> stage, MonitorSource monitors,
-                   const Fusion* fusion, int initial_state)
+                   const Fusion* fusion, int initial_state, StateTracker* tracker)
     : task_(task),
       detector_config_(detector),
       detector_(detector),
       stage_(std::move(stage)),
       source_(std::move(monitors)),
       fusion_(fusion),
+      tracker_(tracker),
+      extra_(tracker ? static_cast<std::size_t>(task->num_states()) : 0),
       ring_(static_cast<std::size_t>(detector.pretrigger_samples + stage_->samples_needed()),
             std::llround(1e9 / detector.sample_rate_hz)),
       window_(static_cast<std::size_t>(detector.pretrigger_samples + stage_->samples_needed())),
@@ -226,6 +279,7 @@ absl::Status Pipeline::SetState(int state) {
   }
   state_ = state;
   state_set_while_open_ = open_;
+  if (tracker_) tracker_->SetCertain(state);
   return absl::OkStatus();
 }
 
@@ -272,11 +326,31 @@ void Pipeline::CloseWindow(const Sink& sink) {
   PipelineVerdict v;
   v.event_id = open_id_;
   v.trigger_stamp_ns = trigger_.stamp_ns;
+  // What the tracker reads may change between windows (a new calibration): asked per window.
+  const std::uint32_t always_run = tracker_ && set_ ? tracker_->AlwaysRun(*set_) : 0;
   RecognizeWindow(*task_, window_state_, window, onset_in_window_, detector_config_.sample_rate_hz,
-                  *stage_, guards_, *fusion_, features_, v);
+                  *stage_, guards_, *fusion_, features_, v, always_run);
+  int next = v.event >= 0 ? v.new_state : -1;
+  if (tracker_) {
+    bool features_ok = true;  // RecognizeWindow computed them (the window is always complete)
+    for (double f : features_) features_ok = features_ok && std::isfinite(f);
+    std::size_t n_extra = 0;
+    if (features_ok) {
+      EventWindow ew;
+      ew.samples = window;
+      ew.onset_index = onset_in_window_;
+      ew.sample_rate_hz = detector_config_.sample_rate_hz;
+      ew.features = FeatureView{features_.data(), stage_->frames(), stage_->dim()};
+      for (int s : tracker_->ExtraStates(window_state_)) {
+        if (n_extra >= extra_.size()) break;
+        RecognizeInState(*task_, s, ew, guards_, *fusion_, always_run, extra_[n_extra++]);
+      }
+    }
+    next = tracker_->Update(v, std::span<const PipelineVerdict>(extra_.data(), n_extra));
+  }
   // A state set while the window was open (e.g. the controller's ground truth) is newer than this
   // verdict and stands.
-  if (v.event >= 0 && !state_set_while_open_) state_ = v.new_state;
+  if (next >= 0 && !state_set_while_open_) state_ = next;
   if (sink.on_verdict) sink.on_verdict(std::move(v));
 }
 

@@ -59,7 +59,7 @@ absl::StatusOr<std::string> MonitorHost::InstallFusion(std::shared_ptr<const Fus
 
 absl::StatusOr<std::string> MonitorHost::InstallFusionLocked(
     std::shared_ptr<const FusionModel> model, std::string_view policy_name, std::string source,
-    std::string message) {
+    std::string message, std::shared_ptr<const novelty::MonitorNovelty> novelty) {
   auto f = std::make_shared<InstalledFusion>();
   if (!model) {
     if (policy_name != "product") {
@@ -80,6 +80,7 @@ absl::StatusOr<std::string> MonitorHost::InstallFusionLocked(
     PMON_ASSIGN_OR_RETURN(PolicyFusion pf, PolicyFusion::Create(model, *policy, names));
     f->model = std::move(model);
     f->fusion.emplace(std::move(pf));
+    f->novelty = std::move(novelty);
     f->source = std::move(source);
     f->message = std::move(message);
   }
@@ -147,7 +148,8 @@ absl::StatusOr<CalibrateResult> MonitorHost::Calibrate(const CalibrateRequest& r
     }
     PMON_ASSIGN_OR_RETURN(result.fusion,
                           InstallFusionLocked(installed->model, req.policy, installed->source,
-                                              "policy switched by Calibrate, calibration kept"));
+                                              "policy switched by Calibrate, calibration kept",
+                                              installed->novelty));
     return result;
   }
   if (req.save_model && config_.model_dir.empty()) {
@@ -193,6 +195,18 @@ absl::StatusOr<CalibrateResult> MonitorHost::Calibrate(const CalibrateRequest& r
     return absl::Status(cal.status().code(), "dataset_path '" + req.dataset_path.string() +
                                                  "': " + std::string(cal.status().message()));
   }
+  // "None of these": the novelty of the same answers (docs/standalone.md). A monitor set none
+  // of whose scores allow it runs without (the reason goes into the summary).
+  std::vector<int> window_state, window_event;
+  for (const LabelledWindow& w : windows.windows) {
+    window_event.push_back(w.event);
+    window_state.push_back(task_.event_from(w.event));
+  }
+  absl::StatusOr<novelty::MonitorNovelty> nov = novelty::MonitorNovelty::Fit(
+      task_, names, answers, window_state, window_event,
+      {.false_alarm_rate = novelty::kDefaultFalseAlarmRate});
+  std::shared_ptr<const novelty::MonitorNovelty> shared_novelty;
+  if (nov.ok()) shared_novelty = std::make_shared<const novelty::MonitorNovelty>(*std::move(nov));
   std::string summary;
   for (std::size_t j = 0; j < names.size(); ++j) {
     char buf[128];
@@ -215,7 +229,12 @@ absl::StatusOr<CalibrateResult> MonitorHost::Calibrate(const CalibrateRequest& r
                         InstallFusionLocked(std::move(shared), policy,
                                             "calibrated on " + req.dataset_path.string() + " (" +
                                                 std::to_string(result.windows) + " windows)",
-                                            "monitors alone on the calibration set: " + summary));
+                                            "monitors alone on the calibration set: " + summary +
+                                                "; " +
+                                                (shared_novelty ? shared_novelty->Describe()
+                                                                : "no novelty (" +
+                                                                      std::string(nov.status().message()) + ")"),
+                                            shared_novelty));
   return result;
 }
 

@@ -362,6 +362,8 @@ HostStats MonitorHost::Stats() const {
       r.gaps = c->gaps;
       r.missing = c->missing;
       r.queued = c->queued;
+      r.unknown = c->unknown;
+      r.worst_novelty = c->worst_novelty;
       s.streams.push_back(std::move(r));
     }
   }

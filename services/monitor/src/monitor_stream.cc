@@ -16,12 +16,19 @@ MonitorStream::MonitorStream(MonitorHost* host, grpc::CallbackServerContext* ctx
     return;
   }
   auto stage = host_->MakeStage();
-  fusion_.Refresh(host_->CurrentFusion());
+  absl::StatusOr<belief::WindowBelief> b = belief::WindowBelief::Create(host_->task(), {});
+  if (!b.ok()) {
+    Finish(service::ToGrpcStatus(b.status()));
+    return;
+  }
+  belief_.emplace(*std::move(b));
+  Refresh();
   absl::StatusOr<std::unique_ptr<Pipeline>> p =
       stage.ok()
           ? Pipeline::Create(
                 &host_->task(), host_->detector(), std::move(*stage),
-                [h = host_] { return h->Current(); }, &fusion_, host_->task().initial_state())
+                [h = host_] { return h->Current(); }, &fusion_, host_->task().initial_state(),
+                &*belief_)
           : absl::StatusOr<std::unique_ptr<Pipeline>>(stage.status());
   if (!p.ok()) {
     Finish(service::ToGrpcStatus(p.status()));
@@ -39,6 +46,8 @@ MonitorStream::MonitorStream(MonitorHost* host, grpc::CallbackServerContext* ctx
   sink_.on_verdict = [this](PipelineVerdict&& v) {
     const std::int64_t server_ns = SteadyNowNs() - batch_received_ns_;
     host_->Record(v, server_ns);
+    counters_->unknown = belief_->unknown_count();
+    counters_->worst_novelty = belief_->worst_novelty();
     v1::MonitorResponse r;
     ToProto(host_->task(), v, server_ns, r.mutable_verdict());
     counters_->verdicts.fetch_add(1);
@@ -129,12 +138,20 @@ absl::Status MonitorStream::Handle() {
   ToSamples(b, &samples_);
   counters_->samples.fetch_add(samples_.size());
   // A newly installed fusion takes effect between batches (the pipeline reads it per window).
-  if (!pipeline_->window_open()) fusion_.Refresh(host_->CurrentFusion());
+  if (!pipeline_->window_open()) Refresh();
   pipeline_->Push(samples_, sink_);
   counters_->state = pipeline_->state();
   counters_->gaps = pipeline_->gaps();
   counters_->missing = pipeline_->missing_samples();
   return absl::OkStatus();
+}
+
+void MonitorStream::Refresh() {
+  const std::shared_ptr<const InstalledFusion> f = host_->CurrentFusion();
+  fusion_.Refresh(f);
+  if (belief_->novelty() != (f ? f->novelty.get() : nullptr)) {
+    belief_->SetNovelty(f ? f->novelty : nullptr);
+  }
 }
 
 void MonitorStream::Enqueue(v1::MonitorResponse r) {

@@ -10,14 +10,21 @@
 // naming batch, sample and field), stamps after the previous batch's (INVALID_ARGUMENT), stamps
 // at the server's rate (FAILED_PRECONDITION naming both rates, proto_convert.h CheckStampRate),
 // a known contact state (INVALID_ARGUMENT).
+//
+// Tracking (docs/standalone.md): each stream keeps a belief::WindowBelief — the belief over the
+// contact states from the fused verdicts and the installed novelty calibration — which chooses
+// the state each window is scored in; a ContactStateUpdate makes it certain. Its counters (unknown
+// verdicts, worst novelty) are the stream's anomaly summary in GetStats.
 
 #include <grpcpp/grpcpp.h>
 
 #include <deque>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <vector>
 
+#include "pmon/belief/window_belief.h"
 #include "pmon/monitor/monitor_host.h"
 #include "pmon/v1/monitor.grpc.pb.h"
 
@@ -37,12 +44,14 @@ class MonitorStream final
 
  private:
   absl::Status Handle();
+  void Refresh();  // the installed fusion and novelty, between windows
   void Enqueue(v1::MonitorResponse r);
   void FinishWhenDrained(grpc::Status status);
 
   MonitorHost* host_;
   std::shared_ptr<StreamCounters> counters_;
   HostFusion fusion_;  // before pipeline_, which points to it
+  std::optional<belief::WindowBelief> belief_;  // the same
   std::unique_ptr<Pipeline> pipeline_;
   Pipeline::Sink sink_;
   v1::MonitorRequest request_;

@@ -59,6 +59,8 @@ void ToProto(const HostStats& in, const TaskModel& task, v1::Stats* s) {
     st->set_gaps(c.gaps);
     st->set_missing_samples(c.missing);
     st->set_queued_responses(c.queued);
+    st->set_unknown_verdicts(c.unknown);
+    st->set_worst_novelty(c.worst_novelty);
   }
   ToProto(in.fusion, s->mutable_fusion());
   s->set_verdicts_total(in.verdicts_total);
@@ -142,6 +144,20 @@ void ToProto(const TaskModel& task, const PipelineVerdict& v, std::int64_t serve
   out->set_window_start_stamp_ns(v.window_start_stamp_ns);
   out->set_window_end_stamp_ns(v.window_end_stamp_ns);
   out->set_error(v.error);
+  const BeliefSummary& b = v.belief;
+  if (b.tracked) {
+    for (int i = 0; i < b.top_count; ++i) {
+      auto* sb = out->add_belief();
+      sb->set_state(task.state(b.top[i].state).name());
+      sb->set_probability(b.top[i].probability);
+    }
+    out->set_entropy_bits(b.entropy_bits);
+    out->set_belief_state(task.state(b.state).name());
+  }
+  out->set_novelty_calibrated(b.novelty_calibrated);
+  out->set_novelty(b.novelty);
+  out->set_novelty_threshold(b.novelty_threshold);
+  out->set_unknown(b.unknown);
 }
 
 CalibrateRequest FromProto(const v1::CalibrateRequest& in) {

@@ -75,3 +75,11 @@ if(TARGET pmon_hmm AND TARGET pmon_qualitative AND TARGET pmon_energy AND TARGET
   set_tests_properties(monitor_fusion_test PROPERTIES FIXTURES_REQUIRED sim_eval_data
     TIMEOUT 120)
 endif()
+
+# The monitor on its own: belief, novelty and `unknown` on the verdicts (the same fixture).
+pmon_add_test(monitor_belief_test monitor_belief_test.cc
+  LIBS pmon::monitor_server pmon_monitor_test_protos)
+target_compile_definitions(monitor_belief_test PRIVATE
+  PMON_TEST_PLUGIN_DIR="${CMAKE_BINARY_DIR}/test_plugins"
+  PMON_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_dependencies(monitor_belief_test pmon_test_centroid)

@@ -41,6 +41,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "pmon/framework/pipeline.h"
 #include "pmon/framework/task_model.h"
 
 namespace pmon::belief {
@@ -56,10 +57,8 @@ struct BeliefOptions {
   double log_likelihood_none = 0.0;
 };
 
-struct StateProbability {
-  int state = -1;
-  double probability = 0.0;
-};
+// A state and its probability: the pipeline's type (framework/pipeline.h), which verdicts carry.
+using StateProbability = ::pmon::StateProbability;
 
 class BeliefTracker {
  public:

@@ -26,6 +26,7 @@
 // Push allocates only when the monitor set changes or a verdict is handed out (its strings and
 // score vectors).
 
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -152,6 +153,28 @@ using MonitorSource = std::function<std::shared_ptr<const MonitorSet>()>;
 // over the typed path (config.cc, DetectorFromMessage).
 absl::StatusOr<DetectorConfig> ParseDetectorConfig(std::string_view json, DetectorConfig defaults);
 
+// A contact state and its probability (a belief's top states).
+struct StateProbability {
+  int state = -1;
+  double probability = 0.0;
+};
+
+// The monitor's own tracking of one window (a StateTracker fills it; absent without one).
+// Fixed size, so that filling it allocates nothing.
+struct BeliefSummary {
+  static constexpr int kTop = 3;        // top states carried by a verdict
+  bool tracked = false;                 // a StateTracker ran on this window
+  int state = -1;                       // the hard state after the update (argmax)
+  std::array<StateProbability, kTop> top{};  // most probable first; `top_count` valid
+  int top_count = 0;
+  double entropy_bits = 0.0;            // of the whole belief
+  bool novelty_calibrated = false;      // false: novelty not computed (no calibration)
+  double novelty = 0.0;                 // [0, 1]: how unlike the calibration windows
+  double novelty_threshold = 1.0;       // unknown iff novelty > this
+  bool unknown = false;                 // "none of these"
+  int branch = 0;                       // 0 one change, 1 false alarm, 2 missed event
+};
+
 struct PipelineVerdict {
   std::uint64_t event_id = 0;  // 1, 2, … per pipeline; 0 for RecognizeWindow
   int from_state = -1;
@@ -165,6 +188,7 @@ struct PipelineVerdict {
   std::string error;  // why there is no event
   std::int64_t trigger_stamp_ns = 0, window_start_stamp_ns = 0, window_end_stamp_ns = 0;
   std::int64_t features_ns = 0, recognize_ns = 0, fusion_ns = 0;
+  BeliefSummary belief;
 };
 
 struct EventNotice {
@@ -177,11 +201,39 @@ struct EventNotice {
 // stream pipeline and of one-shot recognition. `window` must hold the stage's samples_needed()
 // samples from window.onset_index on; `features` receives stage.frames()·stage.dim() values.
 // Checks the samples the stage reads are finite (else the verdict's error says which sample and
-// axis, and no monitor runs).
+// axis, and no monitor runs). `always_run`: as for RecognizeInState below.
 void RecognizeWindow(const TaskModel& task, int state, std::span<const Sample> window,
                      int onset_index, double sample_rate_hz, FeatureStage& stage,
                      std::span<const std::shared_ptr<GuardedMonitor>> monitors,
-                     const Fusion& fusion, std::span<double> features, PipelineVerdict& out);
+                     const Fusion& fusion, std::span<double> features, PipelineVerdict& out,
+                     std::uint32_t always_run = 0);
+
+// The same core for a window whose features are computed already (`window.features` valid):
+// the verdict of `state`'s admissible events. `always_run` (bit m: monitor m of `monitors`) names
+// monitors that run even when a sequential policy would skip them (their answers appear in the
+// verdict; the fusion decides without them). Used for the extra states a StateTracker scores.
+void RecognizeInState(const TaskModel& task, int state, const EventWindow& window,
+                      std::span<const std::shared_ptr<GuardedMonitor>> monitors,
+                      const Fusion& fusion, std::uint32_t always_run, PipelineVerdict& out);
+
+// Keeps a pipeline's contact state from the windows' verdicts (belief/window_belief.h is the one
+// implementation: a forward filter over the contact network with a novelty score). Without one,
+// the state moves to each fused event's target. Called by the pipeline on its caller's thread.
+class StateTracker {
+ public:
+  virtual ~StateTracker() = default;
+  // Bit m: monitor m of `set` runs in every window (e.g. the ones a novelty score reads). Asked
+  // once per window; must not allocate.
+  virtual std::uint32_t AlwaysRun(const MonitorSet& set) const = 0;
+  // The states, other than `window_state`, to score the same window in before Update (a view
+  // valid until the next call).
+  virtual std::span<const int> ExtraStates(int window_state) = 0;
+  // `verdict` (the window state's) and `extra[i]` (scored in ExtraStates()[i]) → fills
+  // verdict.belief and returns the state the next window is opened in. Must not allocate.
+  virtual int Update(PipelineVerdict& verdict, std::span<const PipelineVerdict> extra) = 0;
+  // A state given from outside (ContactStateUpdate): certainty.
+  virtual void SetCertain(int state) = 0;
+};
 
 class Pipeline {
  public:
@@ -190,14 +242,17 @@ class Pipeline {
     std::function<void(PipelineVerdict&&)> on_verdict;
   };
 
-  // `task` and `fusion` must outlive the pipeline. Errors: invalid detector config
-  // (INVALID_ARGUMENT naming the field), hold-off shorter than the window, sample rates of detector
-  // and pipeline that differ, initial_state out of range.
+  // `task`, `fusion` and `tracker` (optional) must outlive the pipeline. Errors: invalid detector
+  // config (INVALID_ARGUMENT naming the field), hold-off shorter than the window, sample rates of
+  // detector and pipeline that differ, initial_state out of range. With a tracker, every window is
+  // also scored in the tracker's ExtraStates (features computed once) and the tracker chooses the
+  // next window's state; SetState tells it too.
   static absl::StatusOr<std::unique_ptr<Pipeline>> Create(const TaskModel* task,
                                                           DetectorConfig detector,
                                                           std::unique_ptr<FeatureStage> stage,
                                                           MonitorSource monitors,
-                                                          const Fusion* fusion, int initial_state);
+                                                          const Fusion* fusion, int initial_state,
+                                                          StateTracker* tracker = nullptr);
 
   // Feeds samples (already validated: finite where present, stamps increasing). Calls the sink
   // for every trigger and every completed window, in order, on the calling thread.
@@ -217,7 +272,8 @@ class Pipeline {
 
  private:
   Pipeline(const TaskModel* task, DetectorConfig detector, std::unique_ptr<FeatureStage> stage,
-           MonitorSource monitors, const Fusion* fusion, int initial_state);
+           MonitorSource monitors, const Fusion* fusion, int initial_state,
+           StateTracker* tracker);
   void RefreshMonitors();
   void CloseWindow(const Sink& sink);
 
@@ -227,6 +283,8 @@ class Pipeline {
   std::unique_ptr<FeatureStage> stage_;
   MonitorSource source_;
   const Fusion* fusion_;
+  StateTracker* tracker_;
+  std::vector<PipelineVerdict> extra_;  // one per state: reused, so their buffers are kept
   std::shared_ptr<const MonitorSet> set_;
   std::vector<std::shared_ptr<GuardedMonitor>> guards_;
   SampleRing ring_;

@@ -43,6 +43,7 @@
 #include "pmon/framework/plugin_loader.h"
 #include "pmon/framework/task_model.h"
 #include "pmon/monitor/server_config.h"
+#include "pmon/novelty/monitor_novelty.h"
 
 namespace pmon::monitor {
 
@@ -69,6 +70,8 @@ struct StreamReport {
   int state = 0;  // task state index
   std::uint64_t batches = 0, samples = 0, events = 0, verdicts = 0, gaps = 0, missing = 0,
                 queued = 0;
+  std::uint64_t unknown = 0;  // verdicts that came out `unknown`
+  double worst_novelty = 0;
 };
 
 struct FusionReport {
@@ -140,12 +143,16 @@ struct StreamCounters {
   std::atomic<std::uint64_t> batches{0}, samples{0}, events{0}, verdicts{0}, gaps{0}, missing{0},
       queued{0};
   std::atomic<int> state{0};
+  std::atomic<std::uint64_t> unknown{0};
+  std::atomic<double> worst_novelty{0.0};
 };
 
 // The fusion as installed (immutable once built).
 struct InstalledFusion {
   std::shared_ptr<const FusionModel> model;  // null: the plain product rule
   std::optional<PolicyFusion> fusion;        // resolved against the monitor set; shared
+  // The novelty calibration of the same Calibrate (null: none; verdicts then carry no novelty).
+  std::shared_ptr<const novelty::MonitorNovelty> novelty;
   std::string source;                        // where the model came from
   std::string message;                       // e.g. why the product rule is in use
   std::string Policy() const { return fusion ? fusion->name() : "product"; }
@@ -237,9 +244,9 @@ class MonitorHost {
                                     bool training) const;
   absl::Status CheckRate(const Dataset& dataset, std::string_view what) const;
   std::vector<std::string> NamesLocked() const;  // mu_ held; the monitor set's order
-  absl::StatusOr<std::string> InstallFusionLocked(std::shared_ptr<const FusionModel> model,
-                                                  std::string_view policy, std::string source,
-                                                  std::string message);
+  absl::StatusOr<std::string> InstallFusionLocked(
+      std::shared_ptr<const FusionModel> model, std::string_view policy, std::string source,
+      std::string message, std::shared_ptr<const novelty::MonitorNovelty> novelty = nullptr);
   std::string NoteRetrainedLocked(const std::string& plugin);
   void RebuildSetLocked();
   void UpdateHealth();

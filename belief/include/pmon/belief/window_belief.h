@@ -1,0 +1,77 @@
+#pragma once
+// The monitor on its own (docs/standalone.md): a pipeline's StateTracker (framework/pipeline.h)
+// that keeps a BeliefTracker over the contact states from each window's fused verdicts and a
+// calibrated novelty score (novelty/monitor_novelty.h), and says "unknown" for a window no
+// admissible event explains.
+//
+// Likelihoods. The pipeline scores each window in its hard state and in every other state the
+// tracker's Candidates() leave (ExtraStates). For a scored state s with K admissible events, the
+// fused (calibrated) posterior P(e | Y, s) says which of s's events it was, and the novelty of
+// the window against s's events says whether s explains it at all: E_s = 1 − novelty_s, the
+// calibration tail (MonitorNovelty::Evidence). The filter's event likelihood is then
+//   L(e) = K · P(e | Y, s) · E_s              for e leaving s,
+// so that the one-change branch gives state s the mass P(s) · E_s, split among its events by the
+// fused posterior. The no-change likelihood is L_none = 1 − τ (τ the unknown threshold): a
+// trigger whose window every candidate state explains worse than an `unknown` window is more
+// likely a false alarm than an event. Without a novelty calibration E_s = 1 and L_none =
+// BeliefOptions::log_likelihood_none (the state's mass follows the network; the fusion picks the
+// event).
+//
+// Verdict fields (PipelineVerdict::belief): the hard state (argmax), the top kTop states with
+// their probabilities, the entropy, the novelty of the window against the window state's events,
+// its threshold and `unknown` (novelty > τ). Per stream: unknown_count() and worst_novelty().
+//
+// Threading: one per stream, not shared; SetNovelty between windows. Allocation: Create
+// allocates; AlwaysRun, ExtraStates, Update and SetCertain allocate nothing and do not throw.
+//
+//   auto wb = pmon::belief::WindowBelief::Create(task, {});
+//   wb->SetNovelty(installed_novelty);       // shared_ptr<const MonitorNovelty>, may be null
+//   auto pipeline = Pipeline::Create(&task, det, std::move(stage), source, &fusion,
+//                                    task.initial_state(), &*wb);
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "pmon/belief/belief_tracker.h"
+#include "pmon/framework/pipeline.h"
+#include "pmon/framework/task_model.h"
+#include "pmon/novelty/monitor_novelty.h"
+
+namespace pmon::belief {
+
+class WindowBelief final : public StateTracker {
+ public:
+  // BeliefTracker::Create's errors. `task` must outlive the object.
+  static absl::StatusOr<WindowBelief> Create(const TaskModel& task, const BeliefOptions& options);
+
+  void SetNovelty(std::shared_ptr<const novelty::MonitorNovelty> novelty);
+  const novelty::MonitorNovelty* novelty() const { return novelty_.get(); }
+
+  std::uint32_t AlwaysRun(const MonitorSet& set) const override;
+  std::span<const int> ExtraStates(int window_state) override;
+  int Update(PipelineVerdict& verdict, std::span<const PipelineVerdict> extra) override;
+  void SetCertain(int state) override { tracker_.SetCertain(state); }
+
+  const BeliefTracker& tracker() const { return tracker_; }
+  std::uint64_t unknown_count() const { return unknown_; }
+  double worst_novelty() const { return worst_; }  // 0 until a novelty was computed
+
+ private:
+  WindowBelief(const TaskModel& task, BeliefTracker tracker);
+  // Writes `v`'s state's likelihoods into loglik_; returns the window's novelty there (NaN: none).
+  double AddState(const PipelineVerdict& v);
+
+  const TaskModel* task_;
+  BeliefTracker tracker_;
+  std::shared_ptr<const novelty::MonitorNovelty> novelty_;
+  std::vector<double> loglik_;     // per task event
+  std::vector<int> extra_states_;  // capacity num_states
+  std::vector<char> marked_;       // per state
+  std::uint64_t unknown_ = 0;
+  double worst_ = 0.0;
+};
+
+}  // namespace pmon::belief

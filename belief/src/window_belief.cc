@@ -1,0 +1,93 @@
+#include "pmon/belief/window_belief.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace pmon::belief {
+namespace {
+constexpr double kNegInf = -std::numeric_limits<double>::infinity();
+}  // namespace
+
+absl::StatusOr<WindowBelief> WindowBelief::Create(const TaskModel& task,
+                                                  const BeliefOptions& options) {
+  absl::StatusOr<BeliefTracker> t = BeliefTracker::Create(task, options);
+  if (!t.ok()) return t.status();
+  return WindowBelief(task, *std::move(t));
+}
+
+WindowBelief::WindowBelief(const TaskModel& task, BeliefTracker tracker)
+    : task_(&task),
+      tracker_(std::move(tracker)),
+      loglik_(static_cast<std::size_t>(task.num_events()), kNegInf),
+      marked_(static_cast<std::size_t>(task.num_states()), 0) {
+  extra_states_.reserve(static_cast<std::size_t>(task.num_states()));
+}
+
+void WindowBelief::SetNovelty(std::shared_ptr<const novelty::MonitorNovelty> novelty) {
+  novelty_ = std::move(novelty);
+}
+
+std::uint32_t WindowBelief::AlwaysRun(const MonitorSet& set) const {
+  if (!novelty_) return 0;
+  std::uint32_t mask = 0;
+  for (std::size_t m = 0; m < set.monitors.size() && m < 32; ++m) {
+    for (const std::string& n : novelty_->monitors()) {
+      if (n == set.monitors[m].name) mask |= 1u << m;
+    }
+  }
+  return mask;
+}
+
+std::span<const int> WindowBelief::ExtraStates(int window_state) {
+  extra_states_.clear();  // capacity num_states: never reallocates
+  std::fill(marked_.begin(), marked_.end(), 0);
+  if (window_state >= 0 && window_state < static_cast<int>(marked_.size()))
+    marked_[window_state] = 1;
+  for (int e : tracker_.Candidates()) {
+    const int s = task_->event_from(e);
+    if (marked_[s]) continue;
+    marked_[s] = 1;
+    extra_states_.push_back(s);
+  }
+  return extra_states_;
+}
+
+double WindowBelief::AddState(const PipelineVerdict& v) {
+  if (v.from_state < 0 || v.fused.best < 0) return std::numeric_limits<double>::quiet_NaN();
+  const std::span<const int> adm = task_->Admissible(v.from_state);
+  if (adm.size() != v.fused.log_posterior.size()) return std::numeric_limits<double>::quiet_NaN();
+  const double nov =
+      novelty_ ? novelty_->Score(v.monitors, adm) : std::numeric_limits<double>::quiet_NaN();
+  const double log_e = std::log(novelty_ ? novelty_->Evidence(nov) : 1.0);
+  const double log_k = std::log(static_cast<double>(adm.size()));
+  for (std::size_t i = 0; i < adm.size(); ++i) {
+    loglik_[adm[i]] = v.fused.log_posterior[i] + log_k + log_e;
+  }
+  return nov;
+}
+
+int WindowBelief::Update(PipelineVerdict& verdict, std::span<const PipelineVerdict> extra) {
+  std::fill(loglik_.begin(), loglik_.end(), kNegInf);
+  const double nov = AddState(verdict);
+  for (const PipelineVerdict& v : extra) AddState(v);
+  const double log_none = novelty_ ? std::log(novelty_->Evidence(novelty_->threshold()))
+                                   : tracker_.options().log_likelihood_none;
+  tracker_.Update(loglik_, log_none);
+
+  BeliefSummary& b = verdict.belief;
+  b.tracked = true;
+  b.state = tracker_.HardState();
+  b.top_count = static_cast<int>(tracker_.TopK(b.top));
+  b.entropy_bits = tracker_.EntropyBits();
+  b.branch = tracker_.last_branch();
+  b.novelty_calibrated = novelty_ != nullptr && !std::isnan(nov);
+  b.novelty = b.novelty_calibrated ? nov : 0.0;
+  b.novelty_threshold = novelty_ ? novelty_->threshold() : 1.0;
+  b.unknown = b.novelty_calibrated && novelty_->IsUnknown(nov);
+  if (b.unknown) ++unknown_;
+  if (b.novelty_calibrated) worst_ = std::max(worst_, nov);
+  return b.state;
+}
+
+}  // namespace pmon::belief
