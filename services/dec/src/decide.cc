@@ -20,10 +20,20 @@ std::string StateName(const TaskModel& task, int s) {
 Decision Decide(const TaskModel& task, int from, int desired, int goal, int recognised,
                 double confidence, const std::vector<int>& admissible,
                 const std::vector<double>& log_posterior, int mismatches, int max_replans,
-                double min_confidence) {
+                double min_confidence, const Unknown& unknown) {
   Decision d;
   d.confidence = confidence;
   const int desired_to = task.event_to(desired);
+  if (unknown.unknown) {
+    d.outcome = v1::STEP_OUTCOME_LOW_CONFIDENCE;
+    d.new_state = from;
+    d.stop = true;
+    d.code = StopCode::kLowConfidence;
+    d.reason = absl::StrCat("unknown: none of the admissible events explains the window (novelty ",
+                            unknown.novelty, " > threshold ", unknown.threshold, "; verdict ",
+                            EventName(task, recognised), " at ", confidence, ")");
+    return d;
+  }
   if (recognised < 0 || confidence < min_confidence) {
     // Re-check: combine the verdict's posterior with the plan's prior.
     d.outcome = v1::STEP_OUTCOME_LOW_CONFIDENCE;

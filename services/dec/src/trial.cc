@@ -445,7 +445,8 @@ Decision Trial::DecideVerdict() const {
   std::vector<double> lp(verdict_->fused().log_posterior().begin(),
                          verdict_->fused().log_posterior().end());
   return Decide(task_, belief_, desired_, plan_.goal, recognised, verdict_->confidence(), adm, lp,
-                mismatches_, plan_.max_replans, plan_.min_confidence);
+                mismatches_, plan_.max_replans, plan_.min_confidence,
+                {verdict_->unknown(), verdict_->novelty(), verdict_->novelty_threshold()});
 }
 
 // --- kVerdict: the step's record (timings, evaluation-only truth), then the decision.
@@ -485,7 +486,7 @@ TrialState Trial::Verdict() {
   sp_.set_truth_state(StateName(task_, truth_state_));
   ++steps_;
   const bool known = !v.event().empty() && task_.EventIndex(v.event()) >= 0;
-  if (!known || v.confidence() < plan_.min_confidence) return TrialState::kHold;
+  if (!known || v.confidence() < plan_.min_confidence || v.unknown()) return TrialState::kHold;
   return Apply(DecideVerdict());
 }
 

@@ -31,6 +31,7 @@ struct ScriptedVerdict {
   double confidence = 0.99;
   std::vector<std::string> admissible;  // with log_posterior: the fused result
   std::vector<double> log_posterior;
+  bool unknown = false;  // the monitor's "none of these" (novelty 1 > threshold 0.99)
 };
 
 class FakeCell {
@@ -183,6 +184,12 @@ class FakeCell {
     v->set_event_id(p.id);
     v->set_event(s.event);
     v->set_confidence(s.confidence);
+    if (s.unknown) {
+      v->set_novelty_calibrated(true);
+      v->set_novelty(1.0);
+      v->set_novelty_threshold(0.99);
+      v->set_unknown(true);
+    }
     for (const auto& a : s.admissible) v->add_admissible(a);
     for (double lp : s.log_posterior) v->mutable_fused()->add_log_posterior(lp);
     v->set_trigger_stamp_ns(p.stamp);

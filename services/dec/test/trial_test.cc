@@ -165,6 +165,27 @@ TEST_F(TrialTest, RecheckThatStaysLowSafeStops) {
   EXPECT_EQ(cell_->aborts, 1);
 }
 
+TEST_F(TrialTest, UnknownHoldsRechecksThenSafeStops) {
+  Make();
+  // A confident e1 that the monitor nonetheless calls unknown: like low confidence, hold and
+  // re-check; the plan prior cannot explain an unknown window, so the re-check stops safely.
+  ScriptedVerdict v{
+      "e1", 0.99, {"e1", "e2", "e3"}, {std::log(0.99), std::log(0.005), std::log(0.005)}};
+  v.unknown = true;
+  cell_->script.push_back(v);
+  const TrialResult r = Run();
+  EXPECT_EQ(r.stop.code, StopCode::kLowConfidence) << r.stop.reason;
+  EXPECT_NE(r.stop.reason.find("unknown"), std::string::npos) << r.stop.reason;
+  EXPECT_TRUE(Has(r.path, {S::kPrimitive, S::kVerdict, S::kHold, S::kRecheck, S::kSafeStop}));
+  EXPECT_EQ(final_.outcome(), v1::TASK_OUTCOME_SAFE_STOP);
+  EXPECT_EQ(final_.final_state(), "g1");  // the belief did not follow the unknown window
+  ASSERT_EQ(steps_.size(), 1u);
+  EXPECT_EQ(steps_[0].outcome(), v1::STEP_OUTCOME_LOW_CONFIDENCE);
+  EXPECT_EQ(cell_->aborts, 1);
+  // At rest: the settle (0.6 s) and the hold (0.3 s) before the stop.
+  EXPECT_EQ(cell_->rest_samples, 300 + 150);
+}
+
 TEST_F(TrialTest, NoEventBeforeTheTimeoutSafeStops) {
   Make();
   cell_->never_trigger = true;

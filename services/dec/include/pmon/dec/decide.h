@@ -9,7 +9,11 @@
 //   * confidence < min_confidence (or no event) → LOW_CONFIDENCE: the re-check combines the
 //     verdict's fused posterior with the plan's prior (kPlanPrior on the desired event, the rest
 //     spread evenly over the other admissible events); the re-checked best event is accepted when
-//     its posterior reaches min_confidence (then as above: match or mismatch), else a safe stop.
+//     its posterior reaches min_confidence (then as above: match or mismatch), else a safe stop;
+//   * an `unknown` verdict (the monitor's novelty passed its threshold: none of the events it
+//     knows) is treated like low confidence — hold, re-check, then safe stop: the plan prior
+//     cannot make a window that none of the admissible events explains into one of them, so the
+//     re-check stops (kLowConfidence, the reason names the novelty and its threshold).
 //
 //   Decision d = Decide(task, belief, desired, goal, recognised, verdict.confidence(), admissible,
 //                       log_posterior, mismatches, max_replans, min_confidence);
@@ -42,10 +46,15 @@ struct Decision {
 // `recognised` is the verdict's event index (-1 none), `confidence` its fused confidence,
 // `admissible`/`log_posterior` the verdict's fused result (may be empty), `mismatches` the count
 // before this step. Deterministic; no allocation beyond the returned vectors and strings.
+// `unknown`: the verdict's novelty (in [0, 1]) and threshold when it came out unknown (see top).
+struct Unknown {
+  bool unknown = false;
+  double novelty = 0.0, threshold = 1.0;
+};
 Decision Decide(const TaskModel& task, int from, int desired, int goal, int recognised,
                 double confidence, const std::vector<int>& admissible,
                 const std::vector<double>& log_posterior, int mismatches, int max_replans,
-                double min_confidence);
+                double min_confidence, const Unknown& unknown = {});
 
 // Names for messages ("" for -1).
 std::string EventName(const TaskModel& task, int event);

@@ -24,13 +24,13 @@
 //               | no trigger within event_timeout_factor × timeout_s, or | kSafeStop (TIMEOUT)
 //               | no verdict within window_s + kVerdictGraceS            |
 //               | stream failure / driver fault / monitor closed         | kSafeStop (FAULT)
-//   kVerdict    | confidence < min_confidence or no event                | kHold
+//   kVerdict    | confidence < min_confidence, no event, or `unknown`    | kHold
 //               | match, or mismatch with a replanned path               | kAdvance
 //               | mismatch limit / no path to the goal                   | kSafeStop (MISMATCH)
 //   kHold       | hold_s at zero velocity streamed                       | kRecheck
 //               | stream failure / driver fault                          | kSafeStop
 //   kRecheck    | plan-prior posterior ≥ min_confidence (match/replan)   | kAdvance
-//               | else, or mismatch limit / no path                      | kSafeStop
+//               | else, `unknown`, or mismatch limit / no path            | kSafeStop
 //   kAdvance    | plan done (belief = goal)                              | kDone
 //               | more events                                            | kStepStart
 //               | the client cancelled (emit returned false)             | kAborted
