@@ -11,7 +11,9 @@ add_library(pmon_eval
   src/recorded_eval.cc
   src/sha256.cc
   src/sim_eval.cc
+  src/sim_eval_novelty.cc
   src/sim_eval_pictures.cc
+  src/sim_eval_standalone.cc
   src/standardiser.cc
   src/uci.cc)
 add_library(pmon::eval ALIAS pmon_eval)
@@ -19,7 +21,7 @@ target_include_directories(pmon_eval PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(pmon_eval
   PUBLIC pmon::framework absl::status absl::statusor
-  PRIVATE pmon::flags pmon::logs nlohmann_json::nlohmann_json pmon::report PkgConfig::NETTLE)
+  PRIVATE pmon::flags pmon::belief pmon::novelty pmon::sim pmon::geometry pmon::logs nlohmann_json::nlohmann_json pmon::report PkgConfig::NETTLE)
 
 if(PMON_BUILD_TESTS)
   add_subdirectory(test)
@@ -60,5 +62,17 @@ if(PMON_BUILD_TESTS AND TARGET pmon_sim AND TARGET pmon_hmm)
             --plugin-dir ${CMAKE_BINARY_DIR}/plugins --json --quiet)
   set_tests_properties(eval_cli_sim_json PROPERTIES FIXTURES_REQUIRED sim_eval_data
     PASS_REGULAR_EXPRESSION "monitors....hmm....accuracy..[01]"
+    FAIL_REGULAR_EXPRESSION "pmon eval:")
+  # The monitor on its own (docs/standalone.md): novelty (a fault set: s303 stands in, only the
+  # keys are checked here) and one whole trial streamed with no state updates.
+  add_test(NAME eval_cli_sim_standalone_json
+    COMMAND $<TARGET_FILE:pmon> eval --train ${_sim_eval_data}/s101.pmds
+            --calibration ${_sim_eval_data}/s202.pmds --test ${_sim_eval_data}/s303.pmds
+            --fault jam=${_sim_eval_data}/s303.pmds --standalone-trials 1
+            --task ${CMAKE_SOURCE_DIR}/tasks/l_shape_planar.textproto
+            --config ${CMAKE_SOURCE_DIR}/eval/configs/sim_default.json
+            --plugin-dir ${CMAKE_BINARY_DIR}/plugins --json --quiet)
+  set_tests_properties(eval_cli_sim_standalone_json PROPERTIES FIXTURES_REQUIRED sim_eval_data
+    PASS_REGULAR_EXPRESSION "\"auc_left_out_event\":[0-9.e-]+.*\"auc_faults\":{\"jam\":[0-9.e-]+.*\"standalone\":{\"ran\":true,\"accuracy\":[0-9.e-]+"
     FAIL_REGULAR_EXPRESSION "pmon eval:")
 endif()

@@ -4,21 +4,29 @@
 #include <cmath>
 #include <limits>
 
+#include "pmon/framework/status.h"
+
 namespace pmon::belief {
 namespace {
 constexpr double kNegInf = -std::numeric_limits<double>::infinity();
 }  // namespace
 
 absl::StatusOr<WindowBelief> WindowBelief::Create(const TaskModel& task,
-                                                  const BeliefOptions& options) {
+                                                  const BeliefOptions& options,
+                                                  const WindowBeliefOptions& window_options) {
+  if (!(window_options.none_evidence >= 0 && window_options.none_evidence <= 1))
+    return InvalidField("WindowBeliefOptions.none_evidence", window_options.none_evidence,
+                        "in [0, 1]");
   absl::StatusOr<BeliefTracker> t = BeliefTracker::Create(task, options);
   if (!t.ok()) return t.status();
-  return WindowBelief(task, *std::move(t));
+  return WindowBelief(task, *std::move(t), window_options);
 }
 
-WindowBelief::WindowBelief(const TaskModel& task, BeliefTracker tracker)
+WindowBelief::WindowBelief(const TaskModel& task, BeliefTracker tracker,
+                           const WindowBeliefOptions& o)
     : task_(&task),
       tracker_(std::move(tracker)),
+      window_options_(o),
       loglik_(static_cast<std::size_t>(task.num_events()), kNegInf),
       marked_(static_cast<std::size_t>(task.num_states()), 0) {
   extra_states_.reserve(static_cast<std::size_t>(task.num_states()));
@@ -71,8 +79,10 @@ int WindowBelief::Update(PipelineVerdict& verdict, std::span<const PipelineVerdi
   std::fill(loglik_.begin(), loglik_.end(), kNegInf);
   const double nov = AddState(verdict);
   for (const PipelineVerdict& v : extra) AddState(v);
-  const double log_none = novelty_ ? std::log(novelty_->Evidence(novelty_->threshold()))
-                                   : tracker_.options().log_likelihood_none;
+  const double log_none =
+      !novelty_                              ? tracker_.options().log_likelihood_none
+      : window_options_.none_evidence > 0.0 ? std::log(window_options_.none_evidence)
+                                             : std::log(novelty_->Evidence(novelty_->threshold()));
   tracker_.Update(loglik_, log_none);
 
   BeliefSummary& b = verdict.belief;

@@ -1,3 +1,6 @@
+// pmon eval --train/--test: the protocol (load, train, calibrate, score every method) and its
+// writers in one file (~650 lines); the monitor-on-its-own parts and the pictures live in
+// sim_eval_novelty.cc, sim_eval_standalone.cc and sim_eval_pictures.cc.
 #include "pmon/eval/sim_eval.h"
 
 #include <algorithm>
@@ -21,6 +24,7 @@
 #include "pmon/framework/plugin_loader.h"
 #include "pmon/framework/status.h"
 #include "pmon/framework/task_model.h"
+#include "sim_eval_standalone.h"
 
 namespace pmon::eval {
 namespace {
@@ -248,8 +252,15 @@ absl::StatusOr<SimEvalResult> SimEvaluate(const SimEvalOptions& o) {
   std::iota(test_idx.begin(), test_idx.end(), 0);
   std::iota(robust_idx.begin(), robust_idx.end(), 0);
 
+  std::vector<Windows> faults(o.faults.size());
+  for (std::size_t f = 0; f < o.faults.size(); ++f) {
+    Say(o, "reading " + o.faults[f].second.string() + " (fault " + o.faults[f].first + ")");
+    PMON_ASSIGN_OR_RETURN(faults[f], LoadWindows(o.faults[f].second, task, *stage, cfg.pretrigger));
+  }
   PluginLoader loader(PluginDirs(o));
   std::vector<Answers> calib_ans, test_ans, robust_ans;
+  std::vector<std::vector<Answers>> fault_ans(o.faults.size());
+  auto trained = std::make_shared<MonitorSet>();  // for the standalone trials
   for (const std::string& name : o.monitors) {
     auto loaded = loader.LoadByName(name);
     if (!loaded.ok()) {
@@ -285,7 +296,13 @@ absl::StatusOr<SimEvalResult> SimEvaluate(const SimEvalOptions& o) {
     calib_ans.push_back(RunMonitor(mon, task, *calib, calib_idx));
     test_ans.push_back(RunMonitor(mon, task, test, test_idx));
     if (!o.robust_test.empty()) robust_ans.push_back(RunMonitor(mon, task, robust, robust_idx));
+    for (std::size_t f = 0; f < faults.size(); ++f) {
+      std::vector<int> idx(faults[f].event.size());
+      std::iota(idx.begin(), idx.end(), 0);
+      fault_ans[f].push_back(RunMonitor(mon, task, faults[f], idx));
+    }
     r.monitors.push_back(name);
+    trained->monitors.push_back({name, loaded->plugin});
 
     if (o.curve && mon.info().needs_training) {
       std::vector<CurvePoint>& curve = r.curve[name];
@@ -317,6 +334,9 @@ absl::StatusOr<SimEvalResult> SimEvaluate(const SimEvalOptions& o) {
         }
         curve.push_back(std::move(p));
       }
+      // Back to the whole training set (the standalone trials run the monitor as trained).
+      if (auto s = train_on(train_idx); !s.ok())
+        return absl::Status(s.code(), "monitor " + name + ": train: " + std::string(s.message()));
     }
   }
   if (r.monitors.empty()) return absl::FailedPreconditionError("no monitor could be loaded");
@@ -344,16 +364,55 @@ absl::StatusOr<SimEvalResult> SimEvaluate(const SimEvalOptions& o) {
     r.robust = Score(o.robust_test.string(), task, robust, r.monitors, robust_ans, fusion,
                      cfg.lambda_sweep);
   }
+
+  // The monitor on its own: novelty, then whole trials with no state updates.
+  auto answer_set = [&](const Windows& w, const std::vector<int>& idx,
+                        const std::vector<std::vector<MonitorAnswer>>& per_monitor) {
+    internal::AnswerSet a;
+    a.answers = per_monitor;
+    for (int i : idx) {
+      a.state.push_back(w.state[i]);
+      a.event.push_back(w.event[i]);
+    }
+    return a;
+  };
+  auto of = [](const std::vector<Answers>& v) {
+    std::vector<std::vector<MonitorAnswer>> out;
+    for (const Answers& a : v) out.push_back(a.a);
+    return out;
+  };
+  std::map<std::string, internal::AnswerSet> fault_sets;
+  for (std::size_t f = 0; f < faults.size(); ++f) {
+    std::vector<int> idx(faults[f].event.size());
+    std::iota(idx.begin(), idx.end(), 0);
+    fault_sets[o.faults[f].first] = answer_set(faults[f], idx, of(fault_ans[f]));
+  }
+  Say(o, "novelty: calibrating on the calibration answers, leaving each event out in turn");
+  std::shared_ptr<const novelty::MonitorNovelty> novelty;
+  r.novelty = internal::EvaluateNovelty(task, r.monitors, answer_set(*calib, calib_idx, calib_answers),
+                                        answer_set(test, test_idx, of(test_ans)), fault_sets,
+                                        &novelty);
+  if (o.standalone_trials > 0) {
+    const std::uint64_t seed =
+        o.standalone_seed != 0 ? o.standalone_seed
+        : test.data.examples.empty() ? 1
+                                     : test.data.examples.front().scenario().seed();
+    Say(o, "standalone: " + std::to_string(o.standalone_trials) +
+               " whole trials (seed " + std::to_string(seed) + "), no state updates");
+    const Dataset& cd = o.calibration.empty() ? train.data : calib_file.data;
+    const std::uint64_t calibration_seed =
+        cd.examples.empty() ? seed + 1 : cd.examples.front().scenario().seed();
+    r.standalone = internal::RunStandalone(task, cfg, rate, seed, calibration_seed,
+                                           o.standalone_trials, trained,
+                                           std::make_shared<const FusionModel>(fusion), novelty,
+                                           o.progress);
+  }
   return r;
 }
 
 namespace {
 
-std::string Fmt(const char* f, double v) {
-  char b[64];
-  std::snprintf(b, sizeof b, f, v);
-  return b;
-}
+using internal::Fmt;
 
 void TableOf(std::ostringstream& os, const SimEvalResult& r, const TestResult& t) {
   os << "test set " << t.file << "\n";
@@ -448,6 +507,7 @@ std::string SimEvalTable(const SimEvalResult& r) {
     os << "\nrobustness (models trained on the training set above):\n";
     TableOf(os, r, r.robust);
   }
+  os << internal::NoveltyTable(r.novelty) << internal::StandaloneTable(r.standalone);
   for (const auto& [name, pts] : r.curve) {
     os << "\ncurve (accuracy on " << r.test.file << " against training examples per event), "
        << name << ":\n";
@@ -473,6 +533,8 @@ std::string SimEvalJson(const SimEvalResult& r) {
   head["skipped"] = r.skipped;
   for (auto it = j.begin(); it != j.end(); ++it) head[it.key()] = it.value();
   if (r.has_robust) head["robustness"] = TestJson(r, r.robust);
+  head["novelty"] = internal::NoveltyJson(r.novelty);
+  head["standalone"] = internal::StandaloneJson(r.standalone);
   if (!r.curve.empty()) {
     OJson c = OJson::object();
     for (const auto& [name, pts] : r.curve) {

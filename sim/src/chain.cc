@@ -28,7 +28,8 @@ absl::StatusOr<ChainResult> RunChain(Cell& cell, const std::vector<int>& plan, c
   auto run = [&](const Twist& t, int n, std::vector<LabelledEvent>* events) -> absl::Status {
     PMON_RETURN_IF_ERROR(cell.SetCartesianVelocity(t));
     for (int i = 0; i < n; ++i) {
-      cell.StepToNextSample();
+      const Sample& s = cell.StepToNextSample();
+      if (o.on_sample) o.on_sample(s, cell.contact_state());
       if (auto e = cell.TakeEvent(); e && events) events->push_back(*e);
     }
     return absl::OkStatus();
@@ -76,7 +77,8 @@ absl::StatusOr<ChainResult> RunChain(Cell& cell, const std::vector<int>& plan, c
     const double tp = cell.time_s();
     std::optional<LabelledEvent> ev;
     while (!ev && cell.time_s() - tp < timeout) {
-      cell.StepToNextSample();
+      const Sample& s = cell.StepToNextSample();
+      if (o.on_sample) o.on_sample(s, cell.contact_state());
       ev = cell.TakeEvent();
     }
     if (!ev) {

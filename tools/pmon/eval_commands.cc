@@ -348,6 +348,24 @@ void AddEvalCommands(CLI::App& app) {
   ev->add_option("--report", so->report_dir, "Sim mode: folder for the SVG pictures");
   ev->add_option("--csv", so->csv, "Sim mode: write the table as CSV");
   ev->add_option("--fusion-out", so->fusion_out, "Sim mode: write the calibrated fusion (JSON)");
+  ev->add_option_function<std::vector<std::string>>(
+      "--fault",
+      [so](const std::vector<std::string>& values) {
+        for (const std::string& v : values) {
+          const auto eq = v.find('=');
+          if (eq == std::string::npos || eq == 0 || eq + 1 == v.size())
+            throw CLI::ValidationError("--fault", "'" + v + "': expected KIND=FILE");
+          so->faults.emplace_back(v.substr(0, eq), v.substr(eq + 1));
+        }
+      },
+      "Sim mode: KIND=FILE, a fault set (pmon simulate --fault KIND) for novelty.auc_faults");
+  so->standalone_trials = 5;
+  ev->add_option("--standalone-trials", so->standalone_trials,
+                 "Sim mode: whole trials streamed with no state updates (0: none)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  ev->add_option("--standalone-seed", so->standalone_seed,
+                 "Sim mode: their scenario seed (0: the test set's first example's)");
   AddEvalDataOptions(ev);
   OnRun(ev, [o, so, ev]() {
     if (EvalDataGiven()) {

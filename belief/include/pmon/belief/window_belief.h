@@ -13,7 +13,7 @@
 // so that the one-change branch gives state s the mass P(s) · E_s, split among its events by the
 // fused posterior. The no-change likelihood is L_none = 1 − τ (τ the unknown threshold): a
 // trigger whose window every candidate state explains worse than an `unknown` window is more
-// likely a false alarm than an event. Without a novelty calibration E_s = 1 and L_none =
+// likely a false alarm than an event (WindowBeliefOptions::none_evidence sets another level). Without a novelty calibration E_s = 1 and L_none =
 // BeliefOptions::log_likelihood_none (the state's mass follows the network; the fusion picks the
 // event).
 //
@@ -42,10 +42,19 @@
 
 namespace pmon::belief {
 
+// With a novelty calibration: the no-change likelihood L_none, on the scale of E_s. A value in
+// (0, 1]; 0 = 1 − τ (a window explained as badly as an `unknown` one). Without a calibration
+// BeliefOptions::log_likelihood_none is used.
+struct WindowBeliefOptions {
+  double none_evidence = 0.0;
+};
+
 class WindowBelief final : public StateTracker {
  public:
-  // BeliefTracker::Create's errors. `task` must outlive the object.
-  static absl::StatusOr<WindowBelief> Create(const TaskModel& task, const BeliefOptions& options);
+  // BeliefTracker::Create's errors; none_evidence outside [0, 1] is INVALID_ARGUMENT. `task` must
+  // outlive the object.
+  static absl::StatusOr<WindowBelief> Create(const TaskModel& task, const BeliefOptions& options,
+                                             const WindowBeliefOptions& window_options = {});
 
   void SetNovelty(std::shared_ptr<const novelty::MonitorNovelty> novelty);
   const novelty::MonitorNovelty* novelty() const { return novelty_.get(); }
@@ -60,12 +69,13 @@ class WindowBelief final : public StateTracker {
   double worst_novelty() const { return worst_; }  // 0 until a novelty was computed
 
  private:
-  WindowBelief(const TaskModel& task, BeliefTracker tracker);
+  WindowBelief(const TaskModel& task, BeliefTracker tracker, const WindowBeliefOptions& o);
   // Writes `v`'s state's likelihoods into loglik_; returns the window's novelty there (NaN: none).
   double AddState(const PipelineVerdict& v);
 
   const TaskModel* task_;
   BeliefTracker tracker_;
+  WindowBeliefOptions window_options_;
   std::shared_ptr<const novelty::MonitorNovelty> novelty_;
   std::vector<double> loglik_;     // per task event
   std::vector<int> extra_states_;  // capacity num_states

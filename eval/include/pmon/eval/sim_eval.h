@@ -48,6 +48,13 @@ struct SimEvalOptions {
   std::filesystem::path fusion_out;  // the calibrated fusion model (JSON); empty = none
   bool json = false;
   std::function<void(std::string_view)> progress;
+  // Novelty against physical faults (pmon simulate --fault KIND): kind → dataset.
+  std::vector<std::pair<std::string, std::filesystem::path>> faults;
+  // Whole simulated trials streamed with no state updates (sim_eval_standalone.cc), drawn from
+  // the test set's seed (and as many of the calibration set's, to choose the filter's options);
+  // 0 = none (`pmon eval` runs 5 unless told otherwise).
+  int standalone_trials = 0;
+  std::uint64_t standalone_seed = 0;  // 0: the seed of the test set's first example
 };
 
 // The configuration file (pmon.v1.SimEvalConfig, docs/config.md): every key optional.
@@ -101,6 +108,44 @@ struct CurvePoint {
   std::string error;                       // why training failed
 };
 
+// "None of these" (novelty/monitor_novelty.h) on the test set: calibrated on the calibration
+// answers (every monitor, max over them), threshold for a 1 % false-alarm rate.
+struct NoveltyEval {
+  bool ran = false;
+  std::string note;  // the calibration described, or why there is none
+  double threshold = 1, false_alarm_rate = 0.01;
+  double good_flagged = 0;  // fraction of good test windows flagged unknown
+  // Leave one event out: the event dropped from the task (the monitors' other events' models are
+  // trained per event, so the rest stays as trained), novelty recalibrated without it; its test
+  // windows against the other test windows.
+  std::map<std::string, double> auc_left_out, detected_left_out;  // by event
+  double auc_left_out_mean = 0, auc_left_out_min = 0, detected_left_out_mean = 0;
+  std::map<std::string, double> auc_faults, detected_faults;  // by kind
+  std::map<std::string, int> fault_windows;
+};
+
+// Whole trials streamed through the on-line pipeline with the monitor tracking on its own.
+struct StandaloneEval {
+  bool ran = false;
+  std::string note;
+  std::uint64_t seed = 0;
+  int trials = 0, trials_reached = 0;  // the oracle chain reached the goal
+  int events = 0;                      // labelled contact changes in the streams
+  int right = 0;                       // the verdict of the change's trigger named its event
+  int state_right = 0;                 // … and the belief's hard state after it was the truth
+  int no_verdict = 0;                  // no trigger near the change
+  int false_triggers = 0;              // verdicts with no labelled change near them
+  int false_trigger_moved = 0;         // … after which the hard state left the true state
+  int unknown = 0;                     // verdicts `unknown` (good trials: false alarms)
+  int wrong = 0, recovered = 0;        // wrong verdicts; the next change's verdict right again
+  std::vector<std::string> trial_lines;  // per trial: e1+ e5+ e8-(e7) … (the recovery)
+  // The filter's options, chosen on trials of the calibration set's seed.
+  std::uint64_t calibration_seed = 0;
+  double p_false_alarm = 0, p_missed = 0, none_evidence = 0, calibration_accuracy = 0;
+  double accuracy() const { return events ? static_cast<double>(right) / events : 0.0; }
+  double state_accuracy() const { return events ? static_cast<double>(state_right) / events : 0.0; }
+};
+
 struct SimEvalResult {
   std::vector<std::string> events;
   std::vector<std::string> monitors;  // the ones that ran
@@ -114,6 +159,8 @@ struct SimEvalResult {
   std::map<std::string, std::vector<CurvePoint>> curve;  // monitor → n = 1 … curve_max
   std::string fusion_json;
   SimEvalConfig config;
+  NoveltyEval novelty;
+  StandaloneEval standalone;
 };
 
 absl::StatusOr<SimEvalResult> SimEvaluate(const SimEvalOptions& options);

@@ -11,6 +11,7 @@
 //
 // Threading: the functions are reentrant; RunChain uses the Cell it is given (not thread-safe).
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -28,6 +29,9 @@ struct ChainOptions {
   double after_trigger_s = 0.512;
   bool keep_rotation = false;   // true: the whole primitive after the trigger (DEC "continue")
   double timeout_factor = 1.5;  // × the primitive's timeout_s
+  // When set: every sensor sample of the run, with the labelled contact state at that sample
+  // (a recording of the whole trial, e.g. for streaming it through a monitor).
+  std::function<void(const Sample&, int contact_state)> on_sample;
 };
 
 struct ChainStep {

@@ -1,0 +1,59 @@
+#pragma once
+// The parts of `pmon eval --train A --test B` that judge the monitor on its own (issue 15):
+// novelty ("none of these") on the test set, left-out events and physical faults
+// (sim_eval_novelty.cc), and whole simulated trials streamed through the on-line pipeline with
+// no state updates (sim_eval_standalone.cc). Internal to pmon::eval; sim_eval.cc calls them.
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "pmon/eval/sim_eval.h"
+#include "pmon/framework/fusion.h"
+#include "pmon/framework/pipeline.h"
+#include "pmon/framework/task_model.h"
+#include "pmon/novelty/monitor_novelty.h"
+
+namespace pmon::eval::internal {
+
+// Every monitor's answers on a set of windows: answers[m][i] over task.Admissible(state[i]).
+struct AnswerSet {
+  std::vector<std::vector<MonitorAnswer>> answers;
+  std::vector<int> state, event;
+};
+
+// Fits the novelty on `calibration` (α = novelty::kDefaultFalseAlarmRate) and measures it on
+// `test` (good windows), leaving each event out in turn, and on each fault set. `*model` gets
+// the full-task calibration (null when none could be fitted; NoveltyEval::note says why).
+NoveltyEval EvaluateNovelty(const TaskModel& task, const std::vector<std::string>& monitors,
+                            const AnswerSet& calibration, const AnswerSet& test,
+                            const std::map<std::string, AnswerSet>& faults,
+                            std::shared_ptr<const novelty::MonitorNovelty>* model);
+
+// Simulates `trials` whole runs of the task's trajectory (sim/chain.h, scenarios drawn from
+// `seed`), streams each through a Pipeline with the trained monitors `set`, the calibrated fusion
+// (controller policy), a belief::WindowBelief with `novelty`, and never a state update; scores
+// every labelled contact change against the verdict of its trigger. The filter's p_false_alarm
+// and no-change level are chosen first, on as many trials of `calibration_seed`.
+StandaloneEval RunStandalone(const TaskModel& task, const SimEvalConfig& config, double rate_hz,
+                             std::uint64_t seed, std::uint64_t calibration_seed, int trials,
+                             std::shared_ptr<const MonitorSet> set,
+                             std::shared_ptr<const FusionModel> fusion,
+                             std::shared_ptr<const novelty::MonitorNovelty> novelty,
+                             const std::function<void(std::string_view)>& progress);
+
+// printf-formats one number ("%.1f %%"): the writers' helper.
+std::string Fmt(const char* format, double v);
+
+// The JSON objects `novelty` and `standalone` of pmon eval --json, and their table lines.
+nlohmann::ordered_json NoveltyJson(const NoveltyEval& n);
+nlohmann::ordered_json StandaloneJson(const StandaloneEval& s);
+std::string NoveltyTable(const NoveltyEval& n);
+std::string StandaloneTable(const StandaloneEval& s);
+
+}  // namespace pmon::eval::internal
