@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "pmon/belief/belief_tracker.h"
+#include "pmon/belief/window_belief.h"
 #include "pmon/novelty/novelty.h"
 
 namespace {
@@ -80,6 +81,65 @@ void BM_NoveltyScore(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(m->Score(adm, pool[i++ & 255]));
 }
 BENCHMARK(BM_NoveltyScore);
+
+// What a Monitor stream adds per window (belief/window_belief.h): the extra states, the
+// likelihoods from the fused verdicts of the hard state and the extra ones, each with the novelty
+// of three monitors (500 calibration windows), the filter update, top-3 and entropy.
+void BM_WindowBeliefUpdate(benchmark::State& state) {
+  const auto task = LShape();
+  std::mt19937_64 rng(13);
+  std::normal_distribution<double> g(-50.0, 10.0);
+  const std::vector<std::string> names = {"energy", "hmm", "qualitative"};
+  std::vector<std::vector<pmon::MonitorAnswer>> answers(3);
+  std::vector<int> cal_state, cal_event;
+  auto answer = [&](const std::string& name, int k) {
+    pmon::MonitorAnswer a;
+    a.name = name;
+    a.code = pmon::RecognizeCode::kOk;
+    for (int i = 0; i < k; ++i) a.log_scores.push_back(g(rng));
+    a.best = 0;
+    a.confidence = 1.0;
+    return a;
+  };
+  for (int e = 0; e < task.num_events(); ++e)
+    for (int i = 0; i < 20; ++i) {
+      const int s = task.event_from(e);
+      for (int m = 0; m < 3; ++m)
+        answers[m].push_back(answer(names[m], static_cast<int>(task.Admissible(s).size())));
+      cal_state.push_back(s);
+      cal_event.push_back(e);
+    }
+  auto nov = pmon::novelty::MonitorNovelty::Fit(task, names, answers, cal_state, cal_event);
+  if (!nov.ok()) std::abort();
+  auto wb = pmon::belief::WindowBelief::Create(task, {});
+  if (!wb.ok()) std::abort();
+  wb->SetNovelty(std::make_shared<const pmon::novelty::MonitorNovelty>(*std::move(nov)));
+  // One scored verdict per state (K fused log-posteriors, three monitors' answers).
+  std::vector<pmon::PipelineVerdict> per_state(task.num_states());
+  for (int s = 0; s < task.num_states(); ++s) {
+    const int k = static_cast<int>(task.Admissible(s).size());
+    auto& v = per_state[s];
+    v.from_state = s;
+    v.fused.log_posterior.assign(k, -std::log(std::max(k, 1)));
+    v.fused.best = k > 0 ? 0 : -1;
+    for (int m = 0; m < 3; ++m) v.monitors.push_back(answer(names[m], k));
+  }
+  std::vector<pmon::PipelineVerdict> extra(task.num_states());
+  int at = task.initial_state();
+  for (auto _ : state) {
+    const auto es = wb->ExtraStates(at);
+    state.PauseTiming();  // the copies stand in for the pipeline's scoring (not timed)
+    for (std::size_t i = 0; i < es.size(); ++i) extra[i] = per_state[es[i]];
+    state.ResumeTiming();
+    pmon::PipelineVerdict& v = per_state[at];
+    at = wb->Update(v, std::span<const pmon::PipelineVerdict>(extra.data(), es.size()));
+    if (task.Admissible(at).empty()) {
+      wb->SetCertain(task.initial_state());
+      at = task.initial_state();
+    }
+  }
+}
+BENCHMARK(BM_WindowBeliefUpdate);
 
 }  // namespace
 
