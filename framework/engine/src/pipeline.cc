@@ -326,10 +326,12 @@ void Pipeline::CloseWindow(const Sink& sink) {
   PipelineVerdict v;
   v.event_id = open_id_;
   v.trigger_stamp_ns = trigger_.stamp_ns;
-  // What the tracker reads may change between windows (a new calibration): asked per window.
+  // The verdict keeps exactly the monitors its policy ran (a sequential policy saves their
+  // compute); only the extra states the tracker asks for also run what it reads (AlwaysRun: may
+  // change between windows with a new calibration, so asked per window).
   const std::uint32_t always_run = tracker_ && set_ ? tracker_->AlwaysRun(*set_) : 0;
   RecognizeWindow(*task_, window_state_, window, onset_in_window_, detector_config_.sample_rate_hz,
-                  *stage_, guards_, *fusion_, features_, v, always_run);
+                  *stage_, guards_, *fusion_, features_, v);
   int next = v.event >= 0 ? v.new_state : -1;
   if (tracker_) {
     bool features_ok = true;  // RecognizeWindow computed them (the window is always complete)

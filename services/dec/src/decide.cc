@@ -24,17 +24,7 @@ Decision Decide(const TaskModel& task, int from, int desired, int goal, int reco
   Decision d;
   d.confidence = confidence;
   const int desired_to = task.event_to(desired);
-  if (unknown.unknown) {
-    d.outcome = v1::STEP_OUTCOME_LOW_CONFIDENCE;
-    d.new_state = from;
-    d.stop = true;
-    d.code = StopCode::kLowConfidence;
-    d.reason = absl::StrCat("unknown: none of the admissible events explains the window (novelty ",
-                            unknown.novelty, " > threshold ", unknown.threshold, "; verdict ",
-                            EventName(task, recognised), " at ", confidence, ")");
-    return d;
-  }
-  if (recognised < 0 || confidence < min_confidence) {
+  if (recognised < 0 || confidence < min_confidence || unknown.unknown) {
     // Re-check: combine the verdict's posterior with the plan's prior.
     d.outcome = v1::STEP_OUTCOME_LOW_CONFIDENCE;
     int best = -1;
@@ -57,6 +47,18 @@ Decision Decide(const TaskModel& task, int from, int desired, int goal, int reco
         if (p > best_p) best_p = p, best = admissible[i];
       }
     }
+    // An unknown window is accepted only as the planned event (the plan is the DEC's own
+    // evidence); it never makes the DEC replan.
+    if (unknown.unknown && best >= 0 && best != desired) {
+      d.new_state = from;
+      d.stop = true;
+      d.code = StopCode::kLowConfidence;
+      d.reason = absl::StrCat(
+          "unknown: none of the admissible events explains the window (novelty ", unknown.novelty,
+          " > threshold ", unknown.threshold, "), and the re-check names ", EventName(task, best),
+          ", not the planned ", EventName(task, desired));
+      return d;
+    }
     if (best < 0 || best_p < min_confidence) {
       d.new_state = from;
       d.stop = true;
@@ -67,7 +69,11 @@ Decision Decide(const TaskModel& task, int from, int desired, int goal, int reco
       return d;
     }
     d.note = absl::StrCat("re-check: ", EventName(task, best), " at ", best_p,
-                          " with the plan prior (verdict ", confidence, ")");
+                          " with the plan prior (verdict ", confidence,
+                          unknown.unknown ? absl::StrCat(", unknown: novelty ", unknown.novelty,
+                                                         " > ", unknown.threshold)
+                                          : std::string(),
+                          ")");
     recognised = best;
     d.confidence = best_p;
   }

@@ -165,12 +165,29 @@ TEST_F(TrialTest, RecheckThatStaysLowSafeStops) {
   EXPECT_EQ(cell_->aborts, 1);
 }
 
-TEST_F(TrialTest, UnknownHoldsRechecksThenSafeStops) {
+TEST_F(TrialTest, UnknownAsThePlannedEventHoldsRechecksAndGoesOn) {
   Make();
-  // A confident e1 that the monitor nonetheless calls unknown: like low confidence, hold and
-  // re-check; the plan prior cannot explain an unknown window, so the re-check stops safely.
+  // A confident e1 (the planned event) that the monitor calls unknown: hold, re-check with the
+  // plan prior, accepted as the planned event.
   ScriptedVerdict v{
       "e1", 0.99, {"e1", "e2", "e3"}, {std::log(0.99), std::log(0.005), std::log(0.005)}};
+  v.unknown = true;
+  cell_->script.push_back(v);
+  const TrialResult r = Run();
+  EXPECT_EQ(r.stop.code, StopCode::kNone) << r.stop.reason;
+  EXPECT_TRUE(Has(r.path, {S::kPrimitive, S::kVerdict, S::kHold, S::kRecheck, S::kAdvance}));
+  ASSERT_FALSE(steps_.empty());
+  EXPECT_EQ(steps_[0].outcome(), v1::STEP_OUTCOME_LOW_CONFIDENCE);
+  EXPECT_NE(steps_[0].note().find("unknown"), std::string::npos) << steps_[0].note();
+  EXPECT_EQ(final_.final_state(), "g10");
+}
+
+TEST_F(TrialTest, UnknownHoldsRechecksThenSafeStops) {
+  Make();
+  // A confident e2 (not the planned e1) that the monitor calls unknown: hold and re-check; the
+  // re-check names e2, which an unknown window cannot be taken for, so it stops safely.
+  ScriptedVerdict v{
+      "e2", 0.99, {"e1", "e2", "e3"}, {std::log(0.005), std::log(0.99), std::log(0.005)}};
   v.unknown = true;
   cell_->script.push_back(v);
   const TrialResult r = Run();

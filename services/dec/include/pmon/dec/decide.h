@@ -11,9 +11,10 @@
 //     spread evenly over the other admissible events); the re-checked best event is accepted when
 //     its posterior reaches min_confidence (then as above: match or mismatch), else a safe stop;
 //   * an `unknown` verdict (the monitor's novelty passed its threshold: none of the events it
-//     knows) is treated like low confidence — hold, re-check, then safe stop: the plan prior
-//     cannot make a window that none of the admissible events explains into one of them, so the
-//     re-check stops (kLowConfidence, the reason names the novelty and its threshold).
+//     knows) is treated like low confidence — hold, re-check, then safe stop — with one more rule:
+//     the re-check accepts it only as the planned event (the plan prior is the DEC's own
+//     evidence), never as another one to replan from; otherwise kLowConfidence, the reason
+//     naming the novelty and its threshold.
 //
 //   Decision d = Decide(task, belief, desired, goal, recognised, verdict.confidence(), admissible,
 //                       log_posterior, mismatches, max_replans, min_confidence);
