@@ -165,6 +165,44 @@ TEST_F(TrialTest, RecheckThatStaysLowSafeStops) {
   EXPECT_EQ(cell_->aborts, 1);
 }
 
+TEST_F(TrialTest, UnknownAsThePlannedEventHoldsRechecksAndGoesOn) {
+  Make();
+  // A confident e1 (the planned event) that the monitor calls unknown: hold, re-check with the
+  // plan prior, accepted as the planned event.
+  ScriptedVerdict v{
+      "e1", 0.99, {"e1", "e2", "e3"}, {std::log(0.99), std::log(0.005), std::log(0.005)}};
+  v.unknown = true;
+  cell_->script.push_back(v);
+  const TrialResult r = Run();
+  EXPECT_EQ(r.stop.code, StopCode::kNone) << r.stop.reason;
+  EXPECT_TRUE(Has(r.path, {S::kPrimitive, S::kVerdict, S::kHold, S::kRecheck, S::kAdvance}));
+  ASSERT_FALSE(steps_.empty());
+  EXPECT_EQ(steps_[0].outcome(), v1::STEP_OUTCOME_LOW_CONFIDENCE);
+  EXPECT_NE(steps_[0].note().find("unknown"), std::string::npos) << steps_[0].note();
+  EXPECT_EQ(final_.final_state(), "g10");
+}
+
+TEST_F(TrialTest, UnknownHoldsRechecksThenSafeStops) {
+  Make();
+  // A confident e2 (not the planned e1) that the monitor calls unknown: hold and re-check; the
+  // re-check names e2, which an unknown window cannot be taken for, so it stops safely.
+  ScriptedVerdict v{
+      "e2", 0.99, {"e1", "e2", "e3"}, {std::log(0.005), std::log(0.99), std::log(0.005)}};
+  v.unknown = true;
+  cell_->script.push_back(v);
+  const TrialResult r = Run();
+  EXPECT_EQ(r.stop.code, StopCode::kLowConfidence) << r.stop.reason;
+  EXPECT_NE(r.stop.reason.find("unknown"), std::string::npos) << r.stop.reason;
+  EXPECT_TRUE(Has(r.path, {S::kPrimitive, S::kVerdict, S::kHold, S::kRecheck, S::kSafeStop}));
+  EXPECT_EQ(final_.outcome(), v1::TASK_OUTCOME_SAFE_STOP);
+  EXPECT_EQ(final_.final_state(), "g1");  // the belief did not follow the unknown window
+  ASSERT_EQ(steps_.size(), 1u);
+  EXPECT_EQ(steps_[0].outcome(), v1::STEP_OUTCOME_LOW_CONFIDENCE);
+  EXPECT_EQ(cell_->aborts, 1);
+  // At rest: the settle (0.6 s) and the hold (0.3 s) before the stop.
+  EXPECT_EQ(cell_->rest_samples, 300 + 150);
+}
+
 TEST_F(TrialTest, NoEventBeforeTheTimeoutSafeStops) {
   Make();
   cell_->never_trigger = true;
