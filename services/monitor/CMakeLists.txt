@@ -13,7 +13,7 @@ target_include_directories(pmon_monitor_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR
 target_link_libraries(pmon_monitor_server
   PUBLIC pmon::framework pmon::belief pmon::novelty pmon::grpc_monitor pmon::service_common
          gRPC::grpc++
-  PRIVATE pmon::flags pmon::paths nlohmann_json::nlohmann_json)
+  PRIVATE pmon::flags pmon::paths)
 
 add_executable(pmon-monitor src/main.cc)
 target_link_libraries(pmon-monitor PRIVATE pmon::monitor_server pmon::paths pmon::flags CLI11::CLI11)
