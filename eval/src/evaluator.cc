@@ -6,6 +6,7 @@
 #include <limits>
 #include <sstream>
 
+#include "pmon/eval/baselines.h"
 #include "pmon/eval/cross_validation.h"
 #include "pmon/eval/naive_bayes.h"
 #include "pmon/eval/standardiser.h"
@@ -139,6 +140,40 @@ class Runner {
     return best;
   }
 
+  // The baselines of baselines.h on the same folds: nearest centroid on each window's mean
+  // wrench (all six axes over the feature stage's samples), k-NN on the first setting's features.
+  std::vector<int> CentroidPredict(const std::vector<int>& train, const std::vector<int>& test,
+                                   std::span<const int> labels) {
+    NearestCentroid nc;
+    std::vector<std::vector<double>> rows;
+    std::vector<int> y;
+    for (int i : train) {
+      rows.push_back(MeanForces(i));
+      y.push_back(labels[i]);
+    }
+    nc.Fit(rows, y, classes());
+    std::vector<int> pred;
+    for (int i : test) pred.push_back(nc.Predict(MeanForces(i), admissible_));
+    return pred;
+  }
+
+  std::vector<int> KnnPredict(const std::vector<int>& train, const std::vector<int>& test,
+                              std::span<const int> labels) {
+    const Prepared& p = prepared_.front();
+    KNearestNeighbours knn;
+    std::vector<std::vector<double>> rows;
+    std::vector<int> y;
+    for (int i : train) {
+      rows.push_back(FlatFeatures(p.ws.features[i].view()));
+      y.push_back(labels[i]);
+    }
+    knn.Fit(rows, y, classes());
+    knn.ChooseK(kKnnCandidates, [&](int) { return std::span<const int>(admissible_); });
+    std::vector<int> pred;
+    for (int i : test) pred.push_back(knn.Predict(FlatFeatures(p.ws.features[i].view()), admissible_));
+    return pred;
+  }
+
   std::vector<int> NaiveBayesPredict(const std::vector<int>& train, const std::vector<int>& test,
                                      std::span<const int> labels, absl::Status& status) {
     GaussianNaiveBayes nb(config_.nb_var_smoothing);
@@ -155,6 +190,12 @@ class Runner {
   }
 
  private:
+  std::vector<double> MeanForces(int i) const {
+    static constexpr int kAxes[] = {kFx, kFy, kFz, kTx, kTy, kTz};
+    const EventWindow& w = prepared_.front().ws.windows[i].window;
+    return MeanWrench(w, 0, static_cast<int>(w.samples.size()) - w.onset_index, kAxes);
+  }
+
   static FeatureView Features(const Prepared& p, int i) {
     return p.setting.normalisation == Normalisation::kNone ? p.ws.features[i].view()
                                                            : p.normed[i].view();
@@ -377,9 +418,11 @@ absl::StatusOr<EvalResult> Evaluate(const Dataset& dataset, const TaskModel& tas
 
   // One CV pass with `y` as the labels; fills the given methods (null to skip).
   auto cv_pass = [&](std::span<const int> y, std::uint64_t fold_seed, int repeat, MethodResult* mon,
-                     MethodResult* nb, MethodResult* maj) -> absl::Status {
+                     MethodResult* nb, MethodResult* maj, MethodResult* nc,
+                     MethodResult* knn) -> absl::Status {
     PMON_ASSIGN_OR_RETURN(auto fold, StratifiedFolds(y, k, config.folds, fold_seed));
-    std::vector<int> pred_mon(r.n, -1), pred_nb(r.n, -1), pred_maj(r.n, -1);
+    std::vector<int> pred_mon(r.n, -1), pred_nb(r.n, -1), pred_maj(r.n, -1), pred_nc(r.n, -1),
+        pred_knn(r.n, -1);
     for (int f = 0; f < config.folds; ++f) {
       std::vector<int> train, test;
       for (int i = 0; i < r.n; ++i) (fold[i] == f ? test : train).push_back(i);
@@ -403,16 +446,27 @@ absl::StatusOr<EvalResult> Evaluate(const Dataset& dataset, const TaskModel& tas
         const int m = MajorityClass(ytr, k);
         for (int i : test) pred_maj[i] = m;
       }
+      if (nc) {
+        auto p = runner.CentroidPredict(train, test, y);
+        for (std::size_t t = 0; t < test.size(); ++t) pred_nc[test[t]] = p[t];
+      }
+      if (knn) {
+        auto p = runner.KnnPredict(train, test, y);
+        for (std::size_t t = 0; t < test.size(); ++t) pred_knn[test[t]] = p[t];
+      }
     }
     if (mon) Score(y, pred_mon, k, *mon);
     if (nb) Score(y, pred_nb, k, *nb);
     if (maj) Score(y, pred_maj, k, *maj);
+    if (nc) Score(y, pred_nc, k, *nc);
+    if (knn) Score(y, pred_knn, k, *knn);
     return absl::OkStatus();
   };
 
   for (int rep = 0; rep < config.repeats; ++rep) {
     PMON_RETURN_IF_ERROR(
-        cv_pass(labels, config.seed + rep, rep, &r.monitor, &r.naive_bayes, &r.majority_cv));
+        cv_pass(labels, config.seed + rep, rep, &r.monitor, &r.naive_bayes, &r.majority_cv,
+                &r.nearest_centroid, &r.knn));
     if (progress) {
       std::ostringstream os;
       os << "repeat " << rep + 1 << "/" << config.repeats << ": " << r.plugin << " accuracy "
@@ -425,7 +479,7 @@ absl::StatusOr<EvalResult> Evaluate(const Dataset& dataset, const TaskModel& tas
   for (int rep = 0; rep < perms; ++rep) {
     const std::uint64_t s = config.seed + kPermutationSeedOffset + rep;
     const std::vector<int> y = PermutedLabels(labels, s);
-    PMON_RETURN_IF_ERROR(cv_pass(y, s, config.repeats + rep, &r.permuted, &r.permuted_nb, nullptr));
+    PMON_RETURN_IF_ERROR(cv_pass(y, s, config.repeats + rep, &r.permuted, &r.permuted_nb, nullptr, nullptr, nullptr));
     if (progress) {
       std::ostringstream os;
       os << "permutation " << rep + 1 << "/" << perms << ": " << r.plugin << " accuracy "

@@ -8,6 +8,7 @@
 #include <set>
 #include <sstream>
 
+#include "pmon/eval/baselines.h"
 #include "pmon/eval/detector_calibration.h"
 #include "pmon/eval/grouped_folds.h"
 #include "pmon/eval/standardiser.h"
@@ -52,65 +53,6 @@ void Finish(ClassFigures& c, const std::vector<int>& truth, const std::vector<in
     if (n[e] > 0) c.per_class[e] = static_cast<double>(hits[e]) / n[e];
   }
 }
-
-// Mean of each present wrench axis over a window's first `length` samples from its onset.
-std::vector<double> MeanWrench(const EventWindow& w, int length, const std::vector<int>& axes) {
-  std::vector<double> m(axes.size(), 0.0);
-  const int end = std::min<int>(w.onset_index + length, static_cast<int>(w.samples.size()));
-  for (int i = w.onset_index; i < end; ++i) {
-    for (std::size_t a = 0; a < axes.size(); ++a) m[a] += w.samples[i].wrench[axes[a]];
-  }
-  for (double& v : m) v /= std::max(1, end - w.onset_index);
-  return m;
-}
-
-class NearestCentroid {
- public:
-  void Fit(const std::vector<std::vector<double>>& x, const std::vector<int>& y, int k) {
-    const std::size_t d = x.front().size();
-    mean_.assign(d, 0.0);
-    sd_.assign(d, 0.0);
-    for (const auto& r : x) {
-      for (std::size_t j = 0; j < d; ++j) mean_[j] += r[j] / x.size();
-    }
-    for (const auto& r : x) {
-      for (std::size_t j = 0; j < d; ++j)
-        sd_[j] += (r[j] - mean_[j]) * (r[j] - mean_[j]) / x.size();
-    }
-    for (double& s : sd_) s = std::sqrt(s) < kZscoreMinSd ? 1.0 : std::sqrt(s);
-    centroid_.assign(k, std::vector<double>(d, 0.0));
-    count_.assign(k, 0);
-    for (std::size_t i = 0; i < x.size(); ++i) {
-      ++count_[y[i]];
-      for (std::size_t j = 0; j < d; ++j) centroid_[y[i]][j] += (x[i][j] - mean_[j]) / sd_[j];
-    }
-    for (int c = 0; c < k; ++c) {
-      for (double& v : centroid_[c]) v /= std::max(1, count_[c]);
-    }
-  }
-  int Predict(const std::vector<double>& x, std::span<const int> admissible) const {
-    int best = -1;
-    double best_d = std::numeric_limits<double>::infinity();
-    for (int c : admissible) {
-      if (count_[c] == 0) continue;
-      double d = 0;
-      for (std::size_t j = 0; j < x.size(); ++j) {
-        const double z = (x[j] - mean_[j]) / sd_[j] - centroid_[c][j];
-        d += z * z;
-      }
-      if (d < best_d) {
-        best_d = d;
-        best = c;
-      }
-    }
-    return best;
-  }
-
- private:
-  std::vector<double> mean_, sd_;
-  std::vector<std::vector<double>> centroid_;
-  std::vector<int> count_;
-};
 
 int StateOf(const TaskModel& task, const std::string& from, int event) {
   const int s = task.StateIndex(from);
@@ -261,9 +203,9 @@ absl::StatusOr<RecordedEvalResult> EvaluateRecorded(const Dataset& d, const Task
   const int length = prepared.front().stage->samples_needed();
   std::vector<std::vector<double>> means(r.windows), means_placed(r.windows);
   for (int i = 0; i < r.windows; ++i) {
-    means[i] = MeanWrench(ws.windows[i].window, length, present);
+    means[i] = MeanWrench(ws.windows[i].window, 0, length, present);
     if (o.detector)
-      means_placed[i] = MeanWrench(prepared.front().placed.windows[i].window, length, present);
+      means_placed[i] = MeanWrench(prepared.front().placed.windows[i].window, 0, length, present);
   }
   std::vector<int> pred_maj(r.windows), pred_nc(r.windows), pred_nc_placed(r.windows, -1);
   for (int f = 0; f < o.folds; ++f) {

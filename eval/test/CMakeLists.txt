@@ -1,4 +1,5 @@
 pmon_add_test(eval_test
+  baselines_test.cc
   cross_validation_test.cc
   evaluator_test.cc
   metrics_test.cc
@@ -28,6 +29,15 @@ add_test(NAME eval_cli_uci_json
           --plugin-dir ${CMAKE_BINARY_DIR}/test_plugins --repeats 1 --permutation-repeats 1 --json --quiet)
 set_tests_properties(eval_cli_uci_json PROPERTIES
   PASS_REGULAR_EXPRESSION "^\\{\"file\":\"lp2\",\"n\":46,\"accuracy_mean\":0\\.[0-9]+"
+  FAIL_REGULAR_EXPRESSION "pmon eval:")
+
+# The baselines of every UCI figure (#16 command contract): baselines.<name> beside accuracy_mean.
+add_test(NAME eval_cli_uci_baselines
+  COMMAND $<TARGET_FILE:pmon> eval --uci ${CMAKE_SOURCE_DIR}/../shared/data/uci-robot-execution-failures/lp2.data
+          --config ${CMAKE_SOURCE_DIR}/eval/configs/uci_centroid.json
+          --plugin-dir ${CMAKE_BINARY_DIR}/test_plugins --repeats 1 --permutation-repeats 0 --json --quiet)
+set_tests_properties(eval_cli_uci_baselines PROPERTIES
+  PASS_REGULAR_EXPRESSION "\"accuracy_mean\":0\\.[0-9]+.*\"baselines\":{\"majority\":0\\.[0-9]+,\"nearest_centroid\":0\\.[0-9]+,\"naive_bayes\":0\\.[0-9]+,\"knn\":0\\.[0-9]+}"
   FAIL_REGULAR_EXPRESSION "pmon eval:")
 
 # `pmon eval --data` on an imported UCI file (each instance its own trial) with the centroid test

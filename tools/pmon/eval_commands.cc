@@ -79,6 +79,11 @@ nlohmann::ordered_json ResultJson(const eval::UciImport& imp, const eval::EvalCo
   j["accuracy_sd"] = r.monitor.Accuracy().sd;
   j["macro_f1_mean"] = r.monitor.MacroF1().mean;
   j["macro_f1_sd"] = r.monitor.MacroF1().sd;
+  // Every baseline under the same folds (mean accuracy over the repeats), beside accuracy_mean.
+  j["baselines"] = {{"majority", r.majority_cv.Accuracy().mean},
+                    {"nearest_centroid", r.nearest_centroid.Accuracy().mean},
+                    {"naive_bayes", r.naive_bayes.Accuracy().mean},
+                    {"knn", r.knn.Accuracy().mean}};
   j["majority_baseline"] = r.majority_baseline;
   j["permuted_accuracy"] = r.permuted.Accuracy().mean;
   j["permuted_accuracy_sd"] = r.permuted.Accuracy().sd;
@@ -111,6 +116,8 @@ nlohmann::ordered_json ResultJson(const eval::UciImport& imp, const eval::EvalCo
   j["config"] = cfg.source;
   j["monitor"] = MethodJson(r.monitor);
   j["naive_bayes"] = MethodJson(r.naive_bayes);
+  j["nearest_centroid"] = MethodJson(r.nearest_centroid);
+  j["knn"] = MethodJson(r.knn);
   j["permuted"] = MethodJson(r.permuted);
   j["permuted_naive_bayes"] = MethodJson(r.permuted_nb);
   j["failed_recognitions"] = r.failed_recognitions;
@@ -166,6 +173,8 @@ void PrintTable(const eval::UciImport& imp, const eval::EvalConfig& cfg,
   row("plugin '" + r.plugin + "' " + r.plugin_version, r.monitor);
   row("naive Bayes, 90 raw values", r.naive_bayes);
   row("majority class (training folds)", r.majority_cv);
+  row("nearest centroid, mean wrench", r.nearest_centroid);
+  row("k-NN (LOO k), monitor's features", r.knn);
   if (!r.permuted.accuracy.empty()) {
     row("plugin, permuted labels", r.permuted);
     row("naive Bayes, permuted labels", r.permuted_nb);

@@ -4,7 +4,9 @@
 // repeated with fixed seeds; per repeat the out-of-fold predictions of every instance give one
 // accuracy and one macro-F1 (mean ± sd over repeats); confusion matrices are summed over repeats.
 // Beside the monitor it runs, on the same folds: the majority class of the training folds, the
-// Gaussian naive Bayes baseline on the raw samples (all 15 × 6 values), and a label-permutation
+// Gaussian naive Bayes baseline on the raw samples (all 15 × 6 values), the nearest centroid on the
+// window's mean wrench and k-NN on the first setting's features (baselines.h; k chosen by
+// leave-one-out on the training folds), and a label-permutation
 // run of the monitor (labels shuffled over the whole file, then the same CV), which must fall to
 // chance.
 //
@@ -97,6 +99,8 @@ struct EvalResult {
   MethodResult monitor;          // the plugin
   MethodResult naive_bayes;      // Gaussian NB on the raw samples
   MethodResult majority_cv;      // training-fold majority class
+  MethodResult nearest_centroid;  // baselines.h: nearest centroid on the mean wrench
+  MethodResult knn;               // baselines.h: k-NN on the first setting's features
   MethodResult permuted;         // the plugin on permuted labels
   MethodResult permuted_nb;      // naive Bayes on the same permuted labels
   double majority_baseline = 0;  // share of the largest class in the file
