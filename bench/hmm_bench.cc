@@ -156,7 +156,7 @@ void BM_FeaturesAndScore25(benchmark::State& state) {
   // depend on them): seeded noise around a contact force.
   std::mt19937_64 rng(3);
   std::normal_distribution<double> n(0.0, 1.0);
-  std::vector<pmon::Sample> samples((*stage)->samples_needed());
+  std::vector<pmon::Sample> samples((*stage)->samples_before() + (*stage)->samples_needed());
   for (std::size_t i = 0; i < samples.size(); ++i) {
     samples[i].stamp_ns = static_cast<std::int64_t>(i) * 2'000'000;
     samples[i].wrench = {10 + n(rng),  5 + n(rng),   -20 + n(rng),

@@ -4,6 +4,7 @@
 add_library(pmon_eval
   src/cross_validation.cc
   src/detector_calibration.cc
+  src/augment.cc
   src/baselines.cc
   src/evaluator.cc
   src/grouped_folds.cc

@@ -143,4 +143,35 @@ int KNearestNeighbours::PredictScaled(std::span<const double> z, std::span<const
   return -1;
 }
 
+BaselinePredictions PredictBaselines(const TaskModel& task, std::span<const LabelledWindow> train,
+                                     std::span<const LabelledWindow> test, int length) {
+  static constexpr int kAxes[] = {kFx, kFy, kFz, kTx, kTy, kTz};
+  const int k = task.num_events();
+  BaselinePredictions out;
+  out.names = {"majority", "nearest_centroid", "knn"};
+  out.predicted.assign(3, std::vector<int>(test.size(), -1));
+  if (train.empty()) return out;
+  std::vector<int> labels, counts(k, 0);
+  std::vector<std::vector<double>> means, feats;
+  for (const auto& w : train) {
+    labels.push_back(w.event);
+    ++counts[w.event];
+    means.push_back(MeanWrench(w.window, 0, length, kAxes));
+    feats.push_back(FlatFeatures(w.window.features));
+  }
+  NearestCentroid nc;
+  nc.Fit(means, labels, k);
+  KNearestNeighbours knn;
+  knn.Fit(feats, labels, k);
+  knn.ChooseK(kKnnCandidates,
+              [&](int i) { return task.Admissible(task.event_from(labels[i])); });
+  for (std::size_t i = 0; i < test.size(); ++i) {
+    const auto adm = task.Admissible(task.event_from(test[i].event));
+    out.predicted[0][i] = MajorityAmong(counts, adm);
+    out.predicted[1][i] = nc.Predict(MeanWrench(test[i].window, 0, length, kAxes), adm);
+    out.predicted[2][i] = knn.Predict(FlatFeatures(test[i].window.features), adm);
+  }
+  return out;
+}
+
 }  // namespace pmon::eval

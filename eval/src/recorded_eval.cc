@@ -247,6 +247,8 @@ absl::StatusOr<RecordedEvalResult> EvaluateRecorded(const Dataset& d, const Task
   std::vector<E2E> e2e;
   if (o.detector) {
     const int need = prepared.front().stage->samples_needed();
+    int before = 0;  // the most any candidate's stage reads before the trigger
+    for (const auto& p : prepared) before = std::max(before, p.stage->samples_before());
     const std::int64_t tol = std::llround(o.tolerance_s * rate);
     for (const auto& rec : records) {
       auto it = fold_of_trial.find(rec.trial());
@@ -273,8 +275,9 @@ absl::StatusOr<RecordedEvalResult> EvaluateRecorded(const Dataset& d, const Task
         ++hits;
         const std::int64_t s = trig[hit[c]];
         if (s + need > static_cast<std::int64_t>(all.size())) continue;  // the record ends first
+        if (s < before) continue;  // the record starts too late for the stage's pre-trigger
         E2E w;
-        w.from = static_cast<int>(std::min<std::int64_t>(s, pretrigger));
+        w.from = static_cast<int>(std::min<std::int64_t>(s, std::max(pretrigger, before)));
         w.samples.assign(all.begin() + s - w.from, all.begin() + s + need);
         w.t = TestWindow{rec.trial() + "@" + std::to_string(s),
                          rec.trial(),
@@ -398,7 +401,9 @@ absl::StatusOr<RecordedEvalResult> EvaluateRecorded(const Dataset& d, const Task
       for (E2E& w : e2e) {
         if (w.t.fold != f) continue;
         w.features = FeatureMatrix(p.stage->frames(), p.stage->dim());
-        p.stage->Compute(std::span<const Sample>(w.samples).subspan(w.from), w.features.values);
+        p.stage->Compute(
+            std::span<const Sample>(w.samples).subspan(w.from - p.stage->samples_before()),
+            w.features.values);
         w.t.window.samples = w.samples;
         w.t.window.onset_index = w.from;
         w.t.window.sample_rate_hz = rate;

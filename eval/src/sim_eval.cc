@@ -14,6 +14,8 @@
 #include <random>
 #include <sstream>
 
+#include "pmon/eval/augment.h"
+#include "pmon/eval/baselines.h"
 #include "pmon/framework/config.h"
 #include "pmon/framework/dataset.h"
 #include "pmon/framework/features.h"
@@ -49,9 +51,12 @@ struct Windows {
 };
 
 absl::StatusOr<Windows> LoadWindows(const std::filesystem::path& path, const TaskModel& task,
-                                    FeatureStage& stage, int pretrigger) {
+                                    const SimEvalConfig& cfg, double train_rate) {
   Windows w;
   PMON_ASSIGN_OR_RETURN(w.data, ReadDataset(path));
+  const double rate = w.data.header.sample_rate_hz();
+  PMON_ASSIGN_OR_RETURN(auto stage, MakeFeatureStage(cfg.features_json, rate));
+  const int pretrigger = static_cast<int>(std::lround(cfg.pretrigger * rate / train_rate));
   for (int i = 0; i < w.data.header.event_names_size(); ++i) {
     if (task.EventIndex(w.data.header.event_names(i)) < 0)
       return absl::FailedPreconditionError(path.string() + ": event '" +
@@ -59,7 +64,7 @@ absl::StatusOr<Windows> LoadWindows(const std::filesystem::path& path, const Tas
                                            task.name());
   }
   // BuildWindows maps labels through the task; check the stream around every onset is long enough.
-  PMON_ASSIGN_OR_RETURN(w.set, BuildWindows(w.data, task, stage, pretrigger));
+  PMON_ASSIGN_OR_RETURN(w.set, BuildWindows(w.data, task, *stage, pretrigger));
   for (const auto& lw : w.set.windows) {
     w.event.push_back(lw.event);
     w.state.push_back(task.event_from(lw.event));
@@ -104,11 +109,17 @@ void Count(MethodStats& s, int truth, int predicted, double compute_us, int runs
 
 TestResult Score(const std::string& file, const TaskModel& task, const Windows& w,
                  const std::vector<std::string>& names, const std::vector<Answers>& answers,
-                 FusionModel& fusion, const std::vector<double>& sweep) {
+                 FusionModel& fusion, const std::vector<double>& sweep,
+                 const BaselinePredictions& baselines) {
   TestResult t;
   t.file = file;
   const int n = static_cast<int>(w.event.size());
   const int events = task.num_events();
+  for (std::size_t b = 0; b < baselines.names.size(); ++b) {
+    MethodStats s = NewStats(baselines.names[b], events);
+    for (int i = 0; i < n; ++i) Count(s, w.event[i], baselines.predicted[b][i], 0, 0);
+    t.baselines.push_back(std::move(s));
+  }
   for (std::size_t m = 0; m < names.size(); ++m) {
     MethodStats s = NewStats(names[m], events);
     for (int i = 0; i < n; ++i) {
@@ -166,6 +177,7 @@ absl::StatusOr<SimEvalConfig> ParseSimEvalConfig(std::string_view text) {
   fusion.clear_order();  // names, resolved against the monitors once they are known
   PMON_ASSIGN_OR_RETURN(c.fusion, FusionOptionsFromMessage(fusion, {}));
   c.fusion_order.assign(m.fusion().order().begin(), m.fusion().order().end());
+  c.augment_noise.assign(m.augment_noise().begin(), m.augment_noise().end());
   if (m.lambda_sweep_size() > 0)
     c.lambda_sweep.assign(m.lambda_sweep().begin(), m.lambda_sweep().end());
   return c;
@@ -200,17 +212,17 @@ absl::StatusOr<SimEvalResult> SimEvaluate(const SimEvalOptions& o) {
   const double rate = head.header.sample_rate_hz();
   PMON_ASSIGN_OR_RETURN(auto stage, MakeFeatureStage(cfg.features_json, rate));
   Say(o, "reading " + o.train.string());
-  PMON_ASSIGN_OR_RETURN(Windows train, LoadWindows(o.train, task, *stage, cfg.pretrigger));
+  PMON_ASSIGN_OR_RETURN(Windows train, LoadWindows(o.train, task, cfg, rate));
   Say(o, "reading " + o.test.string());
-  PMON_ASSIGN_OR_RETURN(Windows test, LoadWindows(o.test, task, *stage, cfg.pretrigger));
+  PMON_ASSIGN_OR_RETURN(Windows test, LoadWindows(o.test, task, cfg, rate));
   Windows calib_file, robust;
   if (!o.calibration.empty()) {
     Say(o, "reading " + o.calibration.string());
-    PMON_ASSIGN_OR_RETURN(calib_file, LoadWindows(o.calibration, task, *stage, cfg.pretrigger));
+    PMON_ASSIGN_OR_RETURN(calib_file, LoadWindows(o.calibration, task, cfg, rate));
   }
   if (!o.robust_test.empty()) {
     Say(o, "reading " + o.robust_test.string());
-    PMON_ASSIGN_OR_RETURN(robust, LoadWindows(o.robust_test, task, *stage, cfg.pretrigger));
+    PMON_ASSIGN_OR_RETURN(robust, LoadWindows(o.robust_test, task, cfg, rate));
   }
 
   // Training and calibration indices.
@@ -268,6 +280,9 @@ absl::StatusOr<SimEvalResult> SimEvaluate(const SimEvalOptions& o) {
     auto train_on = [&](const std::vector<int>& idx) -> absl::Status {
       std::vector<LabelledWindow> ex;
       for (int i : idx) ex.push_back(train.set.windows[i]);
+      PMON_ASSIGN_OR_RETURN(AugmentedWindows aug,
+                            AugmentWithNoise(ex, *stage, cfg.augment_noise, cfg.seed));
+      ex.insert(ex.end(), aug.windows.begin(), aug.windows.end());
       PMON_RETURN_IF_ERROR(mon.Configure(conf, task));
       auto rep = mon.Train(TrainingSet{ex});
       return rep.status();
@@ -338,11 +353,17 @@ absl::StatusOr<SimEvalResult> SimEvaluate(const SimEvalOptions& o) {
                         CalibrateFusion(task, r.monitors, calib_answers, calib_windows, fo));
   FusionModel& fusion = calibration.model;  // Score re-solves it for each λ of the sweep
   r.fusion_json = fusion.ToJson();
-  r.test = Score(o.test.string(), task, test, r.monitors, test_ans, fusion, cfg.lambda_sweep);
+  std::vector<LabelledWindow> train_windows;
+  for (int i : train_idx) train_windows.push_back(train.set.windows[i]);
+  auto baselines = [&](const Windows& w) {
+    return PredictBaselines(task, train_windows, w.set.windows, stage->samples_needed());
+  };
+  r.test = Score(o.test.string(), task, test, r.monitors, test_ans, fusion, cfg.lambda_sweep,
+                 baselines(test));
   if (!o.robust_test.empty()) {
     r.has_robust = true;
     r.robust = Score(o.robust_test.string(), task, robust, r.monitors, robust_ans, fusion,
-                     cfg.lambda_sweep);
+                     cfg.lambda_sweep, baselines(robust));
   }
   return r;
 }
@@ -367,6 +388,8 @@ void TableOf(std::ostringstream& os, const SimEvalResult& r, const TestResult& t
   };
   for (const auto& s : t.monitors) row(s, false);
   for (const auto& s : t.fusion) row(s, true);
+  for (const auto& s : t.baselines)
+    os << "  baseline " << s.name << ": " << Fmt("%.1f %%", 100 * s.accuracy()) << "\n";
   os << "  accuracy per event (%):\n  " << std::string(20, ' ');
   for (const auto& e : r.events)
     os << std::string(e.size() < 4 ? 4 - e.size() : 0, ' ') << e << " ";
@@ -424,6 +447,9 @@ OJson TestJson(const SimEvalResult& r, const TestResult& t) {
   OJson f = OJson::object();
   for (const auto& s : t.fusion) f[s.name] = StatsJson(s, r.events, true);
   j["fusion"] = f;
+  OJson b = OJson::object();
+  for (const auto& s : t.baselines) b[s.name] = StatsJson(s, r.events, false);
+  j["baselines"] = b;
   OJson sw = OJson::array();
   for (const auto& p : t.sweep)
     sw.push_back({{"lambda_us", p.lambda_us},
@@ -516,6 +542,7 @@ std::string SimEvalCsv(const SimEvalResult& r) {
     };
     for (const auto& s : t.monitors) one(s, "monitor");
     for (const auto& s : t.fusion) one(s, "fusion");
+    for (const auto& s : t.baselines) one(s, "baseline");
     for (const auto& p : t.sweep) {
       os << t.file << ",controller_sweep,lambda_us=" << p.lambda_us << "," << p.accuracy << ","
          << p.mean_compute_us << "," << p.mean_runs << ",";

@@ -21,6 +21,7 @@ pmon_add_test(framework_test
   dataset_test.cc
   event_detector_test.cc
   features_test.cc
+  feature_options_test.cc
   config_test.cc
   fusion_test.cc
   guarded_monitor_test.cc

@@ -59,7 +59,7 @@ TEST(FeatureConfigTest, WindowInSecondsAndKeysOfTheOtherStage) {
   EXPECT_NE(wrong.status().message().find("features.frames"), std::string::npos) << wrong.status();
   auto type = MakeFeatureStage(R"({"type": "wavelet"})", 500);
   EXPECT_EQ(type.status().message(),
-            "features.type = \"wavelet\". Violated constraint: one of spectral, raw");
+            "features.type = \"wavelet\". Violated constraint: one of spectral, raw, level");
 }
 
 TEST(WindowPlacementConfigTest, LimitsInSecondsOrSamples) {

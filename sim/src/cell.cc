@@ -409,6 +409,15 @@ absl::Status Cell::Reset(const Pose& pose, const pmon::v1::ScenarioParameters& p
   for (int i = 0; i < 3; ++i) bias_[i] = sp.bias_force_n * gauss_(rng_);
   for (int i = 3; i < 6; ++i) bias_[i] = sp.bias_torque_nm * gauss_(rng_);
   for (int i = 0; i < 3; ++i) ripple_phase_[i] = 2 * kPi * (0.5 + 0.5 * std::erf(gauss_(rng_)));
+  drift_ = {};
+  if (sp.bias_drift_n_per_s > 0) {  // drawn only when on: nominal datasets keep their streams
+    const double age = kMaxTareAgeS * std::uniform_real_distribution<double>(0, 1)(rng_);
+    for (int i = 0; i < 6; ++i) {
+      const double unit = i < 3 ? 1.0 : sp.bias_torque_nm / sp.bias_force_n;
+      drift_[i] = unit * sp.bias_drift_n_per_s * gauss_(rng_);
+      bias_[i] += drift_[i] * age;
+    }
+  }
   sample_ = Sample{};
   obstacle_contact_ = false;
   // Labeller starts in the state at this pose.
@@ -634,7 +643,7 @@ void Cell::EmitSample() {
       static_cast<std::int64_t>(std::llround((sample_count_ + 1) * 1e9 / options_.sensor_hz));
   for (int i = 0; i < 6; ++i) {
     const bool force = i < 3;
-    double v = accum_[i] / n - tare_[i] + bias_[i] +
+    double v = accum_[i] / n - tare_[i] + bias_[i] + drift_[i] * (sample_count_ / options_.sensor_hz) +
                ns * (force ? sp.noise_force_n : sp.noise_torque_nm) * gauss_(rng_);
     if (faults_.spike_n != 0.0 && (i == kFx || i == kFy)) v += faults_.spike_n;
     const double fs = force ? sp.full_scale_force_n : sp.full_scale_torque_nm;

@@ -69,6 +69,8 @@ struct SimArgs {
   double transfer_speed = 0.01, transfer_rate = 0.3, after_trigger = 0.512;
   bool keep_rotation = false;
   std::string fault;
+  double sensor_rate = 500.0;  // Hz
+  double bias_drift = 0.0;     // N/s (SensorParams::bias_drift_n_per_s)
 };
 
 // pmon simulate --chain: the task's trajectory (or --events, a path) run primitive after primitive
@@ -258,6 +260,15 @@ void AddSimulateCommands(CLI::App& app) {
   sub->add_option("--fault", a->fault,
                   "A physical fault in every example, labelled (jam, misgrasp, slip, collision; "
                   "sim/include/pmon/sim/physical_fault.h)");
+  sub->add_option("--sensor-rate", a->sensor_rate,
+                  "F/T sample rate, Hz (the physics runs at 2000 Hz: a divisor of it)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  sub->add_option("--bias-drift", a->bias_drift,
+                  "Thermal bias drift: sigma of a per-reset drift rate, N/s (moments scaled; the "
+                  "sensor tared up to 60 s before; sim/include/pmon/sim/cell.h)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   OnRun(sub, [a]() {
     auto task = TaskModel::FromTextFile(a->task);
     if (!task.ok()) {
@@ -274,6 +285,10 @@ void AddSimulateCommands(CLI::App& app) {
     o.angle_jitter_rad = a->angle_jitter;
     o.record_hold = a->record_hold;
     o.threads = a->threads;
+    o.cell.sensor_hz = a->sensor_rate;
+    o.cell.sensor.bias_drift_n_per_s = a->bias_drift;
+    // Keep the 256 samples after the onset the feature stages need at a lower rate.
+    o.post_s = std::max(o.post_s, (256 + 16) / a->sensor_rate);
     if (auto f = sim::ParsePhysicalFault(a->fault); f.ok()) {
       o.fault = *f;
     } else {

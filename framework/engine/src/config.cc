@@ -206,12 +206,40 @@ absl::StatusOr<std::unique_ptr<FeatureStage>> MakeFeatureStage(const v1::Feature
                                                                double sample_rate_hz) {
   constexpr std::string_view w = "features";
   std::vector<int> channels(m.channels().begin(), m.channels().end());
-  if (m.type() == v1::FeatureConfig::spectral) {
-    if (m.has_mode())
-      return NotForStage("mode", "spectral", "window windows channels frequencies_hz dc_floor");
-    if (m.has_frames())
-      return NotForStage("frames", "spectral", "window windows channels frequencies_hz dc_floor");
+  if (m.type() == v1::FeatureConfig::spectral || m.type() == v1::FeatureConfig::level) {
+    const bool level = m.type() == v1::FeatureConfig::level;
+    const char* stage_name = level ? "level" : "spectral";
+    const char* keys = level ? "window windows channels level_force_unit level_torque_unit "
+                               "pre_window"
+                             : "window windows channels frequencies_hz dc_floor scale with_level "
+                               "level_force_unit level_torque_unit pre_window";
+    if (m.has_mode()) return NotForStage("mode", stage_name, keys);
+    if (m.has_frames()) return NotForStage("frames", stage_name, keys);
+    if (level && m.frequencies_hz_size() > 0) return NotForStage("frequencies_hz", stage_name, keys);
+    if (level && m.has_dc_floor()) return NotForStage("dc_floor", stage_name, keys);
+    if (level && m.has_scale()) return NotForStage("scale", stage_name, keys);
+    if (level && m.has_with_level()) return NotForStage("with_level", stage_name, keys);
     SpectralConfig c;
+    c.spectrum = !level;
+    c.level = level || m.with_level();
+    switch (m.scale()) {
+      case v1::FeatureConfig::paper:
+        c.scale = SpectralConfig::Scale::kPaper;
+        break;
+      case v1::FeatureConfig::log_magnitude:
+        c.scale = SpectralConfig::Scale::kLog;
+        break;
+      case v1::FeatureConfig::log_over_noise:
+        c.scale = SpectralConfig::Scale::kLogOverNoise;
+        break;
+      case v1::FeatureConfig::log_minus_noise:
+        c.scale = SpectralConfig::Scale::kLogMinusNoise;
+        break;
+    }
+    if (m.has_level_force_unit()) c.level_force_unit = m.level_force_unit();
+    if (m.has_level_torque_unit()) c.level_torque_unit = m.level_torque_unit();
+    PMON_RETURN_IF_ERROR(Time(w, "pre_window", m.has_pre_window_s(), m.pre_window_s(),
+                              m.has_pre_window(), m.pre_window(), sample_rate_hz, c.pre_window));
     c.sample_rate_hz = sample_rate_hz;
     PMON_RETURN_IF_ERROR(Time(w, "window", m.has_window_s(), m.window_s(), m.has_window(),
                               m.window(), sample_rate_hz, c.window));
@@ -221,6 +249,13 @@ absl::StatusOr<std::unique_ptr<FeatureStage>> MakeFeatureStage(const v1::Feature
     if (m.has_dc_floor()) c.dc_floor = m.dc_floor();
     PMON_ASSIGN_OR_RETURN(auto stage, SpectralFeatureStage::Create(std::move(c)));
     return std::unique_ptr<FeatureStage>(std::move(stage));
+  }
+  for (const auto& [field, set] :
+       {std::pair{"scale", m.has_scale()}, {"with_level", m.has_with_level()},
+        {"level_force_unit", m.has_level_force_unit()},
+        {"level_torque_unit", m.has_level_torque_unit()},
+        {"pre_window", m.has_pre_window() || m.has_pre_window_s()}}) {
+    if (set) return NotForStage(field, "raw", "mode frames window channels");
   }
   if (m.has_windows()) return NotForStage("windows", "raw", "mode frames window channels");
   if (m.frequencies_hz_size() > 0)

@@ -353,6 +353,9 @@ absl::StatusOr<WindowSet> BuildWindows(const Dataset& dataset, const TaskModel& 
     PMON_RETURN_IF_ERROR(ValidateDetectorConfig(*placement.detector));
     detector.emplace(*placement.detector);
   }
+  // A stage that reads before the trigger (features.h samples_before) gets that much at least.
+  pretrigger = std::max(pretrigger, stage.samples_before());
+  const int before = stage.samples_before();
   WindowSet ws;
   const std::size_t n = dataset.examples.size();
   const std::size_t most = n * (1 + placement.extra_offsets.size());
@@ -380,6 +383,12 @@ absl::StatusOr<WindowSet> BuildWindows(const Dataset& dataset, const TaskModel& 
     }
     const int start = std::max(0, event_start - pretrigger);
     const int have = static_cast<int>(all.size()) - event_start;
+    if (event_start < before) {
+      return absl::InvalidArgumentError("example " + std::to_string(i) + " ('" + e.id() +
+                                        "'): " + std::to_string(event_start) +
+                                        " samples before the onset, the feature stage needs " +
+                                        std::to_string(before));
+    }
     if (have < stage.samples_needed()) {
       return absl::InvalidArgumentError("example " + std::to_string(i) + " ('" + e.id() +
                                         "'): " + std::to_string(have) +
@@ -388,7 +397,8 @@ absl::StatusOr<WindowSet> BuildWindows(const Dataset& dataset, const TaskModel& 
     }
     auto emit = [&](int from, int first, const std::string& id) {
       std::vector<Sample> window(all.begin() + first, all.begin() + from + stage.samples_needed());
-      FeatureMatrix f = stage.Compute(std::span<const Sample>(window).subspan(from - first));
+      FeatureMatrix f =
+          stage.Compute(std::span<const Sample>(window).subspan(from - first - before));
       ws.samples.push_back(std::move(window));
       ws.features.push_back(std::move(f));
       ws.ids.push_back(id);
@@ -404,7 +414,7 @@ absl::StatusOr<WindowSet> BuildWindows(const Dataset& dataset, const TaskModel& 
     // Shifted copies (training-set augmentation), where the record holds them whole.
     for (int off : placement.extra_offsets) {
       const int from = event_start + off;
-      if (off == 0 || from - pretrigger < 0 ||
+      if (off == 0 || from - pretrigger < 0 || from - before < 0 ||
           from + stage.samples_needed() > static_cast<int>(all.size())) {
         continue;
       }

@@ -21,6 +21,10 @@ std::mutex& PlannerMutex() {
 // large but finite feature (|log(1e-6)| ≈ 13.8) instead of inf.
 constexpr double kSpectrumFloorRatio = 1e-6;
 
+// log_minus_noise: a bin whose power is all noise keeps this fraction of the noise magnitude
+// rather than 0 (log(0)); a tenth (−20 dB) is below what the subtraction can resolve anyway.
+constexpr double kNoiseRemainder = 0.1;
+
 // A frequency is "on" bin k when it is within this fraction of a bin width of k·fs/W.
 constexpr double kBinTolerance = 1e-6;
 
@@ -52,7 +56,11 @@ struct SpectralFeatureStage::Fftw {
 };
 
 SpectralFeatureStage::SpectralFeatureStage(SpectralConfig config, std::vector<int> bins)
-    : config_(std::move(config)), bins_(std::move(bins)), fftw_(std::make_unique<Fftw>()) {
+    : config_(std::move(config)),
+      bins_(std::move(bins)),
+      fftw_(std::make_unique<Fftw>()),
+      pre_mean_(config_.channels.size(), 0.0),
+      noise_(config_.channels.size() * bins_.size(), 0.0) {
   const int w = config_.window;
   std::lock_guard lock(PlannerMutex());
   fftw_->in = fftw_alloc_real(w);
@@ -86,6 +94,27 @@ absl::StatusOr<std::unique_ptr<SpectralFeatureStage>> SpectralFeatureStage::Crea
   if (!(config.dc_floor > 0) || !std::isfinite(config.dc_floor)) {
     return InvalidField("spectral.dc_floor", config.dc_floor, "dc_floor > 0");
   }
+  if (!(config.level_force_unit > 0) || !std::isfinite(config.level_force_unit)) {
+    return InvalidField("spectral.level_force_unit", config.level_force_unit, "> 0");
+  }
+  if (!(config.level_torque_unit > 0) || !std::isfinite(config.level_torque_unit)) {
+    return InvalidField("spectral.level_torque_unit", config.level_torque_unit, "> 0");
+  }
+  if (!config.spectrum && !config.level) {
+    return InvalidField("spectral.level", "false", "the stage \"level\" computes the level");
+  }
+  const bool noise_scale = config.spectrum && (config.scale == SpectralConfig::Scale::kLogOverNoise ||
+                                               config.scale == SpectralConfig::Scale::kLogMinusNoise);
+  if (config.pre_window < 0 || config.pre_window > (1 << 20)) {
+    return InvalidField("spectral.pre_window", config.pre_window, "0 <= pre_window <= 1048576");
+  }
+  if (config.pre_window == 0 && (noise_scale || config.level)) config.pre_window = config.window;
+  if (noise_scale && config.pre_window % config.window != 0) {
+    return InvalidField("spectral.pre_window", config.pre_window,
+                        "a multiple of window (" + std::to_string(config.window) +
+                            ") with a noise scale");
+  }
+  if (!noise_scale && !config.level) config.pre_window = 0;
   if (config.frequencies_hz.empty()) {
     const int n = std::min(10, (config.window / 2 - 1 + 1) / 2);
     config.frequencies_hz = PaperFrequencies(config.sample_rate_hz, config.window, n);
@@ -107,24 +136,96 @@ absl::StatusOr<std::unique_ptr<SpectralFeatureStage>> SpectralFeatureStage::Crea
       new SpectralFeatureStage(std::move(config), std::move(bins)));
 }
 
+std::string SpectralFeatureStage::name() const {
+  if (!config_.spectrum) return "level";
+  std::string n = "spectral";
+  switch (config_.scale) {
+    case SpectralConfig::Scale::kPaper:
+      break;
+    case SpectralConfig::Scale::kLog:
+      n += "/log";
+      break;
+    case SpectralConfig::Scale::kLogOverNoise:
+      n += "/log_over_noise";
+      break;
+    case SpectralConfig::Scale::kLogMinusNoise:
+      n += "/log_minus_noise";
+      break;
+  }
+  return config_.level ? n + "+level" : n;
+}
+
 void SpectralFeatureStage::Compute(std::span<const Sample> samples, std::span<double> out) {
+  using Scale = SpectralConfig::Scale;
   const int w = config_.window;
   const int nb = static_cast<int>(bins_.size());
-  assert(static_cast<int>(samples.size()) >= samples_needed());
+  const int nc = static_cast<int>(config_.channels.size());
+  const int pre = config_.pre_window;
+  assert(static_cast<int>(samples.size()) >= pre + samples_needed());
   assert(static_cast<int>(out.size()) >= frames() * dim());
   const double dc_floor = w * config_.dc_floor;
   const double spectrum_floor = dc_floor * kSpectrumFloorRatio;
+  const bool noise = config_.spectrum &&
+                     (config_.scale == Scale::kLogOverNoise || config_.scale == Scale::kLogMinusNoise);
+  auto transform = [&](int first, int axis) {
+    for (int i = 0; i < w; ++i) fftw_->in[i] = samples[first + i].wrench[axis];
+    fftw_execute(fftw_->plan);
+  };
+  auto magnitude = [&](int b) {
+    const fftw_complex& z = fftw_->out[bins_[b]];
+    return std::hypot(z[0], z[1]);
+  };
+  // The pre-trigger mean and spectrum (RMS of |F| over the pre-trigger windows).
+  for (int c = 0; c < nc && pre > 0; ++c) {
+    const int axis = config_.channels[c];
+    double sum = 0;
+    for (int i = 0; i < pre; ++i) sum += samples[i].wrench[axis];
+    pre_mean_[c] = sum / pre;
+    if (!noise) continue;
+    double* n = noise_.data() + static_cast<std::ptrdiff_t>(c) * nb;
+    std::fill(n, n + nb, 0.0);
+    const int k = pre / w;
+    for (int j = 0; j < k; ++j) {
+      transform(j * w, axis);
+      for (int b = 0; b < nb; ++b) n[b] += magnitude(b) * magnitude(b) / k;
+    }
+    for (int b = 0; b < nb; ++b) n[b] = std::sqrt(n[b]);
+  }
+  const int spectral_dim = config_.spectrum ? nc * nb : 0;
   for (int t = 0; t < config_.windows; ++t) {
     double* row = out.data() + static_cast<std::ptrdiff_t>(t) * dim();
-    for (std::size_t c = 0; c < config_.channels.size(); ++c) {
+    for (int c = 0; c < nc; ++c) {
       const int axis = config_.channels[c];
-      for (int i = 0; i < w; ++i) fftw_->in[i] = samples[t * w + i].wrench[axis];
-      fftw_execute(fftw_->plan);
+      transform(pre + t * w, axis);
+      if (config_.level) {
+        const double u = axis < 3 ? config_.level_force_unit : config_.level_torque_unit;
+        const double mean = fftw_->out[0][0] / w;
+        row[spectral_dim + c] = std::asinh(mean / u);
+        row[spectral_dim + nc + c] = std::asinh((mean - pre_mean_[c]) / u);
+      }
+      if (!config_.spectrum) continue;
       const double dc = std::max(std::abs(fftw_->out[0][0]), dc_floor);
       for (int b = 0; b < nb; ++b) {
-        const fftw_complex& z = fftw_->out[bins_[b]];
-        const double mag = std::max(std::hypot(z[0], z[1]), spectrum_floor);
-        row[c * nb + b] = std::abs(std::log(mag / dc));
+        const double m = magnitude(b);
+        double v = 0;
+        switch (config_.scale) {
+          case Scale::kPaper:
+            v = std::abs(std::log(std::max(m, spectrum_floor) / dc));
+            break;
+          case Scale::kLog:
+            v = std::log(std::max(m, spectrum_floor) / w);
+            break;
+          case Scale::kLogOverNoise:
+            v = std::log(std::max(m, spectrum_floor) / std::max(noise_[c * nb + b], spectrum_floor));
+            break;
+          case Scale::kLogMinusNoise: {
+            const double n = noise_[c * nb + b];
+            const double floor = std::max(kNoiseRemainder * n, spectrum_floor);
+            v = std::log(std::max(std::sqrt(std::max(m * m - n * n, 0.0)), floor) / w);
+            break;
+          }
+        }
+        row[c * nb + b] = v;
       }
     }
   }

@@ -105,14 +105,20 @@ void RecognizeWindow(const TaskModel& task, int state, std::span<const Sample> w
     return;
   }
   const int needed = stage.samples_needed();
+  const int before = stage.samples_before();
   if (onset_index < 0 || static_cast<int>(window.size()) - onset_index < needed) {
     out.error = "window has " + std::to_string(window.size() - std::max(onset_index, 0)) +
                 " samples from the onset; the feature stage needs " + std::to_string(needed);
     return;
   }
+  if (onset_index < before) {
+    out.error = "window has " + std::to_string(onset_index) +
+                " samples before the onset; the feature stage needs " + std::to_string(before);
+    return;
+  }
   const int frames = stage.frames(), dim = stage.dim();
   const std::int64_t t0 = NowNs();
-  stage.Compute(window.subspan(onset_index), features);
+  stage.Compute(window.subspan(onset_index - before), features);
   const std::int64_t t1 = NowNs();
   out.features_ns = t1 - t0;
   for (int i = 0; i < frames * dim; ++i) {
@@ -196,6 +202,11 @@ absl::StatusOr<std::unique_ptr<Pipeline>> Pipeline::Create(
   }
   if (detector.pretrigger_samples < 0) {
     return InvalidField("detector.pretrigger_samples", detector.pretrigger_samples, ">= 0");
+  }
+  if (detector.pretrigger_samples < stage->samples_before()) {
+    return InvalidField("detector.pretrigger_samples", detector.pretrigger_samples,
+                        ">= the samples the feature stage reads before the trigger (" +
+                            std::to_string(stage->samples_before()) + ")");
   }
   if (initial_state < 0 || initial_state >= task->num_states()) {
     return InvalidField("initial_state", initial_state,

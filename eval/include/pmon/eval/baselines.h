@@ -22,9 +22,11 @@
 
 #include <functional>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "pmon/framework/dataset.h"
+#include "pmon/framework/task_model.h"
 
 namespace pmon::eval {
 
@@ -88,5 +90,16 @@ class KNearestNeighbours {
 
 // The k candidates ChooseK tries in `pmon eval`.
 inline constexpr int kKnnCandidates[] = {1, 3, 5, 7, 9, 15};
+
+// The three baselines fitted on `train` and run on `test` over each window's admissible events
+// (those leaving the true event's source state): "majority", "nearest_centroid" (mean of all six
+// axes over `length` samples from the onset) and "knn" (on the windows' features). predicted[b][i]
+// is baseline b's event for test window i (−1: no answer).
+struct BaselinePredictions {
+  std::vector<std::string> names;
+  std::vector<std::vector<int>> predicted;
+};
+BaselinePredictions PredictBaselines(const TaskModel& task, std::span<const LabelledWindow> train,
+                                     std::span<const LabelledWindow> test, int length);
 
 }  // namespace pmon::eval

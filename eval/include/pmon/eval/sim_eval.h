@@ -6,7 +6,9 @@
 // configured with its JSON from the configuration, trained on the training windows, and run on
 // the calibration and test windows over the admissible set of each window's true source state.
 // Windows come from BuildWindows with the configured feature stage (default: the paper's spectral
-// stage) and `pretrigger` samples before each labelled onset (the qualitative monitor compares
+// stage; made at each file's own sample rate, so a stage given in seconds follows a test set
+// recorded at another rate) and `pretrigger` samples (at the training set's rate) before each
+// labelled onset (the qualitative monitor compares
 // the wrench before and after the event). Calibration windows are --calibration when given, else
 // a held-out share of the training set (per event, chosen with `seed`); those are then not used
 // for training. The fusion (framework/fusion.h) is calibrated on the calibration answers, with
@@ -65,6 +67,7 @@ struct SimEvalConfig {
   FusionOptions fusion;
   std::vector<std::string> fusion_order;  // names; resolved into fusion.order
   std::vector<double> lambda_sweep = {30, 100, 300, 1000, 3000, 10000, 30000, 100000, 1000000};
+  std::vector<double> augment_noise;  // noise-injection scales (augment.h); empty: none
   std::string source = "built-in defaults";
 };
 absl::StatusOr<SimEvalConfig> ParseSimEvalConfig(std::string_view json);
@@ -87,6 +90,7 @@ struct TestResult {
   std::string file;
   std::vector<MethodStats> monitors;  // in the order of SimEvalResult::monitors
   std::vector<MethodStats> fusion;    // in FusionModel::Policies() order, singles excluded
+  std::vector<MethodStats> baselines;  // baselines.h PredictBaselines, fitted on the training set
   // The controller at each λ of the sweep: (λ, accuracy, mean compute).
   struct SweepPoint {
     double lambda_us, accuracy, mean_compute_us, mean_runs;

@@ -111,6 +111,10 @@ struct SensorParams {
   double noise_torque_nm = 0.004;  // σ, N·m
   double bias_force_n = 0.3;       // σ of the per-reset bias, N
   double bias_torque_nm = 0.01;
+  // Thermal bias drift (off by default): per reset a drift rate of σ bias_drift_n_per_s (N/s;
+  // moments at the bias_torque_nm / bias_force_n ratio of it) and the time since the last tare,
+  // uniform in [0, kMaxTareAgeS]; the bias grows by rate × (tare age + time since the reset).
+  double bias_drift_n_per_s = 0.0;
   double full_scale_force_n = 200.0;  // saturation, N
   double full_scale_torque_nm = 20.0;
   int bits = 14;  // counts over ±full scale
@@ -129,6 +133,8 @@ struct CellOptions {
   // scenario at each Reset.
   PhysicalFault fault = PhysicalFault::kNone;
 };
+
+inline constexpr double kMaxTareAgeS = 60.0;  // bias drift: the sensor was tared ≤ 1 min ago
 
 inline constexpr double kDebounceS = 0.010;  // a contact set must hold 10 ms to count (chatter of
                                              // soft contacts at first touch lasts a few ms)
@@ -242,7 +248,7 @@ class Cell {
   std::array<double, 3> wrench_filt_{};  // Fx, Fy, Mz at the grasp point, for accommodation
   std::array<double, 3> wrench_phys_{};
   std::array<double, 6> accum_{};
-  std::array<double, 6> tare_{}, bias_{};
+  std::array<double, 6> tare_{}, bias_{}, drift_{};  // drift_: bias rate per axis, unit/s
   int accum_n_ = 0;
   Sample sample_;
   FaultConfig faults_;

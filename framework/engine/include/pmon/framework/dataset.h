@@ -97,6 +97,8 @@ struct WindowSet {
   std::vector<LabelledWindow> windows;  // views into the two vectors above
   std::vector<std::string> ids;
 };
+// `pretrigger` is raised to the stage's samples_before() when that is larger; an example with
+// fewer samples before its onset than the stage reads is INVALID_ARGUMENT naming it.
 absl::StatusOr<WindowSet> BuildWindows(const Dataset& dataset, const TaskModel& task,
                                        FeatureStage& stage, int pretrigger = 0);
 

@@ -5,6 +5,9 @@
 // SpectralFeatureStage is eqs. 2–3 of Hovland & McCarragher: per window of W samples and per
 // channel j, C_j(ω_i) = |log(|F(ω_i)_j| / |F(0)_j|)| at the configured frequencies; the rows are
 // the channels' blocks concatenated (x_t = [C_Fx(ω_1..n), C_Fy(ω_1..n), C_Mz(ω_1..n)]).
+// Its options beyond the paper (SpectralConfig::scale, level): log-spectra, the pre-trigger
+// spectrum as a noise floor, and the quasi-static level and its change across the event appended
+// to each frame ([spectral blocks…, level_Fx…, change_Fx…]).
 // RawFeatureStage passes the samples themselves (or per-window means) for short, low-rate
 // recordings such as the UCI set.
 //
@@ -27,13 +30,18 @@ class FeatureStage {
  public:
   virtual ~FeatureStage() = default;
   virtual std::string name() const = 0;
-  // Samples Compute reads, starting at the window's first sample (the trigger).
+  // Samples Compute reads from the trigger on (the trigger is the first of them).
   virtual int samples_needed() const = 0;
+  // Samples Compute reads before the trigger (the pre-trigger level and noise floor of the
+  // spectral stage's options; 0 for the paper's stage). A caller passes the span from
+  // trigger − samples_before(): windows must carry at least this much pre-trigger.
+  virtual int samples_before() const { return 0; }
   virtual int frames() const = 0;  // T
   virtual int dim() const = 0;     // D
-  // Reads samples[0 .. samples_needed()) and writes frames()·dim() values to out (row-major).
-  // Preconditions (validated at the edge, asserted here): samples.size() >= samples_needed(),
-  // out.size() >= frames()·dim(), and the channels read are finite.
+  // Reads samples[0 .. samples_before() + samples_needed()) — samples[samples_before()] is the
+  // trigger — and writes frames()·dim() values to out (row-major).
+  // Preconditions (validated at the edge, asserted here): samples.size() >= samples_before() +
+  // samples_needed(), out.size() >= frames()·dim(), and the channels read are finite.
   virtual void Compute(std::span<const Sample> samples, std::span<double> out) = 0;
 
   FeatureMatrix Compute(std::span<const Sample> samples);
@@ -53,6 +61,27 @@ struct SpectralConfig {
   // paper has no guard; without one the feature is log(x/0) = inf. The same floor, scaled by
   // kSpectrumFloorRatio, keeps |F(ω_i)| away from log(0).
   double dc_floor = 0.05;
+
+  // Beyond the paper (#16; docs/features.md): what each spectral value is, whether the
+  // quasi-static level is appended, and the pre-trigger samples both read.
+  enum class Scale {
+    kPaper,          // |log(|F(ω)| / |F(0)|)|, eq. 3
+    kLog,            // log(|F(ω)| / W): the log-magnitude, in the channel's unit
+    kLogOverNoise,   // log(|F(ω)| / N(ω)): N the pre-trigger spectrum (RMS over its windows)
+    kLogMinusNoise,  // log(sqrt(max(|F(ω)|² − N(ω)², 0)) / W): the noise power subtracted
+  };
+  Scale scale = Scale::kPaper;
+  bool spectrum = true;  // false: no spectral values at all (the stage "level")
+  // Appends to every frame, per channel, asinh(m_t / u) and asinh((m_t − m_pre) / u): the
+  // window's mean m_t (the quasi-static level) and its change from the pre-trigger mean m_pre;
+  // u = level_force_unit (N) for forces, level_torque_unit (N·m) for moments (asinh: linear
+  // within a unit, logarithmic beyond, so an impact does not dominate).
+  bool level = false;
+  double level_force_unit = 1.0;
+  double level_torque_unit = 0.05;
+  // Samples before the trigger read for m_pre and N(ω): 0 = W when level or a noise scale needs
+  // them. With a noise scale it must be a multiple of W (N averages its windows).
+  int pre_window = 0;
 };
 
 // The paper's frequencies for a given rate and window: the odd bins 1, 3, …, 2n−1.
@@ -65,10 +94,16 @@ class SpectralFeatureStage final : public FeatureStage {
   static absl::StatusOr<std::unique_ptr<SpectralFeatureStage>> Create(SpectralConfig config);
   ~SpectralFeatureStage() override;
 
-  std::string name() const override { return "spectral"; }
+  // "spectral", "spectral+level" or "level"; with a scale other than the paper's, "/log",
+  // "/log_over_noise" or "/log_minus_noise" after "spectral".
+  std::string name() const override;
   int samples_needed() const override { return config_.window * config_.windows; }
+  int samples_before() const override { return config_.pre_window; }
   int frames() const override { return config_.windows; }
-  int dim() const override { return static_cast<int>(config_.channels.size() * bins_.size()); }
+  int dim() const override {
+    const int c = static_cast<int>(config_.channels.size());
+    return (config_.spectrum ? c * static_cast<int>(bins_.size()) : 0) + (config_.level ? 2 * c : 0);
+  }
   void Compute(std::span<const Sample> samples, std::span<double> out) override;
   using FeatureStage::Compute;
 
@@ -81,6 +116,7 @@ class SpectralFeatureStage final : public FeatureStage {
   std::vector<int> bins_;
   struct Fftw;
   std::unique_ptr<Fftw> fftw_;
+  std::vector<double> pre_mean_, noise_;  // per channel; channels × bins (scratch, sized once)
 };
 
 struct RawConfig {
