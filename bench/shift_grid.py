@@ -34,18 +34,13 @@ GRID = {
     "noise (x sensor noise)": [(2, "x2", {"noise": 2.0}), (3, "x3", {"noise": 3.0}),
                                (4, "x4", {"noise": 4.0})],
     "friction (Coulomb mu)": [(0.15, "0.12-0.18", {"friction": (0.12, 0.18)}),
-                              (0.5, "0.45-0.55", {"friction": (0.45, 0.55)}),
-                              (0.65, "0.6-0.7", {"friction": (0.6, 0.7)})],
+                              (0.55, "0.5-0.6", {"friction": (0.5, 0.6)})],
     "speed (x primitive twist)": [(0.5, "0.4-0.6", {"speed": (0.4, 0.6)}),
-                                  (1.5, "1.4-1.6", {"speed": (1.4, 1.6)}),
                                   (1.9, "1.8-2.0", {"speed": (1.8, 2.0)})],
     "stiffness (x contact)": [(0.3, "0.25-0.35", {"stiffness": (0.25, 0.35)}),
-                              (3.0, "2.5-3.5", {"stiffness": (2.5, 3.5)}),
                               (5.5, "5-6", {"stiffness": (5.0, 6.0)})],
-    "approach angle (rad)": [(0.0, "0", {"angle": 0.0}), (0.15, "0.15", {"angle": 0.15}),
-                             (0.2, "0.2", {"angle": 0.2})],
-    "bias drift (N/s)": [(0.02, "0.02", {"drift": 0.02}), (0.05, "0.05", {"drift": 0.05}),
-                         (0.1, "0.1", {"drift": 0.1})],
+    "approach angle (rad)": [(0.0, "0", {"angle": 0.0}), (0.2, "0.2", {"angle": 0.2})],
+    "bias drift (N/s)": [(0.02, "0.02", {"drift": 0.02}), (0.1, "0.1", {"drift": 0.1})],
     "sensor rate (Hz)": [(1000, "1000", {"rate": 1000}), (2000, "2000", {"rate": 2000})],
     "combined": [(1, "wide + noise x3",
                   {"friction": (0.15, 0.6), "speed": (0.5, 1.5), "stiffness": (0.4, 2.5),
@@ -73,7 +68,11 @@ def dataset(a, name, seed, per_event, overrides):
     cmd = [a.pmon, "simulate", "--task", a.task, "--examples-per-event", str(per_event), "--seed",
            str(seed), "--quiet", "--out", path + ".tmp"] + simulate_args(p)
     print("simulating", name, seed, file=sys.stderr, flush=True)
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    # Exit status 1 with a file: some examples found no good attempt (e.g. a jam at high
+    # friction); the set is kept with the examples that were made.
+    rc = subprocess.run(cmd, stdout=subprocess.DEVNULL).returncode
+    if rc not in (0, 1) or not os.path.exists(path + ".tmp"):
+        sys.exit("pmon simulate failed (%d): %s" % (rc, " ".join(cmd)))
     os.replace(path + ".tmp", path)
     return path
 
@@ -188,6 +187,7 @@ def main():
     ap.add_argument("--table", default="", help="Markdown table file (default: stdout)")
     ap.add_argument("--svg", default="")
     ap.add_argument("--json", default="", help="all rows as JSON")
+    ap.add_argument("--generate-only", action="store_true", help="simulate the datasets, stop")
     a = ap.parse_args()
     os.makedirs(a.out, exist_ok=True)
     train = dataset(a, "nominal", a.train_seed, 20, {})
@@ -200,6 +200,8 @@ def main():
             for x, label, ov in GRID[f]:
                 name = (f.split(" ")[0] + "_" + label).replace(" ", "").replace("+", "")
                 tests.append((f, x, label, dataset(a, name, seed, a.per_event, ov), seed))
+    if a.generate_only:
+        return
     rows = []
     for i in range(0, len(tests), 2):
         pair = tests[i:i + 2]

@@ -8,6 +8,7 @@ add_library(pmon_eval
   src/baselines.cc
   src/evaluator.cc
   src/grouped_folds.cc
+  src/lambda_choice.cc
   src/metrics.cc
   src/naive_bayes.cc
   src/recorded_eval.cc

@@ -178,6 +178,8 @@ absl::StatusOr<SimEvalConfig> ParseSimEvalConfig(std::string_view text) {
   PMON_ASSIGN_OR_RETURN(c.fusion, FusionOptionsFromMessage(fusion, {}));
   c.fusion_order.assign(m.fusion().order().begin(), m.fusion().order().end());
   c.augment_noise.assign(m.augment_noise().begin(), m.augment_noise().end());
+  c.choose_lambda = m.choose_lambda();
+  if (m.has_lambda_tolerance()) c.lambda_tolerance = m.lambda_tolerance();
   if (m.lambda_sweep_size() > 0)
     c.lambda_sweep.assign(m.lambda_sweep().begin(), m.lambda_sweep().end());
   return c;
@@ -352,6 +354,15 @@ absl::StatusOr<SimEvalResult> SimEvaluate(const SimEvalOptions& o) {
   PMON_ASSIGN_OR_RETURN(FusionCalibration calibration,
                         CalibrateFusion(task, r.monitors, calib_answers, calib_windows, fo));
   FusionModel& fusion = calibration.model;  // Score re-solves it for each λ of the sweep
+  if (cfg.choose_lambda) {
+    PMON_ASSIGN_OR_RETURN(r.lambda_choice,
+                          ChooseLambda(task, r.monitors, calib_answers, calib_windows, fo,
+                                       cfg.lambda_sweep, cfg.lambda_tolerance, cfg.seed));
+    r.has_lambda_choice = true;
+    PMON_RETURN_IF_ERROR(fusion.SolvePolicy(r.lambda_choice.lambda_us));
+    Say(o, "controller lambda chosen on the calibration windows: " +
+               std::to_string(r.lambda_choice.lambda_us) + " us per error");
+  }
   r.fusion_json = fusion.ToJson();
   std::vector<LabelledWindow> train_windows;
   for (int i : train_idx) train_windows.push_back(train.set.windows[i]);
@@ -467,6 +478,10 @@ std::string SimEvalTable(const SimEvalResult& r) {
   os << "pmon eval: " << r.train_windows << " training windows, " << r.calibration_windows
      << " calibration windows (" << r.calibration_source << "); config " << r.config.source << "\n";
   for (const auto& s : r.skipped) os << "SKIPPED monitor " << s << "\n";
+  if (r.has_lambda_choice) {
+    os << "  controller lambda chosen on the calibration windows (2-fold cross-fitted): "
+       << Fmt("%.0f", r.lambda_choice.lambda_us) << " us per error\n";
+  }
   for (const auto& [n, s] : r.train_seconds)
     os << "  " << n << ": trained in " << Fmt("%.2f", s) << " s\n";
   TableOf(os, r, r.test);
@@ -499,6 +514,14 @@ std::string SimEvalJson(const SimEvalResult& r) {
   head["skipped"] = r.skipped;
   for (auto it = j.begin(); it != j.end(); ++it) head[it.key()] = it.value();
   if (r.has_robust) head["robustness"] = TestJson(r, r.robust);
+  if (r.has_lambda_choice) {
+    OJson pts = OJson::array();
+    for (const auto& p : r.lambda_choice.points)
+      pts.push_back({{"lambda_us", p.lambda_us},
+                     {"accuracy", p.accuracy},
+                     {"mean_compute_us", p.mean_compute_us}});
+    head["lambda_choice"] = {{"lambda_us", r.lambda_choice.lambda_us}, {"cross_fitted", pts}};
+  }
   if (!r.curve.empty()) {
     OJson c = OJson::object();
     for (const auto& [name, pts] : r.curve) {

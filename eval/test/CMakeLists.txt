@@ -1,4 +1,5 @@
 pmon_add_test(eval_test
+  augment_test.cc
   baselines_test.cc
   cross_validation_test.cc
   evaluator_test.cc

@@ -32,6 +32,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "pmon/eval/lambda_choice.h"
 #include "pmon/framework/fusion.h"
 
 namespace pmon::eval {
@@ -68,6 +69,8 @@ struct SimEvalConfig {
   std::vector<std::string> fusion_order;  // names; resolved into fusion.order
   std::vector<double> lambda_sweep = {30, 100, 300, 1000, 3000, 10000, 30000, 100000, 1000000};
   std::vector<double> augment_noise;  // noise-injection scales (augment.h); empty: none
+  bool choose_lambda = false;         // λ from the calibration windows (lambda_choice.h)
+  double lambda_tolerance = 0.005;
   std::string source = "built-in defaults";
 };
 absl::StatusOr<SimEvalConfig> ParseSimEvalConfig(std::string_view json);
@@ -118,6 +121,8 @@ struct SimEvalResult {
   std::map<std::string, std::vector<CurvePoint>> curve;  // monitor → n = 1 … curve_max
   std::string fusion_json;
   SimEvalConfig config;
+  bool has_lambda_choice = false;  // config.choose_lambda: the choice and its cross-fitted sweep
+  LambdaChoice lambda_choice;
 };
 
 absl::StatusOr<SimEvalResult> SimEvaluate(const SimEvalOptions& options);
