@@ -3,6 +3,7 @@ pmon_add_test(eval_test
   baselines_test.cc
   cross_validation_test.cc
   evaluator_test.cc
+  lambda_choice_test.cc
   metrics_test.cc
   naive_bayes_test.cc
   recorded_eval_test.cc
