@@ -103,29 +103,29 @@ def svg(rows, methods, path):
     factors = list(GRID)
     cols, pw, ph, ml, mt = 4, 260, 190, 46, 30
     rows_n = (len(factors) + cols - 1) // cols
-    legend_h = 18 * ((len(methods) + 3) // 4) + 10
+    legend_h = 18 * ((len(methods) + 2) // 3) + 10
     width, height = cols * pw + 20, rows_n * ph + legend_h + 30
     colours = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
                "#bcbd22", "#17becf", "#ff7f0e", "#000000", "#aec7e8", "#98df8a"]
     out = ['<svg xmlns="http://www.w3.org/2000/svg" width="%d" height="%d" '
            'font-family="sans-serif" font-size="11">' % (width, height),
            '<rect width="100%" height="100%" fill="white"/>',
-           '<text x="10" y="18" font-size="13">Accuracy (%%) under one shift at a time and '
-           'combined; models trained on nominal data (mean over %s)</text>'
-           % ("test seeds" if True else "")]
-    lo = 50.0
+           '<text x="10" y="18" font-size="13">Accuracy (%) under one shift at a time and '
+           'combined; models trained on nominal data; mean over the test seeds (y from 60 %)'
+           '</text>']
+    lo = 60.0  # the majority baseline (~44 %) is in the table, not drawn
+    methods = [m for m in methods if m != ("baselines", "majority")]
+    # The HMM last, thick, on top of the fusion lines that share its 100 %.
+    methods = [m for m in methods if m != ("monitors", "hmm")] + [("monitors", "hmm")]
     for fi, f in enumerate(factors):
         ox, oy = 10 + (fi % cols) * pw, 30 + (fi // cols) * ph
         x0, y0, w, h = ox + ml, oy + 20, pw - ml - 14, ph - 60
         pts = sorted({r["x"] for r in rows if r["factor"] == f})
         if not pts:
             continue
-        xmin, xmax = min(pts), max(pts)
-        if xmax == xmin:
-            xmin, xmax = xmin - 1, xmax + 1
-
+        # Levels equally spaced in their order (the factors' scales differ; labels give values).
         def X(v):
-            return x0 + (v - xmin) / (xmax - xmin) * w
+            return x0 + (pts.index(v) + 0.5) / len(pts) * w
 
         def Y(v):
             return y0 + h - (max(v, lo) - lo) / (100 - lo) * h
@@ -133,7 +133,7 @@ def svg(rows, methods, path):
         out.append('<text x="%d" y="%d" font-size="12">%s</text>' % (x0, oy + 12, f))
         out.append('<rect x="%d" y="%d" width="%d" height="%d" fill="none" stroke="#999"/>'
                    % (x0, y0, w, h))
-        for g in (50, 60, 70, 80, 90, 100):
+        for g in (60, 70, 80, 90, 100):
             out.append('<line x1="%d" x2="%d" y1="%.1f" y2="%.1f" stroke="#eee"/>'
                        % (x0, x0 + w, Y(g), Y(g)))
             out.append('<text x="%d" y="%.1f" text-anchor="end">%d</text>' % (x0 - 4, Y(g) + 4, g))
@@ -152,23 +152,54 @@ def svg(rows, methods, path):
                 continue
             c = colours[mi % len(colours)]
             dash = ' stroke-dasharray="4,3"' if m[0] == "baselines" else ""
-            out.append('<polyline fill="none" stroke="%s" stroke-width="1.6"%s points="%s"/>'
-                       % (c, dash, " ".join("%.1f,%.1f" % (X(v), Y(y)) for v, y in series)))
+            sw = 3.0 if m == ("monitors", "hmm") else 1.6
+            out.append('<polyline fill="none" stroke="%s" stroke-width="%.1f"%s points="%s"/>'
+                       % (c, sw, dash, " ".join("%.1f,%.1f" % (X(v), Y(y)) for v, y in series)))
             for v, y in series:
                 out.append('<circle cx="%.1f" cy="%.1f" r="2.2" fill="%s"/>' % (X(v), Y(y), c))
     ly = 30 + rows_n * ph + 10
     for mi, m in enumerate(methods):
-        lx = 20 + (mi % 4) * 300
-        yy = ly + 18 * (mi // 4)
+        lx = 20 + (mi % 3) * 340
+        yy = ly + 18 * (mi // 3)
         c = colours[mi % len(colours)]
         dash = ' stroke-dasharray="4,3"' if m[0] == "baselines" else ""
-        out.append('<line x1="%d" x2="%d" y1="%d" y2="%d" stroke="%s" stroke-width="2"%s/>'
-                   % (lx, lx + 24, yy, yy, c, dash))
+        sw = 3.0 if m == ("monitors", "hmm") else 2.0
+        out.append('<line x1="%d" x2="%d" y1="%d" y2="%d" stroke="%s" stroke-width="%.1f"%s/>'
+                   % (lx, lx + 24, yy, yy, c, sw, dash))
         out.append('<text x="%d" y="%d">%s: %s</text>' % (lx + 30, yy + 4, m[0][:-1] if m[0] !=
                                                              "fusion" else "fusion", m[1]))
     out.append("</svg>")
     with open(path, "w") as fh:
         fh.write("\n".join(out) + "\n")
+
+
+def run_grid(a):
+    os.makedirs(a.out, exist_ok=True)
+    train = dataset(a, "nominal", a.train_seed, 20, {})
+    calib = dataset(a, "nominal", a.calibration_seed, 20, {})
+    factors = a.factors or list(GRID)
+    tests = []  # (factor, x, label, path, seed)
+    for seed in a.seeds:
+        tests.append(("nominal", 0, "nominal", dataset(a, "nominal", seed, a.per_event, {}), seed))
+        for f in factors:
+            for x, label, ov in GRID[f]:
+                name = (f.split(" ")[0] + "_" + label).replace(" ", "").replace("+", "")
+                tests.append((f, x, label, dataset(a, name, seed, a.per_event, ov), seed))
+    if a.generate_only:
+        sys.exit(0)
+    rows = []
+    for i in range(0, len(tests), 2):
+        pair = tests[i:i + 2]
+        res = evaluate(a, train, calib, pair[0][3], pair[1][3] if len(pair) > 1 else "")
+        for t, acc in zip(pair, res):
+            rows.append({"factor": t[0], "x": t[1], "label": t[2], "seed": t[4], "acc": acc})
+            print("evaluated", t[0], t[2], t[4], file=sys.stderr, flush=True)
+    # The nominal rows also stand at each factor's nominal level.
+    for r in [r for r in rows if r["factor"] == "nominal"]:
+        for f in factors:
+            if f != "combined":
+                rows.append(dict(r, factor=f, x=NOMINAL_X[f], label="nominal"))
+    return rows
 
 
 def main():
@@ -188,32 +219,14 @@ def main():
     ap.add_argument("--svg", default="")
     ap.add_argument("--json", default="", help="all rows as JSON")
     ap.add_argument("--generate-only", action="store_true", help="simulate the datasets, stop")
+    ap.add_argument("--from-json", default="", help="redraw table and picture from --json rows")
     a = ap.parse_args()
-    os.makedirs(a.out, exist_ok=True)
-    train = dataset(a, "nominal", a.train_seed, 20, {})
-    calib = dataset(a, "nominal", a.calibration_seed, 20, {})
-    factors = a.factors or list(GRID)
-    tests = []  # (factor, x, label, path, seed)
-    for seed in a.seeds:
-        tests.append(("nominal", 0, "nominal", dataset(a, "nominal", seed, a.per_event, {}), seed))
-        for f in factors:
-            for x, label, ov in GRID[f]:
-                name = (f.split(" ")[0] + "_" + label).replace(" ", "").replace("+", "")
-                tests.append((f, x, label, dataset(a, name, seed, a.per_event, ov), seed))
-    if a.generate_only:
-        return
-    rows = []
-    for i in range(0, len(tests), 2):
-        pair = tests[i:i + 2]
-        res = evaluate(a, train, calib, pair[0][3], pair[1][3] if len(pair) > 1 else "")
-        for t, acc in zip(pair, res):
-            rows.append({"factor": t[0], "x": t[1], "label": t[2], "seed": t[4], "acc": acc})
-            print("evaluated", t[0], t[2], t[4], file=sys.stderr, flush=True)
-    # The nominal rows also stand at each factor's nominal level.
-    for r in [r for r in rows if r["factor"] == "nominal"]:
-        for f in factors:
-            if f != "combined":
-                rows.append(dict(r, factor=f, x=NOMINAL_X[f], label="nominal"))
+    if a.from_json:
+        with open(a.from_json) as fh:
+            rows = [dict(r, acc={tuple(k.split(".", 1)): v for k, v in r["acc"].items()})
+                    for r in json.load(fh)]
+    else:
+        rows = run_grid(a)
     methods = sorted({m for r in rows for m in r["acc"]},
                      key=lambda m: (["monitors", "fusion", "baselines"].index(m[0]), m[1]))
     # Table: one row per (factor, level), mean over seeds.
@@ -225,7 +238,9 @@ def main():
             order.append(k)
         groups[k].append(r)
     order.sort(key=lambda k: (["nominal"] + list(GRID)).index(k[0]) * 1e6 + k[1])
-    head = "| factor | level | seeds | " + " | ".join("%s" % m[1] for m in methods) + " |"
+    head = "| factor | level | seeds | " + " | ".join(
+        m[1] if m[0] == "monitors" else "%s (%s)" % (m[1], m[0][:-1] if m[0] == "baselines"
+                                                      else "fusion") for m in methods) + " |"
     lines = [head, "|" + "---|" * (3 + len(methods))]
     for k in order:
         rs = groups[k]
@@ -235,8 +250,7 @@ def main():
             cells.append("%.1f" % (100 * sum(vals) / len(vals)) if vals else "-")
         lines.append("| %s | %s | %s | %s |" % (k[0], k[2], ",".join(str(r["seed"]) for r in rs),
                                                " | ".join(cells)))
-    kinds = " | ".join("%s" % m[0] for m in methods)
-    table = "\n".join(lines) + "\n\n(columns by kind: " + kinds + ")\n"
+    table = "\n".join(lines) + "\n"
     if a.table:
         with open(a.table, "w") as fh:
             fh.write(table)
