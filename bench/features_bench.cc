@@ -117,7 +117,9 @@ void BM_FeaturesAndScore25(benchmark::State& state) {
   }
   state.counters["dim"] = dim;
 }
-BENCHMARK(BM_FeaturesAndScore25)->DenseRange(0, std::size(kStages) - 1)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_FeaturesAndScore25)
+    ->DenseRange(0, std::size(kStages) - 1)
+    ->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

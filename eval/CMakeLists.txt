@@ -64,4 +64,16 @@ if(PMON_BUILD_TESTS AND TARGET pmon_sim AND TARGET pmon_hmm)
   set_tests_properties(eval_cli_sim_json PROPERTIES FIXTURES_REQUIRED sim_eval_data
     PASS_REGULAR_EXPRESSION "monitors....hmm....accuracy..[01]"
     FAIL_REGULAR_EXPRESSION "pmon eval:")
+  # #16's contract: --robust-test keeps robustness.monitors.<name>.accuracy and
+  # robustness.fusion.<policy>.accuracy, adds the baselines, and the shipped default chooses λ.
+  add_test(NAME eval_cli_sim_robust_json
+    COMMAND $<TARGET_FILE:pmon> eval --train ${_sim_eval_data}/s101.pmds
+            --calibration ${_sim_eval_data}/s202.pmds --test ${_sim_eval_data}/s303.pmds
+            --robust-test ${_sim_eval_data}/s101.pmds
+            --task ${CMAKE_SOURCE_DIR}/tasks/l_shape_planar.textproto
+            --config ${CMAKE_SOURCE_DIR}/eval/configs/sim_default.json
+            --plugin-dir ${CMAKE_BINARY_DIR}/plugins --json --quiet)
+  set_tests_properties(eval_cli_sim_robust_json PROPERTIES FIXTURES_REQUIRED sim_eval_data
+    PASS_REGULAR_EXPRESSION "\"robustness\":{\"test\":[^}]*\"monitors\":{\"hmm\":{\"accuracy\":[01].*\"fusion\":{\"product\":{\"accuracy\":[01].*\"baselines\":{\"majority\":{\"accuracy\":[01].*\"lambda_choice\":{\"lambda_us\":[0-9]"
+    FAIL_REGULAR_EXPRESSION "pmon eval:")
 endif()

@@ -54,8 +54,8 @@ std::vector<double> RowScaler::Apply(std::span<const double> row) const {
   return z;
 }
 
-void NearestCentroid::Fit(const std::vector<std::vector<double>>& rows,
-                          std::span<const int> labels, int classes) {
+void NearestCentroid::Fit(const std::vector<std::vector<double>>& rows, std::span<const int> labels,
+                          int classes) {
   scale_.Fit(rows);
   const std::size_t d = rows.front().size();
   centroid_.assign(classes, std::vector<double>(d, 0.0));
@@ -77,7 +77,8 @@ int NearestCentroid::Predict(std::span<const double> row, std::span<const int> a
   for (int c : admissible) {
     if (count_[c] == 0) continue;
     double d = 0;
-    for (std::size_t j = 0; j < z.size(); ++j) d += (z[j] - centroid_[c][j]) * (z[j] - centroid_[c][j]);
+    for (std::size_t j = 0; j < z.size(); ++j)
+      d += (z[j] - centroid_[c][j]) * (z[j] - centroid_[c][j]);
     if (d < best_d) {
       best_d = d;
       best = c;
@@ -163,8 +164,7 @@ BaselinePredictions PredictBaselines(const TaskModel& task, std::span<const Labe
   nc.Fit(means, labels, k);
   KNearestNeighbours knn;
   knn.Fit(feats, labels, k);
-  knn.ChooseK(kKnnCandidates,
-              [&](int i) { return task.Admissible(task.event_from(labels[i])); });
+  knn.ChooseK(kKnnCandidates, [&](int i) { return task.Admissible(task.event_from(labels[i])); });
   for (std::size_t i = 0; i < test.size(); ++i) {
     const auto adm = task.Admissible(task.event_from(test[i].event));
     out.predicted[0][i] = MajorityAmong(counts, adm);

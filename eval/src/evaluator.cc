@@ -170,7 +170,8 @@ class Runner {
     knn.Fit(rows, y, classes());
     knn.ChooseK(kKnnCandidates, [&](int) { return std::span<const int>(admissible_); });
     std::vector<int> pred;
-    for (int i : test) pred.push_back(knn.Predict(FlatFeatures(p.ws.features[i].view()), admissible_));
+    for (int i : test)
+      pred.push_back(knn.Predict(FlatFeatures(p.ws.features[i].view()), admissible_));
     return pred;
   }
 
@@ -464,9 +465,8 @@ absl::StatusOr<EvalResult> Evaluate(const Dataset& dataset, const TaskModel& tas
   };
 
   for (int rep = 0; rep < config.repeats; ++rep) {
-    PMON_RETURN_IF_ERROR(
-        cv_pass(labels, config.seed + rep, rep, &r.monitor, &r.naive_bayes, &r.majority_cv,
-                &r.nearest_centroid, &r.knn));
+    PMON_RETURN_IF_ERROR(cv_pass(labels, config.seed + rep, rep, &r.monitor, &r.naive_bayes,
+                                 &r.majority_cv, &r.nearest_centroid, &r.knn));
     if (progress) {
       std::ostringstream os;
       os << "repeat " << rep + 1 << "/" << config.repeats << ": " << r.plugin << " accuracy "
@@ -479,7 +479,8 @@ absl::StatusOr<EvalResult> Evaluate(const Dataset& dataset, const TaskModel& tas
   for (int rep = 0; rep < perms; ++rep) {
     const std::uint64_t s = config.seed + kPermutationSeedOffset + rep;
     const std::vector<int> y = PermutedLabels(labels, s);
-    PMON_RETURN_IF_ERROR(cv_pass(y, s, config.repeats + rep, &r.permuted, &r.permuted_nb, nullptr, nullptr, nullptr));
+    PMON_RETURN_IF_ERROR(cv_pass(y, s, config.repeats + rep, &r.permuted, &r.permuted_nb, nullptr,
+                                 nullptr, nullptr));
     if (progress) {
       std::ostringstream os;
       os << "permutation " << rep + 1 << "/" << perms << ": " << r.plugin << " accuracy "

@@ -55,9 +55,9 @@ absl::StatusOr<LambdaChoice> ChooseLambda(const TaskModel& task,
       for (int i : held) {
         const int state = task.event_from(windows[i].event);
         const auto adm = task.Admissible(state);
-        const Decision d = cal.model.Decide(
-            {PolicyKind::kController}, state,
-            [&](int m) -> const MonitorAnswer& { return answers[m][i]; });
+        const Decision d =
+            cal.model.Decide({PolicyKind::kController}, state,
+                             [&](int m) -> const MonitorAnswer& { return answers[m][i]; });
         hits[l] += d.best >= 0 && adm[d.best] == windows[i].event;
         compute[l] += d.compute_us;
       }

@@ -85,9 +85,9 @@ TEST(FeatureOptionsTest, NoiseScalesUseThePreTriggerSpectrum) {
   EXPECT_EQ((*c)->samples_before(), 0);  // a log-spectrum reads nothing before the trigger
   const FeatureMatrix fc = (*c)->Compute(std::span<const Sample>(s).subspan(2 * kW));
   for (int t = 0; t < 4; ++t) {
-    EXPECT_NEAR(fa.row(t)[1], std::log(2.0), kTol);                    // log(W·2/2 / (W·1/2))
+    EXPECT_NEAR(fa.row(t)[1], std::log(2.0), kTol);                       // log(W·2/2 / (W·1/2))
     EXPECT_NEAR(fb.row(t)[1], std::log(std::sqrt(4.0 - 1.0) / 2), kTol);  // log(sqrt(B²−A²)/2)
-    EXPECT_NEAR(fc.row(t)[1], std::log(2.0 / 2), kTol);                 // log(W·B/2 / W)
+    EXPECT_NEAR(fc.row(t)[1], std::log(2.0 / 2), kTol);                   // log(W·B/2 / W)
   }
 }
 

@@ -643,7 +643,8 @@ void Cell::EmitSample() {
       static_cast<std::int64_t>(std::llround((sample_count_ + 1) * 1e9 / options_.sensor_hz));
   for (int i = 0; i < 6; ++i) {
     const bool force = i < 3;
-    double v = accum_[i] / n - tare_[i] + bias_[i] + drift_[i] * (sample_count_ / options_.sensor_hz) +
+    double v = accum_[i] / n - tare_[i] + bias_[i] +
+               drift_[i] * (sample_count_ / options_.sensor_hz) +
                ns * (force ? sp.noise_force_n : sp.noise_torque_nm) * gauss_(rng_);
     if (faults_.spike_n != 0.0 && (i == kFx || i == kFy)) v += faults_.spike_n;
     const double fs = force ? sp.full_scale_force_n : sp.full_scale_torque_nm;

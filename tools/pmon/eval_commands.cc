@@ -320,9 +320,9 @@ void AddEvalCommands(CLI::App& app) {
                  "problem)");
   ev->add_option("--config", o->config,
                  "Evaluation configuration: a JSON file, or a shipped one by name (paper, "
-                 "sim_default, sim_spectral, uci_hmm, uci_centroid: <share/pmon>/eval/configs/NAME.json): "
-                 "feature "
-                 "stage, plugins and their configuration, folds, repeats, seed. Default: sim mode "
+                 "sim_default, sim_spectral, sim_noise_level, uci_hmm, uci_centroid: "
+                 "<share/pmon>/eval/configs/NAME.json): feature stage, plugins and their "
+                 "configuration, folds, repeats, seed. Default: sim mode "
                  "eval/configs/sim_default.json (the validated setup; --config paper for the "
                  "paper's settings), UCI mode the built-in defaults");
   ev->add_option("--folds", o->folds, "Folds of the stratified CV (overrides the configuration)")

@@ -215,7 +215,8 @@ absl::StatusOr<std::unique_ptr<FeatureStage>> MakeFeatureStage(const v1::Feature
                                "level_force_unit level_torque_unit pre_window";
     if (m.has_mode()) return NotForStage("mode", stage_name, keys);
     if (m.has_frames()) return NotForStage("frames", stage_name, keys);
-    if (level && m.frequencies_hz_size() > 0) return NotForStage("frequencies_hz", stage_name, keys);
+    if (level && m.frequencies_hz_size() > 0)
+      return NotForStage("frequencies_hz", stage_name, keys);
     if (level && m.has_dc_floor()) return NotForStage("dc_floor", stage_name, keys);
     if (level && m.has_scale()) return NotForStage("scale", stage_name, keys);
     if (level && m.has_with_level()) return NotForStage("with_level", stage_name, keys);
@@ -250,11 +251,11 @@ absl::StatusOr<std::unique_ptr<FeatureStage>> MakeFeatureStage(const v1::Feature
     PMON_ASSIGN_OR_RETURN(auto stage, SpectralFeatureStage::Create(std::move(c)));
     return std::unique_ptr<FeatureStage>(std::move(stage));
   }
-  for (const auto& [field, set] :
-       {std::pair{"scale", m.has_scale()}, {"with_level", m.has_with_level()},
-        {"level_force_unit", m.has_level_force_unit()},
-        {"level_torque_unit", m.has_level_torque_unit()},
-        {"pre_window", m.has_pre_window() || m.has_pre_window_s()}}) {
+  for (const auto& [field, set] : {std::pair{"scale", m.has_scale()},
+                                   {"with_level", m.has_with_level()},
+                                   {"level_force_unit", m.has_level_force_unit()},
+                                   {"level_torque_unit", m.has_level_torque_unit()},
+                                   {"pre_window", m.has_pre_window() || m.has_pre_window_s()}}) {
     if (set) return NotForStage(field, "raw", "mode frames window channels");
   }
   if (m.has_windows()) return NotForStage("windows", "raw", "mode frames window channels");

@@ -384,10 +384,9 @@ absl::StatusOr<WindowSet> BuildWindows(const Dataset& dataset, const TaskModel& 
     const int start = std::max(0, event_start - pretrigger);
     const int have = static_cast<int>(all.size()) - event_start;
     if (event_start < before) {
-      return absl::InvalidArgumentError("example " + std::to_string(i) + " ('" + e.id() +
-                                        "'): " + std::to_string(event_start) +
-                                        " samples before the onset, the feature stage needs " +
-                                        std::to_string(before));
+      return absl::InvalidArgumentError(
+          "example " + std::to_string(i) + " ('" + e.id() + "'): " + std::to_string(event_start) +
+          " samples before the onset, the feature stage needs " + std::to_string(before));
     }
     if (have < stage.samples_needed()) {
       return absl::InvalidArgumentError("example " + std::to_string(i) + " ('" + e.id() +

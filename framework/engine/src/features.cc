@@ -103,16 +103,17 @@ absl::StatusOr<std::unique_ptr<SpectralFeatureStage>> SpectralFeatureStage::Crea
   if (!config.spectrum && !config.level) {
     return InvalidField("spectral.level", "false", "the stage \"level\" computes the level");
   }
-  const bool noise_scale = config.spectrum && (config.scale == SpectralConfig::Scale::kLogOverNoise ||
-                                               config.scale == SpectralConfig::Scale::kLogMinusNoise);
+  const bool noise_scale =
+      config.spectrum && (config.scale == SpectralConfig::Scale::kLogOverNoise ||
+                          config.scale == SpectralConfig::Scale::kLogMinusNoise);
   if (config.pre_window < 0 || config.pre_window > (1 << 20)) {
     return InvalidField("spectral.pre_window", config.pre_window, "0 <= pre_window <= 1048576");
   }
   if (config.pre_window == 0 && (noise_scale || config.level)) config.pre_window = config.window;
   if (noise_scale && config.pre_window % config.window != 0) {
-    return InvalidField("spectral.pre_window", config.pre_window,
-                        "a multiple of window (" + std::to_string(config.window) +
-                            ") with a noise scale");
+    return InvalidField(
+        "spectral.pre_window", config.pre_window,
+        "a multiple of window (" + std::to_string(config.window) + ") with a noise scale");
   }
   if (!noise_scale && !config.level) config.pre_window = 0;
   if (config.frequencies_hz.empty()) {
@@ -165,8 +166,8 @@ void SpectralFeatureStage::Compute(std::span<const Sample> samples, std::span<do
   assert(static_cast<int>(out.size()) >= frames() * dim());
   const double dc_floor = w * config_.dc_floor;
   const double spectrum_floor = dc_floor * kSpectrumFloorRatio;
-  const bool noise = config_.spectrum &&
-                     (config_.scale == Scale::kLogOverNoise || config_.scale == Scale::kLogMinusNoise);
+  const bool noise = config_.spectrum && (config_.scale == Scale::kLogOverNoise ||
+                                          config_.scale == Scale::kLogMinusNoise);
   auto transform = [&](int first, int axis) {
     for (int i = 0; i < w; ++i) fftw_->in[i] = samples[first + i].wrench[axis];
     fftw_execute(fftw_->plan);
@@ -216,7 +217,8 @@ void SpectralFeatureStage::Compute(std::span<const Sample> samples, std::span<do
             v = std::log(std::max(m, spectrum_floor) / w);
             break;
           case Scale::kLogOverNoise:
-            v = std::log(std::max(m, spectrum_floor) / std::max(noise_[c * nb + b], spectrum_floor));
+            v = std::log(std::max(m, spectrum_floor) /
+                         std::max(noise_[c * nb + b], spectrum_floor));
             break;
           case Scale::kLogMinusNoise: {
             const double n = noise_[c * nb + b];

@@ -139,9 +139,10 @@ grpc::Status MonitorServiceImpl::Recognize(grpc::ServerContext*, const v1::Recog
   auto stage = host_->MakeStage();
   if (!stage.ok()) return ToGrpcStatus(stage.status());
   if (req->onset_index() < (*stage)->samples_before()) {
-    return ToGrpcStatus(InvalidField("onset_index", req->onset_index(),
-                                     ">= " + std::to_string((*stage)->samples_before()) +
-                                         " (the samples the feature stage reads before the onset)"));
+    return ToGrpcStatus(
+        InvalidField("onset_index", req->onset_index(),
+                     ">= " + std::to_string((*stage)->samples_before()) +
+                         " (the samples the feature stage reads before the onset)"));
   }
   if (n - req->onset_index() < (*stage)->samples_needed()) {
     return ToGrpcStatus(InvalidField(

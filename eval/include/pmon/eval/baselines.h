@@ -76,8 +76,7 @@ class KNearestNeighbours {
   int k() const { return k_; }
   // The majority among the k nearest training rows whose label is admissible (`exclude`: a
   // training row index left out, for leave-one-out); −1 when none is admissible.
-  int Predict(std::span<const double> row, std::span<const int> admissible,
-              int exclude = -1) const;
+  int Predict(std::span<const double> row, std::span<const int> admissible, int exclude = -1) const;
 
  private:
   int PredictScaled(std::span<const double> z, std::span<const int> admissible, int exclude) const;

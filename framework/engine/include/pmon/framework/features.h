@@ -102,7 +102,8 @@ class SpectralFeatureStage final : public FeatureStage {
   int frames() const override { return config_.windows; }
   int dim() const override {
     const int c = static_cast<int>(config_.channels.size());
-    return (config_.spectrum ? c * static_cast<int>(bins_.size()) : 0) + (config_.level ? 2 * c : 0);
+    return (config_.spectrum ? c * static_cast<int>(bins_.size()) : 0) +
+           (config_.level ? 2 * c : 0);
   }
   void Compute(std::span<const Sample> samples, std::span<double> out) override;
   using FeatureStage::Compute;
