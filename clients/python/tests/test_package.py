@@ -109,7 +109,11 @@ class ConfigTest(unittest.TestCase):
                          {"covariance": "floor", "covariance_floor": 0.1})
         self.assertEqual(plugin_config_json(cfg, "nope"), "{}")
         self.assertEqual(json.loads(fusion_config_json(cfg))["lambda_us"], 20000)
-        self.assertEqual(json.loads(features_json(cfg))["window"], 64)
+        self.assertEqual(json.loads(features_json(cfg))["window_s"], 0.064)
+        # The spectral configuration that was the default before #16, by name.
+        spectral = read_json_config(os.path.join(ARGS.source_dir, "eval", "configs",
+                                                 "sim_spectral.json"))
+        self.assertEqual(json.loads(features_json(spectral))["window"], 64)
         h = parse_message('{"sampleRateHz": 500, "eventNames": ["e1"]}', dataset_pb2.DatasetHeader)
         self.assertEqual(h.sample_rate_hz, 500)
         with self.assertRaisesRegex(ConfigError, "sample_rate"):
