@@ -17,6 +17,8 @@
 #include <random>
 #include <sstream>
 
+#include "pmon/eval/augment.h"
+#include "pmon/eval/baselines.h"
 #include "pmon/framework/config.h"
 #include "pmon/framework/dataset.h"
 #include "pmon/framework/features.h"
@@ -53,9 +55,12 @@ struct Windows {
 };
 
 absl::StatusOr<Windows> LoadWindows(const std::filesystem::path& path, const TaskModel& task,
-                                    FeatureStage& stage, int pretrigger) {
+                                    const SimEvalConfig& cfg, double train_rate) {
   Windows w;
   PMON_ASSIGN_OR_RETURN(w.data, ReadDataset(path));
+  const double rate = w.data.header.sample_rate_hz();
+  PMON_ASSIGN_OR_RETURN(auto stage, MakeFeatureStage(cfg.features_json, rate));
+  const int pretrigger = static_cast<int>(std::lround(cfg.pretrigger * rate / train_rate));
   for (int i = 0; i < w.data.header.event_names_size(); ++i) {
     if (task.EventIndex(w.data.header.event_names(i)) < 0)
       return absl::FailedPreconditionError(path.string() + ": event '" +
@@ -63,7 +68,7 @@ absl::StatusOr<Windows> LoadWindows(const std::filesystem::path& path, const Tas
                                            task.name());
   }
   // BuildWindows maps labels through the task; check the stream around every onset is long enough.
-  PMON_ASSIGN_OR_RETURN(w.set, BuildWindows(w.data, task, stage, pretrigger));
+  PMON_ASSIGN_OR_RETURN(w.set, BuildWindows(w.data, task, *stage, pretrigger));
   for (const auto& lw : w.set.windows) {
     w.event.push_back(lw.event);
     w.state.push_back(task.event_from(lw.event));
@@ -108,11 +113,17 @@ void Count(MethodStats& s, int truth, int predicted, double compute_us, int runs
 
 TestResult Score(const std::string& file, const TaskModel& task, const Windows& w,
                  const std::vector<std::string>& names, const std::vector<Answers>& answers,
-                 FusionModel& fusion, const std::vector<double>& sweep) {
+                 FusionModel& fusion, const std::vector<double>& sweep,
+                 const BaselinePredictions& baselines) {
   TestResult t;
   t.file = file;
   const int n = static_cast<int>(w.event.size());
   const int events = task.num_events();
+  for (std::size_t b = 0; b < baselines.names.size(); ++b) {
+    MethodStats s = NewStats(baselines.names[b], events);
+    for (int i = 0; i < n; ++i) Count(s, w.event[i], baselines.predicted[b][i], 0, 0);
+    t.baselines.push_back(std::move(s));
+  }
   for (std::size_t m = 0; m < names.size(); ++m) {
     MethodStats s = NewStats(names[m], events);
     for (int i = 0; i < n; ++i) {
@@ -170,6 +181,9 @@ absl::StatusOr<SimEvalConfig> ParseSimEvalConfig(std::string_view text) {
   fusion.clear_order();  // names, resolved against the monitors once they are known
   PMON_ASSIGN_OR_RETURN(c.fusion, FusionOptionsFromMessage(fusion, {}));
   c.fusion_order.assign(m.fusion().order().begin(), m.fusion().order().end());
+  c.augment_noise.assign(m.augment_noise().begin(), m.augment_noise().end());
+  c.choose_lambda = m.choose_lambda();
+  if (m.has_lambda_tolerance()) c.lambda_tolerance = m.lambda_tolerance();
   if (m.lambda_sweep_size() > 0)
     c.lambda_sweep.assign(m.lambda_sweep().begin(), m.lambda_sweep().end());
   return c;
@@ -204,17 +218,17 @@ absl::StatusOr<SimEvalResult> SimEvaluate(const SimEvalOptions& o) {
   const double rate = head.header.sample_rate_hz();
   PMON_ASSIGN_OR_RETURN(auto stage, MakeFeatureStage(cfg.features_json, rate));
   Say(o, "reading " + o.train.string());
-  PMON_ASSIGN_OR_RETURN(Windows train, LoadWindows(o.train, task, *stage, cfg.pretrigger));
+  PMON_ASSIGN_OR_RETURN(Windows train, LoadWindows(o.train, task, cfg, rate));
   Say(o, "reading " + o.test.string());
-  PMON_ASSIGN_OR_RETURN(Windows test, LoadWindows(o.test, task, *stage, cfg.pretrigger));
+  PMON_ASSIGN_OR_RETURN(Windows test, LoadWindows(o.test, task, cfg, rate));
   Windows calib_file, robust;
   if (!o.calibration.empty()) {
     Say(o, "reading " + o.calibration.string());
-    PMON_ASSIGN_OR_RETURN(calib_file, LoadWindows(o.calibration, task, *stage, cfg.pretrigger));
+    PMON_ASSIGN_OR_RETURN(calib_file, LoadWindows(o.calibration, task, cfg, rate));
   }
   if (!o.robust_test.empty()) {
     Say(o, "reading " + o.robust_test.string());
-    PMON_ASSIGN_OR_RETURN(robust, LoadWindows(o.robust_test, task, *stage, cfg.pretrigger));
+    PMON_ASSIGN_OR_RETURN(robust, LoadWindows(o.robust_test, task, cfg, rate));
   }
 
   // Training and calibration indices.
@@ -279,6 +293,9 @@ absl::StatusOr<SimEvalResult> SimEvaluate(const SimEvalOptions& o) {
     auto train_on = [&](const std::vector<int>& idx) -> absl::Status {
       std::vector<LabelledWindow> ex;
       for (int i : idx) ex.push_back(train.set.windows[i]);
+      PMON_ASSIGN_OR_RETURN(AugmentedWindows aug,
+                            AugmentWithNoise(ex, *stage, cfg.augment_noise, cfg.seed));
+      ex.insert(ex.end(), aug.windows.begin(), aug.windows.end());
       PMON_RETURN_IF_ERROR(mon.Configure(conf, task));
       auto rep = mon.Train(TrainingSet{ex});
       return rep.status();
@@ -357,12 +374,27 @@ absl::StatusOr<SimEvalResult> SimEvaluate(const SimEvalOptions& o) {
   PMON_ASSIGN_OR_RETURN(FusionCalibration calibration,
                         CalibrateFusion(task, r.monitors, calib_answers, calib_windows, fo));
   FusionModel& fusion = calibration.model;  // Score re-solves it for each λ of the sweep
+  if (cfg.choose_lambda) {
+    PMON_ASSIGN_OR_RETURN(r.lambda_choice,
+                          ChooseLambda(task, r.monitors, calib_answers, calib_windows, fo,
+                                       cfg.lambda_sweep, cfg.lambda_tolerance, cfg.seed));
+    r.has_lambda_choice = true;
+    PMON_RETURN_IF_ERROR(fusion.SolvePolicy(r.lambda_choice.lambda_us));
+    Say(o, "controller lambda chosen on the calibration windows: " +
+               std::to_string(r.lambda_choice.lambda_us) + " us per error");
+  }
   r.fusion_json = fusion.ToJson();
-  r.test = Score(o.test.string(), task, test, r.monitors, test_ans, fusion, cfg.lambda_sweep);
+  std::vector<LabelledWindow> train_windows;
+  for (int i : train_idx) train_windows.push_back(train.set.windows[i]);
+  auto baselines = [&](const Windows& w) {
+    return PredictBaselines(task, train_windows, w.set.windows, stage->samples_needed());
+  };
+  r.test = Score(o.test.string(), task, test, r.monitors, test_ans, fusion, cfg.lambda_sweep,
+                 baselines(test));
   if (!o.robust_test.empty()) {
     r.has_robust = true;
     r.robust = Score(o.robust_test.string(), task, robust, r.monitors, robust_ans, fusion,
-                     cfg.lambda_sweep);
+                     cfg.lambda_sweep, baselines(robust));
   }
 
   // The monitor on its own: novelty, then whole trials with no state updates.
@@ -426,6 +458,8 @@ void TableOf(std::ostringstream& os, const SimEvalResult& r, const TestResult& t
   };
   for (const auto& s : t.monitors) row(s, false);
   for (const auto& s : t.fusion) row(s, true);
+  for (const auto& s : t.baselines)
+    os << "  baseline " << s.name << ": " << Fmt("%.1f %%", 100 * s.accuracy()) << "\n";
   os << "  accuracy per event (%):\n  " << std::string(20, ' ');
   for (const auto& e : r.events)
     os << std::string(e.size() < 4 ? 4 - e.size() : 0, ' ') << e << " ";
@@ -483,6 +517,9 @@ OJson TestJson(const SimEvalResult& r, const TestResult& t) {
   OJson f = OJson::object();
   for (const auto& s : t.fusion) f[s.name] = StatsJson(s, r.events, true);
   j["fusion"] = f;
+  OJson b = OJson::object();
+  for (const auto& s : t.baselines) b[s.name] = StatsJson(s, r.events, false);
+  j["baselines"] = b;
   OJson sw = OJson::array();
   for (const auto& p : t.sweep)
     sw.push_back({{"lambda_us", p.lambda_us},
@@ -500,6 +537,10 @@ std::string SimEvalTable(const SimEvalResult& r) {
   os << "pmon eval: " << r.train_windows << " training windows, " << r.calibration_windows
      << " calibration windows (" << r.calibration_source << "); config " << r.config.source << "\n";
   for (const auto& s : r.skipped) os << "SKIPPED monitor " << s << "\n";
+  if (r.has_lambda_choice) {
+    os << "  controller lambda chosen on the calibration windows (2-fold cross-fitted): "
+       << Fmt("%.0f", r.lambda_choice.lambda_us) << " us per error\n";
+  }
   for (const auto& [n, s] : r.train_seconds)
     os << "  " << n << ": trained in " << Fmt("%.2f", s) << " s\n";
   TableOf(os, r, r.test);
@@ -535,6 +576,14 @@ std::string SimEvalJson(const SimEvalResult& r) {
   if (r.has_robust) head["robustness"] = TestJson(r, r.robust);
   head["novelty"] = internal::NoveltyJson(r.novelty);
   head["standalone"] = internal::StandaloneJson(r.standalone);
+  if (r.has_lambda_choice) {
+    OJson pts = OJson::array();
+    for (const auto& p : r.lambda_choice.points)
+      pts.push_back({{"lambda_us", p.lambda_us},
+                     {"accuracy", p.accuracy},
+                     {"mean_compute_us", p.mean_compute_us}});
+    head["lambda_choice"] = {{"lambda_us", r.lambda_choice.lambda_us}, {"cross_fitted", pts}};
+  }
   if (!r.curve.empty()) {
     OJson c = OJson::object();
     for (const auto& [name, pts] : r.curve) {
@@ -578,6 +627,7 @@ std::string SimEvalCsv(const SimEvalResult& r) {
     };
     for (const auto& s : t.monitors) one(s, "monitor");
     for (const auto& s : t.fusion) one(s, "fusion");
+    for (const auto& s : t.baselines) one(s, "baseline");
     for (const auto& p : t.sweep) {
       os << t.file << ",controller_sweep,lambda_us=" << p.lambda_us << "," << p.accuracy << ","
          << p.mean_compute_us << "," << p.mean_runs << ",";

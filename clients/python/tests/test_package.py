@@ -117,7 +117,11 @@ class ConfigTest(unittest.TestCase):
         self.assertEqual(plugin_options('{"k": 1}').fields["k"].number_value, 1)
         with self.assertRaisesRegex(ConfigError, "a JSON object"):
             plugin_options("[1]")
-        self.assertEqual(json.loads(features_json(cfg))["window"], 64)
+        self.assertEqual(json.loads(features_json(cfg))["window_s"], 0.064)
+        # The spectral configuration that was the default before #16, by name.
+        spectral = read_json_config(os.path.join(ARGS.source_dir, "eval", "configs",
+                                                 "sim_spectral.json"))
+        self.assertEqual(json.loads(features_json(spectral))["window"], 64)
         h = parse_message('{"sampleRateHz": 500, "eventNames": ["e1"]}', dataset_pb2.DatasetHeader)
         self.assertEqual(h.sample_rate_hz, 500)
         with self.assertRaisesRegex(ConfigError, "sample_rate"):
