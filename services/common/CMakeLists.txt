@@ -1,14 +1,19 @@
 # pmon::service_common — what every pmon server shares: the absl ⇄ gRPC status mapping, the
 # "listening on HOST:PORT" line, stop signals and graceful shutdown, health and reflection,
-# --version. See include/pmon/service/serve.h.
-add_library(pmon_service_common STATIC src/serve.cc src/status.cc)
+# --version (serve.h); structured logging on spdlog (logging.h), the metrics endpoint (metrics.h)
+# and the RPC interceptor that logs and counts every call (rpc_observer.h).
+add_library(pmon_service_common STATIC src/logging.cc src/metrics.cc src/rpc_observer.cc
+  src/serve.cc src/status.cc)
 add_library(pmon::service_common ALIAS pmon_service_common)
 target_include_directories(pmon_service_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(pmon_service_common
-  PUBLIC gRPC::grpc++ absl::status Threads::Threads
-  PRIVATE pmon::flags gRPC::grpc++_reflection)
+  PUBLIC gRPC::grpc++ absl::status absl::statusor prometheus-cpp::core Threads::Threads
+  PRIVATE pmon::flags gRPC::grpc++_reflection spdlog::spdlog civetweb::civetweb-cpp CLI11::CLI11
+          absl::strings)
 target_compile_definitions(pmon_service_common PRIVATE PMON_VERSION="${PROJECT_VERSION}")
 
 if(PMON_BUILD_TESTS)
   pmon_add_test(service_common_test test/service_common_test.cc LIBS pmon::service_common)
+  pmon_add_test(service_observe_test test/observe_test.cc
+    LIBS pmon::service_common nlohmann_json::nlohmann_json)
 endif()

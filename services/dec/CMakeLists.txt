@@ -13,7 +13,7 @@ target_link_libraries(pmon_dec_core
          pmon::grpc_scorbot absl::status absl::statusor absl::strings
   PRIVATE pmon::flags)
 
-add_library(pmon_dec STATIC src/grpc_links.cc src/service.cc)
+add_library(pmon_dec STATIC src/grpc_links.cc src/observe.cc src/service.cc)
 add_library(pmon::dec ALIAS pmon_dec)
 target_link_libraries(pmon_dec
   PUBLIC pmon::dec_core pmon::service_common gRPC::grpc++ Threads::Threads

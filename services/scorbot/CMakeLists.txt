@@ -3,6 +3,7 @@
 add_library(pmon_scorbot STATIC
   src/cell_clock.cc
   src/driver.cc
+  src/driver_metrics.cc
   src/fault_injector.cc
   src/replay_backend.cc
   src/server.cc

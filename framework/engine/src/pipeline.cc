@@ -269,6 +269,7 @@ void Pipeline::CloseWindow(const Sink& sink) {
   const std::size_t len = static_cast<std::size_t>(onset_in_window_ + stage_->samples_needed());
   std::span<Sample> window(window_.data(), len);
   ring_.CopyLatest(window);
+  last_window_ = window;
   PipelineVerdict v;
   v.event_id = open_id_;
   v.trigger_stamp_ns = trigger_.stamp_ns;

@@ -10,6 +10,7 @@
 #include <memory>
 
 #include "absl/strings/str_cat.h"
+#include "pmon/service/logging.h"
 
 namespace pmon::service {
 namespace {
@@ -98,7 +99,12 @@ int ServeUntilStopped(const StopSignals& stop, std::string_view program, std::st
                       const std::function<void()>& shutdown) {
   PrintListening(std::cout, address);
   const int sig = stop.Wait();
-  std::cerr << program << ": signal " << sig << ", shutting down" << std::endl;
+  const std::string line = absl::StrCat(std::string(program), ": signal ", sig, ", shutting down");
+  if (LogIsJson()) {
+    Log(LogLevel::kInfo, "shutdown", {{"signal", sig}, {"message", line}});
+  } else {
+    std::cerr << line << std::endl;
+  }
   if (shutdown) shutdown();
   return sig;
 }

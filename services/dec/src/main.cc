@@ -4,6 +4,8 @@
 #include "CLI/CLI.hpp"
 #include "pmon/dec/service.h"
 #include "pmon/paths/paths.h"
+#include "pmon/service/logging.h"
+#include "pmon/service/metrics.h"
 #include "pmon/service/serve.h"
 
 int main(int argc, char** argv) {
@@ -80,9 +82,10 @@ int main(int argc, char** argv) {
                  "hold at the start pose before each primitive (the training examples' hold), s")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
-  app.add_option("--quiet", o.quiet_s,
-                 "a primitive starts only this long after the last (ignored) trigger of its "
-                 "transfer, s")
+  app.add_option("--detector-quiet", o.quiet_s,
+                 "a primitive starts only once the detector has been quiet this long after the "
+                 "last (ignored) trigger of its transfer, s (formerly --quiet S; --quiet is now "
+                 "the switch every pmon command has)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   app.add_option("--ramp", o.ramp_s, "ramp-up time of each primitive's twist, s")
@@ -91,8 +94,17 @@ int main(int argc, char** argv) {
   app.add_option("--rpc-deadline", o.rpc_deadline_s, "deadline of every driver call, s")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  pmon::service::LoggingOptions log;
+  pmon::service::MetricsOptions metrics;
+  pmon::service::AddLoggingFlags(app, &log);
+  pmon::service::AddQuietFlag(app, &log);
+  pmon::service::AddMetricsFlags(app, &metrics);
   CLI11_PARSE(app, argc, argv);
-  if (absl::Status st = pmon::dec::RunServer(o, listen); !st.ok()) {
+  if (auto st = pmon::service::InitLogging(log, "pmon-dec"); !st.ok()) {
+    std::cerr << "pmon-dec: " << st << "\n";
+    return 2;
+  }
+  if (absl::Status st = pmon::dec::RunServer(o, listen, metrics); !st.ok()) {
     std::cerr << "pmon-dec: " << st << "\n";
     return 1;
   }

@@ -3,7 +3,9 @@
 #include <chrono>
 
 #include "absl/strings/str_cat.h"
+#include "observe.h"
 #include "pmon/dec/grpc_links.h"
+#include "pmon/service/rpc_observer.h"
 #include "pmon/service/serve.h"
 #include "pmon/service/status.h"
 
@@ -20,7 +22,9 @@ absl::StatusOr<std::unique_ptr<Controller>> CreateGrpcController(const Controlle
 grpc::Status ControllerServiceImpl::RunTask(grpc::ServerContext* context,
                                             const v1::RunTaskRequest* request,
                                             grpc::ServerWriter<v1::TaskProgress>* writer) {
+  if (observer_) observer_->OnStart(*request);
   absl::Status s = controller_->RunTask(*request, [&](const v1::TaskProgress& p) {
+    if (observer_) observer_->OnProgress(p);
     if (context->IsCancelled()) return false;
     return writer->Write(p);
   });
@@ -34,11 +38,20 @@ grpc::Status ControllerServiceImpl::Abort(grpc::ServerContext*,
   return grpc::Status::OK;
 }
 
-absl::Status RunServer(const ControllerOptions& options, const std::string& listen) {
+absl::Status RunServer(const ControllerOptions& options, const std::string& listen,
+                       const service::MetricsOptions& metrics) {
   const service::StopSignals stop;  // before any of the server's threads exist
   auto controller = CreateGrpcController(options);
   if (!controller.ok()) return controller.status();
-  ControllerServiceImpl impl(controller->get());
+  std::unique_ptr<service::MetricsServer> endpoint;
+  if (!metrics.listen.empty()) {
+    auto m = service::MetricsServer::Start(metrics.listen);
+    if (!m.ok()) return m.status();
+    endpoint = std::move(*m);
+  }
+  TrialObserver trials(endpoint.get());
+  service::RpcObserver rpcs(endpoint.get());
+  ControllerServiceImpl impl(controller->get(), &trials);
   service::EnableHealthAndReflection();
   grpc::ServerBuilder builder;
   int port = 0;
@@ -46,6 +59,7 @@ absl::Status RunServer(const ControllerOptions& options, const std::string& list
   builder.SetMaxReceiveMessageSize(64 << 20);
   builder.SetMaxSendMessageSize(64 << 20);
   builder.RegisterService(&impl);
+  rpcs.Install(builder);
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (!server || port == 0) {
     return absl::UnavailableError(absl::StrCat("--listen = ", listen,

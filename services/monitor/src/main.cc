@@ -7,6 +7,8 @@
 
 #include "pmon/monitor/monitor_server.h"
 #include "pmon/paths/paths.h"
+#include "pmon/service/logging.h"
+#include "pmon/service/metrics.h"
 #include "pmon/service/serve.h"
 
 int main(int argc, char** argv) {
@@ -92,7 +94,16 @@ int main(int argc, char** argv) {
                      "comma-separated, e.g. -25,25,50) from the placed one — augmentation for an "
                      "on-line trigger whose position varies; calibration windows are not shifted")
           ->delimiter(',');
+  pmon::service::LoggingOptions log;
+  pmon::service::MetricsOptions metrics;
+  pmon::service::AddLoggingFlags(app, &log);
+  pmon::service::AddQuietFlag(app, &log);
+  pmon::service::AddMetricsFlags(app, &metrics);
   CLI11_PARSE(app, argc, argv);
+  if (auto st = pmon::service::InitLogging(log, "pmon-monitor"); !st.ok()) {
+    std::cerr << "pmon-monitor: " << st << "\n";
+    return 2;
+  }
 
   ServerConfig config = defaults;
   if (!config_file.empty()) {
@@ -131,5 +142,5 @@ int main(int argc, char** argv) {
       config.plugins.push_back(s);
     }
   }
-  return pmon::monitor::RunServer(config);
+  return pmon::monitor::RunServer(config, metrics);
 }

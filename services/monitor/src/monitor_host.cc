@@ -6,14 +6,17 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
-#include <iostream>
 #include <iterator>
 
 #include "pmon/framework/atomic_file.h"
 #include "pmon/framework/status.h"
+#include "pmon/service/logging.h"
+#include "pmon/service/metrics.h"
 
 namespace pmon::monitor {
 namespace fs = std::filesystem;
+using service::Log;
+using service::LogLevel;
 
 namespace {
 
@@ -40,6 +43,7 @@ MonitorHost::MonitorHost(ServerConfig config, TaskModel task, DetectorConfig det
       detector_(detector),
       loader_(config_.plugin_dirs),
       set_(std::make_shared<MonitorSet>()),
+      latency_histogram_(service::LatencyBucketsSeconds()),
       started_ns_(SteadyNowNs()) {
   auto f = std::make_shared<InstalledFusion>();
   f->message = "the plain product rule (no calibrated fusion model installed)";
@@ -143,7 +147,8 @@ absl::StatusOr<PluginReport> MonitorHost::Load(const std::string& name, std::str
     absl::Status s = blob.ok() ? g.LoadModel(*blob) : blob.status();
     if (!s.ok()) {
       h->last_fault = "saved model " + model.string() + " not loaded: " + std::string(s.message());
-      std::cerr << "pmon-monitor: " << h->last_fault << "\n";
+      Log(LogLevel::kWarn, "model_not_loaded",
+          {{"plugin", name}, {"path", model.string()}, {"error", s.message()}});
     }
   }
   h->plugin = lp.plugin;
@@ -153,7 +158,14 @@ absl::StatusOr<PluginReport> MonitorHost::Load(const std::string& name, std::str
     RebuildSetLocked();
   }
   UpdateHealth();
-  return Report(*h);
+  PluginReport report = Report(*h);
+  Log(LogLevel::kInfo, "plugin_loaded",
+      {{"plugin", name},
+       {"version", report.version},
+       {"path", report.path.string()},
+       {"trained", report.trained},
+       {"model", report.model_path.string()}});
+  return report;
 }
 
 absl::Status MonitorHost::Unload(const std::string& name) {
@@ -174,12 +186,45 @@ absl::Status MonitorHost::Unload(const std::string& name) {
     RebuildSetLocked();
   }
   UpdateHealth();
+  Log(LogLevel::kInfo, "plugin_unloaded", {{"plugin", name}});
   return absl::OkStatus();
 }
 
 absl::StatusOr<TrainStep> MonitorHost::Train(const std::string& name, const Dataset& dataset,
                                              bool save, const TrainProgressFn& progress,
                                              const std::function<bool()>& cancelled) {
+  const std::int64_t t0 = SteadyNowNs();
+  Log(LogLevel::kInfo, "training_start", {{"plugin", name}, {"examples", dataset.examples.size()}});
+  absl::StatusOr<TrainStep> done = TrainOnce(name, dataset, save, progress, cancelled);
+  const double seconds = static_cast<double>(SteadyNowNs() - t0) * 1e-9;
+  {
+    std::lock_guard<std::mutex> l(mu_);
+    TrainingReport& t = trainings_[name];
+    t.plugin = name;
+    ++(done.ok() ? t.ok : t.failed);
+    t.last_seconds = seconds;
+  }
+  if (done.ok()) {
+    Log(LogLevel::kInfo, "training_done",
+        {{"plugin", name},
+         {"windows", done->examples},
+         {"seconds", seconds},
+         {"plugin_seconds", done->seconds},
+         {"model", done->model_path.string()},
+         {"summary", done->message}});
+  } else {
+    Log(LogLevel::kWarn, "training_failed",
+        {{"plugin", name},
+         {"seconds", seconds},
+         {"code", absl::StatusCodeToString(done.status().code())},
+         {"error", done.status().message()}});
+  }
+  return done;
+}
+
+absl::StatusOr<TrainStep> MonitorHost::TrainOnce(const std::string& name, const Dataset& dataset,
+                                                 bool save, const TrainProgressFn& progress,
+                                                 const std::function<bool()>& cancelled) {
   std::lock_guard<std::mutex> admin(admin_mu_);
   PMON_ASSIGN_OR_RETURN(std::shared_ptr<HostedPlugin> h, Find(name));
   PMON_RETURN_IF_ERROR(CheckRate(dataset, "dataset"));
@@ -303,8 +348,12 @@ std::vector<PluginReport> MonitorHost::ListLoaded() const {
 
 std::vector<std::string> MonitorHost::Available() const { return loader_.Available(); }
 
-void MonitorHost::Record(const PipelineVerdict& v, std::int64_t server_ns) {
+void MonitorHost::Record(const PipelineVerdict& v, std::int64_t server_ns,
+                         std::span<const Sample> window, std::uint64_t stream) {
   verdicts_total_.fetch_add(1);
+  if (v.event < 0) verdicts_without_event_.fetch_add(1);
+  latency_histogram_.Observe(static_cast<double>(server_ns) * 1e-9);
+  trail_.Add(v, server_ns, window, stream);
   std::lock_guard<std::mutex> l(mu_);
   for (const auto& m : v.monitors) {
     auto it = plugins_.find(m.name);
@@ -313,6 +362,13 @@ void MonitorHost::Record(const PipelineVerdict& v, std::int64_t server_ns) {
     if (m.faulted || m.code == RecognizeCode::kInternal) {
       it->second->faults.fetch_add(1);
       it->second->last_fault = m.fault.empty() ? RecognizeCodeName(m.code) : m.fault;
+      Log(LogLevel::kWarn, "plugin_fault",
+          {{"plugin", m.name},
+           {"code", RecognizeCodeName(m.code)},
+           {"faulted", m.faulted},
+           {"stream", stream},
+           {"event_id", v.event_id},
+           {"fault", it->second->last_fault}});
     }
   }
   if (latencies_.size() < kLatencyWindow) {
@@ -326,6 +382,8 @@ std::shared_ptr<StreamCounters> MonitorHost::OpenStream(const std::string& peer)
   std::lock_guard<std::mutex> l(streams_mu_);
   if (static_cast<int>(streams_.size()) >= config_.max_streams) {
     ++streams_rejected_;
+    Log(LogLevel::kWarn, "monitor_stream_rejected",
+        {{"peer", peer}, {"max_streams", config_.max_streams}});
     return nullptr;
   }
   auto c = std::make_shared<StreamCounters>();
@@ -336,8 +394,24 @@ std::shared_ptr<StreamCounters> MonitorHost::OpenStream(const std::string& peer)
 }
 
 void MonitorHost::CloseStream(std::uint64_t id) {
-  std::lock_guard<std::mutex> l(streams_mu_);
-  streams_.erase(id);
+  std::shared_ptr<StreamCounters> c;
+  {
+    std::lock_guard<std::mutex> l(streams_mu_);
+    auto it = streams_.find(id);
+    if (it == streams_.end()) return;
+    c = it->second;
+    streams_.erase(it);
+  }
+  Log(LogLevel::kInfo, "monitor_stream_end",
+      {{"stream", id},
+       {"peer", c->peer},
+       {"batches", c->batches.load()},
+       {"samples", c->samples.load()},
+       {"events", c->events.load()},
+       {"verdicts", c->verdicts.load()},
+       {"gaps", c->gaps.load()},
+       {"missing", c->missing.load()},
+       {"state", task_.state(c->state.load()).name()}});
 }
 
 HostStats MonitorHost::Stats() const {
@@ -367,12 +441,15 @@ HostStats MonitorHost::Stats() const {
   }
   s.fusion = Fusion();
   s.verdicts_total = verdicts_total_.load();
+  s.verdicts_without_event = verdicts_without_event_.load();
+  s.serving = serving_.load() == 1;
   s.events_total = events_total_.load();
   s.plugins = ListLoaded();
   std::vector<std::int64_t> lat;
   {
     std::lock_guard<std::mutex> l(mu_);
     lat = latencies_;
+    for (const auto& [n, t] : trainings_) s.trainings.push_back(t);
   }
   if (!lat.empty()) {
     std::sort(lat.begin(), lat.end());
@@ -399,7 +476,11 @@ std::vector<std::string> MonitorHost::NamesLocked() const {
 }
 
 void MonitorHost::UpdateHealth() {
-  if (on_health_) on_health_(ReadyToRecognize().ok());
+  const absl::Status ready = ReadyToRecognize();
+  if (serving_.exchange(ready.ok() ? 1 : 0) != (ready.ok() ? 1 : 0)) {
+    Log(LogLevel::kInfo, "health", {{"serving", ready.ok()}, {"reason", ready.message()}});
+  }
+  if (on_health_) on_health_(ready.ok());
 }
 
 }  // namespace pmon::monitor

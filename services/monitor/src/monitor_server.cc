@@ -5,6 +5,7 @@
 #include <iterator>
 
 #include "monitor_service.h"
+#include "observe.h"
 #include "pmon/framework/fusion.h"
 #include "pmon/framework/pipeline.h"
 #include "pmon/framework/status.h"
@@ -45,7 +46,8 @@ absl::Status InstallFusionFile(const ServerConfig& config, MonitorHost& host) {
 
 }  // namespace
 
-absl::StatusOr<std::unique_ptr<MonitorServer>> MonitorServer::Start(const ServerConfig& config) {
+absl::StatusOr<std::unique_ptr<MonitorServer>> MonitorServer::Start(
+    const ServerConfig& config, const service::MetricsOptions& metrics) {
   PMON_RETURN_IF_ERROR(ValidateServerConfig(config));
   PMON_ASSIGN_OR_RETURN(TaskModel task, TaskModel::FromTextFile(config.task_file));
   PMON_ASSIGN_OR_RETURN(DetectorConfig detector, MakeDetector(config));
@@ -66,12 +68,19 @@ absl::StatusOr<std::unique_ptr<MonitorServer>> MonitorServer::Start(const Server
   }
   PMON_RETURN_IF_ERROR(InstallFusionFile(config, *server->host_));
   server->service_ = std::make_unique<MonitorServiceImpl>(server->host_.get());
+  if (!metrics.listen.empty()) {
+    PMON_ASSIGN_OR_RETURN(server->metrics_, service::MetricsServer::Start(metrics.listen));
+    AddHostMetrics(*server->metrics_, *server->host_);
+    AddStatusPage(*server->metrics_, *server->host_);
+  }
+  server->observer_ = std::make_unique<service::RpcObserver>(server->metrics_.get());
 
   service::EnableHealthAndReflection();
   grpc::ServerBuilder builder;
   int port = 0;
   builder.AddListeningPort(config.listen, grpc::InsecureServerCredentials(), &port);
   builder.RegisterService(server->service_.get());
+  server->observer_->Install(builder);
   builder.SetMaxReceiveMessageSize(config.max_message_bytes);
   builder.SetMaxSendMessageSize(config.max_message_bytes);
   builder.AddChannelArgument(GRPC_ARG_MAX_CONCURRENT_STREAMS, config.max_streams + 16);
@@ -109,9 +118,9 @@ void MonitorServer::Wait() {
   if (server_) server_->Wait();
 }
 
-int RunServer(const ServerConfig& config) {
+int RunServer(const ServerConfig& config, const service::MetricsOptions& metrics) {
   const service::StopSignals stop;  // before any server thread exists
-  auto server = MonitorServer::Start(config);
+  auto server = MonitorServer::Start(config, metrics);
   if (!server.ok()) {
     std::cerr << "pmon-monitor: " << server.status() << "\n";
     return 2;

@@ -156,7 +156,7 @@ grpc::Status MonitorServiceImpl::Recognize(grpc::ServerContext*, const v1::Recog
   RecognizeWindow(task, state, samples, req->onset_index(), host_->config().sample_rate_hz,
                   **stage, guards, fusion, features, v);
   const std::int64_t server_ns = SteadyNowNs() - t0;
-  host_->Record(v, server_ns);
+  host_->Record(v, server_ns, samples);
   ToProto(task, v, server_ns, out);
   return grpc::Status::OK;
 }

@@ -38,7 +38,7 @@ MonitorStream::MonitorStream(MonitorHost* host, grpc::CallbackServerContext* ctx
   };
   sink_.on_verdict = [this](PipelineVerdict&& v) {
     const std::int64_t server_ns = SteadyNowNs() - batch_received_ns_;
-    host_->Record(v, server_ns);
+    host_->Record(v, server_ns, pipeline_->last_window(), counters_->id);
     v1::MonitorResponse r;
     ToProto(host_->task(), v, server_ns, r.mutable_verdict());
     counters_->verdicts.fetch_add(1);

@@ -35,6 +35,17 @@ target_compile_definitions(monitor_edge_test PRIVATE
   PMON_MONITOR_BINARY="$<TARGET_FILE:pmon-monitor>")
 add_dependencies(monitor_edge_test pmon_test_centroid pmon-monitor)
 
+# Metrics, the status page (in headless Chromium when installed) and JSON logs of the process.
+pmon_add_test(monitor_observe_test monitor_observe_test.cc
+  LIBS pmon::monitor_server pmon_monitor_test_protos nlohmann_json::nlohmann_json)
+target_include_directories(monitor_observe_test PRIVATE ${CMAKE_SOURCE_DIR}/services/common/test)
+target_compile_definitions(monitor_observe_test PRIVATE
+  PMON_TEST_PLUGIN_DIR="${CMAKE_BINARY_DIR}/test_plugins"
+  PMON_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  PMON_BINARY_DIR="${CMAKE_BINARY_DIR}"
+  PMON_MONITOR_BINARY="$<TARGET_FILE:pmon-monitor>")
+add_dependencies(monitor_observe_test pmon_test_centroid pmon-monitor)
+
 # The SDK: install, build examples/monitor_plugin out of tree, load it in a server. One test,
 # about 20 s (most of it compiling the example).
 add_executable(sdk_example_test sdk_example_test.cc)

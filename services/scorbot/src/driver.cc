@@ -6,6 +6,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "pmon/framework/status.h"
+#include "pmon/service/logging.h"
 
 namespace pmon::scorbot {
 
@@ -76,6 +77,7 @@ void Driver::Stop(StopReason reason) {
 }
 
 void Driver::EnterFault(std::string why) {
+  service::Log(service::LogLevel::kWarn, "driver_fault", {{"reason", why}, {"stamp_ns", now_ns_}});
   Stop(pmon::v1::STOP_REASON_FAULT);
   state_ = State::kFault;
   fault_ = std::move(why);
@@ -329,6 +331,10 @@ int Driver::Step(std::span<StepRecord> out, const HeldTwist* hold, std::uint64_t
       if (stamp - last_command_ns_ > watchdog_ns_) {
         Stop(pmon::v1::STOP_REASON_WATCHDOG);
         ++watchdog_trips_;
+        service::Log(service::LogLevel::kWarn, "watchdog_trip",
+                     {{"stamp_ns", stamp},
+                      {"silent_ms", (stamp - last_command_ns_) * 1e-6},
+                      {"trips", watchdog_trips_}});
       }
     } else if (state_ == State::kMoving && mode_ == pmon::v1::MOTION_MODE_POINT_MOVE &&
                backend_->motion_changes_signal()) {

@@ -5,6 +5,8 @@
 #include "CLI/CLI.hpp"
 #include "pmon/paths/paths.h"
 #include "pmon/scorbot/server.h"
+#include "pmon/service/logging.h"
+#include "pmon/service/metrics.h"
 #include "pmon/service/serve.h"
 
 int main(int argc, char** argv) {
@@ -48,7 +50,15 @@ int main(int argc, char** argv) {
                  "protective stop (FAULT) above this force during a motion, N")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  pmon::service::LoggingOptions log;
+  pmon::service::AddLoggingFlags(app, &log);
+  pmon::service::AddQuietFlag(app, &log);
+  pmon::service::AddMetricsFlags(app, &o.metrics);
   CLI11_PARSE(app, argc, argv);
+  if (auto st = pmon::service::InitLogging(log, "pmon-scorbot"); !st.ok()) {
+    std::cerr << "pmon-scorbot: " << st << "\n";
+    return 2;
+  }
   o.driver.watchdog_timeout_s = watchdog_ms * 1e-3;
   o.clock = clock == "on-demand" ? pmon::scorbot::ClockMode::kOnDemand
                                  : pmon::scorbot::ClockMode::kRealTime;

@@ -265,18 +265,24 @@ grpc::Status ScorbotServiceImpl::StreamSensors(ServerContext* ctx,
   return grpc::Status::OK;
 }
 
-absl::StatusOr<std::unique_ptr<ScorbotServer>> ScorbotServer::Start(std::unique_ptr<Driver> driver,
-                                                                    ClockMode clock,
-                                                                    const std::string& listen) {
+absl::StatusOr<std::unique_ptr<ScorbotServer>> ScorbotServer::Start(
+    std::unique_ptr<Driver> driver, ClockMode clock, const std::string& listen,
+    const service::MetricsOptions& metrics) {
   std::unique_ptr<ScorbotServer> s(new ScorbotServer());
   s->driver_ = std::move(driver);
   PMON_RETURN_IF_ERROR(s->driver_->Boot());
   s->clock_ = std::make_unique<CellClock>(s->driver_.get(), clock);
   s->service_ = std::make_unique<ScorbotServiceImpl>(s->driver_.get(), s->clock_.get());
+  if (!metrics.listen.empty()) {
+    PMON_ASSIGN_OR_RETURN(s->metrics_, service::MetricsServer::Start(metrics.listen));
+    AddDriverMetrics(*s->metrics_, *s->driver_);
+  }
+  s->observer_ = std::make_unique<service::RpcObserver>(s->metrics_.get());
   service::EnableHealthAndReflection();
   grpc::ServerBuilder builder;
   builder.AddListeningPort(listen, grpc::InsecureServerCredentials(), &s->port_);
   builder.RegisterService(s->service_.get());
+  s->observer_->Install(builder);
   s->server_ = builder.BuildAndStart();
   if (s->server_ == nullptr || s->port_ == 0) {
     return absl::UnavailableError(absl::StrCat("--listen = ", listen, ": cannot bind"));
@@ -340,7 +346,7 @@ absl::Status RunServer(const RunOptions& o) {
   const service::StopSignals stop;  // before the server's threads exist
   PMON_ASSIGN_OR_RETURN(auto server,
                         ScorbotServer::Start(std::make_unique<Driver>(std::move(backend), o.driver),
-                                             o.clock, o.listen));
+                                             o.clock, o.listen, o.metrics));
   service::ServeUntilStopped(stop, "pmon-scorbot", server->address(), [&] { server->Shutdown(); });
   return absl::OkStatus();
 }

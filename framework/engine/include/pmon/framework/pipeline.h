@@ -214,6 +214,9 @@ class Pipeline {
   std::int64_t gaps() const { return ring_.gaps(); }
   std::int64_t missing_samples() const { return ring_.missing_samples(); }
   bool window_open() const { return open_; }
+  // The samples the last verdict was scored on (empty before the first; valid until the next
+  // window closes) — for the monitor's status page.
+  std::span<const Sample> last_window() const { return last_window_; }
 
  private:
   Pipeline(const TaskModel* task, DetectorConfig detector, std::unique_ptr<FeatureStage> stage,
@@ -231,6 +234,7 @@ class Pipeline {
   std::vector<std::shared_ptr<GuardedMonitor>> guards_;
   SampleRing ring_;
   std::vector<Sample> window_;
+  std::span<const Sample> last_window_;  // into window_
   std::vector<double> features_;
   int state_;
   int window_state_ = -1;

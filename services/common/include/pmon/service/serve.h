@@ -6,7 +6,8 @@
 // Start-up contract of a server binary (the demo, the tests and scripts read it): once the server
 // serves it prints exactly one line "listening on HOST:PORT" on stdout (flushed), HOST as given to
 // --listen and PORT the bound one (port 0 picks a free one). On SIGINT or SIGTERM it says
-// "<program>: signal N, shutting down" on stderr, shuts down gracefully (open calls get a grace
+// "<program>: signal N, shutting down" on stderr (with --log-format json, as the "message" of a
+// "shutdown" log line), shuts down gracefully (open calls get a grace
 // time, then are cancelled) and exits 0.
 //
 // Signals: StopSignals blocks SIGINT and SIGTERM in the constructing thread, so every thread

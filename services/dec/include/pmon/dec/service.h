@@ -11,6 +11,7 @@
 #include "absl/status/statusor.h"
 #include "grpcpp/grpcpp.h"
 #include "pmon/dec/controller.h"
+#include "pmon/service/metrics.h"
 #include "pmon/v1/controller.grpc.pb.h"
 
 namespace pmon::dec {
@@ -19,10 +20,13 @@ namespace pmon::dec {
 // INVALID_ARGUMENT names a bad option (both addresses are needed here).
 absl::StatusOr<std::unique_ptr<Controller>> CreateGrpcController(const ControllerOptions& options);
 
-// The gRPC service over a Controller.
+class TrialObserver;
+
+// The gRPC service over a Controller; `observer` (optional) logs and counts the trials.
 class ControllerServiceImpl final : public pmon::v1::ControllerService::Service {
  public:
-  explicit ControllerServiceImpl(Controller* controller) : controller_(controller) {}
+  explicit ControllerServiceImpl(Controller* controller, TrialObserver* observer = nullptr)
+      : controller_(controller), observer_(observer) {}
   grpc::Status RunTask(grpc::ServerContext* context, const pmon::v1::RunTaskRequest* request,
                        grpc::ServerWriter<pmon::v1::TaskProgress>* writer) override;
   grpc::Status Abort(grpc::ServerContext* context, const pmon::v1::ControllerAbortRequest* request,
@@ -30,10 +34,13 @@ class ControllerServiceImpl final : public pmon::v1::ControllerService::Service 
 
  private:
   Controller* controller_;
+  TrialObserver* observer_;
 };
 
 // Starts the server, prints "listening on HOST:PORT" (flushed) once it serves, blocks until
-// SIGINT/SIGTERM, then shuts down (aborting a running trial).
-absl::Status RunServer(const ControllerOptions& options, const std::string& listen);
+// SIGINT/SIGTERM, then shuts down (aborting a running trial). With `metrics.listen`, serves the
+// trial and RPC metrics there (docs/observability.md).
+absl::Status RunServer(const ControllerOptions& options, const std::string& listen,
+                       const service::MetricsOptions& metrics = {});
 
 }  // namespace pmon::dec

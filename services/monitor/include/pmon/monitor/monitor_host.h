@@ -21,6 +21,11 @@
 // Health: serving iff at least one plugin is loaded and every loaded plugin is trained; the
 // `on_health` callback hears every change of it (the server maps it onto grpc.health.v1).
 //
+// Observability: the host logs loads, trainings, plugin faults, health changes and each Monitor
+// stream's end with its counters (services/common logging.h); Record keeps the last verdicts and
+// window for the status page (verdict_trail.h) and the server-side latency in a histogram — both
+// allocation-free. Metrics are collected from Stats() at scrape time (src/host_metrics.cc).
+//
 // Threading: every public method may be called from any thread. Load/Unload/Train/PutModel/
 // Calibrate are serialised among themselves; reads (Current, CurrentFusion, Stats, counters) do
 // not wait for a training to finish.
@@ -33,6 +38,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -43,6 +49,8 @@
 #include "pmon/framework/plugin_loader.h"
 #include "pmon/framework/task_model.h"
 #include "pmon/monitor/server_config.h"
+#include "pmon/monitor/verdict_trail.h"
+#include "prometheus/histogram.h"
 
 namespace pmon::monitor {
 
@@ -84,11 +92,21 @@ struct LatencyReport {
   double p50_us = 0, p99_us = 0, max_us = 0;
 };
 
+// Training runs of one plugin since the server started (kept across unloads).
+struct TrainingReport {
+  std::string plugin;
+  std::uint64_t ok = 0, failed = 0;
+  double last_seconds = 0;  // wall time of the last run, received → done or failed
+};
+
 struct HostStats {
   double uptime_s = 0;
   std::string task, feature_stage;
+  bool serving = false;  // the health flag
   std::uint64_t streams_active = 0, streams_total = 0, streams_rejected = 0;
   std::uint64_t events_total = 0, verdicts_total = 0;
+  std::uint64_t verdicts_without_event = 0;  // of verdicts_total: no monitor gave an answer
+  std::vector<TrainingReport> trainings;
   std::vector<StreamReport> streams;
   std::vector<PluginReport> plugins;
   std::optional<LatencyReport> latency;  // absent until a verdict was recorded
@@ -224,11 +242,19 @@ class MonitorHost {
   std::shared_ptr<StreamCounters> OpenStream(const std::string& peer);
   void CloseStream(std::uint64_t id);
   void CountEvent() { events_total_.fetch_add(1); }
-  // Counts a verdict's monitor outcomes and its server-side latency.
-  void Record(const PipelineVerdict& verdict, std::int64_t server_ns);
+  // Counts a verdict's monitor outcomes and its server-side latency; keeps it, with the window's
+  // samples when given, for the status page. Allocation-free unless a plugin faulted (logged).
+  void Record(const PipelineVerdict& verdict, std::int64_t server_ns,
+              std::span<const Sample> window = {}, std::uint64_t stream = 0);
   HostStats Stats() const;
+  const VerdictTrail& trail() const { return trail_; }
+  // Server-side latency (batch received → verdict sent), seconds, as a Prometheus histogram.
+  prometheus::ClientMetric LatencyHistogram() const { return latency_histogram_.Collect(); }
 
  private:
+  absl::StatusOr<TrainStep> TrainOnce(const std::string& name, const Dataset& dataset, bool save,
+                                      const TrainProgressFn& progress,
+                                      const std::function<bool()>& cancelled);
   PluginReport Report(const HostedPlugin& h) const;
   std::filesystem::path ModelPath(const std::string& name) const;
   absl::Status SaveModelFile(const std::string& name, std::string_view blob);
@@ -256,7 +282,11 @@ class MonitorHost {
   std::shared_ptr<const InstalledFusion> fusion_;  // under mu_; never null
   std::vector<std::int64_t> latencies_;
   std::size_t latency_next_ = 0;
-  std::atomic<std::uint64_t> events_total_{0}, verdicts_total_{0};
+  std::atomic<std::uint64_t> events_total_{0}, verdicts_total_{0}, verdicts_without_event_{0};
+  std::map<std::string, TrainingReport> trainings_;  // under mu_
+  std::atomic<int> serving_{-1};                     // last health flag told (-1: none yet)
+  VerdictTrail trail_;
+  prometheus::Histogram latency_histogram_;
   mutable std::mutex streams_mu_;
   std::map<std::uint64_t, std::shared_ptr<StreamCounters>> streams_;
   std::uint64_t streams_total_ = 0, streams_rejected_ = 0;

@@ -22,6 +22,8 @@
 
 #include "absl/status/statusor.h"
 #include "pmon/monitor/server_config.h"
+#include "pmon/service/metrics.h"
+#include "pmon/service/rpc_observer.h"
 
 namespace pmon::monitor {
 
@@ -30,12 +32,17 @@ class MonitorHost;
 class MonitorServer {
  public:
   // Validates the config, loads the task, the plugins and their saved models, installs the
-  // --fusion model, and starts serving. UNAVAILABLE when the address cannot be bound.
-  static absl::StatusOr<std::unique_ptr<MonitorServer>> Start(const ServerConfig& config);
+  // --fusion model, and starts serving. UNAVAILABLE when the address cannot be bound. With
+  // `metrics.listen`, also serves /metrics, the status page / and /status.json there
+  // (src/observe.h). Every RPC is logged (services/common rpc_observer.h).
+  static absl::StatusOr<std::unique_ptr<MonitorServer>> Start(
+      const ServerConfig& config, const service::MetricsOptions& metrics = {});
   ~MonitorServer();
 
   const std::string& address() const { return address_; }  // HOST:PORT with the bound port
   int port() const { return port_; }
+  // HOST:PORT of the metrics endpoint; empty without one.
+  std::string metrics_address() const { return metrics_ ? metrics_->address() : std::string(); }
   MonitorHost& host() { return *host_; }
   std::shared_ptr<grpc::Channel> InProcessChannel();
   // Stops accepting calls, cancels open streams after `grace`.
@@ -46,6 +53,8 @@ class MonitorServer {
   MonitorServer() = default;
   std::unique_ptr<MonitorHost> host_;
   std::unique_ptr<grpc::Service> service_;
+  std::unique_ptr<service::MetricsServer> metrics_;  // reads host_; outlives server_
+  std::unique_ptr<service::RpcObserver> observer_;   // the interceptors point into it
   std::unique_ptr<grpc::Server> server_;
   std::string address_;
   int port_ = 0;
@@ -54,6 +63,6 @@ class MonitorServer {
 // The pmon-monitor process: blocks SIGINT and SIGTERM, starts the server, prints "listening on
 // HOST:PORT" (services/common serve.h), runs until a stop signal, shuts down gracefully. Returns
 // the exit code: 0 after a signal, 2 when the server cannot start (the reason on stderr).
-int RunServer(const ServerConfig& config);
+int RunServer(const ServerConfig& config, const service::MetricsOptions& metrics = {});
 
 }  // namespace pmon::monitor

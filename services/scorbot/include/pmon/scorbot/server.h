@@ -17,6 +17,8 @@
 #include "grpcpp/server.h"
 #include "pmon/scorbot/cell_clock.h"
 #include "pmon/scorbot/driver.h"
+#include "pmon/service/metrics.h"
+#include "pmon/service/rpc_observer.h"
 #include "pmon/v1/scorbot.grpc.pb.h"
 
 namespace pmon::scorbot {
@@ -74,15 +76,18 @@ void FillBatch(std::span<const StepRecord> records, const TaskModel& task, int* 
 class ScorbotServer {
  public:
   // Boots the driver and starts serving on `listen` ("HOST:PORT"; port 0 picks a free one).
-  // UNAVAILABLE when the address cannot be bound.
-  static absl::StatusOr<std::unique_ptr<ScorbotServer>> Start(std::unique_ptr<Driver> driver,
-                                                              ClockMode clock,
-                                                              const std::string& listen);
+  // UNAVAILABLE when the address cannot be bound. With `metrics.listen`, serves the driver's
+  // state as pmon_scorbot_* metrics and the RPC metrics there (docs/observability.md).
+  static absl::StatusOr<std::unique_ptr<ScorbotServer>> Start(
+      std::unique_ptr<Driver> driver, ClockMode clock, const std::string& listen,
+      const service::MetricsOptions& metrics = {});
   ~ScorbotServer();
 
   // "HOST:PORT" with the bound port.
   const std::string& address() const { return address_; }
   int port() const { return port_; }
+  // HOST:PORT of the metrics endpoint; empty without one.
+  std::string metrics_address() const { return metrics_ ? metrics_->address() : std::string(); }
   Driver& driver() { return *driver_; }
   void Shutdown();
   void Wait();
@@ -92,10 +97,16 @@ class ScorbotServer {
   std::unique_ptr<Driver> driver_;
   std::unique_ptr<CellClock> clock_;
   std::unique_ptr<ScorbotServiceImpl> service_;
+  std::unique_ptr<service::MetricsServer> metrics_;  // reads driver_ and clock_
+  std::unique_ptr<service::RpcObserver> observer_;   // the interceptors point into it
   std::unique_ptr<grpc::Server> server_;
   std::string address_;
   int port_ = 0;
 };
+
+// Serves the driver's state on `metrics` (pmon_scorbot_* families, collected at scrape time).
+// `driver` must outlive `metrics`.
+void AddDriverMetrics(service::MetricsServer& metrics, const Driver& driver);
 
 // What the `pmon-scorbot` binary needs.
 struct RunOptions {
@@ -105,6 +116,7 @@ struct RunOptions {
   std::filesystem::path replay;  // --backend replay
   ClockMode clock = ClockMode::kRealTime;
   DriverOptions driver;
+  service::MetricsOptions metrics;  // --metrics-listen
 };
 
 // Builds the back end named in `options`. INVALID_ARGUMENT for an unknown one or a missing
