@@ -43,8 +43,11 @@ target_compile_definitions(monitor_observe_test PRIVATE
   PMON_TEST_PLUGIN_DIR="${CMAKE_BINARY_DIR}/test_plugins"
   PMON_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   PMON_BINARY_DIR="${CMAKE_BINARY_DIR}"
-  PMON_MONITOR_BINARY="$<TARGET_FILE:pmon-monitor>")
-add_dependencies(monitor_observe_test pmon_test_centroid pmon-monitor)
+  PMON_MONITOR_BINARY="$<TARGET_FILE:pmon-monitor>"
+  PMON_SCORBOT_BINARY="$<TARGET_FILE:pmon-scorbot>"
+  PMON_DEC_BINARY="$<TARGET_FILE:pmon-dec>")
+target_link_libraries(monitor_observe_test PRIVATE pmon::grpc_scorbot)
+add_dependencies(monitor_observe_test pmon_test_centroid pmon-monitor pmon-scorbot pmon-dec)
 
 # The SDK: install, build examples/monitor_plugin out of tree, load it in a server. One test,
 # about 20 s (most of it compiling the example).

@@ -13,6 +13,7 @@
 
 #include "http_get.h"
 #include "pmon/monitor/verdict_trail.h"
+#include "pmon/v1/scorbot.grpc.pb.h"
 #include "server_fixture.h"
 
 extern char** environ;
@@ -185,52 +186,79 @@ TEST_P(MonitorObserveTest, StatusPageRendersInHeadlessChromium) {
 
 INSTANTIATE_TEST_SUITE_P(Loopback, MonitorObserveTest, ::testing::Values(true));
 
+std::string ReadFile(const fs::path& p) {
+  std::ifstream in(p);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+// A server process started with `args` and --listen/--metrics-listen 127.0.0.1:0 --log-format
+// json, stdout and stderr in files; ready once both its addresses are known.
+struct ServerProcess {
+  pid_t pid = -1;
+  fs::path out, err;
+  std::string address, metrics;
+
+  ServerProcess(const fs::path& dir, std::vector<std::string> args) {
+    out = dir / (fs::path(args[0]).filename().string() + ".out");
+    err = dir / (fs::path(args[0]).filename().string() + ".err");
+    for (const char* a :
+         {"--listen", "127.0.0.1:0", "--log-format", "json", "--metrics-listen", "127.0.0.1:0"}) {
+      args.emplace_back(a);
+    }
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_addopen(&fa, 1, out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_addopen(&fa, 2, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    if (posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ) != 0) pid = -1;
+    posix_spawn_file_actions_destroy(&fa);
+    // Both endpoints are known once the server serves: the stdout line, the metrics log line.
+    const std::regex listening("^listening on (127\\.0\\.0\\.1:[0-9]+)\n");
+    const std::regex metrics_line("\"metrics_listening\",\"address\":\"([^\"]+)\"");
+    for (int i = 0; pid > 0 && i < 1000 && (address.empty() || metrics.empty()); ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      std::smatch m;
+      const std::string o = ReadFile(out), e = ReadFile(err);
+      if (std::regex_search(o, m, listening)) address = m[1];
+      if (std::regex_search(e, m, metrics_line)) metrics = m[1];
+      if (waitpid(pid, nullptr, WNOHANG) == pid) pid = -1;  // it exited: its reason is in `err`
+    }
+  }
+  // SIGTERM, then the exit code (-1 unless it exited).
+  int Stop() {
+    if (pid <= 0) return -1;
+    kill(pid, SIGTERM);
+    int status = 0;
+    waitpid(pid, &status, 0);
+    pid = -1;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  }
+  ~ServerProcess() {
+    if (pid > 0) {
+      kill(pid, SIGKILL);
+      waitpid(pid, nullptr, 0);
+    }
+  }
+};
+
+fs::path TempDir(const std::string& name) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("pmon_observe_" + name + "_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  return dir;
+}
+
 // pmon-monitor --log-format json: every stderr line is one JSON object; RPCs (peer, method,
 // code, duration), the stream's end with its counters, and the shutdown are there.
 TEST(MonitorProcessLogTest, JsonLogsOneObjectPerLine) {
-  const fs::path dir = fs::temp_directory_path() / ("pmon_observe_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
-  const fs::path out = dir / "out", err = dir / "err";
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, 1, out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_addopen(&fa, 2, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  std::vector<std::string> args = {PMON_MONITOR_BINARY,
-                                   "--listen",
-                                   "127.0.0.1:0",
-                                   "--plugin-dir",
-                                   PMON_TEST_PLUGIN_DIR,
-                                   "--task",
-                                   std::string(PMON_SOURCE_DIR) + "/tasks/l_shape_planar.textproto",
-                                   "--log-format",
-                                   "json",
-                                   "--metrics-listen",
-                                   "127.0.0.1:0"};
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid = -1;
-  ASSERT_EQ(posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ), 0);
-  posix_spawn_file_actions_destroy(&fa);
-  auto read = [](const fs::path& p) {
-    std::ifstream in(p);
-    return std::string(std::istreambuf_iterator<char>(in), {});
-  };
-  // Both endpoints appear once the server serves: the stdout line, the metrics log line.
-  std::string address, metrics;
-  for (int i = 0; i < 500 && (address.empty() || metrics.empty()); ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    std::smatch mm;
-    const std::string o = read(out), e = read(err);
-    if (std::regex_search(o, mm, std::regex("^listening on (127\\.0\\.0\\.1:[0-9]+)\n"))) {
-      address = mm[1];
-    }
-    if (std::regex_search(e, mm, std::regex("\"metrics_listening\",\"address\":\"([^\"]+)\""))) {
-      metrics = mm[1];
-    }
-  }
-  ASSERT_FALSE(address.empty()) << read(err);
-  ASSERT_FALSE(metrics.empty()) << read(err);
+  const fs::path dir = TempDir("monitor");
+  ServerProcess server(dir, {PMON_MONITOR_BINARY, "--plugin-dir", PMON_TEST_PLUGIN_DIR, "--task",
+                             std::string(PMON_SOURCE_DIR) + "/tasks/l_shape_planar.textproto"});
+  const std::string address = server.address, metrics = server.metrics;
+  ASSERT_FALSE(address.empty()) << ReadFile(server.err);
+  ASSERT_FALSE(metrics.empty()) << ReadFile(server.err);
   auto stub =
       v1::MonitorService::NewStub(grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
   {
@@ -259,13 +287,11 @@ TEST(MonitorProcessLogTest, JsonLogsOneObjectPerLine) {
                              "service=\"pmon.v1.MonitorService\"} 1"),
             std::string::npos)
       << scrape.body;
-  ASSERT_EQ(kill(pid, SIGTERM), 0);
-  int status = 0;
-  ASSERT_EQ(waitpid(pid, &status, 0), pid);
-  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status;
-  EXPECT_EQ(read(out), "listening on " + address + "\n");  // stdout: the one line, unchanged
+  EXPECT_EQ(server.Stop(), 0);
+  // stdout: the one line, unchanged.
+  EXPECT_EQ(ReadFile(server.out), "listening on " + address + "\n");
 
-  std::stringstream lines(read(err));
+  std::stringstream lines(ReadFile(server.err));
   std::map<std::string, std::vector<nlohmann::json>> by_event;
   int n = 0;
   for (std::string line; std::getline(lines, line); ++n) {
@@ -286,7 +312,7 @@ TEST(MonitorProcessLogTest, JsonLogsOneObjectPerLine) {
     return nlohmann::json();
   };
   const auto stats = rpc("GetStats");
-  ASSERT_FALSE(stats.is_null()) << read(err);
+  ASSERT_FALSE(stats.is_null()) << ReadFile(server.err);
   EXPECT_EQ(stats["level"], "info");
   EXPECT_EQ(stats["code"], "OK");
   EXPECT_EQ(stats["peer"].get<std::string>().rfind("ipv4:127.0.0.1:", 0), 0u) << stats;
@@ -305,6 +331,46 @@ TEST(MonitorProcessLogTest, JsonLogsOneObjectPerLine) {
   EXPECT_EQ(by_event["monitor_stream_end"][0]["state"], "g1");
   ASSERT_EQ(by_event["shutdown"].size(), 1u);
   EXPECT_EQ(by_event["shutdown"][0]["message"], "pmon-monitor: signal 15, shutting down");
+  fs::remove_all(dir);
+}
+
+// --metrics-listen on the two other servers: the driver's state and the DEC's trial families,
+// and the RPC families of the shared interceptor.
+TEST(ServerProcessMetricsTest, ScorbotAndDecServeTheirMetrics) {
+  const fs::path dir = TempDir("scorbot_dec");
+  // The replay back end on the lp1 windows (no MuJoCo needed).
+  ASSERT_TRUE(WriteDataset(dir / "lp1.pmds", testing::ReadUciLp1(PMON_SOURCE_DIR)).ok());
+  ServerProcess scorbot(dir, {PMON_SCORBOT_BINARY, "--backend", "replay", "--replay",
+                              (dir / "lp1.pmds").string(), "--task",
+                              testing::UciTaskPath(PMON_SOURCE_DIR)});
+  ASSERT_FALSE(scorbot.metrics.empty()) << ReadFile(scorbot.err);
+  {
+    auto stub = v1::ScorbotService::NewStub(
+        grpc::CreateChannel(scorbot.address, grpc::InsecureChannelCredentials()));
+    v1::RobotState st;
+    auto ctx = Ctx();
+    ASSERT_TRUE(stub->GetState(ctx.get(), {}, &st).ok());
+  }
+  const auto sm = HttpGet(scorbot.metrics, "/metrics");
+  ASSERT_EQ(sm.status, 200);
+  EXPECT_EQ(MetricValue(sm.body, "pmon_scorbot_state{state=\"UNHOMED\"}"), 1) << sm.body;
+  EXPECT_EQ(MetricValue(sm.body, "pmon_scorbot_state{state=\"FAULT\"}"), 0);
+  EXPECT_EQ(MetricValue(sm.body, "pmon_scorbot_servo_on"), 0);
+  EXPECT_EQ(MetricValue(sm.body, "pmon_rpc_handled_total{code=\"OK\",method=\"GetState\","
+                                 "service=\"pmon.v1.ScorbotService\"}"),
+            1);
+  EXPECT_EQ(HttpGet(scorbot.metrics, "/").status, 404);  // the status page is the monitor's
+
+  ServerProcess dec(dir, {PMON_DEC_BINARY, "--scorbot", scorbot.address, "--monitor",
+                          "127.0.0.1:1", "--task",
+                          std::string(PMON_SOURCE_DIR) + "/tasks/l_shape_planar.textproto"});
+  ASSERT_FALSE(dec.metrics.empty()) << ReadFile(dec.err);
+  const auto dm = HttpGet(dec.metrics, "/metrics");
+  ASSERT_EQ(dm.status, 200);
+  EXPECT_EQ(MetricValue(dm.body, "pmon_dec_trial_running"), 0) << dm.body;
+  EXPECT_EQ(MetricValue(dm.body, "pmon_dec_event_to_verdict_seconds_count"), 0);
+  EXPECT_EQ(dec.Stop(), 0);
+  EXPECT_EQ(scorbot.Stop(), 0);
   fs::remove_all(dir);
 }
 
