@@ -9,11 +9,15 @@ target_include_directories(pmon_service_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR
 target_link_libraries(pmon_service_common
   PUBLIC gRPC::grpc++ absl::status absl::statusor prometheus-cpp::core Threads::Threads
   PRIVATE pmon::flags gRPC::grpc++_reflection spdlog::spdlog civetweb::civetweb-cpp CLI11::CLI11
-          absl::strings)
+          nlohmann_json::nlohmann_json absl::strings)
 target_compile_definitions(pmon_service_common PRIVATE PMON_VERSION="${PROJECT_VERSION}")
 
 if(PMON_BUILD_TESTS)
   pmon_add_test(service_common_test test/service_common_test.cc LIBS pmon::service_common)
   pmon_add_test(service_observe_test test/observe_test.cc
     LIBS pmon::service_common nlohmann_json::nlohmann_json)
+  # The Grafana dashboard queries only metric families the servers export.
+  find_program(PMON_PYTHON3 python3 REQUIRED)
+  add_test(NAME grafana_dashboard_metrics
+           COMMAND ${PMON_PYTHON3} ${CMAKE_SOURCE_DIR}/grafana/check_dashboard.py ${CMAKE_SOURCE_DIR})
 endif()

@@ -238,7 +238,7 @@ absl::StatusOr<pmon::v1::EventExample> RunExample(Cell& cell, int event,
   if (hold_n > first) ex.set_motion_start_index(static_cast<int>(hold_n - first));
   *ex.mutable_scenario() = params;
   auto* b = ex.mutable_samples();
-  b->set_frame_id("task");
+  b->set_frame_id(task.proto().wrench_frame());  // the sensor frame (docs/frames.md)
   AppendSamples(std::span<const Sample>(samples.data() + first, onset + post - first), b);
   return ex;
 }
@@ -374,7 +374,7 @@ absl::StatusOr<SignalRecord> RecordSliding(const TaskModel& task, const SlidingO
                                          " is not in state " + task.state(state).name());
   }
   SignalRecord rec;
-  rec.frame_id = "task";
+  rec.frame_id = task.proto().wrench_frame();
   rec.sample_rate_hz = o.cell.sensor_hz;
   const auto n = static_cast<std::int64_t>(o.duration_s * o.cell.sensor_hz);
   rec.samples.reserve(n);

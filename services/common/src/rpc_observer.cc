@@ -93,7 +93,7 @@ class CallInterceptor final : public grpc::experimental::Interceptor {
     if (m->QueryInterceptionHookPoint(InterceptionHookPoints::POST_RECV_INITIAL_METADATA)) {
       peer_ = info_->server_context()->peer();
       if (streaming_) {
-        Log(quiet_ ? LogLevel::kDebug : LogLevel::kInfo, "stream_start",
+        Log(LogLevel::kDebug, "stream_start",
             {{"peer", peer_}, {"method", method_}});
       }
     }

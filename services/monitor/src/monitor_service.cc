@@ -128,6 +128,9 @@ grpc::Status MonitorServiceImpl::Recognize(grpc::ServerContext*, const v1::Recog
   if (absl::Status s = ValidateBatch(req->window()); !s.ok()) {
     return ToGrpcStatus(absl::InvalidArgumentError("window: " + std::string(s.message())));
   }
+  if (absl::Status s = CheckBatchFrame(req->window(), task); !s.ok()) {
+    return ToGrpcStatus(absl::InvalidArgumentError("window: " + std::string(s.message())));
+  }
   if (absl::Status s = CheckStampRate(req->window(), host_->config().sample_rate_hz); !s.ok()) {
     return ToGrpcStatus(absl::Status(s.code(), "window: " + std::string(s.message())));
   }

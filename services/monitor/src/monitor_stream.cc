@@ -114,6 +114,9 @@ absl::Status MonitorStream::Handle() {
   if (absl::Status s = ValidateBatch(b); !s.ok()) {
     return absl::InvalidArgumentError(where + std::string(s.message()));
   }
+  if (absl::Status s = CheckBatchFrame(b, host_->task()); !s.ok()) {
+    return absl::InvalidArgumentError(where + std::string(s.message()));
+  }
   if (b.stamp_ns_size() == 0) return absl::OkStatus();
   if (has_last_stamp_ && b.stamp_ns(0) <= last_stamp_ns_) {
     return absl::InvalidArgumentError(

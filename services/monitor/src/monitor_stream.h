@@ -7,7 +7,8 @@
 // stalls the others and no verdict is dropped.
 //
 // Edge checks per batch (each ends the stream with its status): ValidateBatch (INVALID_ARGUMENT
-// naming batch, sample and field), stamps after the previous batch's (INVALID_ARGUMENT), stamps
+// naming batch, sample and field), the frame against the task's (INVALID_ARGUMENT naming both,
+// proto_convert.h CheckBatchFrame), stamps after the previous batch's (INVALID_ARGUMENT), stamps
 // at the server's rate (FAILED_PRECONDITION naming both rates, proto_convert.h CheckStampRate),
 // a known contact state (INVALID_ARGUMENT).
 

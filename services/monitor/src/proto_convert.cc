@@ -153,6 +153,14 @@ CalibrateRequest FromProto(const v1::CalibrateRequest& in) {
   return r;
 }
 
+absl::Status CheckBatchFrame(const v1::SensorBatch& b, const TaskModel& task) {
+  const std::string& want = task.proto().wrench_frame();
+  if (b.frame_id().empty() || want.empty() || b.frame_id() == want) return absl::OkStatus();
+  return absl::InvalidArgumentError("frame_id = '" + b.frame_id() +
+                                    "'. Violated constraint: the wrench frame of task '" +
+                                    task.name() + "', wrench_frame = '" + want + "'");
+}
+
 absl::Status CheckStampRate(const v1::SensorBatch& b, double sample_rate_hz) {
   const int n = b.stamp_ns_size();
   if (n < 2) return absl::OkStatus();

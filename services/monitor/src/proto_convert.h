@@ -35,4 +35,8 @@ CalibrateRequest FromProto(const v1::CalibrateRequest& in);
 inline constexpr double kRateBand = 0.5;
 absl::Status CheckStampRate(const v1::SensorBatch& batch, double sample_rate_hz);
 
+// The batch's frame against the task's (docs/frames.md): INVALID_ARGUMENT naming both when both
+// are given and differ; an empty frame_id or wrench_frame is not checked.
+absl::Status CheckBatchFrame(const v1::SensorBatch& batch, const TaskModel& task);
+
 }  // namespace pmon::monitor

@@ -184,6 +184,43 @@ TEST_P(MonitorObserveTest, StatusPageRendersInHeadlessChromium) {
   EXPECT_EQ(std::string(sig, 8), std::string("\x89PNG\r\n\x1a\n", 8));
 }
 
+// docs/frames.md: a batch naming another frame than the task's wrench_frame is refused, naming
+// both; the task's own frame and an unnamed one are accepted.
+TEST_P(MonitorObserveTest, ABatchInAnotherFrameThanTheTasksIsInvalidArgumentNamingBoth) {
+  StartServer();
+  auto stream = [&](const std::string& frame) {
+    auto ctx = Ctx();
+    auto call = stub_->Monitor(ctx.get());
+    v1::MonitorRequest req;
+    *req.mutable_batch() = Batch(std::span(data_->stream).first(kBatch));
+    req.mutable_batch()->set_frame_id(frame);
+    call->Write(req);
+    call->WritesDone();
+    v1::MonitorResponse resp;
+    while (call->Read(&resp)) {
+    }
+    return call->Finish();
+  };
+  EXPECT_TRUE(stream("uci_wrist_sensor").ok());
+  EXPECT_TRUE(stream("").ok());
+  const grpc::Status bad = stream("task");
+  EXPECT_EQ(bad.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(bad.error_message(),
+            "batch 0: frame_id = 'task'. Violated constraint: the wrench frame of task 'uci_lp1', "
+            "wrench_frame = 'uci_wrist_sensor'");
+  v1::RecognizeRequest r;
+  r.set_state("approach");
+  *r.mutable_window() = Batch(std::span(data_->stream).first(kWindow));
+  r.mutable_window()->set_frame_id("scorbot_wrist_ft");
+  v1::Verdict v;
+  auto ctx = Ctx();
+  const grpc::Status rs = stub_->Recognize(ctx.get(), r, &v);
+  EXPECT_EQ(rs.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(rs.error_message().find("window: frame_id = 'scorbot_wrist_ft'"), std::string::npos)
+      << rs.error_message();
+  EXPECT_NE(rs.error_message().find("wrench_frame = 'uci_wrist_sensor'"), std::string::npos);
+}
+
 INSTANTIATE_TEST_SUITE_P(Loopback, MonitorObserveTest, ::testing::Values(true));
 
 std::string ReadFile(const fs::path& p) {
@@ -254,7 +291,8 @@ fs::path TempDir(const std::string& name) {
 // code, duration), the stream's end with its counters, and the shutdown are there.
 TEST(MonitorProcessLogTest, JsonLogsOneObjectPerLine) {
   const fs::path dir = TempDir("monitor");
-  ServerProcess server(dir, {PMON_MONITOR_BINARY, "--plugin-dir", PMON_TEST_PLUGIN_DIR, "--task",
+  ServerProcess server(dir, {PMON_MONITOR_BINARY, "--log-level", "debug", "--plugin-dir",
+                             PMON_TEST_PLUGIN_DIR, "--task",
                              std::string(PMON_SOURCE_DIR) + "/tasks/l_shape_planar.textproto"});
   const std::string address = server.address, metrics = server.metrics;
   ASSERT_FALSE(address.empty()) << ReadFile(server.err);

@@ -4,8 +4,8 @@
 //
 // Log (logging.h): event "rpc" at info when the call ends — peer, method (the full
 // "/package.Service/Method" path), code (OK, INVALID_ARGUMENT, …), duration_ms; streams add
-// messages_in and messages_out. A streaming call also logs "stream_start" (peer, method) at info
-// when it opens. A non-OK code is logged at warn with its message. Health checks are logged at
+// messages_in and messages_out. A streaming call also logs "stream_start" (peer, method) at debug
+// when it opens (the DEC opens a sensor stream per control chunk). A non-OK code is logged at warn with its message. Health checks are logged at
 // debug (probes would drown everything else).
 //
 // Metrics (metrics.h), labels service ("pmon.v1.MonitorService") and method ("GetStats"):
