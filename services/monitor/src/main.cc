@@ -11,6 +11,8 @@
 #include "pmon/paths/paths.h"
 #include "pmon/service/data_dirs.h"
 #include "pmon/service/security.h"
+#include "pmon/service/logging.h"
+#include "pmon/service/metrics.h"
 #include "pmon/service/serve.h"
 
 namespace {
@@ -121,11 +123,20 @@ int main(int argc, char** argv) {
   pmon::service::SecurityOptions security;
   pmon::service::AddSecurityFlags(app, &security);
   pmon::service::AddDataDirFlags(app, &security.data_dirs);
+  pmon::service::LoggingOptions log;
+  pmon::service::MetricsOptions metrics;
+  pmon::service::AddLoggingFlags(app, &log);
+  pmon::service::AddQuietFlag(app, &log);
+  pmon::service::AddMetricsFlags(app, &metrics);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     const int rc = app.exit(e);
     return rc == 0 ? 0 : kExitUsage;
+  }
+  if (auto st = pmon::service::InitLogging(log, "pmon-monitor"); !st.ok()) {
+    std::cerr << "pmon-monitor: " << st << "\n";
+    return kExitUsage;
   }
 
   const fs::path file = monitor::ConfigFile(config_file);
@@ -177,5 +188,5 @@ int main(int argc, char** argv) {
   if (auto s = monitor::ValidateServerConfig(config); !s.ok()) {
     return Usage("--config " + config_file + " with the flags", s);
   }
-  return monitor::RunServer(config, security);
+  return monitor::RunServer(config, security, metrics);
 }

@@ -5,6 +5,7 @@
 #include <iterator>
 
 #include "monitor_service.h"
+#include "observe.h"
 #include "pmon/framework/fusion.h"
 #include "pmon/framework/pipeline.h"
 #include "pmon/framework/status.h"
@@ -46,7 +47,8 @@ absl::Status InstallFusionFile(const ServerConfig& config, MonitorHost& host) {
 }  // namespace
 
 absl::StatusOr<std::unique_ptr<MonitorServer>> MonitorServer::Start(
-    const ServerConfig& config, const service::SecurityOptions& security) {
+    const ServerConfig& config, const service::SecurityOptions& security,
+    const service::MetricsOptions& metrics) {
   PMON_RETURN_IF_ERROR(ValidateServerConfig(config));
   PMON_ASSIGN_OR_RETURN(service::DataDirs data_dirs, service::DataDirs::Create(security.data_dirs));
   PMON_ASSIGN_OR_RETURN(TaskModel task, TaskModel::FromTextFile(config.task_file));
@@ -69,6 +71,12 @@ absl::StatusOr<std::unique_ptr<MonitorServer>> MonitorServer::Start(
   }
   PMON_RETURN_IF_ERROR(InstallFusionFile(config, *server->host_));
   server->service_ = std::make_unique<MonitorServiceImpl>(server->host_.get());
+  if (!metrics.listen.empty()) {
+    PMON_ASSIGN_OR_RETURN(server->metrics_, service::MetricsServer::Start(metrics.listen));
+    AddHostMetrics(*server->metrics_, *server->host_);
+    AddStatusPage(*server->metrics_, *server->host_);
+  }
+  server->observer_ = std::make_unique<service::RpcObserver>(server->metrics_.get());
 
   PMON_ASSIGN_OR_RETURN(service::ServerSecurity sec,
                         service::MakeServerSecurity(security, config.listen, "pmon-monitor"));
@@ -77,6 +85,7 @@ absl::StatusOr<std::unique_ptr<MonitorServer>> MonitorServer::Start(
   int port = 0;
   builder.AddListeningPort(config.listen, sec.credentials, &port);
   builder.RegisterService(server->service_.get());
+  server->observer_->Install(builder);
   builder.SetMaxReceiveMessageSize(config.max_message_bytes);
   builder.SetMaxSendMessageSize(config.max_message_bytes);
   builder.AddChannelArgument(GRPC_ARG_MAX_CONCURRENT_STREAMS, config.max_streams + 16);
@@ -114,9 +123,10 @@ void MonitorServer::Wait() {
   if (server_) server_->Wait();
 }
 
-int RunServer(const ServerConfig& config, const service::SecurityOptions& security) {
+int RunServer(const ServerConfig& config, const service::SecurityOptions& security,
+              const service::MetricsOptions& metrics) {
   const service::StopSignals stop;  // before any server thread exists
-  auto server = MonitorServer::Start(config, security);
+  auto server = MonitorServer::Start(config, security, metrics);
   if (!server.ok()) {
     std::cerr << "pmon-monitor: " << server.status() << "\n";
     return 2;

@@ -128,6 +128,9 @@ grpc::Status MonitorServiceImpl::Recognize(grpc::ServerContext*, const v1::Recog
   if (absl::Status s = ValidateBatch(req->window()); !s.ok()) {
     return ToGrpcStatus(absl::InvalidArgumentError("window: " + std::string(s.message())));
   }
+  if (absl::Status s = CheckBatchFrame(req->window(), task); !s.ok()) {
+    return ToGrpcStatus(absl::InvalidArgumentError("window: " + std::string(s.message())));
+  }
   if (absl::Status s = CheckStampRate(req->window(), host_->config().sample_rate_hz); !s.ok()) {
     return ToGrpcStatus(absl::Status(s.code(), "window: " + std::string(s.message())));
   }
@@ -162,7 +165,7 @@ grpc::Status MonitorServiceImpl::Recognize(grpc::ServerContext*, const v1::Recog
   RecognizeWindow(task, state, samples, req->onset_index(), host_->config().sample_rate_hz,
                   **stage, guards, fusion, features, v);
   const std::int64_t server_ns = SteadyNowNs() - t0;
-  host_->Record(v, server_ns);
+  host_->Record(v, server_ns, samples);
   ToProto(task, v, server_ns, out);
   return grpc::Status::OK;
 }

@@ -45,7 +45,7 @@ MonitorStream::MonitorStream(MonitorHost* host, grpc::CallbackServerContext* ctx
   };
   sink_.on_verdict = [this](PipelineVerdict&& v) {
     const std::int64_t server_ns = SteadyNowNs() - batch_received_ns_;
-    host_->Record(v, server_ns);
+    host_->Record(v, server_ns, pipeline_->last_window(), counters_->id);
     counters_->unknown = belief_->unknown_count();
     counters_->worst_novelty = belief_->worst_novelty();
     v1::MonitorResponse r;
@@ -121,6 +121,9 @@ absl::Status MonitorStream::Handle() {
   const std::uint64_t index = counters_->batches.fetch_add(1);
   const std::string where = "batch " + std::to_string(index) + ": ";
   if (absl::Status s = ValidateBatch(b); !s.ok()) {
+    return absl::InvalidArgumentError(where + std::string(s.message()));
+  }
+  if (absl::Status s = CheckBatchFrame(b, host_->task()); !s.ok()) {
     return absl::InvalidArgumentError(where + std::string(s.message()));
   }
   if (b.stamp_ns_size() == 0) return absl::OkStatus();

@@ -6,6 +6,8 @@
 #include "pmon/paths/paths.h"
 #include "pmon/scorbot/server.h"
 #include "pmon/service/security.h"
+#include "pmon/service/logging.h"
+#include "pmon/service/metrics.h"
 #include "pmon/service/serve.h"
 
 int main(int argc, char** argv) {
@@ -50,7 +52,15 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   pmon::service::AddSecurityFlags(app, &o.security);
+  pmon::service::LoggingOptions log;
+  pmon::service::AddLoggingFlags(app, &log);
+  pmon::service::AddQuietFlag(app, &log);
+  pmon::service::AddMetricsFlags(app, &o.metrics);
   CLI11_PARSE(app, argc, argv);
+  if (auto st = pmon::service::InitLogging(log, "pmon-scorbot"); !st.ok()) {
+    std::cerr << "pmon-scorbot: " << st << "\n";
+    return 2;
+  }
   o.driver.watchdog_timeout_s = watchdog_ms * 1e-3;
   o.clock = clock == "on-demand" ? pmon::scorbot::ClockMode::kOnDemand
                                  : pmon::scorbot::ClockMode::kRealTime;

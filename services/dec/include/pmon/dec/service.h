@@ -15,6 +15,7 @@
 #include "pmon/dec/controller.h"
 #include "pmon/service/client_security.h"
 #include "pmon/service/security.h"
+#include "pmon/service/metrics.h"
 #include "pmon/v1/controller.grpc.pb.h"
 
 namespace CLI {
@@ -38,10 +39,13 @@ void AddDecSecurityFlags(CLI::App& app, DecSecurity* security);
 absl::StatusOr<std::unique_ptr<Controller>> CreateGrpcController(
     const ControllerOptions& options, const DecSecurity& security = {});
 
-// The gRPC service over a Controller.
+class TrialObserver;
+
+// The gRPC service over a Controller; `observer` (optional) logs and counts the trials.
 class ControllerServiceImpl final : public pmon::v1::ControllerService::Service {
  public:
-  explicit ControllerServiceImpl(Controller* controller) : controller_(controller) {}
+  explicit ControllerServiceImpl(Controller* controller, TrialObserver* observer = nullptr)
+      : controller_(controller), observer_(observer) {}
   grpc::Status RunTask(grpc::ServerContext* context, const pmon::v1::RunTaskRequest* request,
                        grpc::ServerWriter<pmon::v1::TaskProgress>* writer) override;
   grpc::Status Abort(grpc::ServerContext* context, const pmon::v1::ControllerAbortRequest* request,
@@ -49,11 +53,14 @@ class ControllerServiceImpl final : public pmon::v1::ControllerService::Service 
 
  private:
   Controller* controller_;
+  TrialObserver* observer_;
 };
 
 // Starts the server, prints "listening on HOST:PORT" (flushed) once it serves, blocks until
-// SIGINT/SIGTERM, then shuts down (aborting a running trial).
+// SIGINT/SIGTERM, then shuts down (aborting a running trial). With `metrics.listen`, serves the
+// trial and RPC metrics there (docs/observability.md).
 absl::Status RunServer(const ControllerOptions& options, const std::string& listen,
-                       const DecSecurity& security = {});
+                       const DecSecurity& security = {},
+                       const service::MetricsOptions& metrics = {});
 
 }  // namespace pmon::dec
