@@ -12,6 +12,8 @@ find_package(mujoco REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
 pkg_check_modules(NETTLE REQUIRED IMPORTED_TARGET nettle)
+# elfutils' libelf: the plugin loader checks a library file before dlopen (framework/engine).
+pkg_check_modules(LIBELF REQUIRED IMPORTED_TARGET libelf)
 # FFTW's thread-safe planner switch (report/: spectrograms plan beside the feature stages).
 find_library(FFTW3_THREADS_LIBRARY fftw3_threads REQUIRED)
 if(PMON_BUILD_TESTS)

@@ -27,6 +27,7 @@ find_package(yaml-cpp REQUIRED)
 add_library(pmon_engine SHARED
   engine/src/config.cc
   engine/src/dataset.cc
+  engine/src/elf_check.cc
   engine/src/event_detector.cc
   engine/src/features.cc
   engine/src/fusion.cc
@@ -42,7 +43,7 @@ target_include_directories(pmon_engine PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/engine/include>)
 target_link_libraries(pmon_engine
   PUBLIC pmon::sdk
-  PRIVATE pmon::flags PkgConfig::FFTW3 nlohmann_json::nlohmann_json yaml-cpp ${CMAKE_DL_LIBS})
+  PRIVATE pmon::flags PkgConfig::FFTW3 PkgConfig::LIBELF nlohmann_json::nlohmann_json yaml-cpp ${CMAKE_DL_LIBS})
 
 add_library(pmon_framework INTERFACE)
 add_library(pmon::framework ALIAS pmon_framework)

@@ -6,6 +6,8 @@
 #include <boost/dll/shared_library.hpp>
 #include <fstream>
 
+#include "pmon/framework/elf_check.h"
+
 namespace pmon {
 namespace fs = std::filesystem;
 namespace {
@@ -13,14 +15,10 @@ namespace {
 constexpr const char* kVersionSymbol = "pmon_monitor_api_version";
 constexpr const char* kFactorySymbol = "pmon_create_monitor";
 
-// ELF magic: a file without it is reported as "not a shared library" before dlopen says
-// something less clear.
-bool LooksLikeElf(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  char magic[4] = {};
-  in.read(magic, 4);
-  return in.gcount() == 4 && magic[0] == 0x7f && magic[1] == 'E' && magic[2] == 'L' &&
-         magic[3] == 'F';
+absl::Status VersionMismatch(const fs::path& file, std::uint32_t version) {
+  return absl::FailedPreconditionError(
+      file.string() + " was built for monitor API version " + std::to_string(version) +
+      "; this host speaks version " + std::to_string(kMonitorApiVersion) + ": rebuild it");
 }
 
 bool Inside(const fs::path& file, const fs::path& dir) {
@@ -70,7 +68,7 @@ std::vector<std::string> PluginLoader::Available() const {
   return names;
 }
 
-absl::StatusOr<LoadedPlugin> PluginLoader::LoadByName(std::string_view name) const {
+absl::StatusOr<fs::path> PluginLoader::Locate(std::string_view name) const {
   if (name.empty() || !std::all_of(name.begin(), name.end(), [](char c) {
         return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_';
       })) {
@@ -79,7 +77,7 @@ absl::StatusOr<LoadedPlugin> PluginLoader::LoadByName(std::string_view name) con
   }
   for (const auto& d : dirs_) {
     const fs::path p = d / FileName(name);
-    if (fs::exists(p)) return LoadFile(p);
+    if (fs::exists(p)) return p;
   }
   std::string where;
   for (const auto& d : dirs_) where += (where.empty() ? "" : ", ") + d.string();
@@ -87,16 +85,27 @@ absl::StatusOr<LoadedPlugin> PluginLoader::LoadByName(std::string_view name) con
                              ") in the plugin directories [" + where + "]");
 }
 
-absl::StatusOr<LoadedPlugin> PluginLoader::LoadFile(const fs::path& file) const {
+absl::StatusOr<LoadedPlugin> PluginLoader::LoadByName(std::string_view name) const {
+  absl::StatusOr<fs::path> p = Locate(name);
+  if (!p.ok()) return p.status();
+  return LoadFile(*p);
+}
+
+absl::Status PluginLoader::Validate(const fs::path& file) const {
   if (!fs::exists(file)) return absl::NotFoundError("plugin file not found: " + file.string());
   if (std::none_of(dirs_.begin(), dirs_.end(), [&](const fs::path& d) { return Inside(file, d); })) {
     return absl::PermissionDeniedError("plugin file " + file.string() +
                                        " is outside the configured plugin directories");
   }
-  if (!LooksLikeElf(file)) {
-    return absl::InvalidArgumentError(file.string() +
-                                      " is not a loadable shared library (no ELF header)");
-  }
+  if (absl::Status s = CheckPluginElf(file, {kVersionSymbol, kFactorySymbol}); !s.ok()) return s;
+  absl::StatusOr<std::uint32_t> version = ReadElfUint32Symbol(file, kVersionSymbol);
+  if (!version.ok()) return version.status();
+  if (*version != kMonitorApiVersion) return VersionMismatch(file, *version);
+  return absl::OkStatus();
+}
+
+absl::StatusOr<LoadedPlugin> PluginLoader::LoadFile(const fs::path& file) const {
+  if (absl::Status s = Validate(file); !s.ok()) return s;
   auto lib = std::make_shared<boost::dll::shared_library>();
   boost::dll::fs::error_code ec;
   // RTLD_LOCAL: two plugins may define the same internal symbols without clashing.
@@ -105,17 +114,15 @@ absl::StatusOr<LoadedPlugin> PluginLoader::LoadFile(const fs::path& file) const 
     return absl::InvalidArgumentError(file.string() + " is not a loadable shared library: " +
                                       ec.message());
   }
+  // As for the version below: the file was checked, the loaded library is checked again.
   if (!lib->has(kVersionSymbol) || !lib->has(kFactorySymbol)) {
     return absl::InvalidArgumentError(file.string() + " is not a pmon monitor plugin (no " +
                                       (lib->has(kVersionSymbol) ? kFactorySymbol : kVersionSymbol) +
                                       " symbol)");
   }
+  // Checked in the file already; checked again as loaded, in case the file changed in between.
   const std::uint32_t version = lib->get<const std::uint32_t>(kVersionSymbol);
-  if (version != kMonitorApiVersion) {
-    return absl::FailedPreconditionError(
-        file.string() + " was built for monitor API version " + std::to_string(version) +
-        "; this host speaks version " + std::to_string(kMonitorApiVersion) + ": rebuild it");
-  }
+  if (version != kMonitorApiVersion) return VersionMismatch(file, version);
   using Factory = std::unique_ptr<MonitorPlugin>();
   Factory& factory = lib->get_alias<Factory>(kFactorySymbol);
   std::unique_ptr<MonitorPlugin> raw;
