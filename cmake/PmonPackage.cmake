@@ -3,7 +3,7 @@
 # SDK's rules (headers, libpmon_framework, libpmon_proto, the .proto files, the CMake package) are
 # cmake/PmonInstall.cmake's; this file adds what a user runs:
 #
-#   P/bin/               pmon pmon-monitor pmon-scorbot pmon-dec
+#   P/bin/               pmon pmon-monitor pmon-plugin-host pmon-scorbot pmon-dec
 #   P/lib/               the other shared libraries they link (gRPC service stubs, HMM kernels)
 #   P/lib/pmon/plugins/  the monitor plugins (libpmon_hmm.so, libpmon_qualitative.so, …)
 #   P/share/pmon/        tasks/, eval/configs/, proto/ (+ grpc/health/v1/health.proto),
@@ -33,7 +33,7 @@ file(RELATIVE_PATH _pmon_bin_to_lib /${CMAKE_INSTALL_BINDIR} /${CMAKE_INSTALL_LI
 file(RELATIVE_PATH _pmon_plugins_to_lib /${PMON_INSTALL_PLUGINDIR} /${CMAKE_INSTALL_LIBDIR})
 
 # Binaries.
-foreach(exe pmon pmon-monitor pmon-scorbot pmon-dec)
+foreach(exe pmon pmon-monitor pmon-plugin-host pmon-scorbot pmon-dec)
   if(TARGET ${exe})
     set_target_properties(${exe} PROPERTIES INSTALL_RPATH "$ORIGIN/${_pmon_bin_to_lib}")
     install(TARGETS ${exe} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)

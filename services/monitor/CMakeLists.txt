@@ -6,13 +6,18 @@ add_library(pmon_monitor_server STATIC
   src/monitor_server.cc
   src/monitor_service.cc
   src/monitor_stream.cc
+  src/plugin_isolation.cc
+  src/plugin_proxy.cc
   src/proto_convert.cc
   src/server_config.cc)
 add_library(pmon::monitor_server ALIAS pmon_monitor_server)
 target_include_directories(pmon_monitor_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(pmon_monitor_server
   PUBLIC pmon::framework pmon::grpc_monitor pmon::service_common gRPC::grpc++
-  PRIVATE pmon::flags nlohmann_json::nlohmann_json)
+  PRIVATE pmon::flags nlohmann_json::nlohmann_json pmon::plugin_wire pmon::paths CLI11::CLI11)
+# Plugins run in pmon-plugin-host by default (plugin_isolation.h): whatever links the server
+# finds it beside itself in bin/.
+add_dependencies(pmon_monitor_server pmon-plugin-host)
 
 add_executable(pmon-monitor src/main.cc)
 target_link_libraries(pmon-monitor PRIVATE pmon::monitor_server pmon::paths pmon::flags CLI11::CLI11

@@ -352,6 +352,9 @@ void FusionModel::LogPosteriorOf(int state, std::uint32_t ran, const MonitorAnsw
   for (int e = 0; e < st.k; ++e) log_posterior[e] = st.log_prior[e];
   for (int j = 0; j < static_cast<int>(monitors_.size()); ++j) {
     if (!(ran & (1u << j)) || answers[j] == nullptr) continue;
+    // A monitor out of reach (its process down, docs/isolation.md) did not run: no evidence, not
+    // the "no answer" symbol it was calibrated with.
+    if (Unreachable(answers[j]->code)) continue;
     const int o = OutputSymbol(*answers[j], st.k, options_.confidence_bins);
     for (int e = 0; e < st.k; ++e) log_posterior[e] += st.log_lik[j][e * sym + o];
   }

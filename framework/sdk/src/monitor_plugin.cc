@@ -11,6 +11,8 @@ const char* RecognizeCodeName(RecognizeCode c) {
     case RecognizeCode::kNotTrained: return "not_trained";
     case RecognizeCode::kBadInput: return "bad_input";
     case RecognizeCode::kInternal: return "internal";
+    case RecognizeCode::kUnavailable: return "unavailable";
+    case RecognizeCode::kDeadlineExceeded: return "deadline_exceeded";
   }
   return "unknown";
 }

@@ -92,6 +92,7 @@ int main(int argc, char** argv) {
                      "comma-separated, e.g. -25,25,50) from the placed one — augmentation for an "
                      "on-line trigger whose position varies; calibration windows are not shifted")
           ->delimiter(',');
+  pmon::monitor::AddIsolationFlags(app, &defaults.isolation);
   CLI11_PARSE(app, argc, argv);
 
   ServerConfig config = defaults;

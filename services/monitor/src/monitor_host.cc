@@ -129,7 +129,7 @@ absl::StatusOr<PluginReport> MonitorHost::Load(const std::string& name, std::str
           "it and calibrate again");
     }
   }
-  PMON_ASSIGN_OR_RETURN(LoadedPlugin lp, loader_.LoadByName(name));
+  PMON_ASSIGN_OR_RETURN(LoadedPlugin lp, LoadPluginInstance(loader_, name, config_.isolation));
   auto h = std::make_shared<HostedPlugin>();
   h->name = name;
   h->config_json = config_json;
@@ -193,7 +193,7 @@ absl::StatusOr<TrainStep> MonitorHost::Train(const std::string& name, const Data
               std::to_string(stage->frames()) + "x" + std::to_string(stage->dim());
   progress(p);
   if (cancelled()) return absl::CancelledError("training cancelled by the client");
-  PMON_ASSIGN_OR_RETURN(LoadedPlugin lp, loader_.LoadByName(name));
+  PMON_ASSIGN_OR_RETURN(LoadedPlugin lp, LoadPluginInstance(loader_, name, config_.isolation));
   GuardedMonitor g(lp.plugin);
   PMON_RETURN_IF_ERROR(ConfigurePlugin(g, h->config_json, task_));
   p.stage = "training";
@@ -252,7 +252,7 @@ absl::StatusOr<PluginReport> MonitorHost::PutModel(const std::string& name, std:
                                                    bool save) {
   std::lock_guard<std::mutex> admin(admin_mu_);
   PMON_ASSIGN_OR_RETURN(std::shared_ptr<HostedPlugin> h, Find(name));
-  PMON_ASSIGN_OR_RETURN(LoadedPlugin lp, loader_.LoadByName(name));
+  PMON_ASSIGN_OR_RETURN(LoadedPlugin lp, LoadPluginInstance(loader_, name, config_.isolation));
   GuardedMonitor g(lp.plugin);
   PMON_RETURN_IF_ERROR(ConfigurePlugin(g, h->config_json, task_));
   PMON_RETURN_IF_ERROR(g.LoadModel(blob));
@@ -287,6 +287,11 @@ PluginReport MonitorHost::Report(const HostedPlugin& h) const {
     r.last_fault = h.last_fault;
   }
   r.trained = GuardedMonitor(plugin).trained();
+  if (auto iso = plugin ? Isolation(*plugin) : std::nullopt; iso && !iso->last_fault.empty()) {
+    r.last_fault = iso->last_fault + " (" + (iso->up ? "up" : "down") + ", restarts " +
+                   std::to_string(iso->restarts) + ", last back after " +
+                   std::to_string(static_cast<int>(iso->last_recovery_ms)) + " ms)";
+  }
   return r;
 }
 
@@ -310,7 +315,7 @@ void MonitorHost::Record(const PipelineVerdict& v, std::int64_t server_ns) {
     auto it = plugins_.find(m.name);
     if (it == plugins_.end()) continue;
     it->second->recognitions.fetch_add(1);
-    if (m.faulted || m.code == RecognizeCode::kInternal) {
+    if (m.faulted || m.code == RecognizeCode::kInternal || Unreachable(m.code)) {
       it->second->faults.fetch_add(1);
       it->second->last_fault = m.fault.empty() ? RecognizeCodeName(m.code) : m.fault;
     }

@@ -121,7 +121,17 @@ enum class RecognizeCode : int {
   kNotTrained,  // no model
   kBadInput,    // window too short, wrong feature size, non-finite values, unknown event index
   kInternal,    // the plugin's own failure (numerical breakdown); the host marks it faulted
+  // Produced by the host only, never by a plugin (so plugins of this API version need no rebuild):
+  // a plugin run out of process (services/plugin_host, docs/isolation.md) whose process is down or
+  // restarting, or whose call outlived its deadline. The monitor did not run; fusion leaves it out
+  // and the guard does not mark it faulted (the proxy recovers on its own).
+  kUnavailable,
+  kDeadlineExceeded,
 };
+// True for the host-only codes above: the monitor gave no answer because it could not be reached.
+inline bool Unreachable(RecognizeCode c) {
+  return c == RecognizeCode::kUnavailable || c == RecognizeCode::kDeadlineExceeded;
+}
 const char* RecognizeCodeName(RecognizeCode c);
 
 class MonitorPlugin {

@@ -27,6 +27,7 @@
 #include "pmon/framework/fusion.h"
 #include "pmon/framework/monitor_plugin.h"
 #include "pmon/framework/task_model.h"
+#include "pmon/monitor/plugin_isolation.h"
 
 namespace pmon::monitor {
 
@@ -60,6 +61,8 @@ struct ServerConfig {
   // Train only (not Calibrate): one more window per example at each offset (samples) from the
   // placed one — augmentation for an on-line trigger whose position varies (WindowPlacement).
   std::vector<int> train_window_offsets;
+  // In or out of process, and the per-call deadlines (plugin_isolation.h; flags only).
+  IsolationOptions isolation;
 };
 
 // Reads a JSON config file: {"listen", "plugin_dirs":[..], "model_dir", "task", "features":{..},

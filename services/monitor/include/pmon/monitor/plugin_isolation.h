@@ -1,0 +1,74 @@
+#pragma once
+// Where the monitor server runs a plugin (docs/isolation.md): in its own process (the default), or
+// in the server process (trusted plugins). The one seam MonitorHost calls to make a plugin
+// instance, and the flags of pmon-monitor that set it.
+//
+//   process     each instance is a PluginProxy (src/plugin_proxy.h) over a pmon-plugin-host child
+//               process: a segfault, abort, bus error, constructor crash or hang costs that plugin
+//               only. Its Recognize answers kUnavailable / kDeadlineExceeded (left out of fusion)
+//               while its process is down; the proxy restarts it with back-off and reloads its
+//               configuration and model.
+//   in-process  PluginLoader::LoadByName: dlopen into the server (a crash takes the server down).
+// Either way the library file is checked (directories, ELF, symbols, API version) in the server
+// before anything of it runs.
+//
+// Threading: LoadPluginInstance may be called from any thread. Errors: those of PluginLoader, and
+// for process mode UNAVAILABLE when the plugin host cannot be started or dies while loading (the
+// reason names the signal), DEADLINE_EXCEEDED when it does not answer in time.
+//
+//   IsolationOptions iso;                            // process, deadlines from the flags
+//   AddIsolationFlags(app, &iso);
+//   PMON_ASSIGN_OR_RETURN(LoadedPlugin lp, LoadPluginInstance(loader, "hmm", iso));
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+
+#include "absl/status/statusor.h"
+#include "pmon/framework/plugin_loader.h"
+
+namespace CLI {
+class App;
+}
+
+namespace pmon::monitor {
+
+enum class IsolationMode { kProcess, kInProcess };
+const char* IsolationModeName(IsolationMode m);
+
+struct IsolationOptions {
+  // The default by measurement (docs/isolation.md, bench/plugin_ipc_bench): a proxied Recognize
+  // costs tens of microseconds against a 512 ms observation window.
+  IsolationMode mode = IsolationMode::kProcess;
+  // pmon-plugin-host; empty: the one beside the running executable (build/bin, or P/bin installed).
+  std::filesystem::path host_binary;
+  // Per-call deadlines. A Recognize past its deadline kills the plugin's process (it is hung).
+  std::int64_t recognize_deadline_ms = 250;
+  std::int64_t call_deadline_ms = 30'000;  // start, Configure, LoadModel, SaveModel
+  std::int64_t train_deadline_ms = 600'000;
+  // Channels (threads of the host) for concurrent Recognize; 0: the number of cores, 2…8.
+  int channels = 0;
+  // Restart back-off: first wait, doubling per failed or quick restart, up to the maximum.
+  std::int64_t restart_backoff_min_ms = 20;
+  std::int64_t restart_backoff_max_ms = 2'000;
+};
+
+// --plugin-isolation process|in-process, --plugin-deadline-ms, --plugin-train-deadline-s.
+void AddIsolationFlags(CLI::App& app, IsolationOptions* options);
+
+// One fresh instance of plugin `name` from the loader's directories, in or out of process.
+absl::StatusOr<LoadedPlugin> LoadPluginInstance(const PluginLoader& loader, std::string_view name,
+                                                const IsolationOptions& options);
+
+// How an out-of-process plugin is doing; nullopt for an in-process one.
+struct IsolationReport {
+  bool up = false;  // its process serves calls
+  int pid = 0;
+  std::uint64_t restarts = 0;
+  std::string last_fault;  // e.g. "plugin host (pid 123) died on signal 11 (Segmentation fault)"
+  double last_recovery_ms = 0;  // fault detected → serving again, for the last restart
+};
+std::optional<IsolationReport> Isolation(const MonitorPlugin& plugin);
+
+}  // namespace pmon::monitor

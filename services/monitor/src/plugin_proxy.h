@@ -1,0 +1,122 @@
+#pragma once
+// A MonitorPlugin that forwards every call to a pmon-plugin-host child process over the wire of
+// services/plugin_host (pmon/plugin_host/wire.h), with a deadline per call. docs/isolation.md.
+//
+// Faults. A call that meets end of stream (the host died: SIGSEGV, SIGABRT, SIGBUS, …) or its
+// deadline (the host is hung: it is killed) marks the process down; until a new one serves,
+// Recognize returns kUnavailable at once (kDeadlineExceeded for the call that timed out) and the
+// other calls UNAVAILABLE naming the last fault. A supervisor thread reaps the process (the wait
+// status names the signal), waits the back-off, spawns a new host and replays the last
+// Configure and the model (the last LoadModel's bytes, or the model saved right after a Train),
+// so the plugin is back with its model; the back-off doubles while restarts keep failing or
+// the restarted process dies again within 30 s, and starts over after that. A process that dies
+// while idle is noticed within 200 ms.
+//
+// Throws. What the plugin throws in its process is thrown again here (a std::runtime_error with
+// its what(), or a non-standard exception), so the caller's GuardedMonitor marks it faulted with
+// the same message as in process. Nothing else here throws.
+//
+// trained() is the plugin's logical state (a model exists and is replayed on restart), not
+// whether the process is up right now: a guard made while the host restarts must still start in
+// "trained" (GuardedMonitor), or it would answer kNotTrained after the plugin came back.
+//
+// Threading: as monitor_plugin.h. Recognize runs concurrently over `channels` sockets (one
+// thread each in the host); a caller takes a free channel, or waits for one within its
+// deadline (a wait that times out returns kDeadlineExceeded without killing the host: the
+// process is not known to be hung). Allocation: Recognize allocates only while its channel's
+// buffers grow to the largest window seen.
+//
+// Start spawns the first process and fails (the server stays up) when it cannot be started or
+// dies loading the library, e.g. a constructor that aborts: UNAVAILABLE "... died on signal 6
+// (Aborted) while loading ...".
+//
+//   auto p = PluginProxy::Start(file, dirs, options);   // spawns pmon-plugin-host
+//   p.value()->Configure("{}", task);
+//   RecognizeCode c = p.value()->Recognize(window, admissible, out);
+
+#include <sys/types.h>
+
+#include <atomic>
+#include <condition_variable>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "pmon/framework/monitor_plugin.h"
+#include "pmon/monitor/plugin_isolation.h"
+#include "pmon/plugin_host/wire.h"
+
+namespace pmon::monitor {
+
+class PluginProxy final : public MonitorPlugin {
+ public:
+  static absl::StatusOr<std::shared_ptr<PluginProxy>> Start(
+      std::filesystem::path file, std::vector<std::filesystem::path> plugin_dirs,
+      IsolationOptions options);
+  ~PluginProxy() override;
+
+  PluginInfo Info() const override { return info_; }
+  absl::Status Configure(std::string_view json, const TaskModel& task) override;
+  absl::StatusOr<TrainReport> Train(const TrainingSet& set) override;
+  bool trained() const override { return trained_.load(); }
+  RecognizeCode Recognize(const EventWindow& window, std::span<const int> admissible,
+                          Recognition& out) const override;
+  absl::StatusOr<std::string> SaveModel() const override;
+  absl::Status LoadModel(std::string_view bytes) override;
+
+  IsolationReport Report() const;
+
+ private:
+  struct Channel;
+  struct Process;
+  // One request/reply on a channel of `p`; on end of stream or deadline marks `p` down.
+  enum class CallResult { kOk, kDown, kDeadline };
+  CallResult Call(const std::shared_ptr<Process>& p, Channel& ch, std::int64_t deadline_ns,
+                  std::int64_t budget_ms, std::string_view what) const;
+  // A new host process, its Hello read; `info` receives the plugin's.
+  absl::StatusOr<std::shared_ptr<Process>> Spawn(PluginInfo* info = nullptr);
+  std::shared_ptr<Process> Current() const;
+  absl::Status Down(std::string_view what) const;  // UNAVAILABLE for the admin calls
+  void MarkDown(const std::shared_ptr<Process>& p, std::string why, bool kill) const;
+  // Admin call on channel 0 of the current process; the reply in ch.in on kOk.
+  absl::StatusOr<Channel*> AdminCall(std::shared_ptr<Process>* p, std::int64_t deadline_ms,
+                                     std::string_view what, std::vector<char>& request) const;
+  absl::Status Replay(const std::shared_ptr<Process>& p);  // admin_mu_ held
+  void Supervise();
+
+  PluginProxy(std::filesystem::path file, std::vector<std::filesystem::path> dirs,
+              IsolationOptions options);
+
+  const std::filesystem::path file_;
+  const std::vector<std::filesystem::path> dirs_;
+  const IsolationOptions options_;
+  std::filesystem::path binary_;
+  int channels_ = 2;
+  PluginInfo info_;
+
+  // What a restart replays. Under admin_mu_.
+  mutable std::mutex admin_mu_;
+  bool configured_ = false;
+  std::string config_json_;
+  const TaskModel* task_ = nullptr;
+  std::string model_;
+  std::atomic<bool> trained_{false};
+
+  // The process, its fault and the supervisor's state. Under mu_.
+  mutable std::mutex mu_;
+  mutable std::condition_variable cv_;
+  mutable std::shared_ptr<Process> current_;
+  mutable bool down_ = false;
+  mutable std::string down_why_;
+  mutable std::int64_t down_at_ns_ = 0;
+  bool stopping_ = false;
+  std::uint64_t restarts_ = 0;
+  std::string last_fault_;
+  double last_recovery_ms_ = 0;
+  std::thread supervisor_;
+};
+
+}  // namespace pmon::monitor

@@ -1,0 +1,239 @@
+// pmon-plugin-host: one monitor plugin in a process of its own (docs/isolation.md). Started by the
+// monitor server's PluginProxy, never by hand:
+//
+//   pmon-plugin-host --plugin FILE --plugin-dir DIR [--plugin-dir DIR…] --fd 3 [--fd 4…]
+//                    --parent PID
+//
+// It loads FILE with the engine's PluginLoader (the same directory and ELF checks as in process),
+// sends a Hello on the first fd (the plugin's info, or why it could not be loaded), then serves
+// the wire (pmon/plugin_host/wire.h) on every fd, one thread each. What a plugin throws is caught
+// here and sent back as such, and the proxy throws it again at the server's GuardedMonitor, which
+// marks the plugin faulted exactly as in process (the lifecycle is the server's guard's too). A
+// plugin that crashes takes only this process with it, and the server sees end of stream.
+//
+// It exits when any fd reaches end of stream (the server closed it, or died) and when its parent
+// is no longer PID (checked every 200 ms, so a host stuck in a hung plugin does not outlive the
+// server). Exit codes: 0 on end of stream, 2 bad arguments, 3 the plugin could not be loaded.
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <deque>
+#include <iostream>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "pmon/framework/plugin_loader.h"
+#include "pmon/plugin_host/wire.h"
+
+namespace pmon::plugin_host {
+namespace {
+
+struct Args {
+  std::string plugin;
+  std::vector<std::filesystem::path> dirs;
+  std::vector<int> fds;
+  pid_t parent = 0;
+};
+
+bool ParseArgs(int argc, char** argv, Args* a) {
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string k = argv[i], v = argv[i + 1];
+    if (k == "--plugin") {
+      a->plugin = v;
+    } else if (k == "--plugin-dir") {
+      a->dirs.emplace_back(v);
+    } else if (k == "--fd") {
+      a->fds.push_back(std::atoi(v.c_str()));
+    } else if (k == "--parent") {
+      a->parent = static_cast<pid_t>(std::atol(v.c_str()));
+    } else {
+      return false;
+    }
+  }
+  return argc % 2 == 1 && !a->plugin.empty() && !a->dirs.empty() && !a->fds.empty() &&
+         a->parent > 0;
+}
+
+// The plugin as served, and every task it was configured with (a plugin may keep a pointer to its
+// task until it is configured again, so none is ever dropped; there are few).
+class Served {
+ public:
+  explicit Served(std::shared_ptr<MonitorPlugin> plugin) : plugin_(std::move(plugin)) {}
+
+  // Handles one request; writes the reply into `out`: kReplied then the op's reply, or what the
+  // plugin threw (kThrew + what(), kThrewOther).
+  void Handle(Op op, Reader& in, std::vector<char>& out) {
+    try {
+      Call(op, in, out);
+    } catch (const std::exception& e) {
+      Writer w(&out, op);
+      w.Put(kThrew);
+      w.Str(e.what());
+    } catch (...) {
+      Writer w(&out, op);
+      w.Put(kThrewOther);
+    }
+  }
+
+  MonitorPlugin& plugin() { return *plugin_; }
+
+ private:
+  void Call(Op op, Reader& in, std::vector<char>& out) {
+    switch (op) {
+      case Op::kConfigure: {
+        std::string json = in.Str();
+        std::string task_bytes = in.Str();
+        Writer w = Reply(&out, op);
+        std::lock_guard admin(admin_mu_);
+        pmon::v1::Task proto;
+        if (!in.done() || !proto.ParseFromString(task_bytes)) {
+          PutStatus(w, absl::InvalidArgumentError("plugin host: malformed Configure request"));
+        } else if (absl::StatusOr<TaskModel> t = TaskModel::FromProto(std::move(proto)); !t.ok()) {
+          PutStatus(w, t.status());
+        } else {
+          tasks_.push_back(std::move(*t));
+          PutStatus(w, plugin_->Configure(json, tasks_.back()));
+        }
+        w.Put(static_cast<std::uint8_t>(plugin_->trained()));
+        return;
+      }
+      case Op::kTrain: {
+        const std::uint32_t n = in.Count(1);
+        std::vector<WindowStorage> storage(n);
+        std::vector<LabelledWindow> examples(n);
+        for (std::uint32_t i = 0; i < n && in.ok(); ++i) {
+          examples[i].event = in.Get<std::int32_t>();
+          GetWindow(in, &storage[i], &examples[i].window);
+        }
+        Writer w = Reply(&out, op);
+        std::lock_guard admin(admin_mu_);
+        if (!in.done()) {
+          PutStatus(w, absl::InvalidArgumentError("plugin host: malformed Train request"));
+        } else {
+          absl::StatusOr<TrainReport> r = plugin_->Train(TrainingSet{examples});
+          PutStatus(w, r.status());
+          if (r.ok()) PutTrainReport(w, *r);
+        }
+        w.Put(static_cast<std::uint8_t>(plugin_->trained()));
+        return;
+      }
+      case Op::kRecognize: {
+        thread_local WindowStorage storage;
+        thread_local std::vector<int> admissible;
+        thread_local std::vector<double> scores;
+        EventWindow window;
+        GetWindow(in, &storage, &window);
+        in.CopyTo(&admissible);
+        scores.assign(in.Get<std::uint32_t>(), 0.0);
+        Writer w = Reply(&out, op);
+        Recognition rec{scores};
+        RecognizeCode code = RecognizeCode::kBadInput;
+        if (in.done()) {
+          const std::int64_t t0 = SteadyNs();
+          code = plugin_->Recognize(window, admissible, rec);
+          if (rec.compute_ns == 0) rec.compute_ns = SteadyNs() - t0;
+        }
+        w.Put(static_cast<std::int32_t>(code));
+        w.Put(static_cast<std::int32_t>(rec.best));
+        w.Put(rec.confidence);
+        w.Put(rec.compute_ns);
+        w.Span(std::span<const double>(scores));
+        return;
+      }
+      case Op::kSaveModel: {
+        Writer w = Reply(&out, op);
+        std::lock_guard admin(admin_mu_);
+        absl::StatusOr<std::string> blob = plugin_->SaveModel();
+        PutStatus(w, blob.status());
+        if (blob.ok()) w.Str(*blob);
+        return;
+      }
+      case Op::kLoadModel: {
+        std::string blob = in.Str();
+        Writer w = Reply(&out, op);
+        std::lock_guard admin(admin_mu_);
+        PutStatus(w, in.done() ? plugin_->LoadModel(blob)
+                               : absl::InvalidArgumentError("plugin host: malformed LoadModel"));
+        w.Put(static_cast<std::uint8_t>(plugin_->trained()));
+        return;
+      }
+      case Op::kHello:
+        break;
+    }
+    Writer w = Reply(&out, op);
+    PutStatus(w, absl::InvalidArgumentError("plugin host: unknown op " +
+                                            std::to_string(static_cast<std::uint32_t>(op))));
+  }
+
+  static Writer Reply(std::vector<char>* out, Op op) {
+    Writer w(out, op);
+    w.Put(kReplied);
+    return w;
+  }
+
+  std::mutex admin_mu_;  // Configure / Train / LoadModel / SaveModel, as the server serialises them
+  std::shared_ptr<MonitorPlugin> plugin_;
+  std::deque<TaskModel> tasks_;
+};
+
+[[noreturn]] void Serve(int fd, Served* served) {
+  std::vector<char> in, out;
+  for (;;) {
+    Op op{};
+    if (ReadFrame(fd, &op, &in, 0) != IoResult::kOk) std::_Exit(0);
+    Reader r(in);
+    served->Handle(op, r, out);
+    if (WriteFrame(fd, out, 0) != IoResult::kOk) std::_Exit(0);
+  }
+}
+
+int Main(int argc, char** argv) {
+  Args args;
+  if (!ParseArgs(argc, argv, &args)) {
+    std::cerr << "usage: pmon-plugin-host --plugin FILE --plugin-dir DIR… --fd N… --parent PID "
+                 "(started by pmon-monitor, docs/isolation.md)\n";
+    return 2;
+  }
+  // Die with the server even when every thread here is stuck in the plugin.
+  std::thread([parent = args.parent] {
+    for (;;) {
+      if (getppid() != parent) std::_Exit(0);
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    }
+  }).detach();
+
+  PluginLoader loader(args.dirs);
+  absl::StatusOr<LoadedPlugin> loaded = loader.LoadFile(args.plugin);
+  std::vector<char> hello;
+  Writer w(&hello, Op::kHello);
+  PutStatus(w, loaded.status());
+  w.Put(kWireVersion);
+  w.Put(kMonitorApiVersion);
+  w.Put(static_cast<std::uint32_t>(sizeof(Sample)));
+  if (!loaded.ok()) {
+    WriteFrame(args.fds[0], hello, 0);
+    return 3;
+  }
+  auto served = std::make_unique<Served>(loaded->plugin);
+  PutInfo(w, loaded->info);
+  bool trained = false;
+  try {
+    trained = loaded->plugin->trained();
+  } catch (...) {
+  }
+  w.Put(static_cast<std::uint8_t>(trained));
+  if (WriteFrame(args.fds[0], hello, 0) != IoResult::kOk) return 0;
+  for (std::size_t i = 1; i < args.fds.size(); ++i) {
+    std::thread([fd = args.fds[i], s = served.get()] { Serve(fd, s); }).detach();
+  }
+  Serve(args.fds[0], served.get());
+}
+
+}  // namespace
+}  // namespace pmon::plugin_host
+
+int main(int argc, char** argv) { return pmon::plugin_host::Main(argc, argv); }
