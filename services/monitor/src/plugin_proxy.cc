@@ -323,21 +323,40 @@ void RethrowIfThrown(Reader& r) {
   }
 }
 
-}  // namespace
-
-absl::Status PluginProxy::Configure(std::string_view json, const TaskModel& task) {
-  std::lock_guard admin(admin_mu_);
-  std::shared_ptr<Process> p = Current();
+std::vector<char> ConfigureRequest(std::string_view json, const TaskModel& task) {
   std::vector<char> req;
   Writer w(&req, Op::kConfigure);
   w.Str(json);
   w.Str(task.proto().SerializeAsString());
-  PMON_RETURN_IF_ERROR(AdminCall(&p, options_.call_deadline_ms, "Configure", req).status());
+  return req;
+}
+
+std::vector<char> LoadModelRequest(std::string_view bytes) {
+  std::vector<char> req;
+  Writer w(&req, Op::kLoadModel);
+  w.Str(bytes);
+  return req;
+}
+
+}  // namespace
+
+absl::Status PluginProxy::StatusCall(const std::shared_ptr<Process>& p, std::vector<char>& req,
+                                     std::string_view what, bool* trained) const {
+  std::shared_ptr<Process> target = p;
+  PMON_RETURN_IF_ERROR(AdminCall(&target, options_.call_deadline_ms, what, req).status());
   Reader r(req);
   RethrowIfThrown(r);
   absl::Status s = plugin_host::GetStatus(r);
-  const bool trained = r.Get<std::uint8_t>() != 0;
-  if (!r.done()) return Malformed("Configure");
+  *trained = r.Get<std::uint8_t>() != 0;
+  if (!r.done()) return Malformed(what);
+  return s;
+}
+
+absl::Status PluginProxy::Configure(std::string_view json, const TaskModel& task) {
+  std::lock_guard admin(admin_mu_);
+  std::vector<char> req = ConfigureRequest(json, task);
+  bool trained = false;
+  absl::Status s = StatusCall(Current(), req, "Configure", &trained);
   configured_ = s.ok();
   config_json_ = json;
   task_ = &task;
@@ -448,16 +467,9 @@ absl::StatusOr<std::string> PluginProxy::SaveModel() const {
 
 absl::Status PluginProxy::LoadModel(std::string_view bytes) {
   std::lock_guard admin(admin_mu_);
-  std::shared_ptr<Process> p = Current();
-  std::vector<char> req;
-  Writer w(&req, Op::kLoadModel);
-  w.Str(bytes);
-  PMON_RETURN_IF_ERROR(AdminCall(&p, options_.call_deadline_ms, "LoadModel", req).status());
-  Reader r(req);
-  RethrowIfThrown(r);
-  absl::Status s = plugin_host::GetStatus(r);
-  const bool trained = r.Get<std::uint8_t>() != 0;
-  if (!r.done()) return Malformed("LoadModel");
+  std::vector<char> req = LoadModelRequest(bytes);
+  bool trained = false;
+  absl::Status s = StatusCall(Current(), req, "LoadModel", &trained);
   if (s.ok()) {
     model_ = bytes;
     trained_ = trained;
@@ -466,29 +478,18 @@ absl::Status PluginProxy::LoadModel(std::string_view bytes) {
 }
 
 absl::Status PluginProxy::Replay(const std::shared_ptr<Process>& p) {
-  std::shared_ptr<Process> target = p;
-  auto exchange = [&](std::vector<char>& req, std::string_view what) -> absl::Status {
-    PMON_RETURN_IF_ERROR(AdminCall(&target, options_.call_deadline_ms, what, req).status());
-    Reader r(req);
-    if (r.Get<std::uint8_t>() != plugin_host::kReplied) {
-      return absl::InternalError(std::string(what) + " on restart: the plugin threw");
+  bool trained = false;
+  try {
+    if (configured_ && task_ != nullptr) {
+      std::vector<char> req = ConfigureRequest(config_json_, *task_);
+      PMON_RETURN_IF_ERROR(StatusCall(p, req, "Configure on restart", &trained));
     }
-    absl::Status s = plugin_host::GetStatus(r);
-    if (!s.ok()) return absl::Status(s.code(), std::string(what) + " on restart: " + std::string(s.message()));
-    return absl::OkStatus();
-  };
-  if (configured_ && task_ != nullptr) {
-    std::vector<char> req;
-    Writer w(&req, Op::kConfigure);
-    w.Str(config_json_);
-    w.Str(task_->proto().SerializeAsString());
-    PMON_RETURN_IF_ERROR(exchange(req, "Configure"));
-  }
-  if (!model_.empty()) {
-    std::vector<char> req;
-    Writer w(&req, Op::kLoadModel);
-    w.Str(model_);
-    PMON_RETURN_IF_ERROR(exchange(req, "LoadModel"));
+    if (!model_.empty()) {
+      std::vector<char> req = LoadModelRequest(model_);
+      PMON_RETURN_IF_ERROR(StatusCall(p, req, "LoadModel on restart", &trained));
+    }
+  } catch (...) {
+    return absl::InternalError("the plugin threw while its configuration and model were replayed");
   }
   return absl::OkStatus();
 }

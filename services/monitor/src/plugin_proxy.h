@@ -84,6 +84,9 @@ class PluginProxy final : public MonitorPlugin {
   // Admin call on channel 0 of the current process; the reply in ch.in on kOk.
   absl::StatusOr<Channel*> AdminCall(std::shared_ptr<Process>* p, std::int64_t deadline_ms,
                                      std::string_view what, std::vector<char>& request) const;
+  // A request whose reply is a status and the trained flag, on channel 0 of `p`.
+  absl::Status StatusCall(const std::shared_ptr<Process>& p, std::vector<char>& request,
+                          std::string_view what, bool* trained) const;
   absl::Status Replay(const std::shared_ptr<Process>& p);  // admin_mu_ held
   void Supervise();
 

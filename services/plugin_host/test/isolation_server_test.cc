@@ -197,7 +197,10 @@ TEST_P(IsolatedServerTest, TheServerStaysUpTheGoodPluginAnswersTheCrashedOneCome
     std::this_thread::sleep_for(5ms);
   }
   EXPECT_EQ(last, "ok");
-  EXPECT_LT(std::chrono::steady_clock::now() - t_fault, kBackWithin);
+  const auto back = std::chrono::steady_clock::now() - t_fault;
+  EXPECT_LT(back, kBackWithin);
+  RecordProperty("back_after_ms",
+                 static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(back).count()));
 
   v1::ListPluginsResponse list;
   {
@@ -206,6 +209,7 @@ TEST_P(IsolatedServerTest, TheServerStaysUpTheGoodPluginAnswersTheCrashedOneCome
   }
   for (const auto& p : list.loaded()) {
     if (p.name() != "crashy") continue;
+    RecordProperty("crashy_last_fault", p.last_fault());
     EXPECT_NE(p.last_fault().find(GetParam().in_fault), std::string::npos) << p.last_fault();
     EXPECT_NE(p.last_fault().find("restarts 1"), std::string::npos) << p.last_fault();
     EXPECT_GE(p.faults(), 1u);

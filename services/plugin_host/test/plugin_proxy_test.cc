@@ -61,21 +61,15 @@ struct Answer {
   int best;
   double confidence;
 };
-Answer Ask(const MonitorPlugin& m, const Window& w) {
+// `M`: a plugin or a GuardedMonitor.
+template <typename M>
+Answer Ask(const M& m, const Window& w) {
   const std::vector<int> adm = {0, 1, 2};
   Answer a{RecognizeCode::kInternal, std::vector<double>(3, 0.0), -1, 0};
   Recognition r{a.scores};
   a.code = m.Recognize(w.view, adm, r);
   a.best = r.best;
   a.confidence = r.confidence;
-  return a;
-}
-
-Answer Ask(const GuardedMonitor& g, const Window& w) {
-  const std::vector<int> adm = {0, 1, 2};
-  Answer a{RecognizeCode::kInternal, std::vector<double>(3, 0.0), -1, 0};
-  Recognition r{a.scores};
-  a.code = g.Recognize(w.view, adm, r);
   return a;
 }
 
