@@ -15,8 +15,8 @@ target_include_directories(pmon_monitor_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR
 target_link_libraries(pmon_monitor_server
   PUBLIC pmon::framework pmon::grpc_monitor pmon::service_common gRPC::grpc++
   PRIVATE pmon::flags nlohmann_json::nlohmann_json pmon::plugin_wire pmon::paths CLI11::CLI11)
-# Plugins run in pmon-plugin-host by default (plugin_isolation.h): whatever links the server
-# finds it beside itself in bin/.
+# With --plugin-isolation process plugins run in pmon-plugin-host (plugin_isolation.h): whatever
+# links the server finds it beside itself in bin/.
 add_dependencies(pmon_monitor_server pmon-plugin-host)
 
 add_executable(pmon-monitor src/main.cc)

@@ -17,26 +17,28 @@ namespace pmon {
 namespace fs = std::filesystem;
 namespace {
 
-#if defined(__x86_64__)
-constexpr int kHostMachine = EM_X86_64;
-#elif defined(__aarch64__)
-constexpr int kHostMachine = EM_AARCH64;
-#elif defined(__i386__)
-constexpr int kHostMachine = EM_386;
-#elif defined(__arm__)
-constexpr int kHostMachine = EM_ARM;
-#elif defined(__riscv)
-constexpr int kHostMachine = EM_RISCV;
-#elif defined(__powerpc64__)
-constexpr int kHostMachine = EM_PPC64;
-#elif defined(__s390x__)
-constexpr int kHostMachine = EM_S390;
-#else
-#error "pmon: add this machine's EM_ constant"
-#endif
-constexpr int kHostClass = sizeof(void*) == 8 ? ELFCLASS64 : ELFCLASS32;
-constexpr int kHostData =
-    __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__ ? ELFDATA2LSB : ELFDATA2MSB;
+// This host: the class, byte order and machine of the running executable's own ELF header, so
+// every architecture Debian builds for is covered without a table of them.
+struct HostElf {
+  int elf_class = ELFCLASSNONE, data = ELFDATANONE, machine = EM_NONE;
+};
+const HostElf& Host() {
+  static const HostElf host = [] {
+    HostElf h;
+    std::ifstream in("/proc/self/exe", std::ios::binary);
+    unsigned char head[EI_NIDENT + 4] = {};
+    if (in.read(reinterpret_cast<char*>(head), sizeof head)) {
+      h.elf_class = head[EI_CLASS];
+      h.data = head[EI_DATA];
+      // e_machine follows e_type (2 bytes) after the identification, in the host's byte order.
+      std::uint16_t m = 0;
+      std::memcpy(&m, head + EI_NIDENT + 2, 2);
+      h.machine = m;
+    }
+    return h;
+  }();
+  return host;
+}
 
 std::string MachineName(int m) {
   switch (m) {
@@ -83,18 +85,19 @@ absl::StatusOr<ElfImage> Open(const fs::path& file) {
   }
   if (size < EI_NIDENT) return Truncated(file, "the ELF identification", EI_NIDENT, size);
   const auto ident = reinterpret_cast<const unsigned char*>(b.data());
-  if (ident[EI_CLASS] != kHostClass) {
-    return absl::InvalidArgumentError(
-        file.string() + " is not a loadable shared library: ELF class " +
-        (ident[EI_CLASS] == ELFCLASS64 ? "64" : ident[EI_CLASS] == ELFCLASS32 ? "32" : "unknown") +
-        "-bit, this host is " + (kHostClass == ELFCLASS64 ? "64" : "32") + "-bit");
+  const HostElf& host = Host();
+  auto bits = [](int c) { return c == ELFCLASS64 ? "64" : c == ELFCLASS32 ? "32" : "unknown"; };
+  if (ident[EI_CLASS] != host.elf_class) {
+    return absl::InvalidArgumentError(file.string() + " is not a loadable shared library: ELF class " +
+                                      bits(ident[EI_CLASS]) + "-bit, this host is " +
+                                      bits(host.elf_class) + "-bit");
   }
-  if (ident[EI_DATA] != kHostData) {
+  if (ident[EI_DATA] != host.data) {
     return absl::InvalidArgumentError(file.string() +
                                       " is not a loadable shared library: byte order differs "
                                       "from this host's");
   }
-  const std::size_t ehdr_size = kHostClass == ELFCLASS64 ? sizeof(Elf64_Ehdr) : sizeof(Elf32_Ehdr);
+  const std::size_t ehdr_size = host.elf_class == ELFCLASS64 ? sizeof(Elf64_Ehdr) : sizeof(Elf32_Ehdr);
   if (size < ehdr_size) return Truncated(file, "the ELF header", ehdr_size, size);
   elf_version(EV_CURRENT);
   img.elf.reset(elf_memory(img.bytes.data(), size));
@@ -104,10 +107,10 @@ absl::StatusOr<ElfImage> Open(const fs::path& file) {
                                       elf_errmsg(-1));
   }
   const GElf_Ehdr& h = img.ehdr;
-  if (h.e_machine != kHostMachine) {
+  if (h.e_machine != host.machine) {
     return absl::InvalidArgumentError(file.string() + " is not a loadable shared library: built for " +
                                       MachineName(h.e_machine) + ", this host is " +
-                                      MachineName(kHostMachine));
+                                      MachineName(host.machine));
   }
   if (h.e_type != ET_DYN) {
     return absl::InvalidArgumentError(file.string() +

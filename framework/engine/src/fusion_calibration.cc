@@ -16,6 +16,11 @@ double ThreadCpuUs() {
   return static_cast<double>(ts.tv_sec) * 1e6 + static_cast<double>(ts.tv_nsec) * 1e-3;
 }
 
+std::int64_t& RemoteCpuNs() {
+  thread_local std::int64_t ns = 0;
+  return ns;
+}
+
 std::vector<MonitorAnswer> RecognizeEach(GuardedMonitor& monitor, const TaskModel& task,
                                          std::span<const LabelledWindow> windows) {
   std::vector<MonitorAnswer> out;
@@ -26,9 +31,10 @@ std::vector<MonitorAnswer> RecognizeEach(GuardedMonitor& monitor, const TaskMode
     scores.assign(adm.size(), -std::numeric_limits<double>::infinity());
     Recognition r;
     r.log_scores = scores;
+    RemoteCpuNs() = 0;
     const double t0 = ThreadCpuUs();
     const RecognizeCode code = monitor.Recognize(w.window, adm, r);
-    const double us = ThreadCpuUs() - t0;
+    const double us = ThreadCpuUs() - t0 + static_cast<double>(RemoteCpuNs()) * 1e-3;
     out.push_back(MakeAnswer(code, r, std::llround(us * 1e3)));
   }
   return out;

@@ -13,6 +13,7 @@
 #include <functional>
 #include <stdexcept>
 
+#include "pmon/framework/fusion_calibration.h"
 #include "pmon/framework/status.h"
 #include "pmon/paths/paths.h"
 
@@ -437,6 +438,7 @@ RecognizeCode PluginProxy::Recognize(const EventWindow& window, std::span<const 
   const auto best = r.Get<std::int32_t>();
   const auto confidence = r.Get<double>();
   const auto compute_ns = r.Get<std::int64_t>();
+  const auto cpu_ns = r.Get<std::int64_t>();
   const std::uint32_t k = r.Count(sizeof(double));
   if (!r.ok() || k > out.log_scores.size() || code < 0 ||
       code > static_cast<int>(RecognizeCode::kInternal)) {
@@ -447,6 +449,7 @@ RecognizeCode PluginProxy::Recognize(const EventWindow& window, std::span<const 
   out.best = best;
   out.confidence = confidence;
   out.compute_ns = compute_ns;
+  RemoteCpuNs() = cpu_ns;  // calibration's cost of this monitor (fusion_calibration.h)
   return static_cast<RecognizeCode>(code);
 }
 

@@ -14,6 +14,7 @@
 // It exits when any fd reaches end of stream (the server closed it, or died) and when its parent
 // is no longer PID (checked every 200 ms, so a host stuck in a hung plugin does not outlive the
 // server). Exit codes: 0 on end of stream, 2 bad arguments, 3 the plugin could not be loaded.
+#include <time.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -56,6 +57,12 @@ bool ParseArgs(int argc, char** argv, Args* a) {
   }
   return argc % 2 == 1 && !a->plugin.empty() && !a->dirs.empty() && !a->fds.empty() &&
          a->parent > 0;
+}
+
+std::int64_t ThreadCpuNs() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return std::int64_t{ts.tv_sec} * 1'000'000'000 + ts.tv_nsec;
 }
 
 // The plugin as served, and every task it was configured with (a plugin may keep a pointer to its
@@ -132,15 +139,18 @@ class Served {
         Writer w = Reply(&out, op);
         Recognition rec{scores};
         RecognizeCode code = RecognizeCode::kBadInput;
+        std::int64_t cpu_ns = 0;
         if (in.done()) {
-          const std::int64_t t0 = SteadyNs();
+          const std::int64_t t0 = SteadyNs(), c0 = ThreadCpuNs();
           code = plugin_->Recognize(window, admissible, rec);
+          cpu_ns = ThreadCpuNs() - c0;
           if (rec.compute_ns == 0) rec.compute_ns = SteadyNs() - t0;
         }
         w.Put(static_cast<std::int32_t>(code));
         w.Put(static_cast<std::int32_t>(rec.best));
         w.Put(rec.confidence);
         w.Put(rec.compute_ns);
+        w.Put(cpu_ns);
         w.Span(std::span<const double>(scores));
         return;
       }

@@ -36,8 +36,13 @@ namespace pmon {
 // CPU time consumed by the calling thread, µs (CLOCK_THREAD_CPUTIME_ID).
 double ThreadCpuUs();
 
-// `monitor`'s answer for each window (same order), each timed in thread CPU time
-// (MonitorAnswer::compute_ns). Scores start at −inf for events the plugin leaves unscored.
+// CPU time, ns, that the last Recognize called on this thread spent in another process: an
+// out-of-process plugin's host (docs/isolation.md) sets it after each call, an in-process plugin
+// leaves it alone. RecognizeEach zeroes it before each call and adds it to the thread's own.
+std::int64_t& RemoteCpuNs();
+
+// `monitor`'s answer for each window (same order), each timed in CPU time: this thread's, plus
+// the plugin's host's when it runs out of process (MonitorAnswer::compute_ns). Scores start at −inf for events the plugin leaves unscored.
 std::vector<MonitorAnswer> RecognizeEach(GuardedMonitor& monitor, const TaskModel& task,
                                          std::span<const LabelledWindow> windows);
 

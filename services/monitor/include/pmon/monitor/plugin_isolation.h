@@ -1,6 +1,6 @@
 #pragma once
-// Where the monitor server runs a plugin (docs/isolation.md): in its own process (the default), or
-// in the server process (trusted plugins). The one seam MonitorHost calls to make a plugin
+// Where the monitor server runs a plugin (docs/isolation.md): in its own process, or in the server
+// process (the default, for trusted plugins; see IsolationOptions::mode). The one seam MonitorHost calls to make a plugin
 // instance, and the flags of pmon-monitor that set it.
 //
 //   process     each instance is a PluginProxy (src/plugin_proxy.h) over a pmon-plugin-host child
@@ -16,7 +16,7 @@
 // for process mode UNAVAILABLE when the plugin host cannot be started or dies while loading (the
 // reason names the signal), DEADLINE_EXCEEDED when it does not answer in time.
 //
-//   IsolationOptions iso;                            // process, deadlines from the flags
+//   IsolationOptions iso;                            // mode and deadlines from the flags
 //   AddIsolationFlags(app, &iso);
 //   PMON_ASSIGN_OR_RETURN(LoadedPlugin lp, LoadPluginInstance(loader, "hmm", iso));
 
@@ -39,8 +39,10 @@ const char* IsolationModeName(IsolationMode m);
 
 struct IsolationOptions {
   // The default by measurement (docs/isolation.md, bench/plugin_ipc_bench): a proxied Recognize
-  // costs tens of microseconds against a 512 ms observation window.
-  IsolationMode mode = IsolationMode::kProcess;
+  // costs ~22 µs more (p50), 5–7× the hmm and qualitative monitors' own 3–4 µs, which moves the
+  // calibrated controller's cost/benefit choices (its λ) — so in process until the fusion's cost
+  // model tells transport from compute; process is one flag away.
+  IsolationMode mode = IsolationMode::kInProcess;
   // pmon-plugin-host; empty: the one beside the running executable (build/bin, or P/bin installed).
   std::filesystem::path host_binary;
   // Per-call deadlines. A Recognize past its deadline kills the plugin's process (it is hung).

@@ -19,7 +19,7 @@
 //   kConfigure json, task (pmon.v1.Task bytes)           status, trained
 //   kTrain     n, n × (event, window)                    status, [TrainReport], trained
 //   kRecognize window, admissible[], out size            code, best, confidence, compute_ns,
-//                                                        log_scores[]
+//                                                        cpu_ns (the host thread's), log_scores[]
 //   kSaveModel —                                         status, [bytes]
 //   kLoadModel bytes                                     status, trained
 // Every reply but the Hello starts with a u8: kReplied, then the reply above; or what the plugin
