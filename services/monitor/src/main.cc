@@ -128,6 +128,8 @@ int main(int argc, char** argv) {
   pmon::service::AddLoggingFlags(app, &log);
   pmon::service::AddQuietFlag(app, &log);
   pmon::service::AddMetricsFlags(app, &metrics);
+  pmon::monitor::IsolationOptions isolation;
+  pmon::monitor::AddIsolationFlags(app, &isolation);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -184,7 +186,8 @@ int main(int argc, char** argv) {
       }
     }
   }
-  const monitor::ServerConfig config = monitor::FromMessage(m);
+  monitor::ServerConfig config = monitor::FromMessage(m);
+  config.isolation = isolation;  // flags only (plugin_isolation.h)
   if (auto s = monitor::ValidateServerConfig(config); !s.ok()) {
     return Usage("--config " + config_file + " with the flags", s);
   }

@@ -37,6 +37,7 @@
 #include "pmon/framework/features.h"
 #include "pmon/framework/guarded_monitor.h"
 #include "pmon/framework/task_model.h"
+#include "pmon/monitor/plugin_isolation.h"
 #include "pmon/v1/config.pb.h"
 
 namespace pmon::monitor {
@@ -77,6 +78,8 @@ struct ServerConfig {
   // Train only (not Calibrate): one more window per example at each offset (samples) from the
   // placed one — augmentation for an on-line trigger whose position varies (WindowPlacement).
   std::vector<int> train_window_offsets;
+  // In or out of process, and the per-call deadlines (plugin_isolation.h; flags only).
+  IsolationOptions isolation;
 };
 
 // The file of a named configuration (see the top), or `name_or_path` itself when it is not a name.
