@@ -27,7 +27,11 @@ esac
 ./scripts/install-deps.sh
 dir="build-${sanitize//,/-}"
 flags="-fsanitize=$sanitize -fno-omit-frame-pointer -fno-sanitize-recover=all"
-cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+launcher=()
+if command -v ccache >/dev/null; then
+  launcher=(-DCMAKE_C_COMPILER_LAUNCHER=ccache -DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+fi
+cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo "${launcher[@]}" \
   -DCMAKE_C_FLAGS="$flags" -DCMAKE_CXX_FLAGS="$flags" \
   -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=$sanitize" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=$sanitize" \
   -DCMAKE_MODULE_LINKER_FLAGS="-fsanitize=$sanitize" >/dev/null

@@ -35,5 +35,8 @@ pmon_add_test(framework_test
 target_compile_definitions(framework_test PRIVATE
   PMON_TEST_PLUGIN_DIR="${PMON_TEST_PLUGIN_DIR}"
   PMON_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+# Its own binary: it interposes fsync(2), which no other test should see.
+pmon_add_test(atomic_file_test atomic_file_test.cc LIBS pmon::sdk ${CMAKE_DL_LIBS})
+
 add_dependencies(framework_test pmon_test_centroid pmon_test_not_a pmon_test_null_factory
                  pmon_test_wrong_version)

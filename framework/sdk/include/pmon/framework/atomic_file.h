@@ -1,14 +1,29 @@
 #pragma once
-// Files that appear whole or not at all: write "<path>.tmp", flush, close, rename onto <path>
-// (atomic on POSIX within one file system), so a reader never sees a partial file under the final
-// name and a failed write leaves the previous file as it was. The one home of this idea: the
-// model store of the monitor server, dataset files and the HMM's JSON models use it.
+// Files that appear whole or not at all, across a crash and a power loss: write "<path>.tmp",
+// flush, close, fsync it, rename it onto <path> (atomic on POSIX within one file system), fsync
+// the directory. A reader never sees a partial file under the final name and a failed write leaves
+// the previous file as it was. The one home of this idea: the model store of the monitor server,
+// dataset files and the HMM's JSON models use it.
 //
-// Errors: every failure (cannot create the temporary, a short write, the rename) is UNAVAILABLE —
-// the storage refused now, the previous file is intact and a retry may succeed — with a message
-// naming the path and the step. Not promised: durability across power loss (no fsync).
+// Promised, once Commit returns OK: <path> holds the new bytes, and both the bytes and the name
+// are on stable storage (fsync of the file, then of its directory), so a power loss afterwards
+// keeps the new file. A crash or power loss at any earlier point leaves <path> either the old file
+// (or absent, if there was none) or the whole new one — never a mix, never a truncated file.
+// Not promised: (1) durability on storage that acknowledges a flush it has not done (a volatile
+// write cache without barriers, some virtual disks) or on network file systems with weaker
+// rename/fsync semantics; (2) the directories above <path>'s own — a directory created just
+// before is durable only once its parent is synced, which this writer does not do; (3) cleanup
+// after a crash: a stale "<path>.tmp" may remain (the next write of <path> truncates it);
+// (4) which file <path> holds after Commit fails at the directory fsync (the rename has happened;
+// the message says so) — only that it is one whole file.
+//
+// Errors: every failure (cannot create the temporary, a short write, an fsync, the rename) is
+// UNAVAILABLE — the storage refused now, the previous file is intact (but see (4)) and a retry may
+// succeed — with a message naming the path and the step.
 //
 // Threading: an AtomicFileWriter is one writer's; two writers of one path race on the temporary.
+// Cost: two fsyncs per Commit (milliseconds on a disk, far more on a busy one): for files written
+// now and then (models, datasets), not for a hot path.
 //
 //   PMON_RETURN_IF_ERROR(WriteFileAtomically(dir / "hmm.pmodel", blob));
 //
@@ -36,7 +51,8 @@ class AtomicFileWriter {
   std::ostream& stream() { return out_; }
   const std::filesystem::path& path() const { return path_; }
   const std::filesystem::path& temporary() const { return tmp_; }
-  // Flushes, closes and renames the temporary onto the path. Once only.
+  // Flushes, closes, fsyncs and renames the temporary onto the path, then fsyncs its directory.
+  // Once only.
   absl::Status Commit();
 
  private:
