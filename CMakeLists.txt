@@ -39,6 +39,9 @@ add_subdirectory(paths)
 # The remaining rooms are added as they exist, so each component can land on its own.
 foreach(dir report geometry belief novelty plugins/hmm plugins/qualitative plugins/energy sim logs eval
             services demo tools bench clients tests fuzz)
+  if(dir STREQUAL "bench" AND NOT PMON_BUILD_BENCHMARKS)
+    continue()
+  endif()
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

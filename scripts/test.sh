@@ -31,17 +31,28 @@ launcher=()
 if command -v ccache >/dev/null; then
   launcher=(-DCMAKE_C_COMPILER_LAUNCHER=ccache -DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
 fi
-cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo "${launcher[@]}" \
+# -O1 -g1 (line tables): the optimisation the sanitizers' manuals recommend, stack traces with
+# lines, and half the compile time of -O2 -g (measured: 18.5 s vs 34 s of CPU for
+# framework/engine/src/config.cc under ASan+UBSan; 9.8 s in the Release build).
+opt="-O1 -g1 -DNDEBUG"
+cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPMON_BUILD_BENCHMARKS=OFF "${launcher[@]}" \
+  -DCMAKE_C_FLAGS_RELWITHDEBINFO="$opt" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="$opt" \
   -DCMAKE_C_FLAGS="$flags" -DCMAKE_CXX_FLAGS="$flags" \
   -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=$sanitize" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=$sanitize" \
   -DCMAKE_MODULE_LINKER_FLAGS="-fsanitize=$sanitize" >/dev/null
-cmake --build "$dir" -j "${PMON_JOBS:-$(nproc)}"
+targets=()
+if [ "$sanitize" = "thread" ]; then
+  # Only the binaries the threaded tests live in (and what they start), not the whole tree.
+  targets=(--target framework_test hmm_test monitor_server_test monitor_edge_test monitor_hmm_test
+           scorbot_test scorbot_process_test dec_test demo_test service_common_test)
+fi
+cmake --build "$dir" -j "${PMON_JOBS:-$(nproc)}" "${targets[@]}"
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$PWD/scripts/tsan.supp"
 cd "$dir"
 select=()
 if [ "$sanitize" = "thread" ]; then
-  select=(-R 'Monitor|Pipeline|Server|Stream|Driver|Ring|Registry|Process|Controller')
+  select=(-R 'Monitor|Pipeline|Server|Stream|Driver|Ring|Registry|Process|BaumWelch|Trial|Stop')
 fi
 exec ctest --output-on-failure -j "${PMON_JOBS:-$(nproc)}" --timeout 1200 "${select[@]}" "$@"

@@ -70,6 +70,29 @@ if(PMON_BUILD_TESTS)
   pmon_cli_test(pmon_cli_version --version EXIT 0 MATCH "^pmon ${PROJECT_VERSION}")
   pmon_cli_test(pmon_cli_negative_seed simulate --task ${_task} --seed -1 EXIT 2
                 MATCH "seed = -1\\. Violated constraint: an unsigned integer")
+  # Issue 17: a task with a NaN velocity, a negative timeout or mass is invalid (exit 1).
+  file(READ ${_task} _task_text)
+  foreach(_case "vy: -0.025 wz: 0 timeout_s: 3;vy: nan wz: 0 timeout_s: 3;nan_velocity;event 'e1'.primitive.vy = nan\\. Violated constraint: finite"
+                "timeout_s: 3;timeout_s: -3;negative_timeout;event 'e1'.primitive.timeout_s = -3\\. Violated constraint: finite and >= 0"
+                "mass_kg: 0.15;mass_kg: -0.15;negative_mass;workpiece.mass_kg = -0.15\\. Violated constraint: finite and >= 0 \\(kg\\)")
+    list(GET _case 0 _from)
+    list(GET _case 1 _to)
+    list(GET _case 2 _name)
+    list(GET _case 3 _match)
+    string(FIND "${_task_text}" "${_from}" _at)
+    string(SUBSTRING "${_task_text}" 0 ${_at} _head)
+    string(LENGTH "${_from}" _len)
+    math(EXPR _tail_at "${_at} + ${_len}")
+    string(SUBSTRING "${_task_text}" ${_tail_at} -1 _tail)
+    file(WRITE ${_cli_out}/task_${_name}.textproto "${_head}${_to}${_tail}")
+    pmon_cli_test(pmon_cli_task_check_${_name} task check ${_cli_out}/task_${_name}.textproto
+                  EXIT 1 MATCH "pmon task check: ${_match}")
+  endforeach()
+  # Issue 17: dim = 2^32 + 2 is refused, not read as 2.
+  pmon_cli_test(pmon_cli_hmm_score_dim_beyond_int hmm score
+                --model ${CMAKE_CURRENT_SOURCE_DIR}/test/hmm_model_dim_2e32.json
+                --data ${_cli_out}/none.csv EXIT 2
+                MATCH "pmon hmm score: dim = 4294967298\\. Violated constraint: an integer in \\[1, 2147483647\\]")
   pmon_cli_test(pmon_cli_hmm_sample_negative_seed hmm sample
                 --model ${CMAKE_CURRENT_SOURCE_DIR}/test/hmm_model.json --sequences 2 --length 3
                 --seed -1 --out ${_cli_out}/seqs.csv EXIT 2 MATCH "seed = -1")

@@ -165,5 +165,33 @@ TEST(DatasetTest, CsvRoundTripAndErrors) {
             std::string::npos);
 }
 
+// Issue 17: values a log cannot hold are refused naming the row, the column and the rule.
+TEST(DatasetTest, CsvRefusesNanInfinityOverflowAndTrailingText) {
+  const fs::path dir = TempDir();
+  const std::pair<const char*, const char*> bad[] = {
+      {"0,nan,0,0,0,0,0", "row 2: fx = 'nan'. Violated constraint: finite"},
+      {"0,0,1e400,0,0,0,0", "row 2: fy = '1e400'. Violated constraint: finite"},
+      {"0,0,0,-inf,0,0,0", "row 2: fz = '-inf'. Violated constraint: finite"},
+      {"0,0,0,0,1.5abc,0,0", "row 2: tx = '1.5abc' is not a number"},
+      {"99999999999999999999,0,0,0,0,0,0",
+       "row 2: stamp_ns = '99999999999999999999'. Violated constraint: an integer in int64"},
+      {"12x,0,0,0,0,0,0", "row 2: stamp_ns = '12x'. Violated constraint: an integer in int64"},
+  };
+  for (const auto& [row, message] : bad) {
+    std::ofstream(dir / "bad.csv") << "stamp_ns,fx,fy,fz,tx,ty,tz\n" << row << "\n";
+    const auto r = ReadCsv(dir / "bad.csv", 500);
+    ASSERT_FALSE(r.ok()) << row;
+    EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument) << row;
+    EXPECT_EQ(std::string(r.status().message()), (dir / "bad.csv").string() + ": " + message);
+  }
+  // nan in a motion column is "not recorded"; inf is not.
+  std::ofstream(dir / "m.csv") << "stamp_ns,fx,fy,fz,tx,ty,tz,x\n0,1,2,3,4,5,6,nan\n2000000,1,2,3,4,5,6,inf\n";
+  const auto m = ReadCsv(dir / "m.csv", 500);
+  ASSERT_FALSE(m.ok());
+  EXPECT_NE(m.status().message().find("row 3: x = 'inf'. Violated constraint: finite, or nan"),
+            std::string::npos)
+      << m.status();
+}
+
 }  // namespace
 }  // namespace pmon

@@ -95,5 +95,33 @@ TEST(TaskModelTest, ErrorsNameTheProblem) {
   ExpectError("name: \"x\" states { name: ", "parse error: line 1");
 }
 
+// Issue 17: the numbers of a task are checked too (pmon task check used to accept these).
+TEST(TaskModelTest, NumbersAreFiniteAndNonNegativeWhereTheyMustBe) {
+  ExpectError(Mini("", R"(events { name: "a" from: "s1" to: "s2" primitive { vx: nan } })"),
+              "event 'a'.primitive.vx = nan. Violated constraint: finite");
+  ExpectError(Mini("", R"(events { name: "a" from: "s1" to: "s2" primitive { wz: -inf } })"),
+              "event 'a'.primitive.wz = -inf. Violated constraint: finite");
+  ExpectError(Mini("", R"(events { name: "a" from: "s1" to: "s2" primitive { timeout_s: -1 } })"),
+              "event 'a'.primitive.timeout_s = -1. Violated constraint: finite and >= 0");
+  ExpectError(Mini("", R"(events { name: "a" from: "s1" to: "s2" primitive { kp: -5 } })"),
+              "event 'a'.primitive.kp = -5. Violated constraint: finite and >= 0");
+  std::string text = Mini();
+  text.replace(text.find("workpiece { name: \"w\""), 21, "workpiece { name: \"w\" mass_kg: -0.5");
+  ExpectError(text, "workpiece.mass_kg = -0.5. Violated constraint: finite and >= 0 (kg)");
+  text = Mini();
+  text.replace(text.find("p { x: 1 y: 0 }"), 15, "p { x: 1 y: nan }");
+  ExpectError(text, "workpiece.vertex 'W2'.p.y = nan. Violated constraint: finite");
+  ExpectError(Mini() + "initial_pose { theta: inf }",
+              "task.initial_pose.theta = inf. Violated constraint: finite");
+  ExpectError(Mini() + "friction: -0.1", "task.friction = -0.1. Violated constraint: finite and");
+  // The code, for the bad-input table (ExpectError checks it too).
+  EXPECT_EQ(TaskModel::FromText(Mini() + "friction: nan").status().code(),
+            absl::StatusCode::kInvalidArgument);
+  // The shipped tasks stay valid.
+  EXPECT_TRUE(TaskModel::FromTextFile(kTaskFile).ok());
+  EXPECT_TRUE(
+      TaskModel::FromTextFile(std::string(PMON_SOURCE_DIR) + "/tasks/uci_lp1.textproto").ok());
+}
+
 }  // namespace
 }  // namespace pmon

@@ -14,7 +14,7 @@ target_link_libraries(pmon_qualitative PRIVATE pmon_qualitative_core nlohmann_js
 
 if(PMON_BUILD_TESTS AND EXISTS ${CMAKE_SOURCE_DIR}/sim/CMakeLists.txt)
   pmon_add_test(qualitative_test test/qualitative_test.cc
-    LIBS pmon_qualitative_core pmon::sim pmon::framework)
+    LIBS pmon_qualitative_core pmon::sim pmon::framework nlohmann_json::nlohmann_json)
   target_include_directories(qualitative_test PRIVATE ${CMAKE_SOURCE_DIR}/plugins/energy/test)
   add_dependencies(qualitative_test pmon_qualitative pmon_energy)
 endif()

@@ -20,7 +20,7 @@ if(TARGET pmon_sim)
   target_compile_definitions(pmon_scorbot PUBLIC PMON_SCORBOT_HAVE_SIM=1)
 endif()
 
-add_executable(pmon-scorbot src/main.cc)
+add_executable(pmon-scorbot src/main.cc src/limit_flags.cc)
 target_link_libraries(pmon-scorbot PRIVATE pmon::scorbot pmon::service_common pmon::paths pmon::flags CLI11::CLI11)
 
 if(PMON_BUILD_TESTS)

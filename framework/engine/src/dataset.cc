@@ -5,6 +5,7 @@
 #include <google/protobuf/util/delimited_message_util.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstring>
 #include <optional>
@@ -267,20 +268,31 @@ absl::StatusOr<SignalRecord> ReadCsv(const fs::path& path, double sample_rate_hz
         return absl::InvalidArgumentError(path.string() + ": row " + std::to_string(row) +
                                           " has more fields than the header");
       }
-      char* end = nullptr;
       const int k = slot[c];
+      const std::string at = path.string() + ": row " + std::to_string(row) + ": ";
+      while (!tok.empty() && (tok.back() == '\r' || tok.back() == ' ')) tok.pop_back();
+      char* end = nullptr;
+      errno = 0;
       if (k == 0) {
         const long long v = std::strtoll(tok.c_str(), &end, 10);
-        if (end == tok.c_str()) {
-          return absl::InvalidArgumentError(path.string() + ": row " + std::to_string(row) +
-                                            ": stamp_ns = '" + tok + "' is not an integer");
+        if (end == tok.c_str() || *end != '\0' || errno == ERANGE) {
+          return absl::InvalidArgumentError(at + "stamp_ns = '" + tok +
+                                            "'. Violated constraint: an integer in int64");
         }
         s.stamp_ns = v;
       } else {
         const double v = std::strtod(tok.c_str(), &end);
-        if (end == tok.c_str()) {
-          return absl::InvalidArgumentError(path.string() + ": row " + std::to_string(row) + ": " +
-                                            names[c] + " = '" + tok + "' is not a number");
+        if (end == tok.c_str() || *end != '\0') {
+          return absl::InvalidArgumentError(at + names[c] + " = '" + tok + "' is not a number");
+        }
+        // A wrench value is a measurement: finite. A motion value (ground truth the log may not
+        // have) is finite or nan, "not recorded" (WriteCsv writes absent motion so). Overflow
+        // (1e400 reads as inf) is never a value.
+        const bool missing_motion = k > 6 && std::isnan(v);
+        if (!missing_motion && !std::isfinite(v)) {
+          return absl::InvalidArgumentError(
+              at + names[c] + " = '" + tok + "'. Violated constraint: " +
+              (k <= 6 ? "finite" : "finite, or nan for not recorded"));
         }
         if (k <= 6) {
           s.wrench[k - 1] = v;

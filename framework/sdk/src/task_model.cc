@@ -4,6 +4,7 @@
 #include <google/protobuf/text_format.h>
 
 #include <algorithm>
+#include <cmath>
 #include <deque>
 #include <fstream>
 #include <set>
@@ -28,6 +29,32 @@ class CollectingErrors : public google::protobuf::io::ErrorCollector {
   std::string first_;
 };
 
+// The numbers of a task: finite everywhere, and >= 0 where a negative value has no meaning.
+absl::Status CheckFinite(const std::string& field, double v) {
+  return std::isfinite(v) ? absl::OkStatus() : InvalidField(field, v, "finite");
+}
+absl::Status CheckNonNegative(const std::string& field, double v, std::string_view rule) {
+  return std::isfinite(v) && v >= 0 ? absl::OkStatus() : InvalidField(field, v, rule);
+}
+absl::Status CheckPose(const std::string& field, const pmon::v1::Pose2& p) {
+  PMON_RETURN_IF_ERROR(CheckFinite(field + ".x", p.x()));
+  PMON_RETURN_IF_ERROR(CheckFinite(field + ".y", p.y()));
+  return CheckFinite(field + ".theta", p.theta());
+}
+
+absl::Status CheckPrimitive(const std::string& where, const pmon::v1::MotionPrimitive& m) {
+  PMON_RETURN_IF_ERROR(CheckFinite(where + ".vx", m.vx()));
+  PMON_RETURN_IF_ERROR(CheckFinite(where + ".vy", m.vy()));
+  PMON_RETURN_IF_ERROR(CheckFinite(where + ".wz", m.wz()));
+  PMON_RETURN_IF_ERROR(
+      CheckNonNegative(where + ".timeout_s", m.timeout_s(), "finite and >= 0 (s; 0: the default)"));
+  PMON_RETURN_IF_ERROR(
+      CheckNonNegative(where + ".kp", m.kp(), "finite and >= 0 (0: the default gain)"));
+  PMON_RETURN_IF_ERROR(
+      CheckNonNegative(where + ".ki", m.ki(), "finite and >= 0 (0: the default gain)"));
+  return CheckPose(where + ".start_pose", m.start_pose());
+}
+
 struct BodyNames {
   std::set<std::string> vertices, surfaces;
 };
@@ -38,8 +65,15 @@ absl::Status ValidateBody(const pmon::v1::Body& b, const std::string& where,
   if (b.vertices_size() < 3) {
     return InvalidField(where + ".vertices", b.vertices_size(), "at least 3 vertices");
   }
+  PMON_RETURN_IF_ERROR(CheckNonNegative(where + ".mass_kg", b.mass_kg(), "finite and >= 0 (kg)"));
+  PMON_RETURN_IF_ERROR(
+      CheckNonNegative(where + ".thickness_m", b.thickness_m(), "finite and >= 0 (m)"));
+  PMON_RETURN_IF_ERROR(CheckFinite(where + ".grasp.x", b.grasp().x()));
+  PMON_RETURN_IF_ERROR(CheckFinite(where + ".grasp.y", b.grasp().y()));
   for (const auto& v : b.vertices()) {
     if (v.name().empty()) return InvalidField(where + ".vertex.name", "\"\"", "a non-empty name");
+    PMON_RETURN_IF_ERROR(CheckFinite(where + ".vertex '" + v.name() + "'.p.x", v.p().x()));
+    PMON_RETURN_IF_ERROR(CheckFinite(where + ".vertex '" + v.name() + "'.p.y", v.p().y()));
     if (!owner.emplace(v.name(), b.name()).second) {
       return absl::InvalidArgumentError("duplicate vertex or surface name '" + v.name() + "' in " +
                                         where);
@@ -140,6 +174,9 @@ absl::Status TaskModel::Index() {
                                       owner, bodies[b.name()]));
   }
   const std::string& wp = t.workpiece().name();
+  PMON_RETURN_IF_ERROR(CheckPose("task.initial_pose", t.initial_pose()));
+  PMON_RETURN_IF_ERROR(
+      CheckNonNegative("task.friction", t.friction(), "finite and >= 0 (Coulomb coefficient)"));
 
   if (t.states_size() == 0) return absl::InvalidArgumentError("task has no contact states");
   std::set<std::set<std::string>> contact_sets;
@@ -186,6 +223,7 @@ absl::Status TaskModel::Index() {
     if (!event_index_.emplace(e.name(), k).second) {
       return absl::InvalidArgumentError("duplicate event '" + e.name() + "'");
     }
+    PMON_RETURN_IF_ERROR(CheckPrimitive("event '" + e.name() + "'.primitive", e.primitive()));
     const int from = StateIndex(e.from()), to = StateIndex(e.to());
     if (from < 0) {
       return absl::InvalidArgumentError("event '" + e.name() + "': unknown state '" + e.from() + "'");

@@ -1,8 +1,10 @@
 #include "pmon/hmm/model_io.h"
 
 #include <cerrno>
+#include <cstdint>
 #include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -27,6 +29,17 @@ absl::StatusOr<Vector> ReadVector(const Json& j, const std::string& field, int s
     v[i] = j[i].get<double>();
   }
   return v;
+}
+
+// A size: an integer in [1, INT_MAX], read whole (a get<int> would read 2^32 + 2 as 2).
+absl::StatusOr<int> ReadCount(const Json& j, const char* field) {
+  constexpr std::int64_t kMax = std::numeric_limits<int>::max();
+  const bool fits = j.is_number_unsigned()  ? j.get<std::uint64_t>() >= 1 &&
+                                                  j.get<std::uint64_t>() <= std::uint64_t{kMax}
+                    : j.is_number_integer() ? j.get<std::int64_t>() >= 1 && j.get<std::int64_t>() <= kMax
+                                            : false;
+  if (!fits) return InvalidField(field, j.dump(), "an integer in [1, 2147483647]");
+  return static_cast<int>(j.get<std::int64_t>());
 }
 
 absl::StatusOr<Matrix> ReadMatrix(const Json& j, const std::string& field, int rows, int cols) {
@@ -90,13 +103,8 @@ absl::StatusOr<GaussianHmm> ModelFromJson(std::string_view text) {
   for (const char* k : {"states", "dim", "start", "transitions", "means", "covariances"}) {
     if (!j.contains(k)) return InvalidField(k, "(missing)", "required");
   }
-  if (!j["states"].is_number_integer() || j["states"].get<int>() < 1) {
-    return InvalidField("states", j["states"].dump(), "an integer >= 1");
-  }
-  if (!j["dim"].is_number_integer() || j["dim"].get<int>() < 1) {
-    return InvalidField("dim", j["dim"].dump(), "an integer >= 1");
-  }
-  const int n = j["states"].get<int>(), d = j["dim"].get<int>();
+  PMON_ASSIGN_OR_RETURN(const int n, ReadCount(j["states"], "states"));
+  PMON_ASSIGN_OR_RETURN(const int d, ReadCount(j["dim"], "dim"));
   GaussianHmm m;
   PMON_ASSIGN_OR_RETURN(m.start, ReadVector(j["start"], "start", n));
   PMON_ASSIGN_OR_RETURN(m.transitions, ReadMatrix(j["transitions"], "transitions", n, n));

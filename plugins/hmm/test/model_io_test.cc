@@ -52,6 +52,26 @@ TEST(ModelIoTest, ErrorsNameTheField) {
   EXPECT_FALSE(r.ok());
 }
 
+// Issue 17: a size beyond int is refused whole, not read modulo 2^32 (dim = 2^32 + 2 was 2).
+TEST(ModelIoTest, SizesBeyondIntAreRefusedNotWrapped) {
+  const std::string j = ModelToJson(Model());
+  for (const char* key : {"dim", "states"}) {
+    const std::string k = std::string("\"") + key + "\":";
+    const auto at = j.find(k);
+    ASSERT_NE(at, std::string::npos) << key;
+    const auto end = j.find_first_of(",}", at);
+    for (const char* v : {"4294967298", "18446744073709551615", "-1", "0", "2.5"}) {
+      std::string bad = j;
+      bad.replace(at + k.size(), end - at - k.size(), v);
+      const auto r = ModelFromJson(bad);
+      ASSERT_FALSE(r.ok()) << key << " = " << v;
+      EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
+      EXPECT_EQ(std::string(r.status().message()),
+                std::string(key) + " = " + v + ". Violated constraint: an integer in [1, 2147483647]");
+    }
+  }
+}
+
 TEST(ModelIoTest, CsvRoundTrip) {
   const SequenceSet data = Sample(Model(), 5, 6, 3);
   const fs::path p = fs::temp_directory_path() / "pmon_hmm_io_test.csv";

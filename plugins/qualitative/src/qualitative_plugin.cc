@@ -15,6 +15,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -231,6 +232,14 @@ class QualitativeMonitor final : public MonitorPlugin {
         !j["counts"].is_array() || !j.contains("events") || !j.contains("learned")) {
       return absl::DataLossError("qualitative model: payload lacks config/counts/events/learned");
     }
+    // Types before values: a JSON value of the wrong type is bad input naming its field, never a
+    // json type_error escaping as INTERNAL.
+    if (!j["learned"].is_boolean()) {
+      return InvalidField("model.learned", j["learned"].dump().substr(0, 60), "true or false");
+    }
+    if (!j["config"].is_object()) {
+      return InvalidField("model.config", j["config"].dump().substr(0, 60), "a JSON object");
+    }
     const int events = task_->num_events();
     if (j["events"] != events || j["counts"].size() != static_cast<std::size_t>(events)) {
       return InvalidField("model.events", j["events"].dump(),
@@ -242,8 +251,10 @@ class QualitativeMonitor final : public MonitorPlugin {
     std::vector<int> examples(events, 0);
     for (int e = 0; e < events; ++e) {
       const Json& v = j["counts"][e];
-      if (!v.is_object() || v.value("event", "") != task_->event(e).name() ||
-          !v.contains("counts") || !v.contains("examples") || !v["examples"].is_number_integer()) {
+      if (!v.is_object() || !v.contains("event") || !v["event"].is_string() ||
+          v["event"] != task_->event(e).name() || !v.contains("counts") ||
+          !v.contains("examples") || !v["examples"].is_number_integer() ||
+          v["examples"] < 0 || v["examples"] > std::numeric_limits<int>::max()) {
         return InvalidField("model.counts[" + std::to_string(e) + "]", v.dump().substr(0, 60),
                             "{event: " + task_->event(e).name() + ", examples, counts}");
       }

@@ -9,7 +9,10 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "monitor_test_util.h"
+#include "pmon/framework/model_blob.h"
 #include "pmon/framework/monitor_plugin.h"
 #include "qualitative_model.h"
 
@@ -132,6 +135,39 @@ TEST(QualitativePlugin, BadConfigurationsAreNamed) {
   EXPECT_FALSE(p.plugin->trained());  // learn mode needs training data
   ASSERT_TRUE(p.plugin->Configure(R"({"mode":"predict"})", task).ok());
   EXPECT_TRUE(p.plugin->trained());  // predict mode: the task file is the model
+}
+
+// Issue 17: a well-formed blob whose JSON has a value of the wrong type is INVALID_ARGUMENT naming
+// the field (it used to escape as INTERNAL "json type_error"), and leaves the plugin as it was.
+TEST(QualitativePlugin, AModelWithWrongTypesIsInvalidArgumentNamingTheField) {
+  const TaskModel task = LoadTask();
+  LoadedPlugin p = LoadPlugin("qualitative");
+  ASSERT_TRUE(p.plugin->Configure(R"({"mode":"predict"})", task).ok());
+  const auto blob = p.plugin->SaveModel();
+  ASSERT_TRUE(blob.ok()) << blob.status();
+  const auto payload = UnwrapModelBlob(*blob, "qualitative", 1);
+  ASSERT_TRUE(payload.ok()) << payload.status();
+  const nlohmann::json good = nlohmann::json::parse(*payload);
+  struct Case {
+    const char* pointer;
+    nlohmann::json value;
+    const char* message;
+  } cases[] = {
+      {"/learned", "yes", "model.learned = \"yes\". Violated constraint: true or false"},
+      {"/config", 5, "model.config = 5. Violated constraint: a JSON object"},
+      {"/counts/0/event", 7, "model.counts[0] = "},
+      {"/counts/0/examples", -3, "model.counts[0] = "},
+      {"/counts/0/counts", "x", "model.counts[0].counts = \"x\". Violated constraint: 3 axes"},
+  };
+  for (const Case& c : cases) {
+    nlohmann::json j = good;
+    j[nlohmann::json::json_pointer(c.pointer)] = c.value;
+    const absl::Status s = p.plugin->LoadModel(WrapModelBlob("qualitative", 1, j.dump()));
+    EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << c.pointer << ": " << s;
+    EXPECT_EQ(std::string(s.message()).rfind(c.message, 0), 0u) << c.pointer << ": " << s;
+  }
+  EXPECT_TRUE(p.plugin->trained());
+  EXPECT_TRUE(p.plugin->LoadModel(*blob).ok());
 }
 
 TEST(QualitativePlugin, LearnsAndRecognisesSimulatedEvents) {

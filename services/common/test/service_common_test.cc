@@ -10,6 +10,7 @@
 #include <sstream>
 #include <thread>
 
+#include "pmon/service/limits.h"
 #include "pmon/service/serve.h"
 #include "pmon/service/status.h"
 
@@ -105,6 +106,31 @@ TEST(VersionTest, NamesTheProgramAndTheProjectVersion) {
   const std::string v = VersionLine("pmon-monitor");
   EXPECT_EQ(v.rfind("pmon-monitor ", 0), 0u) << v;
   EXPECT_GT(v.size(), std::string("pmon-monitor ").size());
+}
+
+
+TEST(CallLimitTest, RefusesBeyondTheCapNamingTheFlagAndFreesOnRelease) {
+  CallLimit all("sensor streams", "--max-sensor-streams", 2);
+  {
+    auto a = all.Acquire();
+    auto b = all.Acquire();
+    ASSERT_TRUE(a.ok() && b.ok());
+    const auto c = all.Acquire();
+    EXPECT_EQ(c.status().code(), absl::StatusCode::kResourceExhausted);
+    EXPECT_EQ(c.status().message(), "2 sensor streams already open (--max-sensor-streams = 2)");
+    EXPECT_EQ(all.open(), 2);
+  }
+  EXPECT_EQ(all.open(), 0);
+  EXPECT_TRUE(all.Acquire().ok());
+
+  CallLimit per("calls", "--max-calls-per-client", 1);
+  auto x = per.Acquire("ipv4:127.0.0.1:1");
+  ASSERT_TRUE(x.ok());
+  EXPECT_TRUE(per.Acquire("ipv4:127.0.0.1:2").ok());  // another client
+  const auto y = per.Acquire("ipv4:127.0.0.1:1");
+  EXPECT_EQ(y.status().message(), "1 calls already open for this client (--max-calls-per-client = 1)");
+  CallLimit::Slot moved = std::move(*x);  // a moved slot releases once
+  EXPECT_EQ(per.open("ipv4:127.0.0.1:1"), 1);
 }
 
 }  // namespace

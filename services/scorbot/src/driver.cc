@@ -47,7 +47,8 @@ absl::Status DriverOptions::Validate() const {
       {"DriverOptions.max_linear_speed", max_linear_speed},
       {"DriverOptions.max_angular_speed", max_angular_speed},
       {"DriverOptions.force_limit_n", force_limit_n},
-      {"DriverOptions.default_angular_speed", default_angular_speed}};
+      {"DriverOptions.default_angular_speed", default_angular_speed},
+      {"DriverOptions.move_lease_s", move_lease_s}};
   for (const auto& [name, v] : fields) {
     if (!std::isfinite(v) || v <= 0.0) return InvalidField(name, v, "finite and > 0");
   }
@@ -57,7 +58,8 @@ absl::Status DriverOptions::Validate() const {
 Driver::Driver(std::unique_ptr<Backend> backend, DriverOptions options)
     : backend_(std::move(backend)),
       options_(options),
-      watchdog_ns_(static_cast<std::int64_t>(std::llround(options.watchdog_timeout_s * 1e9))) {}
+      watchdog_ns_(static_cast<std::int64_t>(std::llround(options.watchdog_timeout_s * 1e9))),
+      move_lease_ns_(static_cast<std::int64_t>(std::llround(options.move_lease_s * 1e9))) {}
 
 absl::Status Driver::Apply(Trigger t) {
   PMON_ASSIGN_OR_RETURN(State next, Transition(state_, t, servo_on_, homed_));
@@ -72,6 +74,7 @@ void Driver::Stop(StopReason reason) {
   if (mode_ != pmon::v1::MOTION_MODE_NONE) last_stop_ = reason;
   mode_ = pmon::v1::MOTION_MODE_NONE;
   velocity_owner_ = 0;
+  move_client_ = 0;
   if (was_moving) state_ = State::kReady;
 }
 
@@ -197,7 +200,12 @@ void Driver::ReleaseVelocity(std::uint64_t owner, StopReason reason) {
   }
 }
 
-absl::Status Driver::MoveTo(const pmon::v1::MoveToRequest& r) {
+void Driver::Heard(std::uint64_t client) {
+  std::lock_guard lock(mu_);
+  if (client != 0 && client == move_client_) move_heard_ns_ = now_ns_;
+}
+
+absl::Status Driver::MoveTo(const pmon::v1::MoveToRequest& r, std::uint64_t client) {
   std::lock_guard lock(mu_);
   if (!r.has_target()) {
     return absl::InvalidArgumentError("MoveToRequest.target: missing (a pose x, y, theta)");
@@ -212,9 +220,10 @@ absl::Status Driver::MoveTo(const pmon::v1::MoveToRequest& r) {
     return InvalidField("MoveToRequest.angular_speed", r.angular_speed(),
                         "finite and >= 0 (rad/s; 0 means the default)");
   }
-  if (!std::isfinite(r.timeout_s()) || r.timeout_s() < 0.0) {
+  if (!std::isfinite(r.timeout_s()) || r.timeout_s() < 0.0 || r.timeout_s() > kMaxMoveTimeoutS) {
     return InvalidField("MoveToRequest.timeout_s", r.timeout_s(),
-                        "finite and >= 0 (s; 0 means distance / speed + 2 s)");
+                        absl::StrCat("finite, >= 0 and <= ", kMaxMoveTimeoutS,
+                                     " (s; 0 means distance / speed + 2 s)"));
   }
   if (r.speed() > options_.max_linear_speed) {
     return absl::OutOfRangeError(absl::StrCat(
@@ -245,7 +254,12 @@ absl::Status Driver::MoveTo(const pmon::v1::MoveToRequest& r) {
     const double turn = std::isfinite(p.theta) ? std::abs(WrapAngle(target.theta - p.theta)) : 0.0;
     timeout_s = std::max(dist / move_speed_, turn / move_angular_speed_) + 2.0;
   }
+  // A default timeout of a move across a workspace of metres stays far below int64 nanoseconds;
+  // capped anyway at the longest a client may ask for.
+  timeout_s = std::min(timeout_s, kMaxMoveTimeoutS);
   move_deadline_ns_ = now_ns_ + static_cast<std::int64_t>(std::llround(timeout_s * 1e9));
+  move_client_ = client;
+  move_heard_ns_ = now_ns_;
   return absl::OkStatus();
 }
 
@@ -330,6 +344,10 @@ int Driver::Step(std::span<StepRecord> out, const HeldTwist* hold, std::uint64_t
         Stop(pmon::v1::STOP_REASON_WATCHDOG);
         ++watchdog_trips_;
       }
+    } else if (state_ == State::kMoving && mode_ == pmon::v1::MOTION_MODE_POINT_MOVE &&
+               move_client_ != 0 && stamp - move_heard_ns_ > move_lease_ns_) {
+      Stop(pmon::v1::STOP_REASON_WATCHDOG);  // the move's client vanished
+      ++watchdog_trips_;
     } else if (state_ == State::kMoving && mode_ == pmon::v1::MOTION_MODE_POINT_MOVE &&
                backend_->motion_changes_signal()) {
       const Pose p = backend_->pose();

@@ -4,6 +4,7 @@
 
 #include "CLI/CLI.hpp"
 #include "pmon/paths/paths.h"
+#include "pmon/scorbot/limit_flags.h"
 #include "pmon/scorbot/server.h"
 #include "pmon/service/serve.h"
 
@@ -48,6 +49,7 @@ int main(int argc, char** argv) {
                  "protective stop (FAULT) above this force during a motion, N")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  pmon::scorbot::AddLimitFlags(app, &o);
   CLI11_PARSE(app, argc, argv);
   o.driver.watchdog_timeout_s = watchdog_ms * 1e-3;
   o.clock = clock == "on-demand" ? pmon::scorbot::ClockMode::kOnDemand

@@ -1,6 +1,7 @@
 #include "pmon/scorbot/server.h"
 
 #include <algorithm>
+#include <functional>
 #include <iostream>
 #include <vector>
 
@@ -33,6 +34,11 @@ grpc::Status NewEpisode() {
 grpc::Status Exhausted() {
   return grpc::Status(grpc::StatusCode::OUT_OF_RANGE,
                       "the replay log is exhausted (ResetScenario restarts it)");
+}
+
+// A caller's id for the point-move lease (driver.h): its connection, never 0.
+std::uint64_t ClientOf(const ServerContext* ctx) {
+  return std::hash<std::string>{}(ctx->peer()) | 1;
 }
 
 grpc::Status WithState(const absl::Status& st, const Driver& d, pmon::v1::RobotState* out) {
@@ -77,8 +83,9 @@ void FillBatch(std::span<const StepRecord> records, const TaskModel& task, int* 
   }
 }
 
-grpc::Status ScorbotServiceImpl::GetState(ServerContext*, const pmon::v1::GetStateRequest*,
+grpc::Status ScorbotServiceImpl::GetState(ServerContext* ctx, const pmon::v1::GetStateRequest*,
                                           pmon::v1::RobotState* out) {
+  driver_->Heard(ClientOf(ctx));
   *out = driver_->GetState();
   out->set_clock_overruns(clock_->overruns());
   return grpc::Status::OK;
@@ -99,9 +106,9 @@ grpc::Status ScorbotServiceImpl::ServoOff(ServerContext*, const pmon::v1::ServoR
   return WithState(driver_->ServoOff(), *driver_, out);
 }
 
-grpc::Status ScorbotServiceImpl::MoveTo(ServerContext*, const pmon::v1::MoveToRequest* r,
+grpc::Status ScorbotServiceImpl::MoveTo(ServerContext* ctx, const pmon::v1::MoveToRequest* r,
                                         pmon::v1::RobotState* out) {
-  return WithState(driver_->MoveTo(*r), *driver_, out);
+  return WithState(driver_->MoveTo(*r, ClientOf(ctx)), *driver_, out);
 }
 
 grpc::Status ScorbotServiceImpl::Abort(ServerContext*, const pmon::v1::AbortRequest*,
@@ -173,6 +180,8 @@ grpc::Status ScorbotServiceImpl::StreamSensors(ServerContext* ctx,
         "StreamSensorsRequest.hold: only with as_fast_as_possible (real-time clients stream "
         "VelocityCommand instead)"));
   }
+  absl::StatusOr<service::CallLimit::Slot> slot = sensor_streams_.Acquire();
+  if (!slot.ok()) return ToGrpcStatus(slot.status());
   const std::size_t batch = r->batch_size() == 0 ? kDefaultBatchSize : r->batch_size();
   std::vector<StepRecord> records(batch);
   pmon::v1::ScorbotBatch msg;
@@ -180,6 +189,7 @@ grpc::Status ScorbotServiceImpl::StreamSensors(ServerContext* ctx,
   std::uint64_t remaining = r->max_samples() == 0 ? UINT64_MAX : r->max_samples();
   const TaskModel& task = driver_->task();
   const std::uint64_t owner = NewOwner();
+  const std::uint64_t client = ClientOf(ctx);
 
   const bool owns_clock = r->as_fast_as_possible() || clock_->mode() == ClockMode::kOnDemand;
   if (!owns_clock) {
@@ -204,6 +214,7 @@ grpc::Status ScorbotServiceImpl::StreamSensors(ServerContext* ctx,
         msg.set_dropped(dropped_total);
         dropped_total = 0;
         if (!w->Write(msg)) return grpc::Status(grpc::StatusCode::CANCELLED, "client went away");
+        driver_->Heard(client);
         remaining -= filled;
         filled = 0;
       }
@@ -255,6 +266,7 @@ grpc::Status ScorbotServiceImpl::StreamSensors(ServerContext* ctx,
     if (made > 0) {
       FillBatch(std::span(records).first(made), task, &previous_state, &msg);
       if (!w->Write(msg)) return grpc::Status(grpc::StatusCode::CANCELLED, "client went away");
+      driver_->Heard(client);
       remaining -= made;
     }
     if (made < want) {
@@ -267,12 +279,14 @@ grpc::Status ScorbotServiceImpl::StreamSensors(ServerContext* ctx,
 
 absl::StatusOr<std::unique_ptr<ScorbotServer>> ScorbotServer::Start(std::unique_ptr<Driver> driver,
                                                                     ClockMode clock,
-                                                                    const std::string& listen) {
+                                                                    const std::string& listen,
+                                                                    ServiceLimits limits) {
   std::unique_ptr<ScorbotServer> s(new ScorbotServer());
   s->driver_ = std::move(driver);
   PMON_RETURN_IF_ERROR(s->driver_->Boot());
   s->clock_ = std::make_unique<CellClock>(s->driver_.get(), clock);
-  s->service_ = std::make_unique<ScorbotServiceImpl>(s->driver_.get(), s->clock_.get());
+  s->service_ =
+      std::make_unique<ScorbotServiceImpl>(s->driver_.get(), s->clock_.get(), limits);
   service::EnableHealthAndReflection();
   grpc::ServerBuilder builder;
   builder.AddListeningPort(listen, grpc::InsecureServerCredentials(), &s->port_);
@@ -340,7 +354,7 @@ absl::Status RunServer(const RunOptions& o) {
   const service::StopSignals stop;  // before the server's threads exist
   PMON_ASSIGN_OR_RETURN(auto server,
                         ScorbotServer::Start(std::make_unique<Driver>(std::move(backend), o.driver),
-                                             o.clock, o.listen));
+                                             o.clock, o.listen, o.limits));
   service::ServeUntilStopped(stop, "pmon-scorbot", server->address(), [&] { server->Shutdown(); });
   return absl::OkStatus();
 }

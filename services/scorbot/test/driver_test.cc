@@ -307,6 +307,60 @@ TEST(ScorbotDriverTest, PointMoveThatCannotArriveTimesOut) {
   EXPECT_EQ(d->GetState().last_stop(), pmon::v1::STOP_REASON_MOVE_TIMEOUT);
 }
 
+// Issue 17: a timeout far beyond any move (1e300 s overflowed the nanosecond deadline) is refused.
+TEST(ScorbotDriverTest, AnAbsurdMoveTimeoutIsRefused) {
+  auto d = KinematicDriver();
+  HomeNow(*d);
+  pmon::v1::MoveToRequest m;
+  m.mutable_target()->set_x(0.0);
+  m.mutable_target()->set_y(0.15);
+  m.set_speed(0.01);
+  for (double t : {1e300, 3600.5, -1.0}) {
+    m.set_timeout_s(t);
+    const absl::Status s = d->MoveTo(m);
+    EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << t;
+    EXPECT_EQ(std::string(s.message()),
+              absl::StrCat("MoveToRequest.timeout_s = ", t,
+                           ". Violated constraint: finite, >= 0 and <= 3600 (s; 0 means "
+                           "distance / speed + 2 s)"));
+    EXPECT_EQ(d->state(), State::kReady);
+  }
+  m.set_timeout_s(3600);
+  EXPECT_TRUE(d->MoveTo(m).ok());
+}
+
+// Issue 17: a leased point move stops when its client is no longer heard (the service leases each
+// move to the caller's connection); a heard client keeps it going; an unleased move has no lease.
+TEST(ScorbotDriverTest, APointMoveStopsWhenItsClientIsNotHeard) {
+  DriverOptions o;
+  o.move_lease_s = 0.1;  // 50 samples
+  auto b = std::make_unique<testing::KinematicBackend>(LoadTask(), Pose{0.0, 0.2, 0.0}, 0.1, 2e4);
+  Driver d(std::move(b), o);
+  HomeNow(d);
+  pmon::v1::MoveToRequest m;
+  m.mutable_target()->set_x(0.2);
+  m.mutable_target()->set_y(0.2);
+  m.set_speed(0.01);  // 20 s to arrive
+  ASSERT_TRUE(d.MoveTo(m, /*client=*/7).ok());
+  for (int i = 0; i < 10; ++i) {  // 200 samples, heard every 40
+    Steps(d, 40);
+    d.Heard(7);
+    d.Heard(8);  // another client changes nothing
+  }
+  EXPECT_EQ(d.state(), State::kMoving);
+  const auto trips = d.GetState().watchdog_trips();
+  Steps(d, 50);
+  EXPECT_EQ(d.state(), State::kMoving);  // exactly the lease: still alive
+  Steps(d, 1);
+  EXPECT_EQ(d.state(), State::kReady);
+  EXPECT_EQ(d.GetState().last_stop(), pmon::v1::STOP_REASON_WATCHDOG);
+  EXPECT_EQ(d.GetState().watchdog_trips(), trips + 1);
+
+  ASSERT_TRUE(d.MoveTo(m).ok());  // no client: no lease
+  Steps(d, 500);
+  EXPECT_EQ(d.state(), State::kMoving);
+}
+
 TEST(ScorbotDriverTest, LeavingTheWorkspaceUnderVelocityControlFaults) {
   auto d = KinematicDriver();
   HomeNow(*d);

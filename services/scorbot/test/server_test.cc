@@ -353,6 +353,49 @@ TEST_P(ScorbotServerTest, OneStreamHoldsTheClockAtATime) {
   reader->Finish();
 }
 
+// Issue 17: sensor streams are capped (each holds a server thread); the one beyond the cap is
+// RESOURCE_EXHAUSTED naming the flag, and a slot is free again once a stream ends.
+TEST_P(ScorbotServerTest, SensorStreamsBeyondTheCapAreRefused) {
+  auto b = ReplayBackend::FromSamples(LoadTask(), samples_, states_);
+  ASSERT_TRUE(b.ok());
+  ServiceLimits limits;
+  limits.max_sensor_streams = 1;
+  auto capped = ScorbotServer::Start(std::make_unique<Driver>(*std::move(b), DriverOptions{}),
+                                     GetParam(), "127.0.0.1:0", limits);
+  ASSERT_TRUE(capped.ok()) << capped.status();
+  auto stub = ScorbotService::NewStub(
+      grpc::CreateChannel((*capped)->address(), grpc::InsecureChannelCredentials()));
+  pmon::v1::StreamSensorsRequest r;  // real time, until cancelled
+  auto ctx = Ctx();
+  auto first = stub->StreamSensors(ctx.get(), r);
+  pmon::v1::ScorbotBatch batch;
+  ASSERT_TRUE(first->Read(&batch));  // it holds the slot now
+  pmon::v1::StreamSensorsRequest ten;
+  ten.set_max_samples(10);
+  auto read_all = [&] {
+    auto c = Ctx();
+    auto reader = stub->StreamSensors(c.get(), ten);
+    pmon::v1::ScorbotBatch x;
+    while (reader->Read(&x)) {
+    }
+    return reader->Finish();
+  };
+  const grpc::Status refused = read_all();
+  EXPECT_EQ(refused.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_EQ(refused.error_message(), "1 sensor streams already open (--max-sensor-streams = 1)");
+  ctx->TryCancel();
+  while (first->Read(&batch)) {
+  }
+  first->Finish();
+  grpc::Status again;
+  for (int i = 0; i < 100; ++i) {  // the first stream's handler returns within a read slice
+    again = read_all();
+    if (again.error_code() != grpc::StatusCode::RESOURCE_EXHAUSTED) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  EXPECT_TRUE(again.ok()) << again.error_message();
+}
+
 TEST_P(ScorbotServerTest, RealTimeStreamIsPacedAtTheSensorRate) {
   pmon::v1::StreamSensorsRequest r;
   r.set_max_samples(100);

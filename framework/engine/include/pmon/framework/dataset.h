@@ -81,6 +81,11 @@ absl::Status ValidateBatch(const pmon::v1::SensorBatch& batch);
 // Per-event counts, in the header's vocabulary order.
 std::vector<std::pair<std::string, int>> CountPerEvent(const Dataset& dataset);
 
+// A CSV F/T log: a header naming stamp_ns,fx,fy,fz,tx,ty,tz (required) and x,y,theta,vx,vy,wz
+// (optional), in any order, then one row per sample. INVALID_ARGUMENT naming the row and column
+// for: a stamp that is not an int64 integer, stamps that do not increase, a wrench value that is
+// not a finite number (nan, inf, 1e400 are refused), a motion value that is neither finite nor
+// nan (nan: not recorded), a field with trailing text, a row of the wrong width.
 absl::StatusOr<SignalRecord> ReadCsv(const std::filesystem::path& path, double sample_rate_hz);
 absl::Status WriteCsv(const std::filesystem::path& path, const SignalRecord& record);
 

@@ -10,6 +10,11 @@
 // Watchdog: a velocity motion stops (MOVING → READY, STOP_REASON_WATCHDOG, watchdog_trips + 1)
 // when the newest command is older than DriverOptions::watchdog_timeout_s on the simulation
 // clock. In real time that clock runs with the wall clock, so this is the usual watchdog.
+// A point move started for a client (MoveTo with a client id, as the service does with each
+// caller's connection) is leased the same way: it stops (STOP_REASON_WATCHDOG) when that client
+// has not been Heard() for DriverOptions::move_lease_s — any call of its connection counts, and
+// the service hears an open sensor stream at every batch — so a move whose client vanished ends
+// within the lease. MoveTo without a client id (tests, in-process callers) has no lease.
 //
 // Safety stops (back ends whose motion changes the signal): a force above force_limit_n or a
 // measured pose outside the workspace during a motion enters FAULT.
@@ -45,6 +50,7 @@ struct DriverOptions {
   double max_angular_speed = 1.0;      // rad/s
   double force_limit_n = 250.0;        // protective stop on |(fx, fy, fz)|, N
   double default_angular_speed = 0.5;  // rad/s, point moves that leave it 0
+  double move_lease_s = 1.0;           // a point move's client must be heard this often, s
 
   // INVALID_ARGUMENT naming the option when one is not finite and > 0.
   absl::Status Validate() const;
@@ -91,7 +97,14 @@ class Driver {
   // The owner's stream ended: stops its motion, if it still has one, with `reason`.
   void ReleaseVelocity(std::uint64_t owner, pmon::v1::StopReason reason);
 
-  absl::Status MoveTo(const pmon::v1::MoveToRequest& request);
+  // The longest MoveToRequest.timeout_s accepted (an hour: far beyond any move in the cell, and
+  // far inside the int64 nanosecond clock).
+  static constexpr double kMaxMoveTimeoutS = 3600.0;
+  // A point move; `client` (> 0: the caller's id, e.g. a hash of its connection) leases it, 0 does
+  // not. A new move replaces the lease.
+  absl::Status MoveTo(const pmon::v1::MoveToRequest& request, std::uint64_t client = 0);
+  // `client` is alive: refreshes the lease of its point move, if it has one.
+  void Heard(std::uint64_t client);
   absl::Status Reset(const pmon::v1::ResetScenarioRequest& request);
   absl::Status InjectFault(const pmon::v1::InjectFaultRequest& request);
   void ClearInjectedFaults();
@@ -138,6 +151,9 @@ class Driver {
   Pose target_;
   double move_speed_ = 0.0, move_angular_speed_ = 0.0;
   std::int64_t move_deadline_ns_ = 0;
+  std::uint64_t move_client_ = 0;  // 0: no lease
+  std::int64_t move_heard_ns_ = 0;
+  const std::int64_t move_lease_ns_;
 
   FaultInjector faults_;
   std::uint64_t samples_ = 0;               // since the last reset

@@ -17,6 +17,7 @@
 #include "grpcpp/server.h"
 #include "pmon/scorbot/cell_clock.h"
 #include "pmon/scorbot/driver.h"
+#include "pmon/service/limits.h"
 #include "pmon/v1/scorbot.grpc.pb.h"
 
 namespace pmon::scorbot {
@@ -25,10 +26,20 @@ inline constexpr std::uint32_t kDefaultBatchSize = 25;
 inline constexpr std::uint32_t kMaxBatchSize = 500;
 inline constexpr char kFrameId[] = "scorbot_wrist_ft";
 
+// Caps of the service (flags of pmon-scorbot, limit_flags.h): each sensor stream holds a gRPC
+// thread for its life, so the streams are capped and the one beyond is RESOURCE_EXHAUSTED naming
+// --max-sensor-streams.
+struct ServiceLimits {
+  int max_sensor_streams = 32;
+};
+
 class ScorbotServiceImpl final : public pmon::v1::ScorbotService::Service {
  public:
   // Both must outlive the service.
-  ScorbotServiceImpl(Driver* driver, CellClock* clock) : driver_(driver), clock_(clock) {}
+  ScorbotServiceImpl(Driver* driver, CellClock* clock, ServiceLimits limits = {})
+      : driver_(driver),
+        clock_(clock),
+        sensor_streams_("sensor streams", "--max-sensor-streams", limits.max_sensor_streams) {}
 
   grpc::Status GetState(grpc::ServerContext*, const pmon::v1::GetStateRequest*,
                         pmon::v1::RobotState*) override;
@@ -61,6 +72,7 @@ class ScorbotServiceImpl final : public pmon::v1::ScorbotService::Service {
   Driver* const driver_;
   CellClock* const clock_;
   std::atomic<std::uint64_t> next_owner_{0};
+  service::CallLimit sensor_streams_;
 };
 
 // Fills `batch` (its previous contents replaced, capacity kept: no allocation once warm unless a
@@ -77,7 +89,8 @@ class ScorbotServer {
   // UNAVAILABLE when the address cannot be bound.
   static absl::StatusOr<std::unique_ptr<ScorbotServer>> Start(std::unique_ptr<Driver> driver,
                                                               ClockMode clock,
-                                                              const std::string& listen);
+                                                              const std::string& listen,
+                                                              ServiceLimits limits = {});
   ~ScorbotServer();
 
   // "HOST:PORT" with the bound port.
@@ -105,6 +118,7 @@ struct RunOptions {
   std::filesystem::path replay;  // --backend replay
   ClockMode clock = ClockMode::kRealTime;
   DriverOptions driver;
+  ServiceLimits limits;
 };
 
 // Builds the back end named in `options`. INVALID_ARGUMENT for an unknown one or a missing
