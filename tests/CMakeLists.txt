@@ -7,3 +7,11 @@ if(PMON_E2E_TESTS AND TARGET pmon-dec AND TARGET pmon-scorbot AND TARGET pmon-mo
   target_compile_definitions(demo_e2e_test PRIVATE PMON_CLI="$<TARGET_FILE:pmon>")
   add_dependencies(demo_e2e_test pmon pmon-dec pmon-scorbot pmon-monitor pmon_hmm)
 endif()
+
+# docs/bad-input.md against the tests it names (scripts/check_bad_input.py).
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND AND PMON_BUILD_TESTS)
+  add_test(NAME bad_input_table
+           COMMAND Python3::Interpreter ${CMAKE_SOURCE_DIR}/scripts/check_bad_input.py
+                   ${CMAKE_SOURCE_DIR})
+endif()

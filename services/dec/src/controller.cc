@@ -4,6 +4,8 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "pmon/dec/request_checks.h"
+#include "pmon/framework/status.h"
 
 namespace pmon::dec {
 
@@ -95,6 +97,7 @@ absl::StatusOr<TrialPlan> Controller::Resolve(const v1::RunTaskRequest& req) con
     }
   }
   if (p.events.empty()) return absl::InvalidArgumentError("RunTaskRequest.events: empty plan");
+  PMON_RETURN_IF_ERROR(ValidateRunTaskNumbers(req));
   p.goal = task.event_to(p.events.back());
   p.max_replans = req.max_replans() > 0 ? req.max_replans() : options_.max_replans;
   p.min_confidence = req.min_confidence() > 0 ? req.min_confidence() : options_.min_confidence;

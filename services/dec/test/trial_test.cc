@@ -4,6 +4,7 @@
 // window and rate taken from the options. No MuJoCo, no gRPC.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -272,6 +273,30 @@ TEST_F(TrialTest, BadRequestsNameTheField) {
   s = controller_->RunTask(gap, [](const v1::TaskProgress&) { return true; });
   EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(s.message().find("events[1]"), std::string::npos) << s;
+}
+
+// Issue 17: a NaN start pose (or an infinite factor) is refused at the edge, before the cell is
+// touched, naming the field.
+TEST_F(TrialTest, NonFiniteNumbersAreRefusedBeforeAnyMotion) {
+  Make();
+  v1::RunTaskRequest req;
+  req.mutable_start_pose()->set_x(std::nan(""));
+  absl::Status s = controller_->RunTask(req, [](const v1::TaskProgress&) { return true; });
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(s.message(), "RunTaskRequest.start_pose.x = nan. Violated constraint: finite");
+  v1::RunTaskRequest factor;
+  factor.set_event_timeout_factor(std::numeric_limits<double>::infinity());
+  s = controller_->RunTask(factor, [](const v1::TaskProgress&) { return true; });
+  EXPECT_EQ(s.message(), "RunTaskRequest.event_timeout_factor = inf. Violated constraint: finite");
+  v1::RunTaskRequest slip;
+  auto* d = slip.add_disturbances();
+  d->set_kind("slip");
+  d->set_dtheta(-std::numeric_limits<double>::infinity());
+  s = controller_->RunTask(slip, [](const v1::TaskProgress&) { return true; });
+  EXPECT_EQ(s.message(),
+            "RunTaskRequest.disturbances[0].dtheta = -inf. Violated constraint: finite");
+  EXPECT_EQ(cell_->samples, 0);  // nothing ran
+  EXPECT_EQ(cell_->aborts, 0);
 }
 
 TEST(StopCodeTest, OutcomesOfTheCodes) {

@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 #include <iostream>
 
+#include "pmon/monitor/limit_flags.h"
 #include "pmon/monitor/monitor_server.h"
 #include "pmon/paths/paths.h"
 #include "pmon/service/serve.h"
@@ -92,6 +93,8 @@ int main(int argc, char** argv) {
                      "comma-separated, e.g. -25,25,50) from the placed one — augmentation for an "
                      "on-line trigger whose position varies; calibration windows are not shifted")
           ->delimiter(',');
+  pmon::monitor::MonitorLimits limits;
+  pmon::monitor::AddLimitFlags(app, &limits);
   CLI11_PARSE(app, argc, argv);
 
   ServerConfig config = defaults;
@@ -103,6 +106,7 @@ int main(int argc, char** argv) {
     }
     config = *c;
   }
+  config.limits = limits;
   if (o_listen->count()) config.listen = listen;
   if (o_dirs->count()) config.plugin_dirs.assign(plugin_dirs.begin(), plugin_dirs.end());
   if (o_models->count()) config.model_dir = model_dir;

@@ -11,6 +11,20 @@ namespace pmon::monitor {
 
 using service::ToGrpcStatus;
 
+// A per-client call slot (service/limits.h) for this handler, or its RESOURCE_EXHAUSTED.
+#define PMON_GRPC_ASSIGN_SLOT(slot, limit, ctx)                                   \
+  absl::StatusOr<service::CallLimit::Slot> slot = (limit).Acquire((ctx)->peer()); \
+  if (!slot.ok()) return ToGrpcStatus(slot.status())
+
+bool TrainBudget::Hold::Add(std::int64_t bytes, std::int64_t max) {
+  std::int64_t now = budget_->held_.load();
+  do {
+    if (now + bytes > max) return false;
+  } while (!budget_->held_.compare_exchange_weak(now, now + bytes));
+  bytes_ += bytes;
+  return true;
+}
+
 grpc::Status MonitorServiceImpl::ListPlugins(grpc::ServerContext*, const v1::ListPluginsRequest*,
                                              v1::ListPluginsResponse* out) {
   for (const PluginReport& p : host_->ListLoaded()) ToProto(p, out->add_loaded());
@@ -36,6 +50,7 @@ grpc::Status MonitorServiceImpl::UnloadPlugin(grpc::ServerContext*,
 grpc::Status MonitorServiceImpl::Train(
     grpc::ServerContext* ctx,
     grpc::ServerReaderWriter<v1::TrainProgress, v1::TrainRequest>* stream) {
+  PMON_GRPC_ASSIGN_SLOT(slot, calls_, ctx);
   v1::TrainRequest req;
   if (!stream->Read(&req) || !req.has_start()) {
     return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
@@ -48,6 +63,7 @@ grpc::Status MonitorServiceImpl::Train(
   }
   if (absl::Status s = host_->CheckLoaded(start.plugin()); !s.ok()) return ToGrpcStatus(s);
   Dataset dataset;
+  TrainBudget::Hold held(&train_bytes_);  // the streamed examples' bytes, until the call ends
   if (!start.dataset_path().empty()) {
     auto d = ReadDataset(start.dataset_path());
     if (!d.ok()) return ToGrpcStatus(d.status());
@@ -57,10 +73,24 @@ grpc::Status MonitorServiceImpl::Train(
     dataset.header.set_sample_rate_hz(host_->config().sample_rate_hz);
     dataset.header.set_task(task.name());
     for (int k = 0; k < task.num_events(); ++k) dataset.header.add_event_names(task.event(k).name());
+    const MonitorLimits& limits = host_->config().limits;
     while (stream->Read(&req)) {
       if (!req.has_example()) {
         return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
                             "Train: only the first request may be a TrainStart");
+      }
+      if (static_cast<std::int64_t>(dataset.examples.size()) >= limits.max_train_examples) {
+        return ToGrpcStatus(absl::ResourceExhaustedError(
+            "Train: more than " + std::to_string(limits.max_train_examples) +
+            " examples in one call (--max-train-examples = " +
+            std::to_string(limits.max_train_examples) + ")"));
+      }
+      if (!held.Add(static_cast<std::int64_t>(req.example().ByteSizeLong()),
+                    limits.max_train_bytes)) {
+        return ToGrpcStatus(absl::ResourceExhaustedError(
+            "Train: example " + std::to_string(dataset.examples.size()) + " would take the " +
+            "examples held by all Train calls past " + std::to_string(limits.max_train_bytes) +
+            " bytes (--max-train-bytes = " + std::to_string(limits.max_train_bytes) + ")"));
       }
       if (absl::Status s = ValidateExample(req.example(), dataset.header); !s.ok()) {
         return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
@@ -99,8 +129,9 @@ grpc::Status MonitorServiceImpl::Calibrate(grpc::ServerContext*, const v1::Calib
   return grpc::Status::OK;
 }
 
-grpc::Status MonitorServiceImpl::GetModel(grpc::ServerContext*, const v1::GetModelRequest* req,
+grpc::Status MonitorServiceImpl::GetModel(grpc::ServerContext* ctx, const v1::GetModelRequest* req,
                                           v1::GetModelResponse* out) {
+  PMON_GRPC_ASSIGN_SLOT(slot, calls_, ctx);
   auto m = host_->GetModel(req->plugin());
   if (!m.ok()) return ToGrpcStatus(m.status());
   out->set_plugin(req->plugin());
@@ -108,16 +139,18 @@ grpc::Status MonitorServiceImpl::GetModel(grpc::ServerContext*, const v1::GetMod
   return grpc::Status::OK;
 }
 
-grpc::Status MonitorServiceImpl::PutModel(grpc::ServerContext*, const v1::PutModelRequest* req,
+grpc::Status MonitorServiceImpl::PutModel(grpc::ServerContext* ctx, const v1::PutModelRequest* req,
                                           v1::PluginStatus* out) {
+  PMON_GRPC_ASSIGN_SLOT(slot, calls_, ctx);
   auto s = host_->PutModel(req->plugin(), req->model(), req->save_model());
   if (!s.ok()) return ToGrpcStatus(s.status());
   ToProto(*s, out);
   return grpc::Status::OK;
 }
 
-grpc::Status MonitorServiceImpl::Recognize(grpc::ServerContext*, const v1::RecognizeRequest* req,
+grpc::Status MonitorServiceImpl::Recognize(grpc::ServerContext* ctx, const v1::RecognizeRequest* req,
                                            v1::Verdict* out) {
+  PMON_GRPC_ASSIGN_SLOT(slot, calls_, ctx);
   const std::int64_t t0 = SteadyNowNs();
   const TaskModel& task = host_->task();
   const int state = task.StateIndex(req->state());

@@ -6,15 +6,44 @@
 
 #include <grpcpp/grpcpp.h>
 
+#include <atomic>
+#include <cstdint>
+
 #include "pmon/monitor/monitor_host.h"
+#include "pmon/service/limits.h"
 #include "pmon/v1/monitor.grpc.pb.h"
 
 namespace pmon::monitor {
 
+// The bytes of examples all streamed Train calls hold at once (MonitorLimits::max_train_bytes is
+// its cap). A Hold is one call's share, given back when the call ends.
+class TrainBudget {
+ public:
+  class Hold {
+   public:
+    explicit Hold(TrainBudget* b) : budget_(b) {}
+    ~Hold() { budget_->held_.fetch_sub(bytes_); }
+    Hold(const Hold&) = delete;
+    Hold& operator=(const Hold&) = delete;
+    // Takes `bytes` more unless the total would pass `max` (then nothing changes).
+    bool Add(std::int64_t bytes, std::int64_t max);
+
+   private:
+    TrainBudget* budget_;
+    std::int64_t bytes_ = 0;
+  };
+  std::int64_t held() const { return held_.load(); }
+
+ private:
+  std::atomic<std::int64_t> held_{0};
+};
+
 class MonitorServiceImpl final
     : public v1::MonitorService::WithCallbackMethod_Monitor<v1::MonitorService::Service> {
  public:
-  explicit MonitorServiceImpl(MonitorHost* host) : host_(host) {}
+  explicit MonitorServiceImpl(MonitorHost* host)
+      : host_(host),
+        calls_("calls", "--max-calls-per-client", host->config().limits.max_calls_per_client) {}
 
   grpc::Status ListPlugins(grpc::ServerContext*, const v1::ListPluginsRequest*,
                            v1::ListPluginsResponse* out) override;
@@ -39,6 +68,8 @@ class MonitorServiceImpl final
 
  private:
   MonitorHost* host_;
+  service::CallLimit calls_;  // per client: Train, Recognize, GetModel, PutModel
+  TrainBudget train_bytes_;
 };
 
 }  // namespace pmon::monitor

@@ -58,6 +58,7 @@ void MonitorStream::OnReadDone(bool ok) {
     FinishWhenDrained(service::ToGrpcStatus(s));
     return;
   }
+  ReleaseLargeBuffers();
   std::lock_guard<std::mutex> l(mu_);
   if (static_cast<int>(queue_.size()) < host_->config().max_queued_responses) {
     StartRead(&request_);
@@ -135,6 +136,15 @@ absl::Status MonitorStream::Handle() {
   counters_->gaps = pipeline_->gaps();
   counters_->missing = pipeline_->missing_samples();
   return absl::OkStatus();
+}
+
+void MonitorStream::ReleaseLargeBuffers() {
+  // Repeated fields and vectors keep their capacity: after one huge batch an idle stream would
+  // hold it for its life (issue 17: ~95 MB per stream after a 34 MB batch).
+  const auto keep = static_cast<std::size_t>(host_->config().limits.stream_keep_samples);
+  if (samples_.capacity() <= keep) return;
+  std::vector<Sample>().swap(samples_);
+  request_ = v1::MonitorRequest();
 }
 
 void MonitorStream::Enqueue(v1::MonitorResponse r) {

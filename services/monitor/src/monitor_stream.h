@@ -37,6 +37,7 @@ class MonitorStream final
 
  private:
   absl::Status Handle();
+  void ReleaseLargeBuffers();  // after a batch beyond limits.stream_keep_samples (limits.h)
   void Enqueue(v1::MonitorResponse r);
   void FinishWhenDrained(grpc::Status status);
 

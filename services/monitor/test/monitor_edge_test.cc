@@ -321,6 +321,148 @@ TEST(MonitorProcessTest, PrintsItsAddressAndShutsDownOnSigtermWithAStreamOpen) {
   fs::remove(err);
 }
 
+// Issue 17 (bounded resources): streamed training is capped in examples per call and in bytes held
+// by all calls at once; both refusals are RESOURCE_EXHAUSTED naming the flag, and the server keeps
+// serving (a smaller Train then succeeds).
+TEST_P(MonitorServerTest, StreamedTrainingIsCappedInExamplesAndBytes) {
+  config_.limits.max_train_examples = 5;
+  const std::int64_t example_bytes = dataset_.examples[0].ByteSizeLong();
+  config_.limits.max_train_bytes = 7 * example_bytes + example_bytes / 2;
+  StartServer();
+  v1::PluginStatus st;
+  ASSERT_TRUE(Load("centroid", "{}", &st).ok());
+  auto train = [&](int n) {
+    auto ctx = Ctx();
+    auto stream = stub_->Train(ctx.get());
+    v1::TrainRequest req;
+    req.mutable_start()->set_plugin("centroid");
+    stream->Write(req);
+    for (int i = 0; i < n; ++i) {
+      *req.mutable_example() = dataset_.examples[i % dataset_.examples.size()];
+      if (!stream->Write(req)) break;
+    }
+    stream->WritesDone();
+    v1::TrainProgress p;
+    while (stream->Read(&p)) {
+    }
+    return stream->Finish();
+  };
+  grpc::Status s = train(6);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_EQ(s.error_message(), "Train: more than 5 examples in one call (--max-train-examples = 5)");
+
+  config_.limits.max_train_examples = 100;
+  server_.reset();
+  StartServer();
+  ASSERT_TRUE(Load("centroid", "{}", &st).ok());
+  s = train(8);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  const std::string bytes = std::to_string(config_.limits.max_train_bytes);
+  EXPECT_EQ(s.error_message(), "Train: example 7 would take the examples held by all Train calls "
+                               "past " + bytes + " bytes (--max-train-bytes = " + bytes + ")");
+  // The budget was given back: the same server trains on 7 examples (the budget is per calls
+  // at once, not per server life), twice.
+  EXPECT_TRUE(train(7).ok());
+  EXPECT_TRUE(train(7).ok());
+}
+
+// Issue 17: one client connection holds at most max_calls_per_client calls; the next is
+// RESOURCE_EXHAUSTED naming the flag, and the slot is free again once the call ends.
+TEST_P(MonitorServerTest, ConcurrentCallsPerClientAreCapped) {
+  config_.limits.max_calls_per_client = 1;
+  StartServer();
+  v1::PluginStatus st;
+  ASSERT_TRUE(Load("centroid", "{}", &st).ok());
+  v1::RecognizeRequest rr;
+  rr.set_state("approach");
+  *rr.mutable_window() = Batch(std::span(data_->stream).first(kWindow));
+  auto recognize = [&] {
+    v1::Verdict v;
+    auto ctx = Ctx();
+    return stub_->Recognize(ctx.get(), rr, &v);
+  };
+  auto tctx = Ctx();
+  auto train = stub_->Train(tctx.get());  // holds its slot while the client sends examples
+  v1::TrainRequest start;
+  start.mutable_start()->set_plugin("centroid");
+  ASSERT_TRUE(train->Write(start));
+  grpc::Status s;
+  for (int i = 0; i < 200; ++i) {  // until the server has taken the Train call's slot
+    s = recognize();
+    if (s.error_code() == grpc::StatusCode::RESOURCE_EXHAUSTED) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_EQ(s.error_message(), "1 calls already open for this client (--max-calls-per-client = 1)");
+  train->WritesDone();
+  v1::TrainProgress p;
+  while (train->Read(&p)) {
+  }
+  EXPECT_EQ(train->Finish().error_code(), grpc::StatusCode::INVALID_ARGUMENT);  // no examples
+  EXPECT_NE(recognize().error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+}
+
+// Issue 17: the default message limit is a few MiB (sized to the stream rate); a batch beyond it
+// is refused by gRPC with RESOURCE_EXHAUSTED, and one under it after a large one works (the
+// stream's buffers are released after the large batch, limits.h).
+TEST_P(MonitorServerTest, TheDefaultMessageLimitRefusesAHugeBatch) {
+  EXPECT_EQ(ServerConfig{}.max_message_bytes, 4 << 20);
+  StartServer();
+  v1::PluginStatus st;
+  ASSERT_TRUE(Load("centroid", "{}", &st).ok());
+  std::vector<Sample> big(100000);  // ~100 000 x 54 bytes: > 4 MiB
+  for (std::size_t i = 0; i < big.size(); ++i) {
+    big[i] = data_->stream[i % data_->stream.size()];
+    big[i].stamp_ns = static_cast<std::int64_t>(i) * 20'000'000;
+  }
+  auto ctx = Ctx();
+  auto call = stub_->Monitor(ctx.get());
+  v1::MonitorRequest req;
+  *req.mutable_batch() = Batch(big);
+  ASSERT_GT(req.ByteSizeLong(), std::size_t{4} << 20);
+  call->Write(req);
+  call->WritesDone();
+  v1::MonitorResponse resp;
+  while (call->Read(&resp)) {
+  }
+  const grpc::Status s = call->Finish();
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << s.error_message();
+
+  // Under the limit but beyond stream_keep_samples: each batch is processed and its buffers are
+  // released after it; the answers are those of a server that keeps them.
+  auto events_and_verdicts = [&] {
+    server_.reset();
+    StartServer();
+    v1::PluginStatus loaded;
+    EXPECT_TRUE(Load("centroid", "{}", &loaded).ok());
+    std::vector<v1::TrainProgress> progress;
+    EXPECT_TRUE(TrainFromFile("centroid", false, &progress).ok());
+    auto c = Ctx();
+    auto m = stub_->Monitor(c.get());
+    const std::size_t half = data_->stream.size() / 2;
+    for (std::span<const Sample> part : {std::span(data_->stream).first(half),
+                                         std::span(data_->stream).subspan(half)}) {
+      v1::MonitorRequest r;
+      *r.mutable_batch() = Batch(part);
+      EXPECT_TRUE(m->Write(r));
+    }
+    m->WritesDone();
+    std::vector<std::string> out;
+    v1::MonitorResponse a;
+    while (m->Read(&a)) {
+      out.push_back(a.has_event() ? "event " + std::to_string(a.event().sample_index())
+                                  : "verdict " + a.verdict().event());
+    }
+    EXPECT_TRUE(m->Finish().ok());
+    return out;
+  };
+  const std::vector<std::string> kept = events_and_verdicts();
+  config_.limits.stream_keep_samples = 16;
+  const std::vector<std::string> released = events_and_verdicts();
+  EXPECT_FALSE(kept.empty());
+  EXPECT_EQ(released, kept);
+}
+
 INSTANTIATE_TEST_SUITE_P(Channels, MonitorServerTest, ::testing::Values(false, true),
                          [](const auto& info) { return info.param ? "Loopback" : "InProcess"; });
 

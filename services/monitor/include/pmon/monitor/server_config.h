@@ -27,6 +27,7 @@
 #include "pmon/framework/fusion.h"
 #include "pmon/framework/monitor_plugin.h"
 #include "pmon/framework/task_model.h"
+#include "pmon/monitor/limits.h"
 
 namespace pmon::monitor {
 
@@ -48,7 +49,7 @@ struct ServerConfig {
   double sample_rate_hz = 500.0;    // every stream's stamps must step at this rate
   std::vector<PluginSpec> plugins;  // loaded at start, in order
   int max_streams = 1024;           // concurrent Monitor streams; more get RESOURCE_EXHAUSTED
-  int max_message_bytes = 64 << 20;
+  int max_message_bytes = 4 << 20;  // sized to the stream rate (limits.h)
   int max_queued_responses = 64;  // per stream; beyond it the server stops reading that stream
   // Calibrated fusion model (JSON, framework/fusion.h) installed at start; empty: product rule.
   std::filesystem::path fusion_file;
@@ -60,6 +61,7 @@ struct ServerConfig {
   // Train only (not Calibrate): one more window per example at each offset (samples) from the
   // placed one — augmentation for an on-line trigger whose position varies (WindowPlacement).
   std::vector<int> train_window_offsets;
+  MonitorLimits limits;  // flags only (limit_flags.h), not in the file
 };
 
 // Reads a JSON config file: {"listen", "plugin_dirs":[..], "model_dir", "task", "features":{..},
