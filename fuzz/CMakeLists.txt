@@ -23,6 +23,12 @@ pmon_add_fuzzer(dataset_fuzzer dataset_fuzzer.cc LIBS pmon::framework)
 pmon_add_fuzzer(uci_fuzzer uci_fuzzer.cc LIBS pmon::framework)
 pmon_add_fuzzer(csv_log_fuzzer csv_log_fuzzer.cc LIBS pmon::framework)
 pmon_add_fuzzer(hmm_model_json_fuzzer hmm_model_json_fuzzer.cc LIBS pmon::hmm_core)
+pmon_add_fuzzer(config_fuzzer config_fuzzer.cc LIBS pmon::framework)
+pmon_add_fuzzer(text_log_fuzzer text_log_fuzzer.cc LIBS pmon::logs)
+# The validator's functions live in the monitor server's library (proto_convert.h is its private
+# header).
+pmon_add_fuzzer(monitor_request_fuzzer monitor_request_fuzzer.cc LIBS pmon::monitor_server)
+target_include_directories(monitor_request_fuzzer PRIVATE ${PROJECT_SOURCE_DIR}/services/monitor/src)
 
 foreach(plugin hmm qualitative energy)
   pmon_add_fuzzer(${plugin}_model_fuzzer plugin_model_fuzzer.cc LIBS pmon::framework)

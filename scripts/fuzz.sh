@@ -14,8 +14,15 @@ shift || true
 ./scripts/install-deps.sh
 jobs="${PMON_JOBS:-$(nproc)}"
 san="-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
+launcher=()
+if command -v ccache >/dev/null; then
+  launcher=(-DCMAKE_C_COMPILER_LAUNCHER=ccache -DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+fi
+# -O1 and line tables, as OSS-Fuzz builds: half the compile time of -O2 -g, lines in reports.
+opt="-O1 -gline-tables-only -DNDEBUG"
 CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DPMON_BUILD_FUZZERS=ON \
+  -DPMON_BUILD_FUZZERS=ON -DPMON_BUILD_BENCHMARKS=OFF "${launcher[@]}" \
+  -DCMAKE_C_FLAGS_RELWITHDEBINFO="$opt" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="$opt" \
   -DCMAKE_C_FLAGS="$san" -DCMAKE_CXX_FLAGS="$san" >/dev/null
 cmake --build build-fuzz -j "$jobs" --target pmon_fuzzers
 
