@@ -86,13 +86,13 @@ if(PMON_BUILD_TESTS)
     string(SUBSTRING "${_task_text}" ${_tail_at} -1 _tail)
     file(WRITE ${_cli_out}/task_${_name}.textproto "${_head}${_to}${_tail}")
     pmon_cli_test(pmon_cli_task_check_${_name} task check ${_cli_out}/task_${_name}.textproto
-                  EXIT 1 MATCH "pmon task check: ${_match}")
+                  EXIT 1 MATCH "pmon task check: [^\n]*task_${_name}.textproto: ${_match}")
   endforeach()
   # Issue 17: dim = 2^32 + 2 is refused, not read as 2.
   pmon_cli_test(pmon_cli_hmm_score_dim_beyond_int hmm score
                 --model ${CMAKE_CURRENT_SOURCE_DIR}/test/hmm_model_dim_2e32.json
                 --data ${_cli_out}/none.csv EXIT 2
-                MATCH "pmon hmm score: dim = 4294967298\\. Violated constraint: an integer in \\[1, 2147483647\\]")
+                MATCH "pmon hmm score: [^\n]*hmm_model_dim_2e32.json: dim = 4294967298\\. Violated constraint: an integer in \\[1, 2147483647\\]")
   pmon_cli_test(pmon_cli_hmm_sample_negative_seed hmm sample
                 --model ${CMAKE_CURRENT_SOURCE_DIR}/test/hmm_model.json --sequences 2 --length 3
                 --seed -1 --out ${_cli_out}/seqs.csv EXIT 2 MATCH "seed = -1")
