@@ -22,3 +22,11 @@ if(TARGET pmon-dec AND TARGET pmon-scorbot AND TARGET pmon-monitor AND TARGET pm
     PMON_DEC_BINARY="$<TARGET_FILE:pmon-dec>")
   add_dependencies(security_process_test pmon-dec pmon-scorbot pmon-monitor pmon_hmm)
 endif()
+
+# docs/bad-input.md against the tests it names (scripts/check_bad_input.py).
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND AND PMON_BUILD_TESTS)
+  add_test(NAME bad_input_table
+           COMMAND Python3::Interpreter ${CMAKE_SOURCE_DIR}/scripts/check_bad_input.py
+                   ${CMAKE_SOURCE_DIR})
+endif()

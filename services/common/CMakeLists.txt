@@ -7,6 +7,7 @@
 add_library(pmon_service_common STATIC
   src/client_security.cc
   src/data_dirs.cc
+  src/limits.cc
   src/logging.cc
   src/metrics.cc
   src/rpc_observer.cc

@@ -67,6 +67,7 @@ void MonitorStream::OnReadDone(bool ok) {
     FinishWhenDrained(service::ToGrpcStatus(s));
     return;
   }
+  ReleaseLargeBuffers();
   std::lock_guard<std::mutex> l(mu_);
   if (static_cast<int>(queue_.size()) < host_->config().max_queued_responses) {
     StartRead(&request_);
@@ -155,6 +156,15 @@ void MonitorStream::Refresh() {
   if (belief_->novelty() != (f ? f->novelty.get() : nullptr)) {
     belief_->SetNovelty(f ? f->novelty : nullptr);
   }
+}
+
+void MonitorStream::ReleaseLargeBuffers() {
+  // Repeated fields and vectors keep their capacity: after one huge batch an idle stream would
+  // hold it for its life (issue 17: ~95 MB per stream after a 34 MB batch).
+  const auto keep = static_cast<std::size_t>(host_->config().limits.stream_keep_samples);
+  if (samples_.capacity() <= keep) return;
+  std::vector<Sample>().swap(samples_);
+  request_ = v1::MonitorRequest();
 }
 
 void MonitorStream::Enqueue(v1::MonitorResponse r) {

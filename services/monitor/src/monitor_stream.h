@@ -46,6 +46,7 @@ class MonitorStream final
  private:
   absl::Status Handle();
   void Refresh();  // the installed fusion and novelty, between windows
+  void ReleaseLargeBuffers();  // after a batch beyond limits.stream_keep_samples (limits.h)
   void Enqueue(v1::MonitorResponse r);
   void FinishWhenDrained(grpc::Status status);
 

@@ -4,6 +4,7 @@
 
 #include "CLI/CLI.hpp"
 #include "pmon/paths/paths.h"
+#include "pmon/scorbot/limit_flags.h"
 #include "pmon/scorbot/server.h"
 #include "pmon/service/security.h"
 #include "pmon/service/logging.h"
@@ -56,6 +57,7 @@ int main(int argc, char** argv) {
   pmon::service::AddLoggingFlags(app, &log);
   pmon::service::AddQuietFlag(app, &log);
   pmon::service::AddMetricsFlags(app, &o.metrics);
+  pmon::scorbot::AddLimitFlags(app, &o);
   CLI11_PARSE(app, argc, argv);
   if (auto st = pmon::service::InitLogging(log, "pmon-scorbot"); !st.ok()) {
     std::cerr << "pmon-scorbot: " << st << "\n";

@@ -37,6 +37,7 @@
 #include "pmon/framework/features.h"
 #include "pmon/framework/guarded_monitor.h"
 #include "pmon/framework/task_model.h"
+#include "pmon/monitor/limits.h"
 #include "pmon/monitor/plugin_isolation.h"
 #include "pmon/v1/config.pb.h"
 
@@ -65,6 +66,7 @@ struct ServerConfig {
   std::vector<PluginSpec> plugins;  // loaded at start, in order
   // Concurrent Monitor streams; more get RESOURCE_EXHAUSTED.
   int max_streams = v1::ServerConfig::default_instance().max_streams();
+  // Sized to the stream rate (limits.h).
   int max_message_bytes = v1::ServerConfig::default_instance().max_message_bytes();
   // Per stream; beyond it the server stops reading that stream.
   int max_queued_responses = v1::ServerConfig::default_instance().max_queued_responses();
@@ -80,6 +82,7 @@ struct ServerConfig {
   std::vector<int> train_window_offsets;
   // In or out of process, and the per-call deadlines (plugin_isolation.h; flags only).
   IsolationOptions isolation;
+  MonitorLimits limits;  // flags only (limit_flags.h), not in the file
 };
 
 // The file of a named configuration (see the top), or `name_or_path` itself when it is not a name.

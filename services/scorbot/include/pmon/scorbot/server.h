@@ -20,6 +20,7 @@
 #include "pmon/service/security.h"
 #include "pmon/service/metrics.h"
 #include "pmon/service/rpc_observer.h"
+#include "pmon/service/limits.h"
 #include "pmon/v1/scorbot.grpc.pb.h"
 
 namespace pmon::scorbot {
@@ -28,10 +29,20 @@ inline constexpr std::uint32_t kDefaultBatchSize = 25;
 inline constexpr std::uint32_t kMaxBatchSize = 500;
 inline constexpr char kFrameId[] = "scorbot_wrist_ft";
 
+// Caps of the service (flags of pmon-scorbot, limit_flags.h): each sensor stream holds a gRPC
+// thread for its life, so the streams are capped and the one beyond is RESOURCE_EXHAUSTED naming
+// --max-sensor-streams.
+struct ServiceLimits {
+  int max_sensor_streams = 32;
+};
+
 class ScorbotServiceImpl final : public pmon::v1::ScorbotService::Service {
  public:
   // Both must outlive the service.
-  ScorbotServiceImpl(Driver* driver, CellClock* clock) : driver_(driver), clock_(clock) {}
+  ScorbotServiceImpl(Driver* driver, CellClock* clock, ServiceLimits limits = {})
+      : driver_(driver),
+        clock_(clock),
+        sensor_streams_("sensor streams", "--max-sensor-streams", limits.max_sensor_streams) {}
 
   grpc::Status GetState(grpc::ServerContext*, const pmon::v1::GetStateRequest*,
                         pmon::v1::RobotState*) override;
@@ -64,6 +75,7 @@ class ScorbotServiceImpl final : public pmon::v1::ScorbotService::Service {
   Driver* const driver_;
   CellClock* const clock_;
   std::atomic<std::uint64_t> next_owner_{0};
+  service::CallLimit sensor_streams_;
 };
 
 // Fills `batch` (its previous contents replaced, capacity kept: no allocation once warm unless a
@@ -77,13 +89,13 @@ void FillBatch(std::span<const StepRecord> records, const TaskModel& task, int* 
 class ScorbotServer {
  public:
   // Boots the driver and starts serving on `listen` ("HOST:PORT"; port 0 picks a free one) with
-  // `security` (TLS, tokens and the listen rule: services/common security.h). UNAVAILABLE when the
-  // address cannot be bound. With `metrics.listen`, serves the driver's state as pmon_scorbot_*
-  // metrics and the RPC metrics there (docs/observability.md).
+  // `security` (TLS, tokens and the listen rule: services/common security.h) and `limits`.
+  // UNAVAILABLE when the address cannot be bound. With `metrics.listen`, serves the driver's state
+  // as pmon_scorbot_* metrics and the RPC metrics there (docs/observability.md).
   static absl::StatusOr<std::unique_ptr<ScorbotServer>> Start(
       std::unique_ptr<Driver> driver, ClockMode clock, const std::string& listen,
       const service::SecurityOptions& security = {},
-      const service::MetricsOptions& metrics = {});
+      const service::MetricsOptions& metrics = {}, ServiceLimits limits = {});
   ~ScorbotServer();
 
   // "HOST:PORT" with the bound port.
@@ -121,6 +133,7 @@ struct RunOptions {
   DriverOptions driver;
   service::SecurityOptions security;  // --tls-cert, --auth-tokens, --insecure …
   service::MetricsOptions metrics;  // --metrics-listen
+  ServiceLimits limits;
 };
 
 // Builds the back end named in `options`. INVALID_ARGUMENT for an unknown one or a missing
