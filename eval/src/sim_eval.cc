@@ -269,7 +269,7 @@ absl::StatusOr<SimEvalResult> SimEvaluate(const SimEvalOptions& o) {
   std::vector<Windows> faults(o.faults.size());
   for (std::size_t f = 0; f < o.faults.size(); ++f) {
     Say(o, "reading " + o.faults[f].second.string() + " (fault " + o.faults[f].first + ")");
-    PMON_ASSIGN_OR_RETURN(faults[f], LoadWindows(o.faults[f].second, task, *stage, cfg.pretrigger));
+    PMON_ASSIGN_OR_RETURN(faults[f], LoadWindows(o.faults[f].second, task, cfg, rate));
   }
   PluginLoader loader(PluginDirs(o));
   std::vector<Answers> calib_ans, test_ans, robust_ans;
