@@ -162,7 +162,7 @@ TEST_F(SecurityProcessTest, MonitorOverTlsWithTokens) {
   EXPECT_TRUE(monitor.CheckAlive().ok());
   monitor.Stop();
   EXPECT_NE(ReadAll(dir_ / "monitor.log")
-                .find("pmon-monitor: security: TLS, 2 tokens (1 observe, 1 operate)"),
+                .find("TLS, 2 tokens (1 observe, 1 operate)"),
             std::string::npos)
       << ReadAll(dir_ / "monitor.log");
 }
@@ -210,7 +210,7 @@ TEST_F(SecurityProcessTest, NonLoopbackListenNeedsTlsAndTokensOrInsecure) {
     EXPECT_EQ(dec.address().rfind("0.0.0.0:", 0), 0u) << dec.address();
     dec.Stop();
     EXPECT_NE(ReadAll(dir_ / "insecure.log")
-                  .find("pmon-dec: WARNING: --insecure: serving 0.0.0.0:0 without TLS or tokens"),
+                  .find("--insecure: serving 0.0.0.0:0 without TLS or tokens"),
               std::string::npos)
         << ReadAll(dir_ / "insecure.log");
   }

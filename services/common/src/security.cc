@@ -1,5 +1,7 @@
 #include "pmon/service/security.h"
 
+#include "pmon/service/logging.h"
+
 #include <grpcpp/security/auth_metadata_processor.h>
 #include <grpcpp/security/server_credentials.h>
 #include <nettle/memops.h>
@@ -318,11 +320,15 @@ absl::StatusOr<ServerSecurity> MakeServerSecurity(const SecurityOptions& o,
                               " observe, ", s.tokens->Count(kOperate), " operate)")
                : std::string("no tokens (every method open to every client)"),
       ", listening on ", std::string(listen), loopback ? " (loopback)" : "");
-  std::cerr << program << ": security: " << s.summary << std::endl;
+  // Through the server's log (services/common logging.h), so --log-format json stays one
+  // object per line.
+  Log(LogLevel::kInfo, "security", {{"server", program}, {"summary", s.summary}});
   if (!loopback && !(tls && s.tokens)) {
-    std::cerr << program << ": WARNING: --insecure: serving " << listen << " without "
-              << (tls ? "tokens" : "TLS or tokens")
-              << ": any client that reaches this address may call every method" << std::endl;
+    const std::string warning =
+        absl::StrCat("--insecure: serving ", std::string(listen), " without ",
+                     tls ? "tokens" : "TLS or tokens",
+                     ": any client that reaches this address may call every method");
+    Log(LogLevel::kWarn, "insecure", {{"server", program}, {"message", warning}});
   }
   return s;
 }

@@ -477,6 +477,8 @@ TEST_F(MonitorConfigProcessTest, TheShippedConfigurationsAreValid) {
   const auto names = ServeAndListPlugins({});
   EXPECT_EQ(names, (std::vector<std::string>{"energy", "hmm", "qualitative"}));
 #endif
+}
+
 // Issue 17 (bounded resources): streamed training is capped in examples per call and in bytes held
 // by all calls at once; both refusals are RESOURCE_EXHAUSTED naming the flag, and the server keeps
 // serving (a smaller Train then succeeds).

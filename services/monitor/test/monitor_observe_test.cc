@@ -36,7 +36,9 @@ class MonitorObserveTest : public MonitorServerTest {
   void StartTrainAndStream() {
     service::MetricsOptions metrics;
     metrics.listen = "127.0.0.1:0";
-    auto s = MonitorServer::Start(config_, {}, metrics);
+    service::SecurityOptions security;
+    security.data_dirs = {dir_};  // the datasets Train names
+    auto s = MonitorServer::Start(config_, security, metrics);
     ASSERT_TRUE(s.ok()) << s.status();
     server_ = std::move(*s);
     ASSERT_EQ(server_->metrics_address().rfind("127.0.0.1:", 0), 0u);
@@ -291,7 +293,7 @@ fs::path TempDir(const std::string& name) {
 // code, duration), the stream's end with its counters, and the shutdown are there.
 TEST(MonitorProcessLogTest, JsonLogsOneObjectPerLine) {
   const fs::path dir = TempDir("monitor");
-  ServerProcess server(dir, {PMON_MONITOR_BINARY, "--log-level", "debug", "--plugin-dir",
+  ServerProcess server(dir, {PMON_MONITOR_BINARY, "--config", "paper", "--log-level", "debug", "--plugin-dir",
                              PMON_TEST_PLUGIN_DIR, "--task",
                              std::string(PMON_SOURCE_DIR) + "/tasks/l_shape_planar.textproto"});
   const std::string address = server.address, metrics = server.metrics;

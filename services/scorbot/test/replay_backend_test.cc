@@ -36,7 +36,7 @@ TEST(ScorbotReplayBackendTest, CsvLogIsReproducedExactly) {
   SignalRecord rec;
   rec.sample_rate_hz = kSampleRateHz;
   rec.samples = RandomSamples(300, /*motion=*/true, 17);
-  rec.samples[5].wrench[kTz] = kNaN;  // a missing value survives as NaN
+  // (A lone nan in a wrench column is refused naming row and axis: DatasetTest.CsvRefuses….)
   ASSERT_TRUE(WriteCsv(path, rec).ok());
   auto b = ReplayBackend::Open(path, LoadTask());
   ASSERT_TRUE(b.ok()) << b.status();
@@ -46,11 +46,7 @@ TEST(ScorbotReplayBackendTest, CsvLogIsReproducedExactly) {
   for (int i = 0; i < 300; ++i) {
     ASSERT_TRUE((*b)->Step(&s, &state));
     for (int a = 0; a < kWrenchAxes; ++a) {
-      if (i == 5 && a == kTz) {
-        EXPECT_TRUE(std::isnan(s.wrench[a]));
-      } else {
-        ASSERT_EQ(s.wrench[a], rec.samples[i].wrench[a]) << "sample " << i << " axis " << a;
-      }
+      ASSERT_EQ(s.wrench[a], rec.samples[i].wrench[a]) << "sample " << i << " axis " << a;
     }
     for (int a = 0; a < kMotionAxes; ++a) ASSERT_EQ(s.motion[a], rec.samples[i].motion[a]);
     EXPECT_EQ(state, -1);  // a CSV log has no ground truth
