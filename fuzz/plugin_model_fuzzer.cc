@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
+#include <iostream>
 #include <string_view>
 
 #include "pmon/framework/plugin_loader.h"
@@ -17,10 +18,20 @@ pmon::MonitorPlugin* Plugin() {
   static pmon::LoadedPlugin loaded = [] {
     pmon::PluginLoader loader({PMON_FUZZ_PLUGIN_DIR});
     auto p = loader.LoadByName(PMON_FUZZ_PLUGIN);
-    if (!p.ok()) std::abort();
+    if (!p.ok()) {
+      std::cerr << "fuzz: cannot load " << PMON_FUZZ_PLUGIN << ": " << p.status() << "\n";
+      std::abort();
+    }
     // The plugin may keep a reference to the task: it lives as long as the process.
     static const auto task = pmon::TaskModel::FromTextFile(PMON_FUZZ_TASK);
-    if (!task.ok() || !p->plugin->Configure("{}", *task).ok()) std::abort();
+    if (!task.ok()) {
+      std::cerr << "fuzz: " << task.status() << "\n";
+      std::abort();
+    }
+    if (auto st = p->plugin->Configure("{}", *task); !st.ok()) {
+      std::cerr << "fuzz: " << PMON_FUZZ_PLUGIN << " Configure: " << st << "\n";
+      std::abort();
+    }
     return *std::move(p);
   }();
   return loaded.plugin.get();

@@ -208,9 +208,11 @@ absl::StatusOr<std::uint32_t> ReadElfUint32Symbol(const fs::path& file, std::str
   if (!img.ok()) return img.status();
   const std::optional<FoundSymbol> f = FindDynamic(*img, symbol);
   if (!f) return NoSymbol(file, symbol);
-  if (f->sym.st_size != sizeof(std::uint32_t)) {
+  // At least 4 bytes, not exactly: AddressSanitizer pads instrumented globals with a redzone
+  // (the symbol then spans 32 bytes), and the value is its first 4.
+  if (f->sym.st_size < sizeof(std::uint32_t)) {
     return absl::InvalidArgumentError(file.string() + ": symbol " + std::string(symbol) + " is " +
-                                      std::to_string(f->sym.st_size) + " bytes, not 4");
+                                      std::to_string(f->sym.st_size) + " bytes, not at least 4");
   }
   Elf_Scn* scn = elf_getscn(img->elf.get(), f->sym.st_shndx);
   GElf_Shdr sh;
