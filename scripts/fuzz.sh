@@ -6,7 +6,9 @@
 # Usage: scripts/fuzz.sh [SECONDS] [TARGET...]
 # With PMON_FUZZ_RUNS=N each target instead runs N inputs from a fixed seed (-seed=1; SECONDS stays
 # the time cap): the same inputs on every machine, which is what CI runs, so a green CI is
-# reproducible. Without it each run is time-bounded and randomly seeded (longer runs on demand).
+# reproducible (it also empties build-fuzz/corpus/<target>/ first). Note that SECONDS still caps the
+# run, so a slower machine runs a prefix of the same input sequence. Without it each run is
+# time-bounded and randomly seeded (longer runs on demand).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds="${1:-60}"
@@ -36,10 +38,15 @@ export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 failed=()
 for t in "${targets[@]}"; do
   work="build-fuzz/corpus/$t"
+  bound=()
+  if [ -n "${PMON_FUZZ_RUNS:-}" ]; then
+    # Reproducible mode starts from the repo's corpus alone: inputs grown by earlier local runs
+    # would make this machine fuzz a different path from a clean CI clone.
+    bound=(-runs="$PMON_FUZZ_RUNS" -seed=1)
+    rm -rf "$work"
+  fi
   mkdir -p "$work"
   echo "fuzz: $t for ${seconds}s"
-  bound=()
-  if [ -n "${PMON_FUZZ_RUNS:-}" ]; then bound=(-runs="$PMON_FUZZ_RUNS" -seed=1); fi
   if ! "build-fuzz/bin/$t" -max_total_time="$seconds" "${bound[@]}" -timeout=10 -rss_limit_mb=2048 \
       -artifact_prefix="build-fuzz/crashes/$t-" -print_final_stats=1 \
       "$work" "fuzz/corpus/$t" > "build-fuzz/$t.log" 2>&1; then

@@ -129,13 +129,20 @@ bool ParseDouble(std::string_view s, double* v) {
   return r.ec == std::errc() && r.ptr == s.data() + s.size();
 }
 
-// A decimal time in `unit` to integer nanoseconds, exactly when it has no exponent.
+// Stamps beyond ±4e18 ns (about ±126 years from zero) are refused, so the difference of any two
+// accepted stamps fits in int64.
+constexpr std::int64_t kMaxStampNs = 4'000'000'000'000'000'000;
+
+// A decimal time in `unit` to integer nanoseconds, exactly when it has no exponent. False when
+// `s` is not a time or lies outside ±kMaxStampNs.
 bool ParseStamp(std::string_view s, TimeUnit unit, std::int64_t* ns) {
   const std::int64_t scale = NanosPerUnit(unit);
   if (s.find_first_of("eE") != std::string_view::npos) {
     double v = 0;
     if (!ParseDouble(s, &v) || !std::isfinite(v)) return false;
-    *ns = std::llround(v * static_cast<double>(scale));
+    const double scaled = v * static_cast<double>(scale);
+    if (!(std::fabs(scaled) <= static_cast<double>(kMaxStampNs))) return false;
+    *ns = std::llround(scaled);
     return true;
   }
   bool negative = false;
@@ -167,7 +174,10 @@ bool ParseStamp(std::string_view s, TimeUnit unit, std::int64_t* ns) {
     ++used;
   }
   for (; used < allowed; ++used) f *= 10;
-  *ns = w * scale + f + (round_up ? 1 : 0);
+  std::int64_t whole_ns = 0;
+  if (__builtin_mul_overflow(w, scale, &whole_ns)) return false;
+  if (__builtin_add_overflow(whole_ns, f + (round_up ? 1 : 0), ns)) return false;
+  if (*ns > kMaxStampNs || *ns < -kMaxStampNs) return false;
   if (negative) *ns = -*ns;
   return true;
 }
@@ -389,7 +399,8 @@ absl::StatusOr<TextLog> ReadTextLog(const fs::path& path, const TextLogOptions& 
       if (col == Column::kTime) {
         if (!ParseStamp(fields[c], o.time_unit, &s.stamp_ns)) {
           return absl::InvalidArgumentError(Cat(Where(path, ln, cn, "t"), ": '", fields[c],
-                                                "' is not a time in ", TimeUnitName(o.time_unit)));
+                                                "' is not a time in ", TimeUnitName(o.time_unit),
+                                                " within ±4e18 ns"));
         }
         continue;
       }

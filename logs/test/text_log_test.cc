@@ -119,6 +119,16 @@ TEST(TextLogErrors, RateJitter) {
   ExpectError(ReadTextLog(p, TextLogOptions{}), "jit.csv:5:1 (t)", "1.45 periods");
 }
 
+// A stamp whose nanoseconds do not fit (found by text_log_fuzzer) is an error, not an overflow.
+TEST(TextLogErrors, StampOutOfRange) {
+  const auto p = Write("huge.csv", "t,fx\n0,1\n011111111111111,1\n");
+  ExpectError(ReadTextLog(p, TextLogOptions{}), "huge.csv:3:1 (t)", "within ±4e18 ns");
+  const auto q = Write("hugee.csv", "t,fx\n0,1\n1e300,1\n");
+  ExpectError(ReadTextLog(q, TextLogOptions{}), "hugee.csv:3:1 (t)", "is not a time");
+  const auto r = Write("neg.csv", "t,fx\n-99999999999,1\n0,1\n");
+  ExpectError(ReadTextLog(r, TextLogOptions{}), "neg.csv:2:1 (t)", "is not a time");
+}
+
 TEST(TextLogErrors, EmptyTrial) {
   const auto p = Write("empty.csv", "t,fx,fy\n\n");
   ExpectError(ReadTextLog(p, TextLogOptions{}), "empty.csv", "no samples");
