@@ -7,6 +7,8 @@ find_package(gRPC REQUIRED)
 # libcrypto: the throwaway CA of pmon demo, the load bench and the security tests.
 find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 find_package(absl REQUIRED)
+# zlib's crc32: the checksum of model blobs and of every .pmds record (framework/sdk model_blob).
+find_package(ZLIB REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(spdlog REQUIRED)

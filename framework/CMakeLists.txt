@@ -21,7 +21,7 @@ target_include_directories(pmon_sdk PUBLIC
   $<INSTALL_INTERFACE:include>)
 target_link_libraries(pmon_sdk
   PUBLIC pmon::proto absl::status absl::statusor Boost::headers
-  PRIVATE pmon::flags)
+  PRIVATE pmon::flags ZLIB::ZLIB)
 
 find_package(yaml-cpp REQUIRED)
 add_library(pmon_engine SHARED

@@ -5,7 +5,7 @@ set -euo pipefail
 
 packages=(
   build-essential cmake ninja-build pkg-config git
-  libeigen3-dev libfftw3-dev nettle-dev
+  libeigen3-dev libfftw3-dev nettle-dev zlib1g-dev
   libboost-dev libboost-filesystem-dev
   libprotobuf-dev protobuf-compiler
   libgrpc++-dev protobuf-compiler-grpc libabsl-dev libssl-dev openssl

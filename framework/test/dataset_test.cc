@@ -1,9 +1,13 @@
 #include "pmon/framework/dataset.h"
 
+#include <google/protobuf/util/delimited_message_util.h>
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+
+#include "pmon/framework/model_blob.h"
 
 namespace pmon {
 namespace {
@@ -64,6 +68,202 @@ TEST(DatasetTest, TruncatedFileIsDataLoss) {
   ASSERT_FALSE(d.ok());
   EXPECT_EQ(d.status().code(), absl::StatusCode::kDataLoss);
   EXPECT_NE(d.status().message().find("example 2"), std::string::npos);
+}
+
+std::string Bytes(const fs::path& f) {
+  std::ifstream in(f, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+void Put(const fs::path& f, const std::string& bytes) {
+  std::ofstream(f, std::ios::binary | std::ios::trunc) << bytes;
+}
+
+// Where each record of a file lies, read from the layout in dataset.h (varint length, message,
+// in PMONDS02 a 4-byte CRC-32), apart from the reader under test.
+struct Span {
+  std::size_t at, prefix, size;  // record start, varint bytes, message bytes
+};
+std::vector<Span> Records(const std::string& b, bool checksummed) {
+  std::vector<Span> out;
+  std::size_t at = 8;
+  while (at < b.size()) {
+    std::size_t n = 0, k = 0;
+    for (int shift = 0;; shift += 7, ++k) {
+      const auto c = static_cast<unsigned char>(b.at(at + k));
+      n |= std::size_t{c & 0x7fu} << shift;
+      if (!(c & 0x80)) break;
+    }
+    out.push_back({at, k + 1, n});
+    at += k + 1 + n + (checksummed ? 4 : 0);
+  }
+  EXPECT_EQ(at, b.size());
+  return out;
+}
+
+// A file of the first framing, as the writer before checksums wrote it (protobuf's own
+// delimited writer).
+void WriteV1(const fs::path& f, const Dataset& d) {
+  std::ofstream out(f, std::ios::binary | std::ios::trunc);
+  out.write("PMONDS01", 8);
+  pmon::v1::DatasetHeader h = d.header;
+  h.set_format(kDatasetFormat);
+  h.set_version(1);
+  ASSERT_TRUE(google::protobuf::util::SerializeDelimitedToOstream(h, &out));
+  for (const auto& e : d.examples) {
+    ASSERT_TRUE(google::protobuf::util::SerializeDelimitedToOstream(e, &out));
+  }
+}
+
+TEST(DatasetTest, EveryRecordCarriesTheCrc32OfItsLengthAndMessage) {
+  const fs::path f = TempDir() / "c.pmds";
+  ASSERT_TRUE(WriteDataset(f, Small()).ok());
+  const std::string b = Bytes(f);
+  ASSERT_EQ(b.substr(0, 8), "PMONDS02");
+  const std::vector<Span> r = Records(b, true);
+  ASSERT_EQ(r.size(), 4u);  // the header and three examples
+  for (const Span& s : r) {
+    const std::uint32_t crc = Crc32(std::string_view(b).substr(s.at, s.prefix + s.size));
+    const std::size_t c = s.at + s.prefix + s.size;
+    const std::uint32_t stored = static_cast<unsigned char>(b[c]) |
+                                 static_cast<unsigned char>(b[c + 1]) << 8 |
+                                 static_cast<unsigned char>(b[c + 2]) << 16 |
+                                 std::uint32_t{static_cast<unsigned char>(b[c + 3])} << 24;
+    EXPECT_EQ(stored, crc) << "record at byte " << s.at;
+  }
+  pmon::v1::EventExample e;
+  ASSERT_TRUE(e.ParseFromString(b.substr(r[2].at + r[2].prefix, r[2].size)));
+  EXPECT_EQ(e.id(), "ex1");
+}
+
+// Issue 17: a flipped bit used to train silently. Now it is DATA_LOSS naming the file, the
+// example, its record and its first byte; the same flip in a PMONDS01 file still reads.
+TEST(DatasetTest, AFlippedBitInAnExampleIsDataLossNamingIt) {
+  const fs::path dir = TempDir();
+  ASSERT_TRUE(WriteDataset(dir / "a.pmds", Small()).ok());
+  std::string b = Bytes(dir / "a.pmds");
+  const Span ex1 = Records(b, true)[2];
+  // The message ends with its id (tag, length, "ex1"); before it is the last tz, 0.5, whose
+  // little-endian bytes end E0 3F. Its lowest bit there makes it 0.53125, a valid example.
+  const std::size_t tz = ex1.at + ex1.prefix + ex1.size - 5 - 2;
+  ASSERT_EQ(static_cast<unsigned char>(b[tz]), 0xE0);
+  b[tz] ^= 0x01;
+  Put(dir / "flipped.pmds", b);
+  const auto d = ReadDataset(dir / "flipped.pmds");
+  ASSERT_FALSE(d.ok());
+  EXPECT_EQ(d.status().code(), absl::StatusCode::kDataLoss);
+  EXPECT_EQ(d.status().message().substr(0, (dir / "flipped.pmds").string().size()),
+            (dir / "flipped.pmds").string());
+  EXPECT_NE(d.status().message().find(": example 1: checksum mismatch (stored 0x"),
+            std::string::npos)
+      << d.status();
+  EXPECT_NE(d.status().message().find("(record 2 at byte " + std::to_string(ex1.at) + ")"),
+            std::string::npos)
+      << d.status();
+
+  // The first framing has no checksum: the same flip is a valid, different example.
+  WriteV1(dir / "v1.pmds", Small());
+  std::string v1 = Bytes(dir / "v1.pmds");
+  const Span old = Records(v1, false)[2];
+  ASSERT_EQ(static_cast<unsigned char>(v1[old.at + old.prefix + old.size - 7]), 0xE0);
+  v1[old.at + old.prefix + old.size - 7] ^= 0x01;
+  Put(dir / "v1.pmds", v1);
+  const auto silent = ReadDataset(dir / "v1.pmds");
+  ASSERT_TRUE(silent.ok()) << silent.status();
+  EXPECT_EQ(ToSamples(silent->examples[1].samples())[3].wrench[kTz], 0.53125);
+}
+
+TEST(DatasetTest, AFlippedBitInTheHeaderOrALengthIsDataLoss) {
+  const fs::path dir = TempDir();
+  ASSERT_TRUE(WriteDataset(dir / "a.pmds", Small()).ok());
+  const std::string good = Bytes(dir / "a.pmds");
+  const std::vector<Span> r = Records(good, true);
+  std::string b = good;
+  b[r[0].at + r[0].prefix + 2] ^= 0x01;
+  Put(dir / "h.pmds", b);
+  auto d = ReadDataset(dir / "h.pmds");
+  EXPECT_EQ(d.status().code(), absl::StatusCode::kDataLoss);
+  EXPECT_NE(d.status().message().find(": header: checksum mismatch"), std::string::npos)
+      << d.status();
+  EXPECT_NE(d.status().message().find("(record 0 at byte 8)"), std::string::npos) << d.status();
+  // A length prefix one smaller: the checksum is read from the wrong bytes.
+  b = good;
+  b[r[3].at] = static_cast<char>(b[r[3].at] - 1);
+  Put(dir / "n.pmds", b);
+  d = ReadDataset(dir / "n.pmds");
+  EXPECT_EQ(d.status().code(), absl::StatusCode::kDataLoss);
+  EXPECT_NE(d.status().message().find(": example 2: "), std::string::npos) << d.status();
+  // The checksum itself flipped.
+  b = good;
+  b[r[1].at + r[1].prefix + r[1].size] ^= 0x80;
+  Put(dir / "c.pmds", b);
+  d = ReadDataset(dir / "c.pmds");
+  EXPECT_EQ(d.status().code(), absl::StatusCode::kDataLoss);
+  EXPECT_NE(d.status().message().find(": example 0: checksum mismatch"), std::string::npos)
+      << d.status();
+}
+
+TEST(DatasetTest, AFirstFramingFileStillReads) {
+  const fs::path f = TempDir() / "v1.pmds";
+  WriteV1(f, Small());
+  auto d = ReadDataset(f);
+  ASSERT_TRUE(d.ok()) << d.status();
+  ASSERT_EQ(d->examples.size(), 3u);
+  EXPECT_EQ(d->examples[2].id(), "ex2");
+  EXPECT_EQ(ToSamples(d->examples[2].samples())[3].wrench[kFx], 3.0);
+  // Written back, it is PMONDS02 and reads the same.
+  ASSERT_TRUE(WriteDataset(f, *d).ok());
+  EXPECT_EQ(Bytes(f).substr(0, 8), "PMONDS02");
+  auto again = ReadDataset(f);
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_EQ(again->examples[2].SerializeAsString(), d->examples[2].SerializeAsString());
+  // Cut short, the first framing is DATA_LOSS as before.
+  WriteV1(f, Small());
+  fs::resize_file(f, fs::file_size(f) - 5);
+  EXPECT_EQ(ReadDataset(f).status().code(), absl::StatusCode::kDataLoss);
+}
+
+TEST(DatasetTest, ACutInTheChecksumOrAfterTheMagicIsDataLoss) {
+  const fs::path f = TempDir() / "t.pmds";
+  ASSERT_TRUE(WriteDataset(f, Small()).ok());
+  const std::int64_t last = static_cast<std::int64_t>(Records(Bytes(f), true)[3].at);
+  fs::resize_file(f, fs::file_size(f) - 2);
+  auto d = ReadDataset(f);
+  EXPECT_EQ(d.status().code(), absl::StatusCode::kDataLoss);
+  EXPECT_NE(d.status().message().find(": example 2: truncated (2 of the 4 bytes of its checksum) "
+                                      "(record 3 at byte " +
+                                      std::to_string(last) + ")"),
+            std::string::npos)
+      << d.status();
+  Put(f, "PMONDS02");
+  d = ReadDataset(f);
+  EXPECT_EQ(d.status().code(), absl::StatusCode::kDataLoss);
+  EXPECT_NE(d.status().message().find(": header: truncated"), std::string::npos) << d.status();
+}
+
+// Writers put the examples first, so an entry after a trial record is named as a trial record.
+TEST(DatasetTest, ADamagedEntryAfterATrialRecordIsNamedAsOne) {
+  const fs::path dir = TempDir();
+  Dataset d = Small();
+  for (const char* name : {"t0", "t1"}) {
+    pmon::v1::TrialRecord& r = d.records.emplace_back();
+    r.set_trial(name);
+    *r.mutable_samples() = d.examples[0].samples();
+  }
+  ASSERT_TRUE(WriteDataset(dir / "r.pmds", d).ok());
+  auto back = ReadDataset(dir / "r.pmds");
+  ASSERT_TRUE(back.ok()) << back.status();
+  ASSERT_EQ(back->records.size(), 2u);
+  std::string b = Bytes(dir / "r.pmds");
+  const Span t1 = Records(b, true)[5];
+  b[t1.at + t1.prefix + 1] ^= 0x04;
+  Put(dir / "r.pmds", b);
+  const auto s = ReadDataset(dir / "r.pmds").status();
+  EXPECT_EQ(s.code(), absl::StatusCode::kDataLoss);
+  EXPECT_NE(s.message().find(": trial record 1: checksum mismatch"), std::string::npos) << s;
+  EXPECT_NE(s.message().find("(record 5 at byte " + std::to_string(t1.at) + ")"),
+            std::string::npos)
+      << s;
 }
 
 TEST(DatasetTest, ForeignFileIsRejected) {

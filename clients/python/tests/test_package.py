@@ -2,17 +2,21 @@
 """ctest python_client_package_test, run by the venv's python after `pip install ./clients/python`:
 the installed package's stubs and shipped protos, the .pmds reader on a file written by
 `pmon simulate` checked against the C++ reader (`pmon dataset info --json`, `pmon dataset
-export-csv`), its errors on damaged files, and the config helpers on the repository's files.
+export-csv`), its errors on damaged files, the records' CRC-32 (a flipped bit is an error naming
+the record in both readers, PMONDS01 files still read), and the config helpers on the
+repository's files.
 """
 import argparse
 import csv
 import json
 import math
 import os
+import struct
 import subprocess
 import sys
 import tempfile
 import unittest
+import zlib
 
 import pmon_client
 from pmon_client import (ConfigError, Dataset, DatasetError, columns, features_json,
@@ -79,7 +83,7 @@ class DatasetReaderTest(unittest.TestCase):
             with self.assertRaisesRegex(DatasetError, "example 3: truncated"):
                 Dataset.read(bad)
             with open(bad, "wb") as f:
-                f.write(b"PMONDS02" + data[8:])
+                f.write(b"PMONDS99" + data[8:])
             with self.assertRaisesRegex(DatasetError, "not a pmon dataset"):
                 Dataset.read(bad)
             ds = Dataset.read(ARGS.dataset)
@@ -98,6 +102,86 @@ class DatasetReaderTest(unittest.TestCase):
                 ds.examples[2].samples.fy[i] = math.nan
             ds.write(bad)
             self.assertEqual(len(Dataset.read(bad).examples), 4)
+
+
+def record_spans(data):
+    """(offset, varint bytes, message bytes) of each record of a PMONDS02 file, from the layout in
+    docs/dataset-format.md, apart from the reader under test."""
+    spans, at = [], 8
+    while at < len(data):
+        n, k = 0, 0
+        while True:
+            b = data[at + k]
+            n |= (b & 0x7F) << (7 * k)
+            k += 1
+            if not b & 0x80:
+                break
+        spans.append((at, k, n))
+        at += k + n + 4
+    assert at == len(data), (at, len(data))
+    return spans
+
+
+class DatasetChecksumTest(unittest.TestCase):
+    def pmon_info(self, path):
+        return subprocess.run([ARGS.pmon, "dataset", "info", path, "--json"],
+                              capture_output=True, text=True)
+
+    def test_every_record_is_checked_in_both_readers(self):
+        with open(ARGS.dataset, "rb") as f:
+            data = f.read()
+        self.assertEqual(data[:8], b"PMONDS02")  # as pmon simulate wrote it
+        spans = record_spans(data)
+        examples = Dataset.read(ARGS.dataset).examples
+        self.assertEqual(len(spans), 1 + len(examples))
+        for at, k, n in spans:
+            self.assertEqual(struct.unpack("<I", data[at + k + n:at + k + n + 4])[0],
+                             zlib.crc32(data[at:at + k + n]))
+        with tempfile.TemporaryDirectory() as d:
+            bad = os.path.join(d, "flipped.pmds")
+            for record, what in ((3, "example 2"), (0, "header")):
+                at, k, n = spans[record]
+                flipped = bytearray(data)
+                flipped[at + k + n // 2] ^= 0x08
+                with open(bad, "wb") as f:
+                    f.write(flipped)
+                where = r"\(record %d at byte %d\)" % (record, at)
+                with self.assertRaisesRegex(DatasetError, r"%s: checksum mismatch \(stored "
+                                            r"0x[0-9a-f]{8}, computed 0x[0-9a-f]{8}\) %s"
+                                            % (what, where)):
+                    Dataset.read(bad)
+                r = self.pmon_info(bad)
+                self.assertEqual(r.returncode, 2, r.stderr)
+                self.assertRegex(r.stderr, r"pmon dataset info: .*flipped.pmds: %s: checksum "
+                                 r"mismatch .* %s" % (what, where))
+
+    def test_the_first_framing_reads_and_the_writer_writes_the_second(self):
+        with open(ARGS.dataset, "rb") as f:
+            data = f.read()
+        ds = Dataset.read(ARGS.dataset)
+        with tempfile.TemporaryDirectory() as d:
+            v1 = os.path.join(d, "v1.pmds")
+            with open(v1, "wb") as f:
+                f.write(b"PMONDS01")
+                for at, k, n in record_spans(data):
+                    f.write(data[at:at + k + n])
+            old = Dataset.read(v1)
+            self.assertEqual([e.SerializeToString() for e in old.examples],
+                             [e.SerializeToString() for e in ds.examples])
+            self.assertEqual(json.loads(self.pmon_info(v1).stdout)["examples"], len(ds.examples))
+            with open(v1, "r+b") as f:  # cut inside the last example: still an error
+                f.truncate(os.path.getsize(v1) - 3)
+            last = len(ds.examples) - 1
+            with self.assertRaisesRegex(DatasetError, r"example %d: truncated" % last):
+                Dataset.read(v1)
+            # Python's writer writes PMONDS02, with checksums the C++ reader accepts.
+            v2 = os.path.join(d, "v2.pmds")
+            old.write(v2)
+            with open(v2, "rb") as f:
+                self.assertEqual(f.read(8), b"PMONDS02")
+            self.assertEqual(json.loads(self.pmon_info(v2).stdout)["examples"], len(ds.examples))
+            self.assertEqual([e.SerializeToString() for e in Dataset.read(v2).examples],
+                             [e.SerializeToString() for e in ds.examples])
 
 
 class ConfigTest(unittest.TestCase):

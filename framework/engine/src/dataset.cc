@@ -1,20 +1,134 @@
 #include "pmon/framework/dataset.h"
 
 #include <google/protobuf/io/coded_stream.h>
-#include <google/protobuf/io/zero_copy_stream_impl.h>
-#include <google/protobuf/util/delimited_message_util.h>
 
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
+#include <limits>
 #include <optional>
 #include <sstream>
 
+#include "pmon/framework/model_blob.h"
 #include "pmon/framework/status.h"
 
 namespace pmon {
 namespace fs = std::filesystem;
+
+namespace {
+
+// Appends one record: varint length, the message, CRC-32 of both (4 bytes, little-endian).
+bool WriteRecord(const google::protobuf::MessageLite& message, std::string& buffer,
+                 std::ostream& out) {
+  const std::size_t n = message.ByteSizeLong();
+  std::uint8_t prefix[10];
+  const std::uint8_t* end =
+      google::protobuf::io::CodedOutputStream::WriteVarint64ToArray(n, prefix);
+  buffer.assign(reinterpret_cast<const char*>(prefix), end - prefix);
+  if (!message.AppendToString(&buffer)) return false;  // e.g. a message beyond 2 GiB
+  const std::uint32_t crc = Crc32(buffer);
+  const char le[4] = {static_cast<char>(crc), static_cast<char>(crc >> 8),
+                      static_cast<char>(crc >> 16), static_cast<char>(crc >> 24)};
+  out.write(buffer.data(), static_cast<std::streamsize>(buffer.size()));
+  out.write(le, 4);
+  return static_cast<bool>(out);
+}
+
+// Reads the records after the magic, keeping the byte offset for the errors. Memory: one record
+// (a length prefix claiming more than the file holds costs no more than the file's bytes).
+class RecordReader {
+ public:
+  RecordReader(std::istream& in, const fs::path& name, bool checksummed)
+      : in_(in), name_(name.string()), checksummed_(checksummed) {}
+
+  // The next record's message bytes (valid until the next call); std::nullopt when the file ends
+  // exactly before a record and `may_end`. `what` names the entry in errors ("example 2").
+  absl::StatusOr<std::optional<std::string_view>> Next(const std::string& what, bool may_end) {
+    const std::int64_t at = offset_;
+    buffer_.clear();
+    std::uint64_t n = 0;
+    for (int shift = 0;; shift += 7) {
+      const int c = in_.get();
+      if (c == std::char_traits<char>::eof()) {
+        if (buffer_.empty()) {
+          if (may_end) return std::nullopt;
+          return Loss(what, at, "truncated (the file ends before it)");
+        }
+        return Loss(what, at, "truncated (in its length prefix)");
+      }
+      buffer_.push_back(static_cast<char>(c));
+      if (shift > 63) return Loss(what, at, "corrupt (a length prefix longer than 10 bytes)");
+      n |= static_cast<std::uint64_t>(c & 0x7f) << shift;
+      if ((c & 0x80) == 0) break;
+    }
+    const std::size_t prefix = buffer_.size();
+    // protobuf parses no message of 2 GiB or more, so no writer wrote one.
+    if (n > static_cast<std::uint64_t>(std::numeric_limits<int>::max())) {
+      return Loss(what, at,
+                  "corrupt (length " + std::to_string(n) + " bytes, beyond protobuf's 2 GiB)");
+    }
+    const std::size_t want = prefix + n + (checksummed_ ? 4 : 0);
+    constexpr std::size_t kChunk = std::size_t{1} << 20;
+    while (buffer_.size() < want) {
+      const std::size_t old = buffer_.size();
+      const std::size_t k = std::min(kChunk, want - old);
+      buffer_.resize(old + k);
+      in_.read(buffer_.data() + old, static_cast<std::streamsize>(k));
+      if (static_cast<std::size_t>(in_.gcount()) < k) {
+        const std::size_t got = old + in_.gcount() - prefix;
+        return Loss(what, at,
+                    got < n ? "truncated (" + std::to_string(got) + " of " + std::to_string(n) +
+                                  " message bytes)"
+                            : "truncated (" + std::to_string(got - n) +
+                                  " of the 4 bytes of its checksum)");
+      }
+    }
+    offset_ += static_cast<std::int64_t>(want);
+    if (checksummed_) {
+      const auto* p = reinterpret_cast<const unsigned char*>(buffer_.data() + prefix + n);
+      const std::uint32_t stored = p[0] | p[1] << 8 | p[2] << 16 | std::uint32_t{p[3]} << 24;
+      const std::uint32_t computed = Crc32(std::string_view(buffer_).substr(0, prefix + n));
+      if (stored != computed) {
+        return Loss(what, at, "checksum mismatch (stored " + Hex(stored) + ", computed " +
+                                  Hex(computed) + ")");
+      }
+    }
+    last_ = at;
+    ++index_;
+    return std::string_view(buffer_).substr(prefix, n);
+  }
+
+  // DATA_LOSS for the record just read: its bytes were whole (and their checksum right) but are
+  // not the message they should be.
+  absl::Status NotA(const std::string& what, std::string_view message_type) const {
+    return Loss(what, last_, "corrupt (not a " + std::string(message_type) + ")", index_ - 1);
+  }
+
+ private:
+  static std::string Hex(std::uint32_t v) {
+    char s[11];
+    std::snprintf(s, sizeof(s), "0x%08x", v);
+    return s;
+  }
+  absl::Status Loss(const std::string& what, std::int64_t at, const std::string& problem,
+                    int index = -1) const {
+    return absl::DataLossError(name_ + ": " + what + ": " + problem + " (record " +
+                               std::to_string(index < 0 ? index_ : index) + " at byte " +
+                               std::to_string(at) + ")");
+  }
+
+  std::istream& in_;
+  std::string name_;
+  bool checksummed_;
+  std::string buffer_;
+  std::int64_t offset_ = 8;  // of the next record: after the magic
+  std::int64_t last_ = 8;    // of the record Next returned last
+  int index_ = 0;            // of the next record (the header is record 0)
+};
+
+}  // namespace
 
 absl::StatusOr<std::unique_ptr<DatasetWriter>> DatasetWriter::Open(const fs::path& path,
                                                                    pmon::v1::DatasetHeader header) {
@@ -27,7 +141,7 @@ absl::StatusOr<std::unique_ptr<DatasetWriter>> DatasetWriter::Open(const fs::pat
   std::unique_ptr<DatasetWriter> w(new DatasetWriter(std::move(file)));
   std::ostream& out = w->file_.stream();
   out.write(kDatasetMagic, 8);
-  if (!google::protobuf::util::SerializeDelimitedToOstream(header, &out) || !out) {
+  if (!WriteRecord(header, w->buffer_, out)) {
     return absl::UnavailableError("cannot write dataset header to " +
                                   w->file_.temporary().string());
   }
@@ -36,8 +150,7 @@ absl::StatusOr<std::unique_ptr<DatasetWriter>> DatasetWriter::Open(const fs::pat
 
 absl::Status DatasetWriter::Append(const pmon::v1::EventExample& example) {
   if (closed_) return absl::FailedPreconditionError("dataset writer already closed");
-  std::ostream& out = file_.stream();
-  if (!google::protobuf::util::SerializeDelimitedToOstream(example, &out) || !out) {
+  if (!WriteRecord(example, buffer_, file_.stream())) {
     return absl::UnavailableError("write failed for " + file_.temporary().string());
   }
   ++written_;
@@ -73,14 +186,16 @@ absl::StatusOr<Dataset> ReadDataset(const fs::path& path) {
 absl::StatusOr<Dataset> ReadDataset(std::istream& in, const fs::path& path) {
   char magic[8] = {};
   in.read(magic, 8);
-  if (in.gcount() != 8 || std::memcmp(magic, kDatasetMagic, 8) != 0) {
+  const bool v2 = in.gcount() == 8 && std::memcmp(magic, kDatasetMagic, 8) == 0;
+  const bool v1 = in.gcount() == 8 && std::memcmp(magic, kDatasetMagicV1, 8) == 0;
+  if (!v1 && !v2) {
     return absl::InvalidArgumentError(path.string() + " is not a pmon dataset (bad magic)");
   }
-  google::protobuf::io::IstreamInputStream zin(&in);
+  RecordReader records(in, path, /*checksummed=*/v2);
   Dataset d;
-  bool clean_eof = false;
-  if (!google::protobuf::util::ParseDelimitedFromZeroCopyStream(&d.header, &zin, &clean_eof)) {
-    return absl::DataLossError(path.string() + ": truncated or corrupt header");
+  PMON_ASSIGN_OR_RETURN(std::optional<std::string_view> bytes, records.Next("header", /*may_end=*/false));
+  if (!d.header.ParseFromArray(bytes->data(), static_cast<int>(bytes->size()))) {
+    return records.NotA("header", "pmon.v1.DatasetHeader");
   }
   if (d.header.format() != kDatasetFormat) {
     return absl::InvalidArgumentError(path.string() + ": header.format = '" + d.header.format() +
@@ -91,11 +206,15 @@ absl::StatusOr<Dataset> ReadDataset(std::istream& in, const fs::path& path) {
                                          std::to_string(d.header.version()) + " not supported");
   }
   for (;;) {
+    // Writers put the examples first; an entry after a trial record is named as a trial record.
+    const std::string what = d.records.empty()
+                                 ? "example " + std::to_string(d.examples.size())
+                                 : "trial record " + std::to_string(d.records.size());
+    PMON_ASSIGN_OR_RETURN(bytes, records.Next(what, /*may_end=*/true));
+    if (!bytes) break;
     pmon::v1::EventExample e;
-    if (!google::protobuf::util::ParseDelimitedFromZeroCopyStream(&e, &zin, &clean_eof)) {
-      if (clean_eof) break;
-      return absl::DataLossError(path.string() + ": example " + std::to_string(d.examples.size()) +
-                                 " truncated or corrupt");
+    if (!e.ParseFromArray(bytes->data(), static_cast<int>(bytes->size()))) {
+      return records.NotA(what, "pmon.v1.EventExample");
     }
     if (e.has_record()) {
       if (absl::Status s = ValidateRecord(e.record()); !s.ok()) {

@@ -1,14 +1,32 @@
 #pragma once
 // Labelled event datasets and F/T logs.
 //
-// A dataset file (extension .pmds by convention) is
-//   8 bytes magic "PMONDS01", then a varint-length-delimited pmon.v1.DatasetHeader, then any number
-//   of varint-length-delimited pmon.v1.EventExample messages, to the end of the file. An entry
-//   whose `record` is set carries a whole trial (pmon.v1.TrialRecord, e.g. from pmon log import):
-//   it is read into Dataset::records, not into the examples.
+// A dataset file (extension .pmds by convention; docs/dataset-format.md has the byte layout) is
+//   8 bytes magic "PMONDS02", then records to the end of the file. Record 0 is a
+//   pmon.v1.DatasetHeader, every later record a pmon.v1.EventExample. A record is a varint length
+//   n, n bytes of the message, and 4 bytes (little-endian) of the CRC-32 of the varint and the n
+//   bytes. An entry whose `record` is set carries a whole trial (pmon.v1.TrialRecord, e.g. from
+//   pmon log import): it is read into Dataset::records, not into the examples.
+// The checksum is CRC-32/IEEE (Crc32 in model_blob.h, zlib's): the checksum the model envelope
+// already uses, in the standard library of both clients (Python's and Node's zlib.crc32), and it
+// finds every burst of up to 32 flipped bits in a record; it guards against damage, not forgery.
+// Files of the first framing (magic "PMONDS01": the same records without checksums) are still
+// read; they carry no checksum, so a flipped bit there is found only when it breaks a message or
+// an example's rules. Writers write "PMONDS02" only.
 // Writers write to "<file>.tmp" and rename on Close, so a reader never sees half a file under the
-// final name. Readers check every example (columns of equal length, a label from the header's
-// vocabulary, an onset inside the samples) and report the example's index and field.
+// final name. Readers check every record's checksum, then every example (columns of equal length,
+// a label from the header's vocabulary, an onset inside the samples) and report the example's
+// index and field (INVALID_ARGUMENT). A damaged file is DATA_LOSS naming the file, the entry
+// ("header", "example K", or "trial record K" once trial records have begun), the record's index
+// and the byte offset of its first byte:
+//   "x.pmds: example 2: checksum mismatch (stored 0x1c291ca3, computed 0x5f3b8e10) (record 3 at
+//   byte 1187)"
+// and so is a file cut short inside a record ("example 2: truncated (…)"). A foreign file is
+// INVALID_ARGUMENT (bad magic), so is a header of another format; an unknown header version is
+// FAILED_PRECONDITION.
+//
+//   PMON_ASSIGN_OR_RETURN(Dataset d, ReadDataset("train.pmds"));
+//   PMON_RETURN_IF_ERROR(WriteDataset("copy.pmds", d));   // always PMONDS02
 //
 // F/T logs as CSV: a header row naming the columns, then one sample per row. Columns:
 //   stamp_ns, fx, fy, fz, tx, ty, tz  (required; SI units)
@@ -35,7 +53,8 @@
 
 namespace pmon {
 
-inline constexpr char kDatasetMagic[9] = "PMONDS01";
+inline constexpr char kDatasetMagic[9] = "PMONDS02";    // written: checksummed records
+inline constexpr char kDatasetMagicV1[9] = "PMONDS01";  // read only: no checksums
 inline constexpr char kDatasetFormat[] = "pmon.dataset.v1";
 
 struct Dataset {
@@ -58,6 +77,7 @@ class DatasetWriter {
  private:
   explicit DatasetWriter(AtomicFileWriter file) : file_(std::move(file)) {}
   AtomicFileWriter file_;  // atomic_file.h: "<path>.tmp", renamed on Close
+  std::string buffer_;     // one record, reused
   std::int64_t written_ = 0;
   bool closed_ = false;
 };

@@ -30,6 +30,8 @@ absl::StatusOr<std::string_view> UnwrapModelBlob(std::string_view blob, std::str
                                                  std::uint32_t max_payload_version,
                                                  std::uint32_t* payload_version = nullptr);
 
+// CRC-32/IEEE 802.3 (zlib's crc32; Python's and Node's zlib.crc32 give the same value): the
+// model envelope's checksum and that of every .pmds record (dataset.h).
 std::uint32_t Crc32(std::string_view bytes);
 
 }  // namespace pmon
