@@ -93,6 +93,12 @@ if(PMON_BUILD_TESTS)
                 --model ${CMAKE_CURRENT_SOURCE_DIR}/test/hmm_model_dim_2e32.json
                 --data ${_cli_out}/none.csv EXIT 2
                 MATCH "pmon hmm score: [^\n]*hmm_model_dim_2e32.json: dim = 4294967298\\. Violated constraint: an integer in \\[1, 2147483647\\]")
+  # Issue 17: one flipped bit in a dataset (test/dataset_flipped_bit.pmds: one example of four
+  # samples, written by the Python client, bit 2 of byte 211 flipped) is bad input naming the
+  # example, its record and byte; every command that reads datasets refuses it so (ReadDataset).
+  pmon_cli_test(pmon_cli_dataset_info_flipped_bit dataset info
+                ${CMAKE_CURRENT_SOURCE_DIR}/test/dataset_flipped_bit.pmds EXIT 2
+                MATCH "pmon dataset info: [^\n]*dataset_flipped_bit.pmds: example 0: checksum mismatch \\(stored 0xeea6f92a, computed 0xe8c7628a\\) \\(record 1 at byte 94\\)")
   pmon_cli_test(pmon_cli_hmm_sample_negative_seed hmm sample
                 --model ${CMAKE_CURRENT_SOURCE_DIR}/test/hmm_model.json --sequences 2 --length 3
                 --seed -1 --out ${_cli_out}/seqs.csv EXIT 2 MATCH "seed = -1")

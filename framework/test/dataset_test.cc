@@ -3,6 +3,7 @@
 #include <google/protobuf/util/delimited_message_util.h>
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -101,6 +102,18 @@ std::vector<Span> Records(const std::string& b, bool checksummed) {
   return out;
 }
 
+std::uint32_t StoredCrc(const std::string& b, std::size_t at) {
+  std::uint32_t v = 0;
+  for (int k = 3; k >= 0; --k) v = v << 8 | static_cast<unsigned char>(b.at(at + k));
+  return v;
+}
+
+std::string Hex(std::uint32_t v) {
+  char s[11];
+  std::snprintf(s, sizeof(s), "0x%08x", v);
+  return s;
+}
+
 // A file of the first framing, as the writer before checksums wrote it (protobuf's own
 // delimited writer).
 void WriteV1(const fs::path& f, const Dataset& d) {
@@ -123,13 +136,9 @@ TEST(DatasetTest, EveryRecordCarriesTheCrc32OfItsLengthAndMessage) {
   const std::vector<Span> r = Records(b, true);
   ASSERT_EQ(r.size(), 4u);  // the header and three examples
   for (const Span& s : r) {
-    const std::uint32_t crc = Crc32(std::string_view(b).substr(s.at, s.prefix + s.size));
-    const std::size_t c = s.at + s.prefix + s.size;
-    const std::uint32_t stored = static_cast<unsigned char>(b[c]) |
-                                 static_cast<unsigned char>(b[c + 1]) << 8 |
-                                 static_cast<unsigned char>(b[c + 2]) << 16 |
-                                 std::uint32_t{static_cast<unsigned char>(b[c + 3])} << 24;
-    EXPECT_EQ(stored, crc) << "record at byte " << s.at;
+    EXPECT_EQ(StoredCrc(b, s.at + s.prefix + s.size),
+              Crc32(std::string_view(b).substr(s.at, s.prefix + s.size)))
+        << "record at byte " << s.at;
   }
   pmon::v1::EventExample e;
   ASSERT_TRUE(e.ParseFromString(b.substr(r[2].at + r[2].prefix, r[2].size)));
@@ -152,14 +161,12 @@ TEST(DatasetTest, AFlippedBitInAnExampleIsDataLossNamingIt) {
   const auto d = ReadDataset(dir / "flipped.pmds");
   ASSERT_FALSE(d.ok());
   EXPECT_EQ(d.status().code(), absl::StatusCode::kDataLoss);
-  EXPECT_EQ(d.status().message().substr(0, (dir / "flipped.pmds").string().size()),
-            (dir / "flipped.pmds").string());
-  EXPECT_NE(d.status().message().find(": example 1: checksum mismatch (stored 0x"),
-            std::string::npos)
-      << d.status();
-  EXPECT_NE(d.status().message().find("(record 2 at byte " + std::to_string(ex1.at) + ")"),
-            std::string::npos)
-      << d.status();
+  const std::size_t end = ex1.at + ex1.prefix + ex1.size;
+  EXPECT_EQ(d.status().message(),
+            (dir / "flipped.pmds").string() + ": example 1: checksum mismatch (stored " +
+                Hex(StoredCrc(b, end)) + ", computed " +
+                Hex(Crc32(std::string_view(b).substr(ex1.at, end - ex1.at))) +
+                ") (record 2 at byte " + std::to_string(ex1.at) + ")");
 
   // The first framing has no checksum: the same flip is a valid, different example.
   WriteV1(dir / "v1.pmds", Small());

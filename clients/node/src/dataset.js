@@ -1,19 +1,25 @@
 'use strict';
-// Reading pmon dataset files (.pmds), docs/dataset-format.md: 8 bytes magic "PMONDS01", a
-// varint-length-delimited pmon.v1.DatasetHeader (format "pmon.dataset.v1", version 1), then
-// varint-length-delimited pmon.v1.EventExample messages to the end of the file. Every example is
-// checked as the C++ reader checks it (framework/src/dataset.cc); a DatasetError names the example
-// index and the field. Messages are plain objects with the .proto's field names (snake_case);
-// stamps (stamp_ns) and every other 64-bit integer are BigInt.
+// Reading pmon dataset files (.pmds), docs/dataset-format.md: 8 bytes magic "PMONDS02", then
+// records to the end of the file — record 0 a pmon.v1.DatasetHeader (format "pmon.dataset.v1",
+// version 1), every later one a pmon.v1.EventExample. A record is a varint length n, n bytes of the
+// message and 4 bytes (little-endian) of the CRC-32 of the varint and the n bytes. Files of the
+// first framing (magic "PMONDS01": the same records without checksums) are still read; they carry
+// no checksum. Every record's checksum and every example are checked as the C++ reader checks them
+// (framework/engine/src/dataset.cc): a DatasetError names the entry, the record and its byte offset
+// for a damaged file ("example 2: checksum mismatch (stored 0x…, computed 0x…) (record 3 at byte
+// 1187)"), the example index and the field for an invalid example. Messages are plain objects
+// with the .proto's field names (snake_case); stamps (stamp_ns) and every other 64-bit integer
+// are BigInt.
 //
 //   const { header, examples } = readDataset('train.pmds');
 //   for (const ex of iterExamples('train.pmds')) console.log(ex.event, ex.samples.stamp_ns[0]);
 const fs = require('node:fs');
-const protobuf = require('protobufjs');
+const zlib = require('node:zlib');
 const { reflectionRoot } = require('./protos');
 const { withBigInts } = require('./int64');
 
-const MAGIC = 'PMONDS01';
+const MAGIC = 'PMONDS02'; // every record checksummed
+const MAGIC_V1 = 'PMONDS01'; // no checksums
 const FORMAT = 'pmon.dataset.v1';
 const VERSION = 1;
 const WRENCH = ['fx', 'fy', 'fz', 'tx', 'ty', 'tz'];
@@ -21,6 +27,25 @@ const MOTION = ['x', 'y', 'theta', 'vx', 'vy', 'wz'];
 const TO_OBJECT = { longs: String, enums: String, defaults: true, arrays: true, objects: true };
 
 class DatasetError extends Error {}
+
+// CRC-32/IEEE as zlib computes it (the C++ writer's, Python's zlib.crc32). zlib.crc32 is new in
+// Node 20.15 and 22.2; Debian 12's Node 18 (package.json allows >= 18) has none, so this table
+// version stands in for it there.
+let crcTable = null;
+function crc32Table(bytes, crc = 0) {
+  if (!crcTable) {
+    crcTable = new Uint32Array(256);
+    for (let n = 0; n < 256; n++) {
+      let c = n;
+      for (let k = 0; k < 8; k++) c = c & 1 ? 0xedb88320 ^ (c >>> 1) : c >>> 1;
+      crcTable[n] = c >>> 0;
+    }
+  }
+  let c = ~crc >>> 0;
+  for (let i = 0; i < bytes.length; i++) c = crcTable[(c ^ bytes[i]) & 0xff] ^ (c >>> 8);
+  return ~c >>> 0;
+}
+const crc32 = typeof zlib.crc32 === 'function' ? (b, c = 0) => zlib.crc32(b, c) : crc32Table;
 
 function validateBatch(b) {
   const n = b.stamp_ns.length;
@@ -72,25 +97,76 @@ function types() {
   };
 }
 
-function decodeNext(type, reader, where) {
-  try {
-    const msg = type.decodeDelimited(reader);
-    return withBigInts(type, type.toObject(msg, TO_OBJECT));
-  } catch (e) {
-    throw new DatasetError(`${where}: truncated or corrupt (${e.message})`);
-  }
+// The records after the magic; `next(what, mayEnd)` returns a record's message bytes, or null
+// when the file ends exactly before it and `mayEnd`.
+function recordReader(data, path, checksummed) {
+  let pos = 8;
+  let index = 0;
+  let last = { index: 0, at: 8 };
+  const loss = (what, at, i, problem) =>
+    new DatasetError(`${path}: ${what}: ${problem} (record ${i} at byte ${at})`);
+  return {
+    next(what, mayEnd) {
+      const at = pos;
+      const fail = (problem) => loss(what, at, index, problem);
+      if (pos >= data.length) {
+        if (mayEnd) return null;
+        throw fail('truncated (the file ends before it)');
+      }
+      let n = 0n;
+      let p = pos;
+      for (let shift = 0n; ; shift += 7n) {
+        if (p >= data.length) throw fail('truncated (in its length prefix)');
+        const c = data[p++];
+        if (shift > 63n) throw fail('corrupt (a length prefix longer than 10 bytes)');
+        n |= BigInt(c & 0x7f) << shift;
+        if (!(c & 0x80)) break;
+      }
+      if (n > 0x7fffffffn) throw fail(`corrupt (length ${n} bytes, beyond protobuf's 2 GiB)`);
+      const len = Number(n);
+      const end = p + len;
+      if (end > data.length) {
+        throw fail(`truncated (${data.length - p} of ${len} message bytes)`);
+      }
+      if (checksummed) {
+        if (end + 4 > data.length) {
+          throw fail(`truncated (${data.length - end} of the 4 bytes of its checksum)`);
+        }
+        const stored = data.readUInt32LE(end);
+        const computed = crc32(data.subarray(pos, end));
+        if (stored !== computed) {
+          const hex = (v) => `0x${v.toString(16).padStart(8, '0')}`;
+          throw fail(`checksum mismatch (stored ${hex(stored)}, computed ${hex(computed)})`);
+        }
+      }
+      last = { index, at };
+      index += 1;
+      pos = end + (checksummed ? 4 : 0);
+      return data.subarray(p, end);
+    },
+    // The message of the bytes `next` returned last.
+    decode(type, bytes, what) {
+      let msg;
+      try {
+        msg = type.decode(bytes);
+      } catch (e) {
+        throw loss(what, last.at, last.index, `corrupt (not a ${type.fullName.slice(1)})`);
+      }
+      return withBigInts(type, type.toObject(msg, TO_OBJECT));
+    },
+  };
 }
 
 // Yields { header } first, then each example (validated unless validate is false).
 function* records(path, validate) {
   const data = fs.readFileSync(path);
-  if (data.subarray(0, 8).toString('latin1') !== MAGIC) {
-    throw new DatasetError(`${path} is not a pmon dataset (magic ` +
-      `${JSON.stringify(data.subarray(0, 8).toString('latin1'))})`);
+  const magic = data.subarray(0, 8).toString('latin1');
+  if (magic !== MAGIC && magic !== MAGIC_V1) {
+    throw new DatasetError(`${path} is not a pmon dataset (magic ${JSON.stringify(magic)})`);
   }
   const { Header, Example } = types();
-  const reader = protobuf.Reader.create(data.subarray(8));
-  const header = decodeNext(Header, reader, `${path}: header`);
+  const reader = recordReader(data, path, magic === MAGIC);
+  const header = reader.decode(Header, reader.next('header', false), 'header');
   if (header.format !== FORMAT) {
     throw new DatasetError(`${path}: header.format = '${header.format}', expected '${FORMAT}'`);
   }
@@ -99,8 +175,11 @@ function* records(path, validate) {
       `(this reader: ${VERSION})`);
   }
   yield { header };
-  for (let i = 0; reader.pos < reader.len; i++) {
-    const ex = decodeNext(Example, reader, `${path}: example ${i}`);
+  for (let i = 0; ; i++) {
+    const what = `example ${i}`;
+    const bytes = reader.next(what, true);
+    if (bytes === null) return;
+    const ex = reader.decode(Example, bytes, what);
     if (validate) {
       try {
         validateExample(ex, header);
@@ -132,6 +211,6 @@ function perEvent({ header, examples }) {
 }
 
 module.exports = {
-  readDataset, iterExamples, perEvent, validateExample, validateBatch, DatasetError,
-  MAGIC, FORMAT, VERSION, WRENCH, MOTION,
+  readDataset, iterExamples, perEvent, validateExample, validateBatch, DatasetError, crc32,
+  crc32Table, MAGIC, MAGIC_V1, FORMAT, VERSION, WRENCH, MOTION,
 };

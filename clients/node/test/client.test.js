@@ -1,7 +1,8 @@
 'use strict';
 // ctest node_client_test (node's built-in runner): the .pmds reader on a file written by
 // `pmon simulate`, checked against the C++ reader (`pmon dataset info --json`, `pmon dataset
-// export-csv`), and the client against a real pmon-monitor process on 127.0.0.1:0 — health,
+// export-csv`) and the records' CRC-32 (a flipped bit names the record; PMONDS01 still reads),
+// and the client against a real pmon-monitor process on 127.0.0.1:0 — health,
 // plugins, Train from the server's file and from streamed examples, a Monitor stream per example
 // whose every verdict equals Recognize on the same window, and the stats, with BigInt stamps.
 //
@@ -17,6 +18,7 @@ const readline = require('node:readline');
 const grpc = require('@grpc/grpc-js');
 const {
   MonitorClient, batches, samplesToBatch, readDataset, iterExamples, perEvent, DatasetError,
+  crc32, crc32Table,
 } = require('../src');
 
 const env = (name) => {
@@ -62,8 +64,68 @@ test('the .pmds reader agrees with the C++ reader', () => {
     fs.writeFileSync(bad, data.subarray(0, data.length - 10));
     assert.throws(() => readDataset(bad), (e) => e instanceof DatasetError &&
       /example 3: truncated/.test(e.message));
-    fs.writeFileSync(bad, Buffer.concat([Buffer.from('PMONDS02'), data.subarray(8)]));
+    fs.writeFileSync(bad, Buffer.concat([Buffer.from('PMONDS99'), data.subarray(8)]));
     assert.throws(() => readDataset(bad), /not a pmon dataset/);
+  } finally {
+    fs.rmSync(dir, { recursive: true, force: true });
+  }
+});
+
+// { at, prefix, size } of each record of a PMONDS02 file, from the layout in
+// docs/dataset-format.md, apart from the reader under test.
+function recordSpans(data) {
+  const spans = [];
+  let at = 8;
+  while (at < data.length) {
+    let size = 0;
+    let k = 0;
+    for (;;) {
+      const b = data[at + k];
+      size += (b & 0x7f) * 2 ** (7 * k);
+      k += 1;
+      if (!(b & 0x80)) break;
+    }
+    spans.push({ at, prefix: k, size });
+    at += k + size + 4;
+  }
+  assert.equal(at, data.length);
+  return spans;
+}
+
+test('the .pmds reader checks every record\'s CRC-32 and still reads PMONDS01', () => {
+  // The CRC-32/IEEE check value; the table version stands in where zlib.crc32 is missing.
+  assert.equal(crc32Table(Buffer.from('123456789')), 0xcbf43926);
+  assert.equal(crc32(Buffer.from('123456789')), 0xcbf43926);
+  const file = env('PMON_DATASET');
+  const data = fs.readFileSync(file);
+  assert.equal(data.subarray(0, 8).toString('latin1'), 'PMONDS02');
+  const spans = recordSpans(data);
+  const { examples } = readDataset(file);
+  assert.equal(spans.length, 1 + examples.length);
+  for (const { at, prefix, size } of spans) {
+    const end = at + prefix + size;
+    assert.equal(data.readUInt32LE(end), crc32Table(data.subarray(at, end)));
+  }
+  const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'pmon-node-crc-'));
+  try {
+    const bad = path.join(dir, 'flipped.pmds');
+    for (const [record, what] of [[3, 'example 2'], [0, 'header']]) {
+      const { at, prefix, size } = spans[record];
+      const flipped = Buffer.from(data);
+      flipped[at + prefix + Math.floor(size / 2)] ^= 0x08;
+      fs.writeFileSync(bad, flipped);
+      const message = new RegExp(`${what}: checksum mismatch \\(stored 0x[0-9a-f]{8}, ` +
+        `computed 0x[0-9a-f]{8}\\) \\(record ${record} at byte ${at}\\)`);
+      assert.throws(() => readDataset(bad), (e) => e instanceof DatasetError &&
+        message.test(e.message));
+    }
+    // The first framing: the same records without their checksums.
+    const v1 = path.join(dir, 'v1.pmds');
+    fs.writeFileSync(v1, Buffer.concat([Buffer.from('PMONDS01'),
+      ...spans.map(({ at, prefix, size }) => data.subarray(at, at + prefix + size))]));
+    assert.deepEqual(readDataset(v1).examples, examples);
+    fs.truncateSync(v1, fs.statSync(v1).size - 3);
+    assert.throws(() => readDataset(v1), new RegExp(`example ${examples.length - 1}: truncated`));
   } finally {
     fs.rmSync(dir, { recursive: true, force: true });
   }

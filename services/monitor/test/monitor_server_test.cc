@@ -3,6 +3,8 @@
 // 4.0, Seabra Lopes & Camarinha-Matos), 88 windows of 15 F/T samples (47.6 Hz) after a failure on
 // an approach to grasp, as a small task whose events are the four outcomes. The fixture is
 // server_fixture.h; Calibrate, the edge checks and the shutdown path are monitor_edge_test.cc.
+#include <iterator>
+
 #include "server_fixture.h"
 
 namespace pmon::monitor {
@@ -60,6 +62,43 @@ TEST_P(MonitorServerTest, PluginsLoadUnloadAndErrorCodes) {
   }
   std::vector<v1::TrainProgress> progress;
   EXPECT_EQ(TrainFromFile("centroid", false, &progress).error_code(), grpc::StatusCode::NOT_FOUND);
+}
+
+// Issue 17: a flipped bit in a dataset used to train silently. Train from it is DATA_LOSS naming
+// the field, the file, the example, its record and byte (dataset.h), and the plugin stays
+// untrained.
+TEST_P(MonitorServerTest, TrainOnACorruptDatasetIsDataLossNamingTheRecord) {
+  StartServer();
+  v1::PluginStatus st;
+  ASSERT_TRUE(Load("centroid", "{}", &st).ok());
+  const fs::path file = dir_ / "lp1.pmds";
+  std::string bytes;
+  {
+    std::ifstream in(file, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  bytes[bytes.size() - 40] ^= 0x01;  // inside the last example: its id and checksum are 14 bytes
+  std::ofstream(file, std::ios::binary | std::ios::trunc) << bytes;
+  std::vector<v1::TrainProgress> progress;
+  const grpc::Status s = TrainFromFile("centroid", false, &progress);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::DATA_LOSS);
+  const std::size_t last = dataset_.examples.size() - 1;
+  EXPECT_EQ(s.error_message().rfind("TrainStart.dataset_path: " + file.string() + ": example " +
+                                        std::to_string(last) + ": checksum mismatch (stored 0x",
+                                    0),
+            0u)
+      << s.error_message();
+  EXPECT_NE(s.error_message().find("(record " + std::to_string(last + 1) + " at byte "),
+            std::string::npos)
+      << s.error_message();
+  EXPECT_TRUE(progress.empty());
+  v1::RecognizeRequest req;
+  req.set_state("approach");
+  *req.mutable_window() = Batch(std::span(data_->stream).first(kWindow));
+  v1::Verdict v;
+  auto ctx = Ctx();
+  EXPECT_EQ(stub_->Recognize(ctx.get(), req, &v).error_code(),
+            grpc::StatusCode::FAILED_PRECONDITION);
 }
 
 TEST_P(MonitorServerTest, TrainGetPutModelAndRecognize) {
