@@ -92,13 +92,7 @@ TEST_P(MonitorServerTest, TrainOnACorruptDatasetIsDataLossNamingTheRecord) {
             std::string::npos)
       << s.error_message();
   EXPECT_TRUE(progress.empty());
-  v1::RecognizeRequest req;
-  req.set_state("approach");
-  *req.mutable_window() = Batch(std::span(data_->stream).first(kWindow));
-  v1::Verdict v;
-  auto ctx = Ctx();
-  EXPECT_EQ(stub_->Recognize(ctx.get(), req, &v).error_code(),
-            grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_EQ(Health(), grpc::health::v1::HealthCheckResponse::NOT_SERVING);  // no trained plugin
 }
 
 TEST_P(MonitorServerTest, TrainGetPutModelAndRecognize) {
