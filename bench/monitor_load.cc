@@ -16,7 +16,6 @@
 // each stream starts at a different offset. The detector's hold-off (--holdoff, default 500
 // samples = 1 s) bounds the event rate at one per second per stream.
 #include <fcntl.h>
-#include <google/protobuf/text_format.h>
 #include <grpcpp/grpcpp.h>
 #include <signal.h>
 #include <sys/resource.h>
@@ -38,166 +37,15 @@
 
 #include "pmon/demo/supervisor.h"
 #include "pmon/eval/metrics.h"
-#include "pmon/eval/uci.h"
 #include "pmon/framework/dataset.h"
 #include "pmon/service/throwaway_ca.h"
 #include "pmon/v1/monitor.grpc.pb.h"
+#include "stream_client.h"
 
 namespace {
 namespace fs = std::filesystem;
 namespace v1 = pmon::v1;
 using Clock = std::chrono::steady_clock;
-
-std::int64_t NowNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch())
-      .count();
-}
-
-struct Recorded {
-  std::vector<std::string> labels;
-  std::vector<std::array<double, 6>> values;  // all windows back to back
-};
-
-// All windows of a dataset back to back.
-void AppendRecord(const pmon::Dataset& d, Recorded& rec) {
-  for (const auto& ex : d.examples) {
-    rec.labels.push_back(ex.event());
-    for (const pmon::Sample& s : pmon::ToSamples(ex.samples())) rec.values.push_back(s.wrench);
-  }
-}
-
-// CPU time (user + system) of a process, in seconds.
-double ProcessCpuSeconds(pid_t pid) {
-  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
-  std::string s((std::istreambuf_iterator<char>(in)), {});
-  std::istringstream is(s.substr(s.rfind(')') + 2));
-  std::string field;
-  unsigned long long utime = 0, stime = 0;
-  for (int i = 3; i <= 15; ++i) {
-    is >> field;
-    if (i == 14) utime = std::stoull(field);
-    if (i == 15) stime = std::stoull(field);
-  }
-  return static_cast<double>(utime + stime) / sysconf(_SC_CLK_TCK);
-}
-
-double SelfCpuSeconds() {
-  rusage u;
-  getrusage(RUSAGE_SELF, &u);
-  return u.ru_utime.tv_sec + u.ru_utime.tv_usec * 1e-6 + u.ru_stime.tv_sec +
-         u.ru_stime.tv_usec * 1e-6;
-}
-
-struct Shared {
-  const Recorded* data;
-  int batch;
-  std::int64_t period_ns;
-};
-
-class StreamClient final : public grpc::ClientBidiReactor<v1::MonitorRequest, v1::MonitorResponse> {
- public:
-  StreamClient(v1::MonitorService::Stub* stub, const Shared* shared, std::size_t offset,
-               std::size_t max_batches)
-      : shared_(shared), offset_(offset), send_ns_(max_batches, 0) {
-    ctx_.set_deadline(std::chrono::system_clock::now() + std::chrono::minutes(5));
-    stub->async()->Monitor(&ctx_, this);
-    StartRead(&resp_);
-    StartCall();
-  }
-
-  // Sends the next batch, unless the previous write is still in flight (then it counts as late
-  // and is sent at the next tick).
-  void SendNext() {
-    std::lock_guard<std::mutex> l(mu_);
-    if (writing_ || done_writing_) {
-      ++late_;
-      return;
-    }
-    const std::size_t n = shared_->data->values.size();
-    v1::SensorBatch* b = req_.mutable_batch();
-    b->Clear();
-    for (int i = 0; i < shared_->batch; ++i) {
-      const std::int64_t k = next_ + i;
-      const auto& v = shared_->data->values[(offset_ + k) % n];
-      b->add_stamp_ns((k + 1) * shared_->period_ns);
-      b->add_fx(v[0]);
-      b->add_fy(v[1]);
-      b->add_fz(v[2]);
-      b->add_tx(v[3]);
-      b->add_ty(v[4]);
-      b->add_tz(v[5]);
-    }
-    const std::size_t batch_index = next_ / shared_->batch;
-    if (batch_index < send_ns_.size()) send_ns_[batch_index] = NowNs();
-    next_ += shared_->batch;
-    writing_ = true;
-    StartWrite(&req_);
-  }
-
-  void CloseWrites() {
-    std::unique_lock<std::mutex> l(mu_);
-    cv_.wait_for(l, std::chrono::seconds(5), [&] { return !writing_; });
-    done_writing_ = true;
-    if (!writing_) StartWritesDone();
-  }
-
-  void OnWriteDone(bool ok) override {
-    std::lock_guard<std::mutex> l(mu_);
-    writing_ = false;
-    cv_.notify_all();
-  }
-
-  void OnReadDone(bool ok) override {
-    if (!ok) return;
-    const std::int64_t now = NowNs();
-    {
-      std::lock_guard<std::mutex> l(mu_);
-      if (resp_.has_event()) {
-        ++events_;
-      } else if (resp_.has_verdict()) {
-        ++verdicts_;
-        const std::int64_t last = resp_.verdict().window_end_stamp_ns() / shared_->period_ns - 1;
-        const std::size_t batch_index = static_cast<std::size_t>(last / shared_->batch);
-        if (batch_index < send_ns_.size() && send_ns_[batch_index] > 0) {
-          latencies_.push_back(now - send_ns_[batch_index]);
-        }
-        if (!resp_.verdict().error().empty()) ++errors_;
-      }
-    }
-    StartRead(&resp_);
-  }
-
-  void OnDone(const grpc::Status& s) override {
-    std::lock_guard<std::mutex> l(mu_);
-    status_ = s;
-    finished_ = true;
-    cv_.notify_all();
-  }
-
-  bool WaitDone(std::chrono::seconds timeout) {
-    std::unique_lock<std::mutex> l(mu_);
-    return cv_.wait_for(l, timeout, [&] { return finished_; });
-  }
-
-  // After WaitDone.
-  std::vector<std::int64_t> latencies_;
-  std::uint64_t events_ = 0, verdicts_ = 0, late_ = 0, errors_ = 0;
-  grpc::Status status_;
-  // An event still open when the stream ends gets no verdict.
-  std::uint64_t open_at_end() const { return events_ - verdicts_; }
-
- private:
-  const Shared* shared_;
-  std::size_t offset_;
-  grpc::ClientContext ctx_;
-  v1::MonitorRequest req_;
-  v1::MonitorResponse resp_;
-  std::mutex mu_;
-  std::condition_variable cv_;
-  bool writing_ = false, done_writing_ = false, finished_ = false;
-  std::int64_t next_ = 0;
-  std::vector<std::int64_t> send_ns_;
-};
 
 struct StepResult {
   int streams = 0;
@@ -264,7 +112,7 @@ int main(int argc, char** argv) {
   const fs::path dir =
       fs::temp_directory_path() / ("pmon_monitor_load_" + std::to_string(getpid()));
   fs::create_directories(dir);
-  Recorded rec;
+  pmon::bench::Recorded rec;
   fs::path task_path, train_path;
   std::ostringstream detector;
   detector.precision(17);
@@ -280,61 +128,22 @@ int main(int argc, char** argv) {
                 << " Hz; pass --rate " << d->header.sample_rate_hz() << "\n";
       return 2;
     }
-    AppendRecord(*d, rec);
+    pmon::bench::AppendRecord(*d, rec);
     task_path = task_file;
     train_path = train.empty() ? dataset : train;
     detector << (detector_json.empty() ? R"({"holdoff_samples":)" + std::to_string(holdoff) + "}"
                                        : detector_json);
   } else {
-    // Recorded UCI windows through eval's importer (parsed, checksummed, de-duplicated); the
-    // server gets the classification task of that file.
-    auto uci = pmon::eval::ImportUci(data);
-    if (!uci.ok()) {
-      std::cerr << "monitor_load: " << uci.status() << "\n";
+    // The UCI windows (bench/stream_client.h): the stream, the task and the training set.
+    auto setup = pmon::bench::WriteUciSetup(data, rate, spectral, holdoff, dir);
+    if (!setup.ok()) {
+      std::cerr << "monitor_load: " << setup.status() << "\n";
       return 2;
     }
-    auto uci_task = pmon::eval::ClassificationTask(uci->dataset.header);
-    if (!uci_task.ok()) {
-      std::cerr << "monitor_load: " << uci_task.status() << "\n";
-      return 2;
-    }
-    AppendRecord(uci->dataset, rec);
-    // The server's files: the task, and the windows as a dataset file it trains from.
-    task_path = dir / "task.textproto";
-    train_path = dir / "lp1.pmds";
-    std::string task_text;
-    google::protobuf::TextFormat::PrintToString(uci_task->proto(), &task_text);
-    std::ofstream(task_path) << task_text;
-    pmon::Dataset d;
-    d.header = uci->dataset.header;
-    d.header.set_sample_rate_hz(rate);
-    d.header.set_source(uci->dataset.header.source() + " (re-stamped)");
-    for (std::size_t i = 0; i < rec.labels.size(); ++i) {
-      auto& ex = d.examples.emplace_back();
-      ex.set_event(rec.labels[i]);
-      ex.set_id("lp1-" + std::to_string(i));
-      // Raw: the example's own 15 samples. Spectral: the 256 samples of the looped stream from
-      // the example's start (for cost only: the label does not describe the later samples).
-      const int len = spectral ? 256 : 15;
-      for (int t = 0; t < len; ++t) {
-        pmon::Sample s;
-        s.stamp_ns = (t + 1) * period_ns;
-        for (int a = 0; a < 6; ++a) {
-          s.wrench[a] = rec.values[(i * 15 + t) % rec.values.size()][a];
-        }
-        pmon::AppendSamples({&s, 1}, ex.mutable_samples());
-      }
-    }
-    if (auto s = pmon::WriteDataset(train_path, d); !s.ok()) {
-      std::cerr << "monitor_load: " << s << "\n";
-      return 2;
-    }
-    if (detector_json.empty()) {
-      detector << R"({"delta_t_s":)" << 1.0 / rate << R"(,"delta_f":)" << 20 * rate
-               << R"(,"holdoff_samples":)" << holdoff << "}";
-    } else {
-      detector << detector_json;
-    }
+    rec = std::move(setup->rec);
+    task_path = setup->task;
+    train_path = setup->train;
+    detector << (detector_json.empty() ? setup->detector_json : detector_json);
   }
   std::ostringstream rate_s;
   rate_s.precision(17);
@@ -372,22 +181,11 @@ int main(int argc, char** argv) {
   }
   std::vector<std::unique_ptr<v1::MonitorService::Stub>> stubs;
   for (auto& c : chans) stubs.push_back(v1::MonitorService::NewStub(c));
-  {
-    grpc::ClientContext ctx;
-    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
-    auto t = stubs[0]->Train(&ctx);
-    v1::TrainRequest req;
-    req.mutable_start()->set_plugin(plugin);
-    req.mutable_start()->set_dataset_path(train_path.string());
-    t->Write(req);
-    t->WritesDone();
-    v1::TrainProgress p;
-    while (t->Read(&p)) {
-    }
-    if (grpc::Status s = t->Finish(); !s.ok()) {
-      std::cerr << "monitor_load: Train: " << s.error_message() << "\n";
-      return 2;
-    }
+  if (grpc::Status s = pmon::bench::TrainFromPath(stubs[0].get(), plugin, train_path.string(),
+                                                  std::chrono::seconds(60));
+      !s.ok()) {
+    std::cerr << "monitor_load: Train: " << s.error_message() << "\n";
+    return 2;
   }
 
   std::printf(
@@ -399,21 +197,22 @@ int main(int argc, char** argv) {
   std::printf("%6s %8s %8s %6s %9s %9s %9s %11s %11s %11s %10s  %s\n", "K", "events", "verdicts",
               "late", "p50_ms", "p99_ms", "max_ms", "srv_cpu%/K", "cli_cpu%/K", "srv_p99_us",
               "pacer_ms", "ok");
-  const Shared shared{&rec, batch, period_ns};
+  const pmon::bench::StreamShared shared{&rec, batch, period_ns};
   const std::int64_t batch_ns = period_ns * batch;
   int sustainable = 0;  // the largest K before the first step that fails
   bool failed = false;
   std::vector<StepResult> results;
   for (int k : steps) {
     const std::size_t rounds = static_cast<std::size_t>(seconds * 1e9 / batch_ns);
-    std::vector<std::unique_ptr<StreamClient>> clients;
+    std::vector<std::unique_ptr<pmon::bench::StreamClient>> clients;
     for (int s = 0; s < k; ++s) {
       const std::size_t offset = (static_cast<std::size_t>(s) * 7919) % rec.values.size();
-      clients.push_back(std::make_unique<StreamClient>(stubs[s % stubs.size()].get(), &shared,
+      clients.push_back(std::make_unique<pmon::bench::StreamClient>(stubs[s % stubs.size()].get(), &shared,
                                                        offset, rounds + 1));
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(200));  // streams open
-    const double srv0 = ProcessCpuSeconds(server.pid()), cli0 = SelfCpuSeconds();
+    const double srv0 = pmon::bench::ProcessCpuSeconds(server.pid()),
+                 cli0 = pmon::bench::SelfCpuSeconds();
     const auto t0 = Clock::now();
     std::int64_t pacer_lag_ns = 0;
     // One pacer: stream s sends batch j at t0 + j·batch period + s/K of a period.
@@ -428,7 +227,8 @@ int main(int argc, char** argv) {
       }
     }
     const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
-    const double srv1 = ProcessCpuSeconds(server.pid()), cli1 = SelfCpuSeconds();
+    const double srv1 = pmon::bench::ProcessCpuSeconds(server.pid()),
+                 cli1 = pmon::bench::SelfCpuSeconds();
     for (auto& c : clients) c->CloseWrites();
     StepResult r;
     r.streams = k;

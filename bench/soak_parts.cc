@@ -1,0 +1,570 @@
+#include "soak_parts.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "pmon/eval/metrics.h"
+#include "pmon/framework/sensor_batch.h"
+
+namespace pmon::soak {
+namespace {
+using Clock = std::chrono::steady_clock;
+constexpr std::int64_t kPeriodNs = 2'000'000;  // 500 Hz
+constexpr std::size_t kMaxFailuresKept = 5;
+
+std::unique_ptr<grpc::ClientContext> Ctx(int seconds) {
+  auto c = std::make_unique<grpc::ClientContext>();
+  c->set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(seconds));
+  return c;
+}
+
+double MsSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+std::string StatusText(const grpc::Status& s) {
+  static const char* kNames[] = {"OK", "CANCELLED", "UNKNOWN", "INVALID_ARGUMENT",
+                                 "DEADLINE_EXCEEDED", "NOT_FOUND", "ALREADY_EXISTS",
+                                 "PERMISSION_DENIED", "RESOURCE_EXHAUSTED", "FAILED_PRECONDITION",
+                                 "ABORTED", "OUT_OF_RANGE", "UNIMPLEMENTED", "INTERNAL",
+                                 "UNAVAILABLE", "DATA_LOSS", "UNAUTHENTICATED"};
+  const int c = s.error_code();
+  std::string name = c >= 0 && c <= 16 ? kNames[c] : std::to_string(c);
+  return s.ok() ? name : name + " " + s.error_message();
+}
+
+// `n` recorded samples from `first` (looped), stamped from `stamp0` at 500 Hz.
+v1::SensorBatch BatchOf(const bench::Recorded& rec, std::size_t first, std::size_t n,
+                        std::int64_t stamp0) {
+  std::vector<Sample> s(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    s[i].wrench = rec.values[(first + i) % rec.values.size()];
+    s[i].stamp_ns = stamp0 + static_cast<std::int64_t>(i) * kPeriodNs;
+  }
+  v1::SensorBatch b;
+  AppendSamples(s, &b);
+  return b;
+}
+
+// Samples per `bytes` of a batch of recorded samples (measured on 1000 of them).
+std::size_t SamplesFor(const bench::Recorded& rec, double bytes) {
+  const double per = static_cast<double>(BatchOf(rec, 0, 1000, kPeriodNs).ByteSizeLong()) / 1000;
+  return static_cast<std::size_t>(bytes / per);
+}
+
+// Writes `requests` on a fresh stream, half-closes, drains; the final status.
+grpc::Status RunStream(v1::MonitorService::Stub* stub, const std::vector<v1::MonitorRequest>& reqs,
+                       AbuseRecord* r) {
+  auto ctx = Ctx(60);
+  auto call = stub->Monitor(ctx.get());
+  std::thread drain([&] {
+    v1::MonitorResponse resp;
+    while (call->Read(&resp)) {
+      if (resp.has_event()) ++r->events;
+      if (resp.has_verdict()) ++r->verdicts;
+    }
+  });
+  for (const auto& q : reqs) {
+    if (!call->Write(q)) break;
+  }
+  call->WritesDone();
+  drain.join();
+  return call->Finish();
+}
+
+const v1::MonitorScore* Score(const v1::Verdict& v, const std::string& plugin) {
+  for (const auto& m : v.monitors()) {
+    if (m.plugin() == plugin) return &m;
+  }
+  return nullptr;
+}
+std::string CodeOf(const v1::Verdict& v, const std::string& plugin) {
+  const v1::MonitorScore* m = Score(v, plugin);
+  return m == nullptr ? "(absent)" : m->code();
+}
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : eval::PercentileOfSorted(v, 0.5);
+}
+
+std::string Fmt(const char* f, double a, double b = 0, double c = 0) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf, f, a, b, c);
+  return buf;
+}
+
+std::string JsonString(const std::string& s) {
+  std::string o = "\"";
+  for (char ch : s) {
+    if (ch == '"' || ch == '\\') {
+      o += '\\';
+      o += ch;
+    } else if (static_cast<unsigned char>(ch) < 0x20) {
+      o += Fmt("\\u%04x", static_cast<unsigned char>(ch));
+    } else {
+      o += ch;
+    }
+  }
+  return o + "\"";
+}
+
+// The flatness rule on one series (bench/soak.cc "flat").
+Check Flat(const std::string& name, const std::vector<ResourceSample>& samples,
+           double (*value)(const ResourceSample&), double tolerance, double slack,
+           const char* unit) {
+  const double total = samples.empty() ? 0 : samples.back().t_s;
+  const double warmup = std::max(10.0, 0.1 * total);
+  std::vector<double> post;
+  for (const auto& s : samples) {
+    if (s.t_s >= warmup) post.push_back(value(s));
+  }
+  Check c{name, "", "", true};
+  c.rule = Fmt("median of the last third <= median of the first third x %.2f + %g", 1 + tolerance,
+               slack) + unit + Fmt(" (after %.0f s of warm-up; judged with >= 60 s after it)", warmup);
+  const std::size_t third = post.size() / 3;
+  if (third == 0) {
+    c.measured = "too few samples";
+    c.judged = false;
+    return c;
+  }
+  const double first = Median({post.begin(), post.begin() + third});
+  const double last = Median({post.end() - third, post.end()});
+  const double peak = *std::max_element(post.begin(), post.end());
+  c.measured = Fmt("first third %.1f, last third %.1f, peak %.1f", first, last, peak) + unit;
+  c.judged = total - warmup >= 60;
+  c.pass = !c.judged || last <= first * (1 + tolerance) + slack;
+  return c;
+}
+
+}  // namespace
+
+void StreamTotals::Add(const bench::StreamClient& c, bool finished) {
+  std::lock_guard<std::mutex> l(mu);
+  ++streams;
+  if (!finished || !c.status_.ok()) {
+    ++failed;
+    if (failures.size() < kMaxFailuresKept) {
+      failures.push_back(finished ? StatusText(c.status_) : "did not end within 30 s");
+    }
+  }
+  if (!finished) return;  // its counters are still being written
+  events += c.events_;
+  verdicts += c.verdicts_;
+  orphans += c.orphan_verdicts_;
+  degraded += c.degraded_verdicts_;
+  error_verdicts += c.errors_;
+  late += c.late_;
+  latencies_ns.insert(latencies_ns.end(), c.latencies_.begin(), c.latencies_.end());
+  max_window_after_trigger_ns = std::max(max_window_after_trigger_ns, c.max_window_after_trigger_ns_);
+  for (const auto& [id, e] : c.by_event_) {
+    if (e.verdicts > 1) duplicates += e.verdicts - 1;
+    if (e.verdicts == 0) {
+      ++unanswered;
+      unanswered_events.push_back({e.trigger_stamp_ns, c.last_stamp_sent_ns()});
+    }
+  }
+}
+
+std::uint64_t StreamTotals::Unexcused() const {
+  std::lock_guard<std::mutex> l(mu);
+  std::uint64_t n = 0;
+  for (const Open& e : unanswered_events) {
+    if (e.trigger_stamp_ns + max_window_after_trigger_ns <= e.last_sent_ns) ++n;
+  }
+  return n;
+}
+
+std::string StreamTotals::Brief() const {
+  std::lock_guard<std::mutex> l(mu);
+  return "ended " + std::to_string(streams) + " (failed " + std::to_string(failed) + "), events " +
+         std::to_string(events) + ", verdicts " + std::to_string(verdicts);
+}
+
+Reaper::Reaper(StreamTotals* totals) : totals_(totals), thread_([this] { Run(); }) {}
+Reaper::~Reaper() { Finish(); }
+
+void Reaper::Push(std::unique_ptr<bench::StreamClient> c) {
+  std::lock_guard<std::mutex> l(mu_);
+  queue_.push_back(std::move(c));
+  cv_.notify_one();
+}
+
+void Reaper::Finish() {
+  {
+    std::lock_guard<std::mutex> l(mu_);
+    finishing_ = true;
+    cv_.notify_one();
+  }
+  if (thread_.joinable()) thread_.join();
+}
+
+void Reaper::Run() {
+  for (;;) {
+    std::unique_ptr<bench::StreamClient> c;
+    {
+      std::unique_lock<std::mutex> l(mu_);
+      cv_.wait(l, [&] { return !queue_.empty() || finishing_; });
+      if (queue_.empty()) return;
+      c = std::move(queue_.front());
+      queue_.pop_front();
+    }
+    c->CloseWrites();
+    bool finished = c->WaitDone(std::chrono::seconds(20));
+    if (!finished) {
+      c->Cancel();
+      finished = c->WaitDone(std::chrono::seconds(10));
+    }
+    totals_->Add(*c, finished);
+    if (!finished) c.release();  // a reactor gRPC still holds must not be destroyed
+  }
+}
+
+Windows MakeWindows(const bench::Recorded& rec, const std::string& state, double t1, double t2) {
+  Windows w;
+  w.clean.set_state(state);
+  *w.clean.mutable_window() = BatchOf(rec, 0, 20, 1'000'000'000);
+  w.segv = w.clean;
+  w.segv.mutable_window()->set_fz(7, 2 * t1);
+  w.hang = w.clean;
+  w.hang.mutable_window()->set_fz(7, 2 * t2);
+  return w;
+}
+
+FaultRecord InjectFault(v1::MonitorService::Stub* stub, const Windows& w, FaultKind kind,
+                        double back_within_s) {
+  const bool hang = kind == FaultKind::kHang;
+  FaultRecord f;
+  f.kind = hang ? "hang" : "segv";
+  v1::Verdict v;
+  const grpc::Status s = stub->Recognize(Ctx(10).get(), hang ? w.hang : w.segv, &v);
+  const auto t_fault = Clock::now();
+  if (!s.ok()) {
+    f.detail = "poisoned Recognize: " + StatusText(s);
+  } else {
+    const std::vector<std::pair<std::string, std::string>> want = {
+        {"centroid", "ok"},
+        {"crashy", "unavailable"},
+        {"steady", hang ? "deadline_exceeded" : "ok"}};
+    for (const auto& [plugin, code] : want) {
+      if (CodeOf(v, plugin) != code) {
+        f.detail += plugin + " answered " + CodeOf(v, plugin) + ", expected " + code + "; ";
+      }
+    }
+    f.answered = f.detail.empty();
+  }
+  std::vector<std::string> faulted = {"crashy"};
+  if (hang) faulted.push_back("steady");
+  std::vector<double> back(faulted.size(), -1);
+  const double give_up_ms = 3e3 * back_within_s;
+  while (MsSince(t_fault) < give_up_ms &&
+         std::any_of(back.begin(), back.end(), [](double b) { return b < 0; })) {
+    v1::Verdict c;
+    if (stub->Recognize(Ctx(10).get(), w.clean, &c).ok()) {
+      const double ms = MsSince(t_fault);
+      for (std::size_t i = 0; i < faulted.size(); ++i) {
+        if (back[i] < 0 && CodeOf(c, faulted[i]) == "ok") back[i] = ms;
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  f.back_ms = *std::min_element(back.begin(), back.end()) < 0
+                  ? -1
+                  : *std::max_element(back.begin(), back.end());
+  if (f.back_ms < 0) f.detail += "not back within " + Fmt("%g", give_up_ms / 1e3) + " s; ";
+  return f;
+}
+
+grpc::Status PutModel(v1::MonitorService::Stub* stub, const std::string& plugin,
+                      const std::string& model) {
+  v1::PutModelRequest req;
+  req.set_plugin(plugin);
+  req.set_model(model);
+  v1::PluginStatus st;
+  grpc::Status s = stub->PutModel(Ctx(60).get(), req, &st);
+  if (s.ok() && !st.trained()) {
+    return grpc::Status(grpc::StatusCode::INTERNAL, "PutModel answered trained = false");
+  }
+  return s;
+}
+
+grpc::Status StreamedTrain(v1::MonitorService::Stub* stub, const std::string& plugin,
+                           const pmon::Dataset& examples) {
+  auto ctx = Ctx(120);
+  auto t = stub->Train(ctx.get());
+  v1::TrainRequest req;
+  req.mutable_start()->set_plugin(plugin);
+  t->Write(req);
+  for (const auto& ex : examples.examples) {
+    *req.mutable_example() = ex;
+    if (!t->Write(req)) break;
+  }
+  t->WritesDone();
+  v1::TrainProgress p;
+  bool done = false;
+  while (t->Read(&p)) done = done || p.done();
+  grpc::Status s = t->Finish();
+  if (s.ok() && !done) return grpc::Status(grpc::StatusCode::INTERNAL, "Train ended without done");
+  return s;
+}
+
+grpc::Status GetAndPutModel(v1::MonitorService::Stub* stub, const std::string& plugin) {
+  v1::GetModelRequest req;
+  req.set_plugin(plugin);
+  v1::GetModelResponse m;
+  if (grpc::Status s = stub->GetModel(Ctx(30).get(), req, &m); !s.ok()) return s;
+  return PutModel(stub, plugin, m.model());
+}
+
+AbuseRecord Malformed(v1::MonitorService::Stub* stub, const bench::Recorded& rec, BadKind kind,
+                      int max_message_bytes) {
+  static const char* kNames[] = {"short column", "repeated stamp", "NaN value", "stamp goes back",
+                                 "int64 extremes", "empty request", "over the message limit"};
+  AbuseRecord r;
+  r.kind = kNames[static_cast<int>(kind)];
+  std::vector<v1::MonitorRequest> reqs(2);
+  *reqs[0].mutable_batch() = BatchOf(rec, 0, 25, kPeriodNs);
+  *reqs[1].mutable_batch() = BatchOf(rec, 25, 25, 26 * kPeriodNs);
+  v1::MonitorRequest bad;
+  v1::SensorBatch* b = bad.mutable_batch();
+  *b = BatchOf(rec, 50, 25, 51 * kPeriodNs);
+  grpc::StatusCode code = grpc::StatusCode::INVALID_ARGUMENT;
+  std::string text;
+  switch (kind) {
+    case BadKind::kShortColumn:
+      b->mutable_fy()->RemoveLast();
+      text = "batch.fy has 24 values for 25 stamps";
+      break;
+    case BadKind::kRepeatedStamp:
+      b->set_stamp_ns(5, b->stamp_ns(4));
+      text = "stamps strictly increase";
+      break;
+    case BadKind::kNanValue:
+      b->set_fx(3, std::numeric_limits<double>::quiet_NaN());
+      text = "Violated constraint: finite";
+      break;
+    case BadKind::kStampGoesBack:
+      *b = BatchOf(rec, 50, 25, kPeriodNs);
+      text = "greater than the previous batch's last stamp";
+      break;
+    case BadKind::kInt64Extremes:
+      // As monitor_edge_test's StampsAtTheInt64ExtremesAreRefused: the stream's first batch.
+      reqs.clear();
+      *b = BatchOf(rec, 0, 3, 0);
+      b->set_stamp_ns(0, std::numeric_limits<std::int64_t>::min());
+      b->set_stamp_ns(1, 0);
+      b->set_stamp_ns(2, std::numeric_limits<std::int64_t>::max());
+      code = grpc::StatusCode::FAILED_PRECONDITION;
+      text = "9223372036854775807 ns";
+      break;
+    case BadKind::kEmptyRequest:
+      bad.Clear();
+      text = "empty MonitorRequest";
+      break;
+    case BadKind::kOverLimit:
+      *b = BatchOf(rec, 50, SamplesFor(rec, 1.1 * max_message_bytes), 51 * kPeriodNs);
+      code = grpc::StatusCode::RESOURCE_EXHAUSTED;
+      text = "larger than max";
+      break;
+  }
+  reqs.push_back(bad);
+  r.bytes = bad.ByteSizeLong();
+  r.expected = StatusText(grpc::Status(code, "…" + text + "…"));
+  const auto t0 = Clock::now();
+  const grpc::Status s = RunStream(stub, reqs, &r);
+  r.ms = MsSince(t0);
+  r.got = StatusText(s);
+  r.ok = s.error_code() == code && s.error_message().find(text) != std::string::npos;
+  return r;
+}
+
+AbuseRecord HugeBatch(v1::MonitorService::Stub* stub, const bench::Recorded& rec,
+                      int max_message_bytes, double fraction) {
+  AbuseRecord r;
+  r.kind = "huge batch";
+  std::vector<v1::MonitorRequest> reqs(1);
+  std::size_t n = SamplesFor(rec, fraction * max_message_bytes);
+  do {
+    *reqs[0].mutable_batch() = BatchOf(rec, 0, n, kPeriodNs);
+    n -= n / 100 + 1;
+  } while (reqs[0].ByteSizeLong() > fraction * max_message_bytes);
+  r.bytes = reqs[0].ByteSizeLong();
+  r.expected = "OK";
+  const auto t0 = Clock::now();
+  const grpc::Status s = RunStream(stub, reqs, &r);
+  r.ms = MsSince(t0);
+  r.got = StatusText(s);
+  r.ok = s.ok();
+  return r;
+}
+
+std::vector<Check> Judge(Results& r, const Options& o) {
+  std::lock_guard<std::mutex> l(r.mu);
+  std::vector<Check> out;
+  StreamTotals& t = r.streams;
+  const std::uint64_t unexcused = t.Unexcused();
+  {
+    std::lock_guard<std::mutex> lt(t.mu);
+    Check c{"one verdict per event", "", "", true};
+    c.measured = std::to_string(t.streams) + " streams (" + std::to_string(t.failed) +
+                 " not OK), " + std::to_string(t.events) + " events, " +
+                 std::to_string(t.verdicts) + " verdicts, " + std::to_string(t.duplicates) +
+                 " duplicate, " + std::to_string(t.orphans) + " without event, " +
+                 std::to_string(t.unanswered) + " unanswered (" + std::to_string(unexcused) +
+                 " with a complete window)";
+    c.rule = "every event exactly one verdict; none without its event; an event unanswered only "
+             "when its window passed the stream's last sample; every stream ends OK";
+    c.pass = t.verdicts > 0 && t.failed == 0 && t.duplicates == 0 && t.orphans == 0 &&
+             unexcused == 0;
+    out.push_back(c);
+    std::sort(t.latencies_ns.begin(), t.latencies_ns.end());
+    std::vector<double> ms(t.latencies_ns.begin(), t.latencies_ns.end());
+    for (double& v : ms) v *= 1e-6;
+    Check lat{"latency p99", "", Fmt("p99 < %g ms", o.p99_ms), true};
+    const double p99 = ms.empty() ? 0 : eval::PercentileOfSorted(ms, 0.99);
+    lat.measured = ms.empty() ? "no verdicts"
+                              : Fmt("p50 %.3f ms, p99 %.3f ms, max %.1f ms", eval::PercentileOfSorted(ms, 0.5),
+                                    p99, ms.back()) +
+                                    " over " + std::to_string(ms.size()) + " verdicts";
+    lat.judged = !o.no_latency_target;
+    lat.pass = !lat.judged || (!ms.empty() && p99 < o.p99_ms);
+    out.push_back(lat);
+  }
+  out.push_back(Flat("RSS flat", r.samples, [](const ResourceSample& s) { return s.rss_mib; },
+                     o.flat_tolerance, 4, " MiB"));
+  out.push_back(Flat("threads flat", r.samples,
+                     [](const ResourceSample& s) { return static_cast<double>(s.threads); },
+                     o.flat_tolerance, 2, ""));
+  out.push_back(Flat("child processes flat", r.samples,
+                     [](const ResourceSample& s) { return static_cast<double>(s.children); }, 0,
+                     1, ""));
+  auto count = [](const auto& v, auto pred) {
+    return static_cast<int>(std::count_if(v.begin(), v.end(), pred));
+  };
+  {
+    const int huge = count(r.abuse, [](const AbuseRecord& a) { return a.kind == "huge batch"; });
+    const int bad = static_cast<int>(r.abuse.size()) - huge;
+    const int huge_ok = count(r.abuse, [](const AbuseRecord& a) { return a.kind == "huge batch" && a.ok; });
+    const int bad_ok = count(r.abuse, [](const AbuseRecord& a) { return a.kind != "huge batch" && a.ok; });
+    std::size_t bytes = 0;
+    for (const auto& a : r.abuse) {
+      if (a.kind == "huge batch") bytes = std::max(bytes, a.bytes);
+    }
+    Check h{"huge batches", std::to_string(huge_ok) + " of " + std::to_string(huge) + " OK (" +
+                                std::to_string(bytes) + " bytes each)",
+            "each stream ends OK", huge_ok == huge, huge > 0};
+    Check m{"malformed requests", std::to_string(bad_ok) + " of " + std::to_string(bad) +
+                                      " got their code and message",
+            "each ends its stream with the documented code (docs/bad-input.md)", bad_ok == bad,
+            bad > 0};
+    out.push_back(h);
+    out.push_back(m);
+  }
+  {
+    const int n = static_cast<int>(r.faults.size());
+    const int answered = count(r.faults, [](const FaultRecord& f) { return f.answered; });
+    double worst = 0;
+    bool all_back = true;
+    for (const auto& f : r.faults) {
+      worst = std::max(worst, f.back_ms);
+      all_back = all_back && f.back_ms >= 0 && f.back_ms < 1e3 * o.back_within_s;
+    }
+    out.push_back({"faults answered by the others",
+                   std::to_string(answered) + " of " + std::to_string(n) + " (segv and hang alternately)",
+                   "the poisoned Recognize answers OK; the faulted plugin unavailable / "
+                   "deadline_exceeded, centroid ok",
+                   answered == n, n > 0});
+    out.push_back({"faulted plugin back", Fmt("slowest %.0f ms", worst),
+                   Fmt("each faulted plugin answers ok again within %g s", o.back_within_s),
+                   all_back, n > 0});
+  }
+  {
+    const int n = static_cast<int>(r.model_calls.size());
+    const int ok = count(r.model_calls, [](const ModelCall& m) { return m.ok; });
+    double worst = 0;
+    for (const auto& m : r.model_calls) worst = std::max(worst, m.ms);
+    out.push_back({"Train and PutModel",
+                   std::to_string(ok) + " of " + std::to_string(n) + " OK, slowest " + Fmt("%.0f ms", worst),
+                   "each succeeds", ok == n, n > 0});
+  }
+  out.push_back({"server alive", r.server_end, "running at the end", r.server_alive});
+  return out;
+}
+
+void PrintReport(Results& r, const std::vector<Check>& checks, std::FILE* out) {
+  std::lock_guard<std::mutex> l(r.mu);
+  std::fprintf(out, "soak: %.0f s; pacer lag max %.1f ms; server-side p99 %.1f us; verdicts with a "
+                    "monitor not ok %llu, verdicts with no fused event (error set) %llu, late batches %llu\n",
+               r.seconds, r.pacer_lag_ms, r.server_p99_us,
+               static_cast<unsigned long long>(r.streams.degraded),
+               static_cast<unsigned long long>(r.streams.error_verdicts),
+               static_cast<unsigned long long>(r.streams.late));
+  for (const auto& f : r.streams.failures) std::fprintf(out, "  stream not OK: %s\n", f.c_str());
+  for (const auto& f : r.faults) {
+    if (!f.detail.empty()) std::fprintf(out, "  fault %s: %s\n", f.kind.c_str(), f.detail.c_str());
+  }
+  for (const auto& a : r.abuse) {
+    if (!a.ok) {
+      std::fprintf(out, "  %s: expected %s, got %s\n", a.kind.c_str(), a.expected.c_str(),
+                   a.got.c_str());
+    }
+  }
+  for (const auto& m : r.model_calls) {
+    if (!m.ok) std::fprintf(out, "  %s: %s\n", m.what.c_str(), m.error.c_str());
+  }
+  std::fprintf(out, "%-30s %-6s %s\n", "check", "result", "measured  [rule]");
+  for (const Check& c : checks) {
+    std::fprintf(out, "%-30s %-6s %s  [%s]\n", c.name.c_str(),
+                 !c.judged ? "report" : c.pass ? "pass" : "FAIL", c.measured.c_str(),
+                 c.rule.c_str());
+  }
+}
+
+std::string ToJson(Results& r, const Options& o, const std::vector<Check>& checks) {
+  std::lock_guard<std::mutex> l(r.mu);
+  std::ostringstream j;
+  j << "{\"seconds\":" << r.seconds << ",\"streams\":" << o.streams
+    << ",\"tls\":" << (o.tls ? "true" : "false") << ",\"checks\":[";
+  for (std::size_t i = 0; i < checks.size(); ++i) {
+    const Check& c = checks[i];
+    j << (i ? "," : "") << "{\"name\":" << JsonString(c.name) << ",\"pass\":"
+      << (c.pass ? "true" : "false") << ",\"judged\":" << (c.judged ? "true" : "false")
+      << ",\"measured\":" << JsonString(c.measured) << ",\"rule\":" << JsonString(c.rule) << "}";
+  }
+  const StreamTotals& t = r.streams;
+  j << "],\"normal_streams\":{\"ended\":" << t.streams << ",\"failed\":" << t.failed
+    << ",\"events\":" << t.events << ",\"verdicts\":" << t.verdicts
+    << ",\"duplicates\":" << t.duplicates << ",\"orphans\":" << t.orphans
+    << ",\"unanswered\":" << t.unanswered << ",\"degraded\":" << t.degraded
+    << ",\"late_batches\":" << t.late << "},\"faults\":[";
+  for (std::size_t i = 0; i < r.faults.size(); ++i) {
+    j << (i ? "," : "") << "{\"kind\":" << JsonString(r.faults[i].kind)
+      << ",\"answered\":" << (r.faults[i].answered ? "true" : "false")
+      << ",\"back_ms\":" << r.faults[i].back_ms << "}";
+  }
+  j << "],\"model_calls\":[";
+  for (std::size_t i = 0; i < r.model_calls.size(); ++i) {
+    j << (i ? "," : "") << "{\"what\":" << JsonString(r.model_calls[i].what)
+      << ",\"ok\":" << (r.model_calls[i].ok ? "true" : "false") << ",\"ms\":" << r.model_calls[i].ms
+      << "}";
+  }
+  j << "],\"abuse\":[";
+  for (std::size_t i = 0; i < r.abuse.size(); ++i) {
+    const AbuseRecord& a = r.abuse[i];
+    j << (i ? "," : "") << "{\"kind\":" << JsonString(a.kind) << ",\"ok\":" << (a.ok ? "true" : "false")
+      << ",\"bytes\":" << a.bytes << ",\"ms\":" << a.ms << ",\"got\":" << JsonString(a.got) << "}";
+  }
+  j << "],\"samples\":[";
+  for (std::size_t i = 0; i < r.samples.size(); ++i) {
+    const ResourceSample& s = r.samples[i];
+    j << (i ? "," : "") << "[" << s.t_s << "," << s.rss_mib << "," << s.threads << ","
+      << s.children << "," << s.streams << "]";
+  }
+  j << "]}";
+  return j.str();
+}
+
+}  // namespace pmon::soak
