@@ -158,14 +158,12 @@ int main(int argc, char** argv) {
       "--max-streams", "2048", "--data-dir", train_path.parent_path().string()};
   pmon::service::ClientSecurity client = pmon::service::ClientSecurity::Insecure();
   if (tls) {
-    auto sec = pmon::service::WriteThrowawaySecurity(dir / "tls");
+    auto sec = pmon::bench::AddThrowawayTls(dir / "tls", &server_argv);
     if (!sec.ok()) {
       std::cerr << "monitor_load: " << sec.status() << "\n";
       return 2;
     }
-    server_argv.insert(server_argv.end(), {"--tls-cert", sec->cert.string(), "--tls-key",
-                                           sec->key.string(), "--auth-tokens", sec->tokens.string()});
-    client = sec->Client(pmon::service::Role::kOperate);
+    client = std::move(*sec);
   }
   pmon::demo::ChildProcess server;
   if (auto st = server.Start(server_argv, dir / "pmon-monitor.log", 30.0); !st.ok()) {

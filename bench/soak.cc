@@ -77,9 +77,10 @@ bool SleepUntil(Clock::time_point t, const std::atomic<bool>& stop) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"soak: many churning 500 Hz streams, huge and malformed batches, plugin crashes "
-               "and hangs, Train and PutModel, for N minutes against a real pmon-monitor; "
-               "asserts one verdict per event, flat memory and threads, p99 latency"};
+  CLI::App app{
+      "soak: many churning 500 Hz streams, huge and malformed batches, plugin crashes "
+      "and hangs, Train and PutModel, for N minutes against a real pmon-monitor; "
+      "asserts one verdict per event, flat memory and threads, p99 latency"};
   std::string server_bin = PMON_MONITOR_BIN, json_out,
               data = std::string(PMON_SOURCE_DIR) +
                      "/../shared/data/uci-robot-execution-failures/lp1.data";
@@ -114,8 +115,8 @@ int main(int argc, char** argv) {
   app.add_option("--json", json_out, "Write the results as JSON to this file ('-': stdout)");
   CLI11_PARSE(app, argc, argv);
   if (o.life_max_s < o.life_min_s) {
-    std::cerr << "soak: --life-max = " << o.life_max_s
-              << ". Violated constraint: >= --life-min (" << o.life_min_s << ")\n";
+    std::cerr << "soak: --life-max = " << o.life_max_s << ". Violated constraint: >= --life-min ("
+              << o.life_min_s << ")\n";
     return 2;
   }
   if (o.max_message_bytes == 0) o.max_message_bytes = v1::ServerConfig().max_message_bytes();
@@ -132,25 +133,51 @@ int main(int argc, char** argv) {
   for (const auto& v : setup->rec.values) max_fz = std::max(max_fz, std::abs(v[2]));
   const double t1 = 10 * (max_fz + 1), t2 = 10 * t1;
   std::vector<std::string> server_argv = {
-      server_bin, "--config", "paper", "--listen", "127.0.0.1:0", "--plugin-dir",
-      PMON_TEST_PLUGIN_DIR, "--plugin-dir", PMON_ISOLATION_PLUGIN_DIR, "--task",
-      setup->task.string(), "--features", R"({"type":"raw","mode":"samples","frames":15})",
-      "--detector", setup->detector_json, "--sample-rate", "500", "--plugin-isolation", "process",
-      "--plugin", "centroid", "--plugin", "crashy", "--plugin", "steady", "--plugin-config", "{}",
-      "--plugin-config", R"({"recognize_fault":"SEGV","trigger_fz":)" + std::to_string(t1) + "}",
-      "--plugin-config", R"({"recognize_fault":"HANG","trigger_fz":)" + std::to_string(t2) + "}",
-      "--max-streams", "2048", "--max-message-bytes", std::to_string(o.max_message_bytes),
-      "--data-dir", dir.string()};
+      server_bin,
+      "--config",
+      "paper",
+      "--listen",
+      "127.0.0.1:0",
+      "--plugin-dir",
+      PMON_TEST_PLUGIN_DIR,
+      "--plugin-dir",
+      PMON_ISOLATION_PLUGIN_DIR,
+      "--task",
+      setup->task.string(),
+      "--features",
+      R"({"type":"raw","mode":"samples","frames":15})",
+      "--detector",
+      setup->detector_json,
+      "--sample-rate",
+      "500",
+      "--plugin-isolation",
+      "process",
+      "--plugin",
+      "centroid",
+      "--plugin",
+      "crashy",
+      "--plugin",
+      "steady",
+      "--plugin-config",
+      "{}",
+      "--plugin-config",
+      R"({"recognize_fault":"SEGV","trigger_fz":)" + std::to_string(t1) + "}",
+      "--plugin-config",
+      R"({"recognize_fault":"HANG","trigger_fz":)" + std::to_string(t2) + "}",
+      "--max-streams",
+      "2048",
+      "--max-message-bytes",
+      std::to_string(o.max_message_bytes),
+      "--data-dir",
+      dir.string()};
   pmon::service::ClientSecurity security = pmon::service::ClientSecurity::Insecure();
   if (o.tls) {
-    auto sec = pmon::service::WriteThrowawaySecurity(dir / "tls");
+    auto sec = pmon::bench::AddThrowawayTls(dir / "tls", &server_argv);
     if (!sec.ok()) {
       std::cerr << "soak: " << sec.status() << "\n";
       return 2;
     }
-    server_argv.insert(server_argv.end(), {"--tls-cert", sec->cert.string(), "--tls-key",
-                                           sec->key.string(), "--auth-tokens", sec->tokens.string()});
-    security = sec->Client(pmon::service::Role::kOperate);
+    security = std::move(*sec);
   }
   server_argv.insert(server_argv.end(), server_args.begin(), server_args.end());
   pmon::demo::ChildProcess server;
@@ -168,7 +195,8 @@ int main(int argc, char** argv) {
     return security.Channel(server.address(), args);
   };
   std::vector<std::unique_ptr<v1::MonitorService::Stub>> stubs;
-  for (int c = 0; c < o.channels; ++c) stubs.push_back(v1::MonitorService::NewStub(channel("streams", c)));
+  for (int c = 0; c < o.channels; ++c)
+    stubs.push_back(v1::MonitorService::NewStub(channel("streams", c)));
   auto control = v1::MonitorService::NewStub(channel("control", 0));
   auto faults_stub = v1::MonitorService::NewStub(channel("faults", 0));
   auto abuse_stub = v1::MonitorService::NewStub(channel("abuse", 0));
@@ -186,16 +214,18 @@ int main(int argc, char** argv) {
     }
   }
   const pmon::bench::StreamShared shared{&setup->rec, kBatch, kPeriodNs};
-  std::printf("soak: server %s (pid %d), plugin isolation process, plugins centroid + crashy "
-              "(segfaults above fz %.0f) + steady (hangs above fz %.0f), %s; %d streams of 500 Hz "
-              "living %g..%g s, %g min, message limit %d bytes\n",
-              server.address().c_str(), static_cast<int>(server.pid()), t1, t2,
-              o.tls ? "TLS + tokens" : "plaintext", o.streams, o.life_min_s, o.life_max_s,
-              o.minutes, o.max_message_bytes);
+  std::printf(
+      "soak: server %s (pid %d), plugin isolation process, plugins centroid + crashy "
+      "(segfaults above fz %.0f) + steady (hangs above fz %.0f), %s; %d streams of 500 Hz "
+      "living %g..%g s, %g min, message limit %d bytes\n",
+      server.address().c_str(), static_cast<int>(server.pid()), t1, t2,
+      o.tls ? "TLS + tokens" : "plaintext", o.streams, o.life_min_s, o.life_max_s, o.minutes,
+      o.max_message_bytes);
   std::fflush(stdout);
 
   const auto t_start = Clock::now();
-  const auto t_end = t_start + std::chrono::milliseconds(static_cast<std::int64_t>(o.minutes * 60e3));
+  const auto t_end =
+      t_start + std::chrono::milliseconds(static_cast<std::int64_t>(o.minutes * 60e3));
   std::atomic<bool> stop{false};
   std::atomic<int> open_streams{0};
   Results res;
@@ -203,10 +233,11 @@ int main(int argc, char** argv) {
 
   std::thread sampler([&] {
     int k = 0;
-    while (SleepUntil(t_start + std::chrono::seconds(++k), stop)) {
+    // At k + 0.5 s: off the whole seconds at which the other actors start their work.
+    while (SleepUntil(t_start + std::chrono::milliseconds(1000 * ++k + 500), stop)) {
       const auto p = pmon::bench::ReadProcStatus(server.pid());
-      ResourceSample s{static_cast<double>(k), p.rss_mib, p.threads,
-                       pmon::bench::ChildProcessCount(server.pid()), open_streams.load()};
+      ResourceSample s{k + 0.5, p.rss_mib, p.threads, pmon::bench::ChildProcessCount(server.pid()),
+                       open_streams.load()};
       {
         std::lock_guard<std::mutex> l(res.mu);
         res.samples.push_back(s);
@@ -224,9 +255,10 @@ int main(int argc, char** argv) {
                                              static_cast<std::int64_t>(k * o.fault_every_s * 1e3)),
                                stop);
          ++k) {
-      FaultRecord f = InjectFault(faults_stub.get(), w, k % 2 == 1 ? FaultKind::kSegv : FaultKind::kHang,
-                                  o.back_within_s);
+      FaultRecord f = InjectFault(
+          faults_stub.get(), w, k % 2 == 1 ? FaultKind::kSegv : FaultKind::kHang, o.back_within_s);
       std::lock_guard<std::mutex> l(res.mu);
+      res.fault_spans.push_back({f.start_ns, f.end_ns});
       res.faults.push_back(std::move(f));
     }
   });
@@ -237,17 +269,22 @@ int main(int argc, char** argv) {
          ++k) {
       const bool train = k % 2 == 1;
       const auto t0 = Clock::now();
+      const std::int64_t start_ns = pmon::bench::NowNs();
       grpc::Status s = train ? StreamedTrain(control.get(), "centroid", setup->training)
                              : GetAndPutModel(control.get(), "centroid");
       const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
       std::lock_guard<std::mutex> l(res.mu);
-      res.model_calls.push_back({train ? "Train" : "PutModel", s.ok(), ms,
-                                 s.ok() ? "" : std::to_string(s.error_code()) + " " + s.error_message()});
+      res.model_spans.push_back({start_ns, pmon::bench::NowNs()});
+      res.model_calls.push_back(
+          {train ? "Train" : "PutModel", s.ok(), ms,
+           s.ok() ? "" : std::to_string(s.error_code()) + " " + s.error_message()});
     }
   });
   std::thread abuser([&] {
-    auto next_huge = t_start + std::chrono::milliseconds(static_cast<std::int64_t>(o.huge_every_s * 1e3));
-    auto next_bad = t_start + std::chrono::milliseconds(static_cast<std::int64_t>(o.malformed_every_s * 1e3));
+    auto next_huge =
+        t_start + std::chrono::milliseconds(static_cast<std::int64_t>(o.huge_every_s * 1e3));
+    auto next_bad =
+        t_start + std::chrono::milliseconds(static_cast<std::int64_t>(o.malformed_every_s * 1e3));
     int bad_kind = 0;
     while (SleepUntil(std::min(next_huge, next_bad), stop)) {
       AbuseRecord r;
@@ -260,6 +297,7 @@ int main(int argc, char** argv) {
         next_bad += std::chrono::milliseconds(static_cast<std::int64_t>(o.malformed_every_s * 1e3));
       }
       std::lock_guard<std::mutex> l(res.mu);
+      res.abuse_spans.push_back({r.start_ns, r.end_ns});
       res.abuse.push_back(std::move(r));
     }
   });

@@ -26,11 +26,23 @@ double MsSince(Clock::time_point t0) {
 }
 
 std::string StatusText(const grpc::Status& s) {
-  static const char* kNames[] = {"OK", "CANCELLED", "UNKNOWN", "INVALID_ARGUMENT",
-                                 "DEADLINE_EXCEEDED", "NOT_FOUND", "ALREADY_EXISTS",
-                                 "PERMISSION_DENIED", "RESOURCE_EXHAUSTED", "FAILED_PRECONDITION",
-                                 "ABORTED", "OUT_OF_RANGE", "UNIMPLEMENTED", "INTERNAL",
-                                 "UNAVAILABLE", "DATA_LOSS", "UNAUTHENTICATED"};
+  static const char* kNames[] = {"OK",
+                                 "CANCELLED",
+                                 "UNKNOWN",
+                                 "INVALID_ARGUMENT",
+                                 "DEADLINE_EXCEEDED",
+                                 "NOT_FOUND",
+                                 "ALREADY_EXISTS",
+                                 "PERMISSION_DENIED",
+                                 "RESOURCE_EXHAUSTED",
+                                 "FAILED_PRECONDITION",
+                                 "ABORTED",
+                                 "OUT_OF_RANGE",
+                                 "UNIMPLEMENTED",
+                                 "INTERNAL",
+                                 "UNAVAILABLE",
+                                 "DATA_LOSS",
+                                 "UNAUTHENTICATED"};
   const int c = s.error_code();
   std::string name = c >= 0 && c <= 16 ? kNames[c] : std::to_string(c);
   return s.ok() ? name : name + " " + s.error_message();
@@ -124,7 +136,8 @@ Check Flat(const std::string& name, const std::vector<ResourceSample>& samples,
   }
   Check c{name, "", "", true};
   c.rule = Fmt("median of the last third <= median of the first third x %.2f + %g", 1 + tolerance,
-               slack) + unit + Fmt(" (after %.0f s of warm-up; judged with >= 60 s after it)", warmup);
+               slack) +
+           unit + Fmt(" (after %.0f s of warm-up; judged with >= 60 s after it)", warmup);
   const std::size_t third = post.size() / 3;
   if (third == 0) {
     c.measured = "too few samples";
@@ -159,7 +172,9 @@ void StreamTotals::Add(const bench::StreamClient& c, bool finished) {
   error_verdicts += c.errors_;
   late += c.late_;
   latencies_ns.insert(latencies_ns.end(), c.latencies_.begin(), c.latencies_.end());
-  max_window_after_trigger_ns = std::max(max_window_after_trigger_ns, c.max_window_after_trigger_ns_);
+  received_ns.insert(received_ns.end(), c.received_ns_.begin(), c.received_ns_.end());
+  max_window_after_trigger_ns =
+      std::max(max_window_after_trigger_ns, c.max_window_after_trigger_ns_);
   for (const auto& [id, e] : c.by_event_) {
     if (e.verdicts > 1) duplicates += e.verdicts - 1;
     if (e.verdicts == 0) {
@@ -239,6 +254,7 @@ FaultRecord InjectFault(v1::MonitorService::Stub* stub, const Windows& w, FaultK
   const bool hang = kind == FaultKind::kHang;
   FaultRecord f;
   f.kind = hang ? "hang" : "segv";
+  f.start_ns = bench::NowNs();
   v1::Verdict v;
   const grpc::Status s = stub->Recognize(Ctx(10).get(), hang ? w.hang : w.segv, &v);
   const auto t_fault = Clock::now();
@@ -274,6 +290,7 @@ FaultRecord InjectFault(v1::MonitorService::Stub* stub, const Windows& w, FaultK
   f.back_ms = *std::min_element(back.begin(), back.end()) < 0
                   ? -1
                   : *std::max_element(back.begin(), back.end());
+  f.end_ns = bench::NowNs();
   if (f.back_ms < 0) f.detail += "not back within " + Fmt("%g", give_up_ms / 1e3) + " s; ";
   return f;
 }
@@ -321,8 +338,9 @@ grpc::Status GetAndPutModel(v1::MonitorService::Stub* stub, const std::string& p
 
 AbuseRecord Malformed(v1::MonitorService::Stub* stub, const bench::Recorded& rec, BadKind kind,
                       int max_message_bytes) {
-  static const char* kNames[] = {"short column", "repeated stamp", "NaN value", "stamp goes back",
-                                 "int64 extremes", "empty request", "over the message limit"};
+  static const char* kNames[] = {"short column",          "repeated stamp", "NaN value",
+                                 "stamp goes back",       "int64 extremes", "empty request",
+                                 "over the message limit"};
   AbuseRecord r;
   r.kind = kNames[static_cast<int>(kind)];
   std::vector<v1::MonitorRequest> reqs(2);
@@ -374,7 +392,9 @@ AbuseRecord Malformed(v1::MonitorService::Stub* stub, const bench::Recorded& rec
   r.bytes = bad.ByteSizeLong();
   r.expected = StatusText(grpc::Status(code, "…" + text + "…"));
   const auto t0 = Clock::now();
+  r.start_ns = bench::NowNs();
   const grpc::Status s = RunStream(stub, reqs, &r);
+  r.end_ns = bench::NowNs();
   r.ms = MsSince(t0);
   r.got = StatusText(s);
   r.ok = s.error_code() == code && s.error_message().find(text) != std::string::npos;
@@ -394,14 +414,49 @@ AbuseRecord HugeBatch(v1::MonitorService::Stub* stub, const bench::Recorded& rec
   r.bytes = reqs[0].ByteSizeLong();
   r.expected = "OK";
   const auto t0 = Clock::now();
+  r.start_ns = bench::NowNs();
   const grpc::Status s = RunStream(stub, reqs, &r);
+  r.end_ns = bench::NowNs();
   r.ms = MsSince(t0);
   r.got = StatusText(s);
   r.ok = s.ok();
   return r;
 }
 
+std::string LatencyBreakdown(Results& r) {
+  std::lock_guard<std::mutex> l(r.mu);
+  const StreamTotals& t = r.streams;
+  constexpr std::int64_t kAfterNs = 50'000'000;  // what an actor leaves behind (queues, caches)
+  auto overlaps = [&](const std::vector<Interval>& spans, std::int64_t a, std::int64_t b) {
+    for (const Interval& i : spans) {
+      if (a <= i.end_ns + kAfterNs && i.start_ns <= b) return true;
+    }
+    return false;
+  };
+  std::vector<double> groups[4];
+  for (std::size_t i = 0; i < t.latencies_ns.size(); ++i) {
+    const std::int64_t b = t.received_ns[i], a = b - t.latencies_ns[i];
+    const int g = overlaps(r.fault_spans, a, b)   ? 0
+                  : overlaps(r.abuse_spans, a, b) ? 1
+                  : overlaps(r.model_spans, a, b) ? 2
+                                                  : 3;
+    groups[g].push_back(t.latencies_ns[i] * 1e-6);
+  }
+  static const char* kNames[] = {"during a fault", "during a huge/malformed stream",
+                                 "during Train/PutModel", "none of them"};
+  std::string out = "latency p99 by what else was happening:";
+  for (int g = 0; g < 4; ++g) {
+    std::sort(groups[g].begin(), groups[g].end());
+    out += std::string(g ? ";" : "") + " " + kNames[g] + " " +
+           (groups[g].empty() ? std::string("-")
+                              : Fmt("%.3f ms", eval::PercentileOfSorted(groups[g], 0.99))) +
+           " (" + std::to_string(groups[g].size()) + ")";
+  }
+  return out;
+}
+
 std::vector<Check> Judge(Results& r, const Options& o) {
+  const std::string breakdown = LatencyBreakdown(r);
   std::lock_guard<std::mutex> l(r.mu);
   std::vector<Check> out;
   StreamTotals& t = r.streams;
@@ -415,10 +470,11 @@ std::vector<Check> Judge(Results& r, const Options& o) {
                  " duplicate, " + std::to_string(t.orphans) + " without event, " +
                  std::to_string(t.unanswered) + " unanswered (" + std::to_string(unexcused) +
                  " with a complete window)";
-    c.rule = "every event exactly one verdict; none without its event; an event unanswered only "
-             "when its window passed the stream's last sample; every stream ends OK";
-    c.pass = t.verdicts > 0 && t.failed == 0 && t.duplicates == 0 && t.orphans == 0 &&
-             unexcused == 0;
+    c.rule =
+        "every event exactly one verdict; none without its event; an event unanswered only "
+        "when its window passed the stream's last sample; every stream ends OK";
+    c.pass =
+        t.verdicts > 0 && t.failed == 0 && t.duplicates == 0 && t.orphans == 0 && unexcused == 0;
     out.push_back(c);
     std::sort(t.latencies_ns.begin(), t.latencies_ns.end());
     std::vector<double> ms(t.latencies_ns.begin(), t.latencies_ns.end());
@@ -426,38 +482,44 @@ std::vector<Check> Judge(Results& r, const Options& o) {
     Check lat{"latency p99", "", Fmt("p99 < %g ms", o.p99_ms), true};
     const double p99 = ms.empty() ? 0 : eval::PercentileOfSorted(ms, 0.99);
     lat.measured = ms.empty() ? "no verdicts"
-                              : Fmt("p50 %.3f ms, p99 %.3f ms, max %.1f ms", eval::PercentileOfSorted(ms, 0.5),
-                                    p99, ms.back()) +
+                              : Fmt("p50 %.3f ms, p99 %.3f ms, max %.1f ms",
+                                    eval::PercentileOfSorted(ms, 0.5), p99, ms.back()) +
                                     " over " + std::to_string(ms.size()) + " verdicts";
+    lat.measured += "; " + breakdown;
     lat.judged = !o.no_latency_target;
     lat.pass = !lat.judged || (!ms.empty() && p99 < o.p99_ms);
     out.push_back(lat);
   }
-  out.push_back(Flat("RSS flat", r.samples, [](const ResourceSample& s) { return s.rss_mib; },
-                     o.flat_tolerance, 4, " MiB"));
-  out.push_back(Flat("threads flat", r.samples,
-                     [](const ResourceSample& s) { return static_cast<double>(s.threads); },
-                     o.flat_tolerance, 2, ""));
-  out.push_back(Flat("child processes flat", r.samples,
-                     [](const ResourceSample& s) { return static_cast<double>(s.children); }, 0,
-                     1, ""));
+  out.push_back(Flat(
+      "RSS flat", r.samples, [](const ResourceSample& s) { return s.rss_mib; }, o.flat_tolerance, 4,
+      " MiB"));
+  out.push_back(Flat(
+      "threads flat", r.samples,
+      [](const ResourceSample& s) { return static_cast<double>(s.threads); }, o.flat_tolerance, 2,
+      ""));
+  out.push_back(Flat(
+      "child processes flat", r.samples,
+      [](const ResourceSample& s) { return static_cast<double>(s.children); }, 0, 1, ""));
   auto count = [](const auto& v, auto pred) {
     return static_cast<int>(std::count_if(v.begin(), v.end(), pred));
   };
   {
     const int huge = count(r.abuse, [](const AbuseRecord& a) { return a.kind == "huge batch"; });
     const int bad = static_cast<int>(r.abuse.size()) - huge;
-    const int huge_ok = count(r.abuse, [](const AbuseRecord& a) { return a.kind == "huge batch" && a.ok; });
-    const int bad_ok = count(r.abuse, [](const AbuseRecord& a) { return a.kind != "huge batch" && a.ok; });
+    const int huge_ok =
+        count(r.abuse, [](const AbuseRecord& a) { return a.kind == "huge batch" && a.ok; });
+    const int bad_ok =
+        count(r.abuse, [](const AbuseRecord& a) { return a.kind != "huge batch" && a.ok; });
     std::size_t bytes = 0;
     for (const auto& a : r.abuse) {
       if (a.kind == "huge batch") bytes = std::max(bytes, a.bytes);
     }
-    Check h{"huge batches", std::to_string(huge_ok) + " of " + std::to_string(huge) + " OK (" +
-                                std::to_string(bytes) + " bytes each)",
+    Check h{"huge batches",
+            std::to_string(huge_ok) + " of " + std::to_string(huge) + " OK (" +
+                std::to_string(bytes) + " bytes each)",
             "each stream ends OK", huge_ok == huge, huge > 0};
-    Check m{"malformed requests", std::to_string(bad_ok) + " of " + std::to_string(bad) +
-                                      " got their code and message",
+    Check m{"malformed requests",
+            std::to_string(bad_ok) + " of " + std::to_string(bad) + " got their code and message",
             "each ends its stream with the documented code (docs/bad-input.md)", bad_ok == bad,
             bad > 0};
     out.push_back(h);
@@ -472,11 +534,12 @@ std::vector<Check> Judge(Results& r, const Options& o) {
       worst = std::max(worst, f.back_ms);
       all_back = all_back && f.back_ms >= 0 && f.back_ms < 1e3 * o.back_within_s;
     }
-    out.push_back({"faults answered by the others",
-                   std::to_string(answered) + " of " + std::to_string(n) + " (segv and hang alternately)",
-                   "the poisoned Recognize answers OK; the faulted plugin unavailable / "
-                   "deadline_exceeded, centroid ok",
-                   answered == n, n > 0});
+    out.push_back(
+        {"faults answered by the others",
+         std::to_string(answered) + " of " + std::to_string(n) + " (segv and hang alternately)",
+         "the poisoned Recognize answers OK; the faulted plugin unavailable / "
+         "deadline_exceeded, centroid ok",
+         answered == n, n > 0});
     out.push_back({"faulted plugin back", Fmt("slowest %.0f ms", worst),
                    Fmt("each faulted plugin answers ok again within %g s", o.back_within_s),
                    all_back, n > 0});
@@ -486,9 +549,10 @@ std::vector<Check> Judge(Results& r, const Options& o) {
     const int ok = count(r.model_calls, [](const ModelCall& m) { return m.ok; });
     double worst = 0;
     for (const auto& m : r.model_calls) worst = std::max(worst, m.ms);
-    out.push_back({"Train and PutModel",
-                   std::to_string(ok) + " of " + std::to_string(n) + " OK, slowest " + Fmt("%.0f ms", worst),
-                   "each succeeds", ok == n, n > 0});
+    out.push_back(
+        {"Train and PutModel",
+         std::to_string(ok) + " of " + std::to_string(n) + " OK, slowest " + Fmt("%.0f ms", worst),
+         "each succeeds", ok == n, n > 0});
   }
   out.push_back({"server alive", r.server_end, "running at the end", r.server_alive});
   return out;
@@ -496,12 +560,14 @@ std::vector<Check> Judge(Results& r, const Options& o) {
 
 void PrintReport(Results& r, const std::vector<Check>& checks, std::FILE* out) {
   std::lock_guard<std::mutex> l(r.mu);
-  std::fprintf(out, "soak: %.0f s; pacer lag max %.1f ms; server-side p99 %.1f us; verdicts with a "
-                    "monitor not ok %llu, verdicts with no fused event (error set) %llu, late batches %llu\n",
-               r.seconds, r.pacer_lag_ms, r.server_p99_us,
-               static_cast<unsigned long long>(r.streams.degraded),
-               static_cast<unsigned long long>(r.streams.error_verdicts),
-               static_cast<unsigned long long>(r.streams.late));
+  std::fprintf(
+      out,
+      "soak: %.0f s; pacer lag max %.1f ms; server-side p99 %.1f us; verdicts with a "
+      "monitor not ok %llu, verdicts with no fused event (error set) %llu, late batches %llu\n",
+      r.seconds, r.pacer_lag_ms, r.server_p99_us,
+      static_cast<unsigned long long>(r.streams.degraded),
+      static_cast<unsigned long long>(r.streams.error_verdicts),
+      static_cast<unsigned long long>(r.streams.late));
   for (const auto& f : r.streams.failures) std::fprintf(out, "  stream not OK: %s\n", f.c_str());
   for (const auto& f : r.faults) {
     if (!f.detail.empty()) std::fprintf(out, "  fault %s: %s\n", f.kind.c_str(), f.detail.c_str());
@@ -518,8 +584,10 @@ void PrintReport(Results& r, const std::vector<Check>& checks, std::FILE* out) {
   std::fprintf(out, "%-30s %-6s %s\n", "check", "result", "measured  [rule]");
   for (const Check& c : checks) {
     std::fprintf(out, "%-30s %-6s %s  [%s]\n", c.name.c_str(),
-                 !c.judged ? "report" : c.pass ? "pass" : "FAIL", c.measured.c_str(),
-                 c.rule.c_str());
+                 !c.judged ? "report"
+                 : c.pass  ? "pass"
+                           : "FAIL",
+                 c.measured.c_str(), c.rule.c_str());
   }
 }
 
@@ -530,8 +598,9 @@ std::string ToJson(Results& r, const Options& o, const std::vector<Check>& check
     << ",\"tls\":" << (o.tls ? "true" : "false") << ",\"checks\":[";
   for (std::size_t i = 0; i < checks.size(); ++i) {
     const Check& c = checks[i];
-    j << (i ? "," : "") << "{\"name\":" << JsonString(c.name) << ",\"pass\":"
-      << (c.pass ? "true" : "false") << ",\"judged\":" << (c.judged ? "true" : "false")
+    j << (i ? "," : "") << "{\"name\":" << JsonString(c.name)
+      << ",\"pass\":" << (c.pass ? "true" : "false")
+      << ",\"judged\":" << (c.judged ? "true" : "false")
       << ",\"measured\":" << JsonString(c.measured) << ",\"rule\":" << JsonString(c.rule) << "}";
   }
   const StreamTotals& t = r.streams;
@@ -554,14 +623,15 @@ std::string ToJson(Results& r, const Options& o, const std::vector<Check>& check
   j << "],\"abuse\":[";
   for (std::size_t i = 0; i < r.abuse.size(); ++i) {
     const AbuseRecord& a = r.abuse[i];
-    j << (i ? "," : "") << "{\"kind\":" << JsonString(a.kind) << ",\"ok\":" << (a.ok ? "true" : "false")
-      << ",\"bytes\":" << a.bytes << ",\"ms\":" << a.ms << ",\"got\":" << JsonString(a.got) << "}";
+    j << (i ? "," : "") << "{\"kind\":" << JsonString(a.kind)
+      << ",\"ok\":" << (a.ok ? "true" : "false") << ",\"bytes\":" << a.bytes << ",\"ms\":" << a.ms
+      << ",\"got\":" << JsonString(a.got) << "}";
   }
   j << "],\"samples\":[";
   for (std::size_t i = 0; i < r.samples.size(); ++i) {
     const ResourceSample& s = r.samples[i];
-    j << (i ? "," : "") << "[" << s.t_s << "," << s.rss_mib << "," << s.threads << ","
-      << s.children << "," << s.streams << "]";
+    j << (i ? "," : "") << "[" << s.t_s << "," << s.rss_mib << "," << s.threads << "," << s.children
+      << "," << s.streams << "]";
   }
   j << "]}";
   return j.str();

@@ -49,8 +49,8 @@ class StreamTotals {
   std::uint64_t streams = 0, failed = 0, events = 0, verdicts = 0, duplicates = 0, orphans = 0,
                 unanswered = 0, degraded = 0, error_verdicts = 0, late = 0;
   std::int64_t max_window_after_trigger_ns = 0;
-  std::vector<std::int64_t> latencies_ns;
-  std::vector<std::string> failures;  // the first few streams' statuses
+  std::vector<std::int64_t> latencies_ns, received_ns;  // per verdict, same order
+  std::vector<std::string> failures;                    // the first few streams' statuses
   struct Open {
     std::int64_t trigger_stamp_ns, last_sent_ns;
   };
@@ -91,6 +91,7 @@ Windows MakeWindows(const bench::Recorded& rec, const std::string& state, double
 enum class FaultKind { kSegv, kHang };
 struct FaultRecord {
   std::string kind;
+  std::int64_t start_ns = 0, end_ns = 0;  // poisoned call sent .. the last faulted plugin back
   bool answered = false;  // the poisoned Recognize answered from the others with the right codes
   std::string detail;     // what was wrong, when something was
   double back_ms = -1;    // the slowest faulted plugin's time to "ok" again; -1: not back
@@ -117,17 +118,18 @@ grpc::Status GetAndPutModel(v1::MonitorService::Stub* stub, const std::string& p
 // The malformed requests, each after two good batches on a fresh stream, and the code each
 // must end the stream with (docs/bad-input.md, services/monitor/src/monitor_stream.cc).
 enum class BadKind {
-  kShortColumn,     // fy one value short: INVALID_ARGUMENT
-  kRepeatedStamp,   // two equal stamps in a batch: INVALID_ARGUMENT
-  kNanValue,        // a NaN among fx's numbers: INVALID_ARGUMENT
-  kStampGoesBack,   // a batch starting before the previous one ended: INVALID_ARGUMENT
-  kInt64Extremes,   // stamps INT64_MIN, 0, INT64_MAX: FAILED_PRECONDITION
-  kEmptyRequest,    // a MonitorRequest with neither batch nor state: INVALID_ARGUMENT
-  kOverLimit,       // a batch 10 % past the message limit: RESOURCE_EXHAUSTED
+  kShortColumn,    // fy one value short: INVALID_ARGUMENT
+  kRepeatedStamp,  // two equal stamps in a batch: INVALID_ARGUMENT
+  kNanValue,       // a NaN among fx's numbers: INVALID_ARGUMENT
+  kStampGoesBack,  // a batch starting before the previous one ended: INVALID_ARGUMENT
+  kInt64Extremes,  // stamps INT64_MIN, 0, INT64_MAX: FAILED_PRECONDITION
+  kEmptyRequest,   // a MonitorRequest with neither batch nor state: INVALID_ARGUMENT
+  kOverLimit,      // a batch 10 % past the message limit: RESOURCE_EXHAUSTED
 };
 constexpr int kBadKinds = 7;
 struct AbuseRecord {
   std::string kind;
+  std::int64_t start_ns = 0, end_ns = 0;
   bool ok = false;
   std::string expected, got;
   std::size_t bytes = 0;
@@ -140,9 +142,15 @@ AbuseRecord Malformed(v1::MonitorService::Stub* stub, const bench::Recorded& rec
 AbuseRecord HugeBatch(v1::MonitorService::Stub* stub, const bench::Recorded& rec,
                       int max_message_bytes, double fraction);
 
+// When an actor was at work (bench::NowNs), to tell which verdicts it may have delayed.
+struct Interval {
+  std::int64_t start_ns, end_ns;
+};
+
 struct Results {
   std::mutex mu;  // guards the vectors below while the actors run
   StreamTotals streams;
+  std::vector<Interval> fault_spans, abuse_spans, model_spans;
   std::vector<ResourceSample> samples;
   std::vector<FaultRecord> faults;
   std::vector<ModelCall> model_calls;
@@ -158,6 +166,9 @@ struct Check {
   bool judged = true;  // false: reported only (the run too short, or the target switched off)
 };
 std::vector<Check> Judge(Results& r, const Options& o);
+// p99 of the normal-stream verdicts whose [send, receipt] overlapped a fault (from the poisoned
+// call to the plugin's return), a huge or malformed stream, a Train or PutModel, or none of them.
+std::string LatencyBreakdown(Results& r);
 void PrintReport(Results& r, const std::vector<Check>& checks, std::FILE* out);
 std::string ToJson(Results& r, const Options& o, const std::vector<Check>& checks);
 

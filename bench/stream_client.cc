@@ -126,6 +126,16 @@ absl::StatusOr<UciSetup> WriteUciSetup(const std::string& uci_file, double rate_
   return out;
 }
 
+absl::StatusOr<pmon::service::ClientSecurity> AddThrowawayTls(
+    const fs::path& dir, std::vector<std::string>* server_argv) {
+  auto sec = pmon::service::WriteThrowawaySecurity(dir);
+  if (!sec.ok()) return sec.status();
+  server_argv->insert(server_argv->end(),
+                      {"--tls-cert", sec->cert.string(), "--tls-key", sec->key.string(),
+                       "--auth-tokens", sec->tokens.string()});
+  return sec->Client(pmon::service::Role::kOperate);
+}
+
 grpc::Status TrainFromPath(v1::MonitorService::Stub* stub, const std::string& plugin,
                            const std::string& path, std::chrono::seconds deadline) {
   grpc::ClientContext ctx;
@@ -145,7 +155,9 @@ grpc::Status TrainFromPath(v1::MonitorService::Stub* stub, const std::string& pl
 StreamClient::StreamClient(v1::MonitorService::Stub* stub, const StreamShared* shared,
                            std::size_t offset, std::size_t max_batches,
                            std::chrono::seconds deadline, std::string reset_state)
-    : shared_(shared), offset_(offset), reset_state_(std::move(reset_state)),
+    : shared_(shared),
+      offset_(offset),
+      reset_state_(std::move(reset_state)),
       send_ns_(max_batches, 0) {
   state_req_.mutable_state()->set_state(reset_state_);
   ctx_.set_deadline(std::chrono::system_clock::now() + deadline);
@@ -236,6 +248,7 @@ void StreamClient::OnReadDone(bool ok) {
       const std::size_t batch_index = static_cast<std::size_t>(last / shared_->batch);
       if (batch_index < send_ns_.size() && send_ns_[batch_index] > 0) {
         latencies_.push_back(now - send_ns_[batch_index]);
+        received_ns_.push_back(now);
       }
       if (!v.error().empty()) ++errors_;
     }

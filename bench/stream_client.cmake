@@ -6,5 +6,6 @@ if(TARGET pmon-monitor AND TARGET pmon_eval)
   add_library(pmon::bench_stream ALIAS pmon_bench_stream)
   target_include_directories(pmon_bench_stream PUBLIC ${CMAKE_CURRENT_LIST_DIR})
   target_link_libraries(pmon_bench_stream PUBLIC pmon::grpc_monitor pmon::framework pmon::eval
+                        pmon::throwaway_ca
                         PRIVATE pmon::flags)
 endif()

@@ -10,7 +10,8 @@
 //
 // Threading: StreamClient's SendNext/CloseWrites come from one pacing thread, its callbacks from
 // gRPC's; the public counters may be read only after WaitDone returned true. Everything else is
-// plain functions. Allocation: a bench, not a hot path — the client allocates per batch and verdict.
+// plain functions. Allocation: a bench, not a hot path — the client allocates per batch and
+// verdict.
 //
 //   auto setup = pmon::bench::WriteUciSetup(uci_file, 500, /*spectral=*/false, 500, scratch);
 //   pmon::bench::StreamShared shared{&setup->rec, 25, 2'000'000};
@@ -18,6 +19,7 @@
 //   for (...) c.SendNext();              // one batch per 50 ms tick
 //   c.CloseWrites();
 //   if (c.WaitDone(std::chrono::seconds(20))) use(c.events_, c.verdicts_, c.latencies_);
+#include <grpcpp/grpcpp.h>
 #include <sys/types.h>
 
 #include <array>
@@ -30,10 +32,9 @@
 #include <unordered_map>
 #include <vector>
 
-#include <grpcpp/grpcpp.h>
-
 #include "absl/status/statusor.h"
 #include "pmon/framework/dataset.h"
+#include "pmon/service/throwaway_ca.h"
 #include "pmon/v1/monitor.grpc.pb.h"
 
 namespace pmon::bench {
@@ -76,6 +77,11 @@ struct UciSetup {
 absl::StatusOr<UciSetup> WriteUciSetup(const std::string& uci_file, double rate_hz, bool spectral,
                                        int holdoff, const std::filesystem::path& dir);
 
+// TLS + bearer tokens for a bench's server: a throwaway CA, certificate and token file in `dir`,
+// their flags appended to `server_argv`; the client side, with the operate role's token.
+absl::StatusOr<pmon::service::ClientSecurity> AddThrowawayTls(
+    const std::filesystem::path& dir, std::vector<std::string>* server_argv);
+
 // Train `plugin` on a dataset file the server may read; the call's status.
 grpc::Status TrainFromPath(pmon::v1::MonitorService::Stub* stub, const std::string& plugin,
                            const std::string& path, std::chrono::seconds deadline);
@@ -96,9 +102,8 @@ struct StreamShared {
 class StreamClient final
     : public grpc::ClientBidiReactor<pmon::v1::MonitorRequest, pmon::v1::MonitorResponse> {
  public:
-  StreamClient(pmon::v1::MonitorService::Stub* stub, const StreamShared* shared,
-               std::size_t offset, std::size_t max_batches,
-               std::chrono::seconds deadline = std::chrono::minutes(5),
+  StreamClient(pmon::v1::MonitorService::Stub* stub, const StreamShared* shared, std::size_t offset,
+               std::size_t max_batches, std::chrono::seconds deadline = std::chrono::minutes(5),
                std::string reset_state = "");
 
   // Sends the next batch, unless the previous write is still in flight (then it counts as late
@@ -116,6 +121,7 @@ class StreamClient final
 
   // After WaitDone.
   std::vector<std::int64_t> latencies_;
+  std::vector<std::int64_t> received_ns_;  // NowNs at each latency's verdict, same order
   std::uint64_t events_ = 0, verdicts_ = 0, late_ = 0, errors_ = 0;
   grpc::Status status_;
   // An event still open when the stream ends gets no verdict.
@@ -127,8 +133,8 @@ class StreamClient final
     int verdicts = 0;
   };
   std::unordered_map<std::uint64_t, EventRecord> by_event_;
-  std::uint64_t orphan_verdicts_ = 0;     // a verdict whose event_id no EventDetected announced
-  std::uint64_t degraded_verdicts_ = 0;   // a verdict in which some monitor's code was not "ok"
+  std::uint64_t orphan_verdicts_ = 0;    // a verdict whose event_id no EventDetected announced
+  std::uint64_t degraded_verdicts_ = 0;  // a verdict in which some monitor's code was not "ok"
   std::int64_t max_window_after_trigger_ns_ = 0;  // window_end - trigger, over its verdicts
   std::int64_t last_stamp_sent_ns() const { return next_ * shared_->period_ns; }
 
