@@ -15,7 +15,8 @@
 //   faults     every --fault-every s, a Recognize of a recorded window with one fz lifted past T1
 //              (crashy segfaults) or past T2 (steady hangs, crashy segfaults), alternately; the
 //              poisoned verdict must come from the others, and each faulted plugin must answer
-//              "ok" again (polled every 20 ms with the unlifted window) within --back-within-s
+//              "ok" again from a restarted host (polled every 20 ms with the unlifted window;
+//              ListPlugins counts the restart) within --back-within-s
 //   training   every --train-every s, alternately a streamed Train of centroid (the 88 windows as
 //              examples) and a GetModel + PutModel of centroid; each must succeed
 //   sampling   every second, the server's VmRSS, Threads (/proc/PID/status) and child processes

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <sstream>
 
@@ -249,11 +250,30 @@ Windows MakeWindows(const bench::Recorded& rec, const std::string& state, double
   return w;
 }
 
+namespace {
+// The plugin's restart count, from the "(up, restarts N, …)" that ListPlugins appends to an
+// isolated plugin's last_fault (services/monitor/src/monitor_host.cc); 0 before its first fault.
+int Restarts(v1::MonitorService::Stub* stub, const std::string& plugin) {
+  v1::ListPluginsResponse list;
+  if (!stub->ListPlugins(Ctx(10).get(), {}, &list).ok()) return -1;
+  for (const auto& p : list.loaded()) {
+    if (p.name() != plugin) continue;
+    const std::size_t at = p.last_fault().rfind("restarts ");
+    return at == std::string::npos ? 0 : std::atoi(p.last_fault().c_str() + at + 9);
+  }
+  return -1;
+}
+}  // namespace
+
 FaultRecord InjectFault(v1::MonitorService::Stub* stub, const Windows& w, FaultKind kind,
                         double back_within_s) {
   const bool hang = kind == FaultKind::kHang;
   FaultRecord f;
   f.kind = hang ? "hang" : "segv";
+  std::vector<std::string> faulted = {"crashy"};
+  if (hang) faulted.push_back("steady");
+  std::vector<int> restarts_before;
+  for (const auto& p : faulted) restarts_before.push_back(Restarts(stub, p));
   f.start_ns = bench::NowNs();
   v1::Verdict v;
   const grpc::Status s = stub->Recognize(Ctx(10).get(), hang ? w.hang : w.segv, &v);
@@ -272,8 +292,6 @@ FaultRecord InjectFault(v1::MonitorService::Stub* stub, const Windows& w, FaultK
     }
     f.answered = f.detail.empty();
   }
-  std::vector<std::string> faulted = {"crashy"};
-  if (hang) faulted.push_back("steady");
   std::vector<double> back(faulted.size(), -1);
   const double give_up_ms = 3e3 * back_within_s;
   while (MsSince(t_fault) < give_up_ms &&
@@ -282,7 +300,12 @@ FaultRecord InjectFault(v1::MonitorService::Stub* stub, const Windows& w, FaultK
     if (stub->Recognize(Ctx(10).get(), w.clean, &c).ok()) {
       const double ms = MsSince(t_fault);
       for (std::size_t i = 0; i < faulted.size(); ++i) {
-        if (back[i] < 0 && CodeOf(c, faulted[i]) == "ok") back[i] = ms;
+        // An "ok" from a new host: one from the dying one (another channel, before the
+        // supervisor's kill) does not count.
+        if (back[i] < 0 && CodeOf(c, faulted[i]) == "ok" &&
+            Restarts(stub, faulted[i]) > restarts_before[i]) {
+          back[i] = ms;
+        }
       }
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(20));

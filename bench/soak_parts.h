@@ -98,7 +98,8 @@ struct FaultRecord {
 };
 // SEGV: crashy must be "unavailable", centroid and steady "ok". HANG: steady
 // "deadline_exceeded", crashy "unavailable", centroid "ok". Then polls until each is "ok" again
-// (gives up after 3 × back_within_s).
+// (an "ok" answer once ListPlugins counts a restart more than before the fault; gives up after
+// 3 × back_within_s).
 FaultRecord InjectFault(v1::MonitorService::Stub* stub, const Windows& w, FaultKind kind,
                         double back_within_s);
 
