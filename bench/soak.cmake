@@ -3,7 +3,8 @@
 # (bench/soak.cc, docs/soak.md). Run: build/bin/soak [--minutes 2] [--streams 100] [--json FILE]
 if(TARGET pmon-monitor AND TARGET pmon_eval AND TARGET pmon_demo AND TARGET pmon_isolation_crashy
    AND TARGET pmon-plugin-host)
-  add_executable(soak ${CMAKE_CURRENT_LIST_DIR}/soak.cc ${CMAKE_CURRENT_LIST_DIR}/soak_parts.cc)
+  add_executable(soak ${CMAKE_CURRENT_LIST_DIR}/soak.cc ${CMAKE_CURRENT_LIST_DIR}/soak_parts.cc
+                    ${CMAKE_CURRENT_LIST_DIR}/soak_report.cc)
   target_link_libraries(soak PRIVATE pmon::bench_stream pmon::demo pmon::throwaway_ca pmon::flags
                         CLI11::CLI11)
   target_compile_definitions(soak PRIVATE

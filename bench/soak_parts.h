@@ -2,8 +2,9 @@
 // The soak's actors and its judge (bench/soak.cc says what the soak does and the rules): the
 // reaper that ends normal streams and tallies them, the fault injector, the streamed Train and
 // PutModel calls, the huge and malformed streams, and Judge, which turns the tallies into the
-// pass/fail checks. Each actor is a blocking function called from one thread of soak.cc; Results
-// is shared and guarded by its mutex (StreamTotals by its own).
+// pass/fail checks. Each actor is a blocking function called from one thread of soak.cc
+// (soak_parts.cc; the judge is soak_report.cc); Results is shared and guarded by its mutex
+// (StreamTotals by its own).
 //
 //   pmon::soak::Reaper reaper(&results.streams);
 //   reaper.Push(std::move(client));   // half-closes, waits, tallies (its own thread)
