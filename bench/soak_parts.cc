@@ -66,9 +66,12 @@ std::size_t SamplesFor(const bench::Recorded& rec, double bytes) {
   return static_cast<std::size_t>(bytes / per);
 }
 
-// Writes `requests` on a fresh stream, half-closes, drains; the final status.
+// Writes `requests` on a fresh stream, half-closes, drains; the final status, also in `r` with
+// the stream's span and what it got.
 grpc::Status RunStream(v1::MonitorService::Stub* stub, const std::vector<v1::MonitorRequest>& reqs,
                        AbuseRecord* r) {
+  const auto t0 = Clock::now();
+  r->start_ns = bench::NowNs();
   auto ctx = Ctx(60);
   auto call = stub->Monitor(ctx.get());
   std::thread drain([&] {
@@ -83,7 +86,11 @@ grpc::Status RunStream(v1::MonitorService::Stub* stub, const std::vector<v1::Mon
   }
   call->WritesDone();
   drain.join();
-  return call->Finish();
+  const grpc::Status s = call->Finish();
+  r->end_ns = bench::NowNs();
+  r->ms = MsSince(t0);
+  r->got = StatusText(s);
+  return s;
 }
 
 const v1::MonitorScore* Score(const v1::Verdict& v, const std::string& plugin) {
@@ -357,12 +364,7 @@ AbuseRecord Malformed(v1::MonitorService::Stub* stub, const bench::Recorded& rec
   reqs.push_back(bad);
   r.bytes = bad.ByteSizeLong();
   r.expected = StatusText(grpc::Status(code, "…" + text + "…"));
-  const auto t0 = Clock::now();
-  r.start_ns = bench::NowNs();
   const grpc::Status s = RunStream(stub, reqs, &r);
-  r.end_ns = bench::NowNs();
-  r.ms = MsSince(t0);
-  r.got = StatusText(s);
   r.ok = s.error_code() == code && s.error_message().find(text) != std::string::npos;
   return r;
 }
@@ -379,12 +381,7 @@ AbuseRecord HugeBatch(v1::MonitorService::Stub* stub, const bench::Recorded& rec
   } while (reqs[0].ByteSizeLong() > fraction * max_message_bytes);
   r.bytes = reqs[0].ByteSizeLong();
   r.expected = "OK";
-  const auto t0 = Clock::now();
-  r.start_ns = bench::NowNs();
   const grpc::Status s = RunStream(stub, reqs, &r);
-  r.end_ns = bench::NowNs();
-  r.ms = MsSince(t0);
-  r.got = StatusText(s);
   r.ok = s.ok();
   return r;
 }
