@@ -15,8 +15,11 @@ if(TARGET pmon-monitor AND TARGET pmon_eval AND TARGET pmon_demo AND TARGET pmon
   add_dependencies(soak pmon-monitor pmon-plugin-host pmon_test_centroid pmon_isolation_crashy
                    pmon_isolation_steady)
   # A ~20 s smoke run: every correctness check, the latency target off (a shared machine's
-  # scheduling is not the server's latency; the timed run is the bench, docs/soak.md).
+  # scheduling is not the server's latency; the timed run is the bench, docs/soak.md), and a
+  # plugin deadline of 1 s instead of 250 ms, so that a healthy plugin host starved of CPU on a
+  # loaded machine is not taken for hung.
   add_test(NAME soak_smoke COMMAND soak --minutes 0.35 --streams 8 --life-min 2 --life-max 6
-           --huge-every 6 --malformed-every 2 --fault-every 4 --train-every 2 --no-latency-target)
+           --huge-every 6 --malformed-every 2 --fault-every 4 --train-every 2 --no-latency-target
+           --server-arg=--plugin-deadline-ms --server-arg=1000)
   set_tests_properties(soak_smoke PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE)
 endif()

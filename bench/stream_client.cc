@@ -215,6 +215,8 @@ void StreamClient::OnWriteDone(bool ok) {
   }
   batch_after_state_ = false;
   writing_ = false;
+  // CloseWrites gave up waiting for this write: half-close now.
+  if (done_writing_) StartWritesDone();
   cv_.notify_all();
 }
 

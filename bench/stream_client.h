@@ -109,7 +109,8 @@ class StreamClient final
   // Sends the next batch, unless the previous write is still in flight (then it counts as late
   // and is sent at the next tick).
   void SendNext();
-  // Half-closes once the write in flight (if any) is done (waits up to 5 s for it).
+  // Half-closes once the write in flight (if any) is done (waits up to 5 s for it; after that
+  // the write's completion half-closes).
   void CloseWrites();
   // Cancels the call (a stream that did not end in time).
   void Cancel() { ctx_.TryCancel(); }
