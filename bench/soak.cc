@@ -361,6 +361,18 @@ int main(int argc, char** argv) {
     v1::Stats st;
     if (control->GetStats(&ctx, {}, &st).ok()) res.server_p99_us = st.server_latency().p99_us();
   }
+  {
+    // What the server says of its plugins: how often each faulted, and its last fault.
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+    v1::ListPluginsResponse list;
+    if (control->ListPlugins(&ctx, {}, &list).ok()) {
+      for (const auto& p : list.loaded()) {
+        res.plugins.push_back(p.name() + ": " + std::to_string(p.faults()) + " faulted calls; " +
+                              (p.last_fault().empty() ? "no fault" : p.last_fault()));
+      }
+    }
+  }
   const absl::Status alive = server.CheckAlive();
   res.server_alive = alive.ok();
   res.server_end = alive.ok() ? "running" : std::string(alive.message());
@@ -376,8 +388,13 @@ int main(int argc, char** argv) {
       std::ofstream(json_out) << j << "\n";
     }
   }
-  fs::remove_all(dir);
   bool ok = true;
   for (const Check& c : checks) ok = ok && c.pass;
+  if (ok) {
+    fs::remove_all(dir);
+  } else {
+    std::printf("soak: kept the server's log for the failed checks: %s\n",
+                (dir / "pmon-monitor.log").c_str());
+  }
   return ok ? 0 : 1;
 }

@@ -160,6 +160,7 @@ struct Results {
   double seconds = 0, pacer_lag_ms = 0, server_p99_us = 0;
   bool server_alive = false;
   std::string server_end;
+  std::vector<std::string> plugins;  // ListPlugins at the end: faults and last fault of each
 };
 
 struct Check {

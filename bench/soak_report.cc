@@ -214,6 +214,7 @@ void PrintReport(Results& r, const std::vector<Check>& checks, std::FILE* out) {
       static_cast<unsigned long long>(r.streams.degraded),
       static_cast<unsigned long long>(r.streams.error_verdicts),
       static_cast<unsigned long long>(r.streams.late));
+  for (const auto& p : r.plugins) std::fprintf(out, "  plugin %s\n", p.c_str());
   for (const auto& f : r.streams.failures) std::fprintf(out, "  stream not OK: %s\n", f.c_str());
   for (const auto& f : r.faults) {
     if (!f.detail.empty()) std::fprintf(out, "  fault %s: %s\n", f.kind.c_str(), f.detail.c_str());
@@ -273,6 +274,9 @@ std::string ToJson(Results& r, const Options& o, const std::vector<Check>& check
       << ",\"ok\":" << (a.ok ? "true" : "false") << ",\"bytes\":" << a.bytes << ",\"ms\":" << a.ms
       << ",\"got\":" << JsonString(a.got) << "}";
   }
+  j << "],\"plugins\":[";
+  for (std::size_t i = 0; i < r.plugins.size(); ++i)
+    j << (i ? "," : "") << JsonString(r.plugins[i]);
   j << "],\"samples\":[";
   for (std::size_t i = 0; i < r.samples.size(); ++i) {
     const ResourceSample& s = r.samples[i];
