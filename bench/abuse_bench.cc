@@ -4,12 +4,13 @@
 //
 //   1. idle: --idle streams (24) each send one batch of --idle-mb (34 MB) and then stay open, idle.
 //      Reports how the server answered the batches and its RSS with the streams still open.
-//   2. huge: --huge-clients (4) clients send --huge-samples (10^6) sample batches back to back for
-//      --seconds while one normal stream replays recorded windows at 500 Hz in batches of 25;
-//      reports the normal stream's latency from the send of the batch carrying a window's last
-//      sample to the receipt of its verdict (p50, p99, max), its verdicts, and what the huge
-//      batches got (streams ended with RESOURCE_EXHAUSTED by the message limit, or batches
-//      written and processed).
+//   2. huge: one normal stream replays recorded windows at 500 Hz in batches of 25 for --seconds
+//      alone, then again while --huge-clients (4) clients each send --huge-samples sample batches
+//      back to back (by default the largest batch under the 4 MiB message limit, ~74 000
+//      samples); reports the normal stream's latency from the send of the batch carrying a
+//      window's last sample to the receipt of its verdict (p50, p99, max) in both runs and the
+//      ratio of their p99s, and what the huge batches got (batches written per client, their
+//      verdicts, streams ended with RESOURCE_EXHAUSTED by the message limit).
 //
 // Data: the UCI "Robot Execution Failures" lp1 windows (CC BY 4.0; 88 × 15 samples) played back
 // to back and re-stamped at 500 Hz, the centroid test plugin trained on them on the server (the
@@ -40,6 +41,7 @@ namespace fs = std::filesystem;
 namespace v1 = pmon::v1;
 using Clock = std::chrono::steady_clock;
 constexpr std::int64_t kPeriodNs = 2'000'000;  // 500 Hz
+constexpr std::size_t kNormalBatch = 25;     // samples per batch of the normal stream (50 ms)
 
 std::int64_t NowNs() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch())
@@ -78,6 +80,70 @@ v1::SensorBatch BatchOf(const std::vector<pmon::Sample>& rec, std::size_t first,
   return b;
 }
 
+struct NormalResult {
+  std::uint64_t events = 0, verdicts = 0, lost = 0;
+  double p50_ms = 0, p99_ms = 0, max_ms = 0, peak_rss_mib = 0;
+  void Print(const char* what) const {
+    std::printf("normal (%s): %llu events, %llu verdicts (%llu without one); latency p50 %.3f ms, "
+                "p99 %.3f ms, max %.3f ms; server RSS sampled max %.1f MiB\n",
+                what, (unsigned long long)events, (unsigned long long)verdicts,
+                (unsigned long long)lost, p50_ms, p99_ms, max_ms, peak_rss_mib);
+  }
+};
+
+// One normal stream for `seconds`: the recorded samples at 500 Hz in batches of kNormalBatch, each
+// verdict's latency from the send of the batch that carries its window's last sample.
+NormalResult RunNormal(v1::MonitorService::Stub& stub, const std::vector<pmon::Sample>& rec,
+                       double seconds, pid_t server) {
+  NormalResult out;
+  std::vector<std::int64_t> send_ns, latencies;
+  auto ctx = Ctx(static_cast<int>(seconds) + 60);
+  auto call = stub.Monitor(ctx.get());
+  std::mutex mu;
+  std::thread reader([&] {
+    v1::MonitorResponse r;
+    while (call->Read(&r)) {
+      const std::int64_t now = NowNs();
+      std::lock_guard<std::mutex> l(mu);
+      if (r.has_event()) ++out.events;
+      if (r.has_verdict()) {
+        ++out.verdicts;
+        const std::size_t b = static_cast<std::size_t>(
+            (r.verdict().window_end_stamp_ns() / kPeriodNs - 1) / kNormalBatch);
+        if (b < send_ns.size()) latencies.push_back(now - send_ns[b]);
+      }
+    }
+  });
+  const auto t0 = Clock::now();
+  const std::size_t rounds = static_cast<std::size_t>(seconds * 1e9 / (kNormalBatch * kPeriodNs));
+  for (std::size_t j = 0; j < rounds; ++j) {
+    std::this_thread::sleep_until(t0 + std::chrono::nanoseconds(j * kNormalBatch * kPeriodNs));
+    v1::MonitorRequest req;
+    *req.mutable_batch() = BatchOf(rec, j * kNormalBatch, kNormalBatch,
+                                   static_cast<std::int64_t>(j * kNormalBatch + 1) * kPeriodNs);
+    {
+      std::lock_guard<std::mutex> l(mu);
+      send_ns.push_back(NowNs());
+    }
+    if (!call->Write(req)) break;
+    if (j % 50 == 0) out.peak_rss_mib = std::max(out.peak_rss_mib, MemoryMiB(server).first);
+  }
+  call->WritesDone();
+  reader.join();
+  const grpc::Status s = call->Finish();
+  if (!s.ok()) std::printf("normal: the stream ended with %s\n", s.error_message().c_str());
+  out.lost = out.events - std::min(out.events, out.verdicts);
+  std::sort(latencies.begin(), latencies.end());
+  std::vector<double> ms(latencies.begin(), latencies.end());
+  for (double& v : ms) v *= 1e-6;
+  if (!ms.empty()) {
+    out.p50_ms = pmon::eval::PercentileOfSorted(ms, 0.5);
+    out.p99_ms = pmon::eval::PercentileOfSorted(ms, 0.99);
+    out.max_ms = ms.back();
+  }
+  return out;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -89,7 +155,8 @@ int main(int argc, char** argv) {
   std::vector<std::string> server_args;
   int idle = 24, huge_clients = 4;
   double idle_mb = 34, seconds = 10;
-  std::size_t huge_samples = 1'000'000;
+  std::size_t huge_samples = 0, message_bytes = std::size_t{4} << 20;
+  int holdoff = 50;
   app.add_option("--server", server_bin, "pmon-monitor binary");
   app.add_option("--uci", data, "UCI lp*.data file whose recorded windows are replayed");
   app.add_option("--server-arg", server_args,
@@ -98,7 +165,14 @@ int main(int argc, char** argv) {
   app.add_option("--idle", idle, "Streams that send one large batch and stay idle");
   app.add_option("--idle-mb", idle_mb, "Size of that batch, MB");
   app.add_option("--huge-clients", huge_clients, "Clients sending huge batches back to back");
-  app.add_option("--huge-samples", huge_samples, "Samples per huge batch");
+  app.add_option("--huge-samples", huge_samples,
+                 "Samples per huge batch; 0: the largest batch under --message-bytes (issue 17's "
+                 "probe was 1000000, which the default limit refuses)");
+  app.add_option("--message-bytes", message_bytes,
+                 "The server's --max-message-bytes (its default unless --server-arg changes it), "
+                 "for --huge-samples 0");
+  app.add_option("--holdoff", holdoff,
+                 "Detector hold-off, samples (>= 15, the window): bounds a stream's verdicts/s");
   app.add_option("--seconds", seconds, "Duration of the huge-batch phase");
   CLI11_PARSE(app, argc, argv);
 
@@ -135,10 +209,12 @@ int main(int argc, char** argv) {
     return 2;
   }
   std::vector<std::string> argv_server = {
-      server_bin, "--listen", "127.0.0.1:0", "--plugin-dir", plugin_dir, "--task",
+      server_bin, "--listen", "127.0.0.1:0", "--plugin-dir", plugin_dir, "--data-dir",
+      dir.string(), "--task",
       (dir / "task.textproto").string(), "--features",
       R"({"type":"raw","mode":"samples","frames":15})", "--detector",
-      R"({"delta_t_s":0.002,"delta_f":10000,"holdoff_samples":500})", "--plugin", "centroid"};
+      R"({"delta_t_s":0.002,"delta_f":10000,"holdoff_samples":)" + std::to_string(holdoff) + "}",
+      "--plugin", "centroid"};
   argv_server.insert(argv_server.end(), server_args.begin(), server_args.end());
   pmon::demo::ChildProcess server;
   if (auto st = server.Start(argv_server, dir / "pmon-monitor.log", 30.0); !st.ok()) {
@@ -213,18 +289,29 @@ int main(int argc, char** argv) {
     std::printf("idle: first stream's status: %s\n", first_status.c_str());
   }
 
-  // 2. A normal stream's latency while huge batches arrive.
+  // 2. A normal stream's latency alone, then while huge batches arrive (one server, one run:
+  // compare the two as a ratio).
   std::atomic<bool> stop{false};
-  std::atomic<std::uint64_t> refused{0}, accepted{0};
+  std::atomic<std::uint64_t> refused{0};
+  std::vector<std::atomic<std::uint64_t>> written(static_cast<std::size_t>(huge_clients)),
+      huge_verdicts(static_cast<std::size_t>(huge_clients));
+  if (huge_samples == 0) {  // the largest batch under the message limit, with 8-byte stamps
+    const std::size_t probe = 10000;
+    const std::size_t bytes = BatchOf(rec, 0, probe, std::int64_t{1} << 55).ByteSizeLong();
+    huge_samples = static_cast<std::size_t>(0.98 * message_bytes / (bytes / double(probe)));
+  }
+  const NormalResult alone = RunNormal(*stub, rec, seconds, server.pid());
+  alone.Print("alone");
   std::vector<std::thread> abusers;
   const v1::SensorBatch huge = BatchOf(rec, 0, huge_samples, kPeriodNs);
-  std::printf("huge: %d clients, batches of %zu samples (%.1f MB)\n", huge_clients, huge_samples,
+  std::printf("huge: %d clients, batches of %zu samples (%.2f MB)\n", huge_clients, huge_samples,
               huge.ByteSizeLong() / 1e6);
   for (int c = 0; c < huge_clients; ++c) {
     abusers.emplace_back([&, c] {
       grpc::ChannelArguments args;
       args.SetInt("pmon.bench.abuser", c);  // its own connection
       args.SetMaxSendMessageSize(-1);
+      args.SetMaxReceiveMessageSize(-1);
       auto ch = grpc::CreateCustomChannel(server.address(), grpc::InsecureChannelCredentials(),
                                           args);
       auto s = v1::MonitorService::NewStub(ch);
@@ -232,15 +319,16 @@ int main(int argc, char** argv) {
       *req.mutable_batch() = huge;
       std::int64_t stamp0 = kPeriodNs;
       while (!stop) {
-        auto ctx = Ctx(60);
+        auto ctx = Ctx(static_cast<int>(seconds) + 60);
         auto call = s->Monitor(ctx.get());
         std::thread drain([&] {
           v1::MonitorResponse r;
           while (call->Read(&r)) {
+            if (r.has_verdict()) ++huge_verdicts[static_cast<std::size_t>(c)];
           }
         });
         while (!stop && call->Write(req)) {
-          ++accepted;
+          ++written[static_cast<std::size_t>(c)];
           stamp0 += static_cast<std::int64_t>(huge_samples) * kPeriodNs;
           auto* st = req.mutable_batch()->mutable_stamp_ns();
           for (int i = 0; i < st->size(); ++i) st->Set(i, stamp0 + i * kPeriodNs);
@@ -252,60 +340,28 @@ int main(int argc, char** argv) {
       }
     });
   }
-  std::vector<std::int64_t> send_ns;
-  std::vector<std::int64_t> latencies;
-  std::uint64_t events = 0, verdicts = 0;
-  double peak_rss = 0;
-  {
-    auto ctx = Ctx(static_cast<int>(seconds) + 60);
-    auto call = stub->Monitor(ctx.get());
-    std::mutex mu;
-    std::thread reader([&] {
-      v1::MonitorResponse r;
-      while (call->Read(&r)) {
-        const std::int64_t now = NowNs();
-        std::lock_guard<std::mutex> l(mu);
-        if (r.has_event()) ++events;
-        if (r.has_verdict()) {
-          ++verdicts;
-          const std::size_t b = static_cast<std::size_t>(
-              (r.verdict().window_end_stamp_ns() / kPeriodNs - 1) / 25);
-          if (b < send_ns.size()) latencies.push_back(now - send_ns[b]);
-        }
-      }
-    });
-    const auto t0 = Clock::now();
-    const std::size_t rounds = static_cast<std::size_t>(seconds * 1e9 / (25 * kPeriodNs));
-    for (std::size_t j = 0; j < rounds; ++j) {
-      std::this_thread::sleep_until(t0 + std::chrono::nanoseconds(j * 25 * kPeriodNs));
-      v1::MonitorRequest req;
-      *req.mutable_batch() = BatchOf(rec, j * 25, 25, static_cast<std::int64_t>(j * 25 + 1) * kPeriodNs);
-      {
-        std::lock_guard<std::mutex> l(mu);
-        send_ns.push_back(NowNs());
-      }
-      if (!call->Write(req)) break;
-      if (j % 50 == 0) peak_rss = std::max(peak_rss, MemoryMiB(server.pid()).first);
-    }
-    call->WritesDone();
-    reader.join();
-    const grpc::Status s = call->Finish();
-    if (!s.ok()) std::printf("huge: the normal stream ended with %s\n", s.error_message().c_str());
-  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // the abusers are under way
+  const NormalResult abused = RunNormal(*stub, rec, seconds, server.pid());
+  abused.Print("abused");
   stop = true;
   for (auto& t : abusers) t.join();
-  std::sort(latencies.begin(), latencies.end());
-  std::vector<double> ms(latencies.begin(), latencies.end());
-  for (double& v : ms) v *= 1e-6;
+  std::uint64_t w_sum = 0, w_min = ~0ull, w_max = 0, v_sum = 0;
+  for (int c = 0; c < huge_clients; ++c) {
+    const std::uint64_t w = written[static_cast<std::size_t>(c)];
+    w_sum += w;
+    w_min = std::min(w_min, w);
+    w_max = std::max(w_max, w);
+    v_sum += huge_verdicts[static_cast<std::size_t>(c)];
+  }
+  if (huge_clients == 0) w_min = 0;
   const auto [rss1, hwm1] = MemoryMiB(server.pid());
-  std::printf("huge: normal stream %llu events, %llu verdicts; latency p50 %.3f ms, p99 %.3f ms, "
-              "max %.3f ms; huge batches written %llu, huge streams ended RESOURCE_EXHAUSTED %llu; server RSS %.1f "
-              "MiB (sampled max %.1f, peak %.1f)\n",
-              (unsigned long long)events, (unsigned long long)verdicts,
-              ms.empty() ? 0.0 : pmon::eval::PercentileOfSorted(ms, 0.5),
-              ms.empty() ? 0.0 : pmon::eval::PercentileOfSorted(ms, 0.99),
-              ms.empty() ? 0.0 : ms.back(), (unsigned long long)accepted.load(),
-              (unsigned long long)refused.load(), rss1, peak_rss, hwm1);
+  std::printf("huge: batches written %llu (per client %llu..%llu), their verdicts %llu, huge "
+              "streams ended RESOURCE_EXHAUSTED %llu; server RSS %.1f MiB (peak %.1f)\n",
+              (unsigned long long)w_sum, (unsigned long long)w_min, (unsigned long long)w_max,
+              (unsigned long long)v_sum, (unsigned long long)refused.load(), rss1, hwm1);
+  std::printf("huge: normal stream p99 abused/alone %.2f; p99 %.3f ms %s the 5 ms target\n",
+              alone.p99_ms > 0 ? abused.p99_ms / alone.p99_ms : 0.0, abused.p99_ms,
+              abused.p99_ms < 5.0 ? "meets" : "misses");
   server.Stop();
   fs::remove_all(dir);
   return 0;

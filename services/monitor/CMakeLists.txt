@@ -11,6 +11,7 @@ add_library(pmon_monitor_server STATIC
   src/monitor_server.cc
   src/monitor_service.cc
   src/monitor_stream.cc
+  src/slice_scheduler.cc
   src/plugin_isolation.cc
   src/plugin_proxy.cc
   src/proto_convert.cc

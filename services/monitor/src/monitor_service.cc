@@ -205,7 +205,7 @@ grpc::Status MonitorServiceImpl::Recognize(grpc::ServerContext* ctx, const v1::R
 
 grpc::ServerBidiReactor<v1::MonitorRequest, v1::MonitorResponse>* MonitorServiceImpl::Monitor(
     grpc::CallbackServerContext* ctx) {
-  return new MonitorStream(host_, ctx);
+  return new MonitorStream(host_, &slices_, ctx);
 }
 
 grpc::Status MonitorServiceImpl::GetStats(grpc::ServerContext*, const v1::GetStatsRequest*,

@@ -2,7 +2,7 @@
 // pmon.v1.MonitorService over a MonitorHost. Each handler validates and converts at the edge
 // (proto_convert.h), calls the host, and maps its absl::Status onto gRPC (service/status.h);
 // the work is the host's. Unary calls and Train run on gRPC's synchronous thread pool, Monitor on
-// the callback API (monitor_stream.h).
+// the callback API (monitor_stream.h) with the service's SliceScheduler for its large batches.
 
 #include <grpcpp/grpcpp.h>
 
@@ -12,6 +12,7 @@
 #include "pmon/monitor/monitor_host.h"
 #include "pmon/service/limits.h"
 #include "pmon/v1/monitor.grpc.pb.h"
+#include "slice_scheduler.h"
 
 namespace pmon::monitor {
 
@@ -43,7 +44,9 @@ class MonitorServiceImpl final
  public:
   explicit MonitorServiceImpl(MonitorHost* host)
       : host_(host),
-        calls_("calls", "--max-calls-per-client", host->config().limits.max_calls_per_client) {}
+        calls_("calls", "--max-calls-per-client", host->config().limits.max_calls_per_client),
+        slices_(host->config().limits.slice_workers, host->config().max_streams,
+                host->config().limits.slice_nice) {}
 
   grpc::Status ListPlugins(grpc::ServerContext*, const v1::ListPluginsRequest*,
                            v1::ListPluginsResponse* out) override;
@@ -70,6 +73,7 @@ class MonitorServiceImpl final
   MonitorHost* host_;
   service::CallLimit calls_;  // per client: Train, Recognize, GetModel, PutModel
   TrainBudget train_bytes_;
+  SliceScheduler slices_;  // the Monitor streams' large batches (monitor_stream.h)
 };
 
 }  // namespace pmon::monitor

@@ -7,7 +7,9 @@
 #include "proto_convert.h"
 
 namespace pmon::monitor {
-MonitorStream::MonitorStream(MonitorHost* host, grpc::CallbackServerContext* ctx) : host_(host) {
+MonitorStream::MonitorStream(MonitorHost* host, SliceScheduler* slices,
+                             grpc::CallbackServerContext* ctx)
+    : host_(host), slices_(slices), ctx_(ctx) {
   counters_ = host_->OpenStream(ctx->peer());
   if (!counters_) {
     Finish(grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
@@ -62,11 +64,51 @@ void MonitorStream::OnReadDone(bool ok) {
     return;
   }
   batch_received_ns_ = SteadyNowNs();
+  if (request_.has_batch() &&
+      request_.batch().stamp_ns_size() > host_->config().limits.slice_samples) {
+    checked_ = false;
+    slices_->Submit(this);  // RunSlice from here; no read until the batch is done
+    return;
+  }
   absl::Status s = Handle();
   if (!s.ok()) {
     FinishWhenDrained(service::ToGrpcStatus(s));
     return;
   }
+  Push(samples_.size());
+  ReadNext();
+}
+
+bool MonitorStream::RunSlice() {
+  if (!checked_) {  // the first turn checks the batch whole, as a small one is
+    absl::Status s = Handle();
+    if (!s.ok()) {
+      FinishWhenDrained(service::ToGrpcStatus(s));  // the stream may be gone after this
+      return false;
+    }
+    checked_ = true;
+  } else if (Abandoned()) {
+    next_ = samples_.size();  // nobody will read the rest's verdicts; the next read ends the call
+  } else {
+    Push(std::min(samples_.size(),
+                  next_ + static_cast<std::size_t>(host_->config().limits.slice_samples)));
+  }
+  if (next_ < samples_.size()) {
+    std::lock_guard<std::mutex> l(mu_);
+    if (static_cast<int>(queue_.size()) < host_->config().max_queued_responses) return true;
+    slices_paused_ = true;  // OnWriteDone submits it again once the client has read them all
+    return false;
+  }
+  ReadNext();  // the stream may be gone after this
+  return false;
+}
+
+bool MonitorStream::Abandoned() {
+  std::lock_guard<std::mutex> l(mu_);
+  return broken_ || ctx_->IsCancelled();
+}
+
+void MonitorStream::ReadNext() {
   ReleaseLargeBuffers();
   std::lock_guard<std::mutex> l(mu_);
   if (static_cast<int>(queue_.size()) < host_->config().max_queued_responses) {
@@ -95,6 +137,11 @@ void MonitorStream::OnWriteDone(bool ok) {
     Finish(finish_status_);
     return;
   }
+  if (slices_paused_) {
+    slices_paused_ = false;
+    slices_->Submit(this);
+    return;
+  }
   if (read_paused_ && !finishing_) {
     read_paused_ = false;
     StartRead(&request_);
@@ -107,6 +154,8 @@ void MonitorStream::OnDone() {
 }
 
 absl::Status MonitorStream::Handle() {
+  samples_.clear();  // keeps its capacity (ReleaseLargeBuffers bounds it)
+  next_ = 0;
   if (request_.has_state()) {
     const int st = host_->task().StateIndex(request_.state().state());
     if (st < 0) {
@@ -141,13 +190,18 @@ absl::Status MonitorStream::Handle() {
   has_last_stamp_ = true;
   ToSamples(b, &samples_);
   counters_->samples.fetch_add(samples_.size());
-  // A newly installed fusion takes effect between batches (the pipeline reads it per window).
+  return absl::OkStatus();
+}
+
+void MonitorStream::Push(std::size_t end) {
+  if (end <= next_) return;
+  // A newly installed fusion takes effect between pushes (the pipeline reads it per window).
   if (!pipeline_->window_open()) Refresh();
-  pipeline_->Push(samples_, sink_);
+  pipeline_->Push(std::span<const Sample>(samples_).subspan(next_, end - next_), sink_);
+  next_ = end;
   counters_->state = pipeline_->state();
   counters_->gaps = pipeline_->gaps();
   counters_->missing = pipeline_->missing_samples();
-  return absl::OkStatus();
 }
 
 void MonitorStream::Refresh() {

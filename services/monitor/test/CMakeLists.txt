@@ -26,6 +26,15 @@ target_compile_definitions(monitor_server_test PRIVATE
   PMON_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(monitor_server_test pmon_test_centroid)
 
+# Fair scheduling: batches in slices give the verdicts of the batch run whole (the same fixture).
+pmon_add_test(monitor_slice_test monitor_slice_test.cc
+  LIBS pmon::monitor_server pmon_monitor_test_protos)
+target_include_directories(monitor_slice_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../src)
+target_compile_definitions(monitor_slice_test PRIVATE
+  PMON_TEST_PLUGIN_DIR="${CMAKE_BINARY_DIR}/test_plugins"
+  PMON_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_dependencies(monitor_slice_test pmon_test_centroid)
+
 # Calibrate, the edge checks and the pmon-monitor process (the same fixture).
 pmon_add_test(monitor_edge_test monitor_edge_test.cc
   LIBS pmon::monitor_server pmon_monitor_test_protos)

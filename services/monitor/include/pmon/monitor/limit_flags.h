@@ -33,6 +33,20 @@ inline void AddLimitFlags(CLI::App& app, MonitorLimits* l) {
                  "more get RESOURCE_EXHAUSTED")
       ->check(CLI::Range(1, 1 << 16))
       ->capture_default_str();
+  app.add_option("--slice-samples", l->slice_samples,
+                 "A Monitor batch of more samples runs off gRPC's threads, on the slice workers, "
+                 "this many samples at a time, the streams with large batches taking turns")
+      ->check(CLI::Range(1, 1 << 24))
+      ->capture_default_str();
+  app.add_option("--slice-workers", l->slice_workers,
+                 "Threads running the large batches' slices (--slice-samples)")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
+  app.add_option("--slice-nice", l->slice_nice,
+                 "Added to the slice workers' nice value, so that on a busy CPU every stream's "
+                 "reads, small batches and writes run before the large batches (0: as equals)")
+      ->check(CLI::Range(0, 19))
+      ->capture_default_str();
 }
 
 }  // namespace pmon::monitor
