@@ -42,24 +42,13 @@ struct Responses {
 
 Responses Send(v1::MonitorService::Stub* stub, const std::vector<v1::MonitorRequest>& requests) {
   Responses out;
-  auto ctx = Ctx();
-  auto call = stub->Monitor(ctx.get());
-  std::thread reader([&] {
-    v1::MonitorResponse r;
-    while (call->Read(&r)) {
-      if (r.has_verdict()) {
-        r.mutable_verdict()->clear_timings();
-        for (auto& m : *r.mutable_verdict()->mutable_monitors()) m.clear_compute_ns();
-      }
-      out.all.push_back(r);
+  out.status = SendAll(stub, requests, [&out](v1::MonitorResponse& r) {
+    if (r.has_verdict()) {
+      r.mutable_verdict()->clear_timings();
+      for (auto& m : *r.mutable_verdict()->mutable_monitors()) m.clear_compute_ns();
     }
+    out.all.push_back(r);
   });
-  for (const auto& q : requests) {
-    if (!call->Write(q)) break;
-  }
-  call->WritesDone();
-  reader.join();
-  out.status = call->Finish();
   return out;
 }
 
@@ -168,19 +157,12 @@ TEST_P(MonitorServerTest, AHugeBatchAndSmallBatchesOnTwoStreamsBothGetAllTheirVe
   EXPECT_GE(normal.verdicts() + 1, per_record);
   ExpectOneVerdictPerEventInOrder(normal);
   // The copies' triggers: the detector's over the repeated record (hold-off across the joins).
-  DetectorConfig c;
-  c.sample_rate_hz = kRateHz;
-  c.delta_t_s = 1.0 / kRateHz;
-  c.delta_f = 20 * kRateHz;
-  c.holdoff_samples = kHoldoff;
-  EventDetector d(c);
-  std::size_t huge_triggers = 0, last = 0;
-  for (std::size_t i = 0; i < huge.size(); ++i) {
-    if (d.Push(huge[i])) ++huge_triggers, last = i;
-  }
-  ASSERT_GT(huge_triggers, 5 * per_record);
-  EXPECT_EQ(big.events(), huge_triggers);
-  EXPECT_EQ(big.verdicts(), huge_triggers - (last + kWindow <= huge.size() ? 0 : 1));
+  const std::vector<Trigger> huge_triggers = TriggersIn(huge);
+  ASSERT_GT(huge_triggers.size(), 5 * per_record);
+  EXPECT_EQ(big.events(), huge_triggers.size());
+  const bool last_complete =
+      static_cast<std::size_t>(huge_triggers.back().sample_index + kWindow) <= huge.size();
+  EXPECT_EQ(big.verdicts(), huge_triggers.size() - (last_complete ? 0 : 1));
   ExpectOneVerdictPerEventInOrder(big);
 }
 

@@ -9,6 +9,7 @@
 #include <atomic>
 #include <cmath>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <sstream>
 #include <thread>
@@ -193,7 +194,8 @@ class MonitorServerTest : public ::testing::TestWithParam<bool> {  // true: loop
   }
 
   // The triggers an event detector of the server's settings finds in the stream.
-  std::vector<Trigger> ExpectedTriggers() const {
+  std::vector<Trigger> ExpectedTriggers() const { return TriggersIn(data_->stream); }
+  static std::vector<Trigger> TriggersIn(std::span<const Sample> stream) {
     DetectorConfig c;
     c.sample_rate_hz = kRateHz;
     c.delta_t_s = 1.0 / kRateHz;
@@ -201,7 +203,7 @@ class MonitorServerTest : public ::testing::TestWithParam<bool> {  // true: loop
     c.holdoff_samples = kHoldoff;
     EventDetector d(c);
     std::vector<Trigger> out;
-    for (const Sample& s : data_->stream) {
+    for (const Sample& s : stream) {
       if (auto t = d.Push(s)) out.push_back(*t);
     }
     return out;
@@ -218,6 +220,24 @@ class MonitorServerTest : public ::testing::TestWithParam<bool> {  // true: loop
 };
 
 
+// Sends `requests` in order on one Monitor stream, hands every response to `on_response` (on a
+// reader thread, in order), and returns the call's status.
+grpc::Status SendAll(v1::MonitorService::Stub* stub, std::span<const v1::MonitorRequest> requests,
+                     const std::function<void(v1::MonitorResponse&)>& on_response) {
+  auto ctx = Ctx();
+  auto call = stub->Monitor(ctx.get());
+  std::thread reader([&] {
+    v1::MonitorResponse resp;
+    while (call->Read(&resp)) on_response(resp);
+  });
+  for (const auto& q : requests) {
+    if (!call->Write(q)) break;
+  }
+  call->WritesDone();
+  reader.join();
+  return call->Finish();
+}
+
 // Streams the whole record through Monitor, resetting the contact state to "approach" before each
 // batch, and reads every response.
 struct StreamResult {
@@ -227,28 +247,17 @@ struct StreamResult {
 };
 
 StreamResult StreamAll(v1::MonitorService::Stub* stub, std::span<const Sample> stream) {
-  StreamResult r;
-  auto ctx = Ctx();
-  auto call = stub->Monitor(ctx.get());
-  std::thread reader([&] {
-    v1::MonitorResponse resp;
-    while (call->Read(&resp)) {
-      if (resp.has_event()) r.events.push_back(resp.event());
-      if (resp.has_verdict()) r.verdicts.push_back(resp.verdict());
-    }
-  });
+  std::vector<v1::MonitorRequest> requests;
   for (std::size_t i = 0; i < stream.size(); i += kBatch) {
-    v1::MonitorRequest reset;
-    reset.mutable_state()->set_state("approach");
-    if (!call->Write(reset)) break;
-    v1::MonitorRequest req;
-    *req.mutable_batch() =
+    requests.emplace_back().mutable_state()->set_state("approach");
+    *requests.emplace_back().mutable_batch() =
         Batch(stream.subspan(i, std::min<std::size_t>(kBatch, stream.size() - i)));
-    if (!call->Write(req)) break;
   }
-  call->WritesDone();
-  reader.join();
-  r.status = call->Finish();
+  StreamResult r;
+  r.status = SendAll(stub, requests, [&r](v1::MonitorResponse& resp) {
+    if (resp.has_event()) r.events.push_back(resp.event());
+    if (resp.has_verdict()) r.verdicts.push_back(resp.verdict());
+  });
   return r;
 }
 
