@@ -8,7 +8,8 @@
 //      alone, then again while --huge-clients (4) clients each send --huge-samples sample batches
 //      back to back (by default the largest batch under the 4 MiB message limit, ~74 000
 //      samples); reports the normal stream's latency from the send of the batch carrying a
-//      window's last sample to the receipt of its verdict (p50, p99, max) in both runs and the
+//      window's last sample to the receipt of its verdict (p50, p99, max; and the p99 of the
+//      verdicts' own server_ns, the part spent inside the server's reactor) in both runs and the
 //      ratio of their p99s, and what the huge batches got (batches written per client, their
 //      verdicts, streams ended with RESOURCE_EXHAUSTED by the message limit).
 //
@@ -41,7 +42,7 @@ namespace fs = std::filesystem;
 namespace v1 = pmon::v1;
 using Clock = std::chrono::steady_clock;
 constexpr std::int64_t kPeriodNs = 2'000'000;  // 500 Hz
-constexpr std::size_t kNormalBatch = 25;     // samples per batch of the normal stream (50 ms)
+constexpr std::size_t kNormalBatch = 25;       // samples per batch of the normal stream (50 ms)
 
 std::int64_t NowNs() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch())
@@ -82,12 +83,13 @@ v1::SensorBatch BatchOf(const std::vector<pmon::Sample>& rec, std::size_t first,
 
 struct NormalResult {
   std::uint64_t events = 0, verdicts = 0, lost = 0;
-  double p50_ms = 0, p99_ms = 0, max_ms = 0, peak_rss_mib = 0;
+  double p50_ms = 0, p99_ms = 0, max_ms = 0, server_p99_ms = 0, peak_rss_mib = 0;
   void Print(const char* what) const {
     std::printf("normal (%s): %llu events, %llu verdicts (%llu without one); latency p50 %.3f ms, "
-                "p99 %.3f ms, max %.3f ms; server RSS sampled max %.1f MiB\n",
+                "p99 %.3f ms, max %.3f ms (in the server: p99 %.3f ms); server RSS sampled max "
+                "%.1f MiB\n",
                 what, (unsigned long long)events, (unsigned long long)verdicts,
-                (unsigned long long)lost, p50_ms, p99_ms, max_ms, peak_rss_mib);
+                (unsigned long long)lost, p50_ms, p99_ms, max_ms, server_p99_ms, peak_rss_mib);
   }
 };
 
@@ -96,7 +98,7 @@ struct NormalResult {
 NormalResult RunNormal(v1::MonitorService::Stub& stub, const std::vector<pmon::Sample>& rec,
                        double seconds, pid_t server) {
   NormalResult out;
-  std::vector<std::int64_t> send_ns, latencies;
+  std::vector<std::int64_t> send_ns, latencies, server_ns;
   auto ctx = Ctx(static_cast<int>(seconds) + 60);
   auto call = stub.Monitor(ctx.get());
   std::mutex mu;
@@ -111,6 +113,7 @@ NormalResult RunNormal(v1::MonitorService::Stub& stub, const std::vector<pmon::S
         const std::size_t b = static_cast<std::size_t>(
             (r.verdict().window_end_stamp_ns() / kPeriodNs - 1) / kNormalBatch);
         if (b < send_ns.size()) latencies.push_back(now - send_ns[b]);
+        server_ns.push_back(r.verdict().timings().server_ns());
       }
     }
   });
@@ -140,6 +143,10 @@ NormalResult RunNormal(v1::MonitorService::Stub& stub, const std::vector<pmon::S
     out.p50_ms = pmon::eval::PercentileOfSorted(ms, 0.5);
     out.p99_ms = pmon::eval::PercentileOfSorted(ms, 0.99);
     out.max_ms = ms.back();
+    std::sort(server_ns.begin(), server_ns.end());
+    std::vector<double> sms(server_ns.begin(), server_ns.end());
+    for (double& v : sms) v *= 1e-6;
+    out.server_p99_ms = pmon::eval::PercentileOfSorted(sms, 0.99);
   }
   return out;
 }
@@ -210,8 +217,7 @@ int main(int argc, char** argv) {
   }
   std::vector<std::string> argv_server = {
       server_bin, "--listen", "127.0.0.1:0", "--plugin-dir", plugin_dir, "--data-dir",
-      dir.string(), "--task",
-      (dir / "task.textproto").string(), "--features",
+      dir.string(), "--task", (dir / "task.textproto").string(), "--features",
       R"({"type":"raw","mode":"samples","frames":15})", "--detector",
       R"({"delta_t_s":0.002,"delta_f":10000,"holdoff_samples":)" + std::to_string(holdoff) + "}",
       "--plugin", "centroid"};

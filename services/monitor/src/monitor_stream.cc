@@ -87,6 +87,7 @@ bool MonitorStream::RunSlice() {
       return false;
     }
     checked_ = true;
+    request_ = v1::MonitorRequest();  // the batch is in samples_: free its message now, not after
   } else if (Abandoned()) {
     next_ = samples_.size();  // nobody will read the rest's verdicts; the next read ends the call
   } else {

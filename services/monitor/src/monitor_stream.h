@@ -14,7 +14,8 @@
 // slices wait until the client has read them all. Verdicts keep their order and each event gets
 // exactly one: the pipeline sees the same samples in the same order, only in pieces, and one
 // thread at a time (the gRPC thread, or a worker between Submit and the StartRead that ends the
-// batch).
+// batch). Handing a batch to the workers allocates nothing (the scheduler's queue is sized to
+// max_streams).
 //
 // Edge checks per batch (each ends the stream with its status): ValidateBatch (INVALID_ARGUMENT
 // naming batch, sample and field), the frame against the task's (INVALID_ARGUMENT naming both,
@@ -42,9 +43,8 @@
 
 namespace pmon::monitor {
 
-class MonitorStream final
-    : public grpc::ServerBidiReactor<v1::MonitorRequest, v1::MonitorResponse>,
-      private SliceTask {
+class MonitorStream final : public grpc::ServerBidiReactor<v1::MonitorRequest, v1::MonitorResponse>,
+                            private SliceTask {
  public:
   // Starts reading, or finishes at once with RESOURCE_EXHAUSTED beyond max_streams (or the
   // pipeline's error). Deletes itself in OnDone. `slices` (the server's, for the large batches)
@@ -57,19 +57,19 @@ class MonitorStream final
   void OnDone() override;
 
  private:
-  bool RunSlice() override;  // on a SliceScheduler worker
-  absl::Status Handle();     // the request's edge checks; a batch's samples into samples_
+  bool RunSlice() override;    // on a SliceScheduler worker
+  absl::Status Handle();       // the request's edge checks; a batch's samples into samples_
   void Push(std::size_t end);  // samples_[next_, end) into the pipeline
-  void ReadNext();           // after a request: read the next one unless the queue is full
-  bool Abandoned();          // the call is cancelled or a write failed
-  void Refresh();  // the installed fusion and novelty, between windows
+  void ReadNext();             // after a request: read the next one unless the queue is full
+  bool Abandoned();            // the call is cancelled or a write failed
+  void Refresh();              // the installed fusion and novelty, between windows
   void ReleaseLargeBuffers();  // after a batch beyond limits.stream_keep_samples (limits.h)
   void Enqueue(v1::MonitorResponse r);
   void FinishWhenDrained(grpc::Status status);
 
   MonitorHost* host_;
   std::shared_ptr<StreamCounters> counters_;
-  HostFusion fusion_;  // before pipeline_, which points to it
+  HostFusion fusion_;                           // before pipeline_, which points to it
   std::optional<belief::WindowBelief> belief_;  // the same
   std::unique_ptr<Pipeline> pipeline_;
   Pipeline::Sink sink_;

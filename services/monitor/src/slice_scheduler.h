@@ -8,8 +8,10 @@
 // SliceTask: `workers` threads take the queued tasks in turn, first come first served, run one
 // slice of each (RunSlice: about slice_samples samples) and put it back at the tail while it has
 // more. So the large batches of N streams share the workers evenly (round-robin per stream), a
-// worker is never held by one stream for more than a slice, and gRPC's threads never run a large
-// batch's pipeline: a small batch of another stream waits for no large batch at all, only for CPU.
+// worker is held by one stream for one slice at a time (a stream's first turn checks and converts
+// its whole batch: linear, but far cheaper per sample than the pipeline), and gRPC's threads never
+// run a large batch's pipeline: a small batch of another stream waits for no large batch at all,
+// only for CPU — and the workers can run at a lower priority (`nice`) so that it gets that first.
 //
 // Threading: Submit may be called from any thread. A task is queued at most once at a time (its
 // owner's duty: a stream submits itself only when it is neither queued nor running). RunSlice

@@ -141,9 +141,9 @@ TEST_P(MonitorServerTest, AHugeBatchAndSmallBatchesOnTwoStreamsBothGetAllTheirVe
   const std::vector<Sample> huge = Repeated(data_->stream, kCopies);
   std::vector<v1::MonitorRequest> small;
   for (std::size_t i = 0; i < data_->stream.size(); i += kBatch) {
-    small.push_back(BatchRequest(std::span(data_->stream)
-                                     .subspan(i, std::min<std::size_t>(kBatch,
-                                                                       data_->stream.size() - i))));
+    small.push_back(
+        BatchRequest(std::span(data_->stream)
+                         .subspan(i, std::min<std::size_t>(kBatch, data_->stream.size() - i))));
   }
   Responses big;
   std::thread huge_client([&] { big = Send(stub_.get(), {BatchRequest(huge)}); });
