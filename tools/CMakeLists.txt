@@ -2,7 +2,7 @@
 # that registers itself (pmon/commands.h), so a new group needs no edit here.
 file(GLOB PMON_COMMAND_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/pmon/*_commands.cc)
 add_executable(pmon pmon/main.cc pmon/command_support.cc ${PMON_COMMAND_SOURCES})
-target_link_libraries(pmon PRIVATE pmon::framework pmon::paths pmon::flags CLI11::CLI11
+target_link_libraries(pmon PRIVATE pmon::framework pmon::paths pmon::flags pmon::service_common CLI11::CLI11
                       nlohmann_json::nlohmann_json absl::strings)
 target_compile_definitions(pmon PRIVATE PMON_VERSION="${PROJECT_VERSION}")
 # Command groups that need more than the framework: their libraries are linked when they exist
@@ -58,6 +58,7 @@ if(PMON_BUILD_TESTS)
       WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
   endfunction()
   set(_task ${CMAKE_SOURCE_DIR}/tasks/l_shape_planar.textproto)
+  find_program(PMON_PYTHON3 python3 REQUIRED)
   set(_cli_out ${CMAKE_BINARY_DIR}/pmon_cli_test)
   file(MAKE_DIRECTORY ${_cli_out})
   pmon_cli_test(pmon_cli_unknown_command bogus EXIT 2 MATCH "pmon: unknown command 'bogus'")
@@ -154,5 +155,37 @@ if(PMON_BUILD_TESTS)
                   MATCH "^\\{\"iterations\":\\[\\{\"iteration\":1,\"loglik\":-[0-9.e+-]+,\"ms\":[0-9.e+-]+\\}.*\\],\"final_loglik\":-[0-9.e+-]+,\"converged\":(true|false),\"kernels\":\"[a-z0-9+]+\",\"out\":\"[^\"]*fitted.json\"\\}")
     set_tests_properties(pmon_cli_hmm_score_json pmon_cli_hmm_fit_json PROPERTIES
                          FIXTURES_REQUIRED pmon_cli_seqs)
+    # Logging of the long commands (commands.h, docs/observability.md): with --log-format json
+    # and no progress (--quiet --log-level info) every stderr line is a JSON object with the
+    # promised fields, stdout stays the one --json object; a failure is logged before the exit.
+    set(_json_logs ${PMON_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/test/json_logs.py)
+    add_test(NAME pmon_cli_hmm_fit_json_logs
+      COMMAND ${_json_logs} --exit 0 --stdout-json --all-json
+              --expect command_start:model,data,covariance,max_iterations
+              --expect training_done:iterations,final_loglik,converged,seconds
+              --expect file_written:flag,path,bytes
+              --expect command_done:exit_code,duration_s,iterations,final_loglik,converged --
+              $<TARGET_FILE:pmon> hmm fit --model ${CMAKE_CURRENT_SOURCE_DIR}/test/hmm_model.json
+              --data ${_cli_out}/seqs.csv --iterations 3 --out ${_cli_out}/fitted_logs.json --json
+              --log-format json --quiet --log-level info)
+    add_test(NAME pmon_cli_hmm_fit_failure_logged
+      COMMAND ${_json_logs} --exit 2 --expect command_start:model,data
+              --expect command_failed:exit_code,duration_s,error --
+              $<TARGET_FILE:pmon> hmm fit --model ${CMAKE_CURRENT_SOURCE_DIR}/test/hmm_model.json
+              --data ${_cli_out}/absent.csv --iterations 2 --out ${_cli_out}/never.json
+              --log-format json)
+    set_tests_properties(pmon_cli_hmm_fit_json_logs PROPERTIES FIXTURES_REQUIRED pmon_cli_seqs)
+  endif()
+  if(TARGET pmon_sim)
+    # simulate --json with JSON logs and its progress (not --quiet): the plain progress line stays
+    # on stderr beside the log lines, with no carriage return; stdout parses.
+    add_test(NAME pmon_cli_simulate_json_logs
+      COMMAND ${PMON_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/test/json_logs.py --exit 0 --stdout-json
+              --forbid "\\r"
+              --expect command_start:mode,task,seed,examples_per_event,out
+              --expect file_written:flag,path,bytes
+              --expect command_done:exit_code,duration_s,examples,failed_examples,wall_s --
+              $<TARGET_FILE:pmon> simulate --task ${_task} --events e1 --examples-per-event 1
+              --seed 3 --json --out ${_cli_out}/one_logs.pmds --log-format json)
   endif()
 endif()

@@ -9,7 +9,6 @@
 #include <cstdio>
 #include <ctime>
 #include <fstream>
-#include <iostream>
 #include <limits>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -308,6 +307,9 @@ absl::StatusOr<SimEvalResult> SimEvaluate(const SimEvalOptions& o) {
     }
     r.train_seconds[name] =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (mon.info().needs_training) {
+      Say(o, "trained " + name + " in " + std::to_string(r.train_seconds[name]) + " s");
+    }
     Say(o, name + ": recognising " + std::to_string(calib_idx.size()) + " calibration and " +
                std::to_string(test_idx.size() + robust_idx.size()) + " test windows");
     calib_ans.push_back(RunMonitor(mon, task, *calib, calib_idx));
@@ -651,46 +653,6 @@ std::string SimEvalCsv(const SimEvalResult& r) {
     }
   }
   return os.str();
-}
-
-int RunSimEval(const SimEvalOptions& options) {
-  auto r = SimEvaluate(options);
-  if (!r.ok()) {
-    std::cerr << "pmon eval: " << r.status().message() << "\n";
-    return r.status().code() == absl::StatusCode::kInvalidArgument ||
-                   r.status().code() == absl::StatusCode::kNotFound ||
-                   r.status().code() == absl::StatusCode::kFailedPrecondition
-               ? 2
-               : 1;
-  }
-  if (options.json) {
-    std::cout << SimEvalJson(*r) << std::endl;
-  } else {
-    std::cout << SimEvalTable(*r) << std::flush;
-  }
-  if (!options.csv.empty()) {
-    std::ofstream out(options.csv);
-    out << SimEvalCsv(*r);
-    if (!out) {
-      std::cerr << "pmon eval: cannot write --csv " << options.csv << "\n";
-      return 1;
-    }
-  }
-  if (!options.fusion_out.empty()) {
-    std::ofstream out(options.fusion_out);
-    out << r->fusion_json << "\n";
-    if (!out) {
-      std::cerr << "pmon eval: cannot write --fusion-out " << options.fusion_out << "\n";
-      return 1;
-    }
-  }
-  if (!options.report_dir.empty()) {
-    if (auto s = WriteSimEvalPictures(*r, options.report_dir); !s.ok()) {
-      std::cerr << "pmon eval: " << s.message() << "\n";
-      return 1;
-    }
-  }
-  return 0;
 }
 
 }  // namespace pmon::eval

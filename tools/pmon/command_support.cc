@@ -1,15 +1,17 @@
-// The shared habits of the pmon commands (commands.h): failure messages, output-path checks, the
-// seed validator and the progress reporter.
+// The shared habits of the pmon commands (commands.h): failure messages, the run's log lines,
+// output-path checks, the seed validator and the progress reporter.
 #include <unistd.h>
 
 #include <algorithm>
 #include <charconv>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <string>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "commands.h"
@@ -28,10 +30,82 @@ double NowS() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
+// The one command this process runs (main.cc runs one action).
+struct RunState {
+  double t0 = NowS();
+  bool started = false;
+  bool done = false;
+  std::string error;  // the last Fail message
+};
+
+RunState& Run() {
+  static RunState run;
+  return run;
+}
+
 }  // namespace
 
 int Fail(std::string_view command, const absl::Status& status, int exit_code) {
   std::cerr << command << ": " << status.message() << "\n";
+  Run().error = std::string(status.message());
+  return exit_code;
+}
+
+service::LoggingOptions& LogOptions() {
+  static service::LoggingOptions options;
+  return options;
+}
+
+double RunSeconds() { return NowS() - Run().t0; }
+
+double RoundedSeconds(double seconds) { return std::round(seconds * 1000) / 1000; }
+
+void LogStart(std::initializer_list<service::LogField> fields) {
+  Run().started = true;
+  service::Log(service::LogLevel::kInfo, "command_start", fields);
+}
+
+int LogDone(int exit_code, std::initializer_list<service::LogField> figures) {
+  return LogDone(exit_code, std::span<const service::LogField>(figures.begin(), figures.size()));
+}
+
+int LogDone(int exit_code, std::span<const service::LogField> figures) {
+  std::vector<service::LogField> fields = {{"exit_code", exit_code},
+                                           {"duration_s", RoundedSeconds(RunSeconds())}};
+  fields.insert(fields.end(), figures.begin(), figures.end());
+  if (exit_code != kExitOk && !Run().error.empty()) fields.push_back({"error", Run().error});
+  Run().done = true;
+  service::Log(exit_code == kExitOk ? service::LogLevel::kInfo : service::LogLevel::kError,
+               "command_done", std::span<const service::LogField>(fields));
+  return exit_code;
+}
+
+void LogFileWritten(std::string_view flag, const std::filesystem::path& path) {
+  std::error_code ec;
+  const auto bytes = std::filesystem::file_size(path, ec);
+  if (ec) {
+    service::Log(service::LogLevel::kInfo, "file_written",
+                 {{"flag", flag}, {"path", path.string()}});
+  } else {
+    service::Log(service::LogLevel::kInfo, "file_written",
+                 {{"flag", flag}, {"path", path.string()}, {"bytes", bytes}});
+  }
+}
+
+absl::Status BeginRun(const std::string& command) {
+  Run() = RunState();
+  return service::InitLogging(LogOptions(), command);
+}
+
+int EndRun(int exit_code) {
+  const RunState& run = Run();
+  if (run.started && !run.done) {
+    std::vector<service::LogField> fields = {{"exit_code", exit_code},
+                                             {"duration_s", RoundedSeconds(RunSeconds())}};
+    if (!run.error.empty()) fields.push_back({"error", run.error});
+    service::Log(service::LogLevel::kError, "command_failed",
+                 std::span<const service::LogField>(fields));
+  }
   return exit_code;
 }
 
@@ -115,11 +189,12 @@ void Progress::EndBarLocked() {
 }
 
 void Progress::Note(std::string_view line) {
-  if (quiet_) return;
+  if (!service::LogEnabled(service::LogLevel::kInfo)) return;
   std::lock_guard<std::mutex> l(mu_);
   EndBarLocked();
-  std::fprintf(stderr, "[%.1f s] %.*s\n", NowS() - t0_, static_cast<int>(line.size()), line.data());
   std::fflush(stderr);
+  service::Log(service::LogLevel::kInfo, "milestone",
+               {{"note", line}, {"elapsed_s", RoundedSeconds(NowS() - t0_)}});
 }
 
 void Progress::Count(int done, int total, std::string_view unit) {

@@ -18,14 +18,22 @@
 namespace pmon::cli {
 namespace {
 
-int RunDemoCommand(const demo::DemoOptions& options, bool json, bool quiet) {
+int RunDemoCommand(const demo::DemoOptions& options, bool json) {
   const auto t0 = std::chrono::steady_clock::now();
   auto wall = [&] {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   };
   auto setup = demo::PrepareDemo(options);
   if (!setup.ok()) return Fail("pmon demo", setup.status(), kExitUsage);
-  Progress progress("pmon demo", quiet);
+  LogStart({{"task", options.task},
+            {"monitors", options.monitors},
+            {"fusion", options.fusion},
+            {"trials", options.trials},
+            {"examples_per_event", options.per_event},
+            {"seed", options.seed},
+            {"tls", options.tls},
+            {"out", setup->out.string()}});
+  Progress progress("pmon demo", Quiet());
   demo::DemoCallbacks callbacks;
   callbacks.note = [&](const std::string& line) { progress.Note(line); };
   callbacks.simulated = [&](int done, int total) {
@@ -37,11 +45,19 @@ int RunDemoCommand(const demo::DemoOptions& options, bool json, bool quiet) {
   if (auto st = demo::WriteReport(*setup, *run, score, wall()); !st.ok()) {
     Fail("pmon demo", st, kExitFailed);  // a missing picture is reported, not fatal
   }
-  progress.Note("report: " + (setup->out / "report.md").string());
+  LogFileWritten("--out", setup->out / "report.md");
   std::cout << (json ? demo::SummaryJson(*setup, *run, score, wall()) + "\n"
                      : demo::SummaryTable(*setup, *run, score, wall()))
             << std::flush;
-  return score.all_finished ? kExitOk : kExitFailed;
+  return LogDone(score.all_finished ? kExitOk : kExitFailed,
+                 {{"trials", static_cast<int>(run->trials.size())},
+                  {"reached_goal", score.reached},
+                  {"safe_stops", score.safe_stops},
+                  {"events", score.events},
+                  {"correct", score.correct},
+                  {"online_recognition_rate", score.rate},
+                  {"latency_ms_p50", score.latency_ms_p50},
+                  {"latency_ms_p99", score.latency_ms_p99}});
 }
 
 }  // namespace
@@ -49,7 +65,6 @@ int RunDemoCommand(const demo::DemoOptions& options, bool json, bool quiet) {
 void AddDemoCommands(CLI::App& app) {
   auto a = std::make_shared<demo::DemoOptions>();
   auto json = std::make_shared<bool>(false);
-  auto quiet = std::make_shared<bool>(false);
   auto* sub = app.add_subcommand(
       "demo",
       "The main job: closed-loop assembly on the simulated Scorbot with on-line recognition "
@@ -132,8 +147,7 @@ void AddDemoCommands(CLI::App& app) {
   sub->add_flag("--json", *json,
                 "print the figures as one JSON line: {\"trials\",\"reached_goal\",\"events\","
                 "\"online_recognition_rate\",\"latency_ms_p50\",\"latency_ms_p99\",…}");
-  sub->add_flag("--quiet", *quiet, "no progress on stderr");
-  OnRun(sub, [a, json, quiet] { return RunDemoCommand(*a, *json, *quiet); });
+  OnRun(sub, [a, json] { return RunDemoCommand(*a, *json); });
 }
 PMON_REGISTER_COMMANDS(AddDemoCommands, 90)
 

@@ -87,7 +87,7 @@ nlohmann::json ReportJson(const eval::DetectionReport& rep, int trials, double t
         {"false_alarms_before", c.false_alarms_before},
         {"false_alarms_after", c.false_alarms_after},
         {"lag_p50_s", l == rep.lags_per_event.end() ? nlohmann::json()
-                                                     : nlohmann::json(Quantile(l->second, 0.5))}};
+                                                    : nlohmann::json(Quantile(l->second, 0.5))}};
   }
   j["false_alarms_before"] = rep.total.false_alarms_before;
   j["false_alarms_after"] = rep.total.false_alarms_after;
@@ -132,11 +132,28 @@ void PrintReport(const eval::DetectionReport& rep, int trials, double tolerance,
       Quantile(rep.lags_s, 0.0), Quantile(rep.lags_s, 1.0));
 }
 
+// The figures a detector run ends with (its `command_done` line).
+int LogDetectionDone(const eval::DetectionReport& rep, int trials) {
+  return LogDone(kExitOk, {{"trials", trials},
+                           {"labelled", rep.total.labelled},
+                           {"hits", rep.total.hits},
+                           {"false_alarms", rep.total.false_alarms},
+                           {"false_alarms_per_minute", rep.total.FalseAlarmsPerMinute()},
+                           {"f1", rep.total.F1()}});
+}
+
 int RunCalibrate(const CalibrateArgs& a) {
+  if (auto st = CheckOutputFile("--out", a.out); !st.ok()) {
+    return Fail("pmon detector calibrate", st, kExitUsage);
+  }
+  LogStart({{"data", a.data},
+            {"folds", a.folds},
+            {"rule", a.rule},
+            {"tolerance_s", a.tolerance},
+            {"budget_per_min", a.budget}});
   auto d = ReadDataset(a.data);
   if (!d.ok()) {
-    std::cerr << "pmon detector calibrate: " << d.status().message() << "\n";
-    return 2;
+    return Fail("pmon detector calibrate", d.status(), 2);
   }
   eval::DetectorSearch s;
   s.sample_rate_hz = d->header.sample_rate_hz();
@@ -171,17 +188,18 @@ int RunCalibrate(const CalibrateArgs& a) {
   const std::vector<pmon::v1::TrialRecord> records = logs::RecordsOf(*d);
   auto r = eval::CalibrateDetectorOnRecords(records, s, a.folds, a.seed);
   if (!r.ok()) {
-    std::cerr << "pmon detector calibrate: " << r.status().message() << "\n";
-    return 2;
+    return Fail("pmon detector calibrate", r.status(), 2);
   }
   const std::string detector = eval::DetectorJson(r->detector);
   if (!a.out.empty()) {
     std::ofstream out(a.out);
     out << detector << "\n";
+    out.close();
     if (!out) {
-      std::cerr << "pmon detector calibrate: cannot write " << a.out << "\n";
-      return 2;
+      return Fail("pmon detector calibrate", absl::UnavailableError("cannot write --out " + a.out),
+                  kExitFailed);
     }
+    LogFileWritten("--out", a.out);
   }
   const auto& cv = r->cross_validated;
   const int trials = static_cast<int>(records.size());
@@ -201,7 +219,7 @@ int RunCalibrate(const CalibrateArgs& a) {
       j["fold_detectors"].push_back(nlohmann::json::parse(eval::DetectorJson(f.detector)));
     }
     std::cout << j.dump() << "\n";
-    return 0;
+    return LogDetectionDone(cv, trials);
   }
   std::printf(
       "%d trials, %d labelled changes; %d-fold CV by trial; %d detectors compared per "
@@ -210,7 +228,7 @@ int RunCalibrate(const CalibrateArgs& a) {
   PrintReport(cv, trials, a.tolerance, "cross-validated");
   std::printf("detector (chosen on every trial): %s%s%s\n", detector.c_str(),
               a.out.empty() ? "" : " → ", a.out.c_str());
-  return 0;
+  return LogDetectionDone(cv, trials);
 }
 
 struct ScoreArgs {
@@ -220,6 +238,7 @@ struct ScoreArgs {
 };
 
 int RunScore(const ScoreArgs& a) {
+  LogStart({{"data", a.data}, {"detector", a.detector}, {"tolerance_s", a.tolerance}});
   auto d = ReadDataset(a.data);
   if (!d.ok()) return Fail("pmon detector score", d.status(), kExitUsage);
   auto det = DetectorArg("--detector", a.detector, d->header.sample_rate_hz());
@@ -231,12 +250,12 @@ int RunScore(const ScoreArgs& a) {
     nlohmann::json j = ReportJson(rep, trials, a.tolerance);
     j["detector"] = nlohmann::json::parse(eval::DetectorJson(*det));
     std::cout << j.dump() << "\n";
-    return kExitOk;
+    return LogDetectionDone(rep, trials);
   }
   std::printf("%d trials, %d labelled changes; detector %s\n\n", trials, rep.total.labelled,
               eval::DetectorJson(*det).c_str());
   PrintReport(rep, trials, a.tolerance, "scored");
-  return kExitOk;
+  return LogDetectionDone(rep, trials);
 }
 
 }  // namespace

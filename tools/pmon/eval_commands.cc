@@ -11,10 +11,12 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
@@ -43,7 +45,7 @@ nlohmann::json ConfusionJson(const eval::ConfusionMatrix& m) {
 void AddEvalDataOptions(CLI::App* ev);
 bool EvalDataGiven();
 int RunEvalData(const std::string& config, std::vector<std::filesystem::path> plugin_dirs,
-                bool json, bool quiet, int folds, const std::string& task,
+                bool json, int folds, const std::string& task,
                 const std::vector<std::string>& monitors);
 
 namespace {
@@ -56,7 +58,6 @@ struct EvalOptions {
   int permutation_repeats = -2;  // -2: from the configuration
   std::vector<std::string> plugin_dirs;
   bool json = false;
-  bool quiet = false;
 };
 
 nlohmann::json MethodJson(const eval::MethodResult& m) {
@@ -221,41 +222,66 @@ int RunUci(const EvalOptions& o) {
   if (o.folds > 0) cfg.folds = o.folds;
   if (o.repeats > 0) cfg.repeats = o.repeats;
   if (o.permutation_repeats >= -1) cfg.permutation_repeats = o.permutation_repeats;
+  std::string files;
+  for (const auto& path : o.uci) files += (files.empty() ? "" : ",") + path;
+  LogStart({{"mode", "uci"},
+            {"config", cfg.source},
+            {"uci", files},
+            {"plugin", cfg.plugin},
+            {"folds", cfg.folds},
+            {"repeats", cfg.repeats}});
 
   PluginLoader loader(PluginDirs(o.plugin_dirs));
   auto loaded = loader.LoadByName(cfg.plugin);
   if (!loaded.ok()) {
-    std::cerr << "pmon eval: plugin '" << cfg.plugin << "': " << loaded.status().message()
-              << " (plugin directories:";
-    for (const auto& d : loader.directories()) std::cerr << " " << d.string();
-    std::cerr << "; set --plugin-dir or PMON_PLUGIN_DIR)\n";
-    return 2;
+    std::string dirs;
+    for (const auto& d : loader.directories()) dirs += " " + d.string();
+    return Fail("pmon eval",
+                absl::Status(loaded.status().code(),
+                             absl::StrCat("plugin '", cfg.plugin, "': ", loaded.status().message(),
+                                          " (plugin directories:", dirs,
+                                          "; set --plugin-dir or PMON_PLUGIN_DIR)")),
+                kExitUsage);
   }
   GuardedMonitor monitor(loaded->plugin);
   int rc = 0;
+  int evaluated = 0;
   for (const auto& path : o.uci) {
     auto imp = eval::ImportUci(path);
-    if (!imp.ok()) {
-      std::cerr << "pmon eval: " << imp.status().message() << "\n";
-      return 2;
-    }
-    if (imp->checksum.rfind("MISMATCH", 0) == 0)
+    if (!imp.ok()) return Fail("pmon eval", imp.status(), kExitUsage);
+    if (imp->checksum.rfind("MISMATCH", 0) == 0) {
       std::cerr << "pmon eval: WARNING " << imp->checksum << "\n";
+      service::Log(service::LogLevel::kWarn, "checksum_mismatch",
+                   {{"file", imp->file}, {"checksum", imp->checksum}});
+    }
     auto task = eval::ClassificationTask(imp->dataset.header);
     if (!task.ok()) {
-      std::cerr << "pmon eval: " << imp->file << ": " << task.status().message() << "\n";
-      return 2;
+      return Fail("pmon eval",
+                  absl::Status(task.status().code(),
+                               imp->file + ": " + std::string(task.status().message())),
+                  kExitUsage);
     }
-    Progress lines("pmon eval", o.quiet);
+    Progress lines("pmon eval", Quiet());
     const eval::Progress progress = [&](std::string_view line) {
       lines.Note(absl::StrCat(imp->file, ": ", std::string(line)));
     };
     auto r = eval::Evaluate(imp->dataset, *task, monitor, cfg, progress);
     if (!r.ok()) {
-      std::cerr << "pmon eval: " << imp->file << ": " << r.status().message() << "\n";
-      rc = 1;
+      Fail("pmon eval",
+           absl::Status(r.status().code(), imp->file + ": " + std::string(r.status().message())),
+           kExitFailed);
+      rc = kExitFailed;
       continue;
     }
+    ++evaluated;
+    service::Log(service::LogLevel::kInfo, "file_evaluated",
+                 {{"file", imp->file},
+                  {"n", r->n},
+                  {"accuracy_mean", r->monitor.Accuracy().mean},
+                  {"accuracy_sd", r->monitor.Accuracy().sd},
+                  {"majority_baseline", r->majority_baseline},
+                  {"seconds", r->seconds},
+                  {"train_seconds", r->train_seconds}});
     if (o.json) {
       std::cout << ResultJson(*imp, cfg, *r).dump() << std::endl;
     } else {
@@ -263,13 +289,80 @@ int RunUci(const EvalOptions& o) {
       std::fflush(stdout);
     }
   }
-  return rc;
+  return LogDone(rc, {{"files", o.uci.size()}, {"evaluated", evaluated}});
 }
 
 int RunEval(const EvalOptions& o) {
   if (!o.uci.empty()) return RunUci(o);
   std::cerr << "pmon eval: give a data source (--uci PATH/lpN.data)\n";
   return 2;
+}
+
+// Sim mode: evaluates, prints the table (or the JSON) to stdout, writes the CSV, the fusion model
+// and the pictures. 0 ok, 1 the evaluation or a write failed, 2 bad input.
+int RunSim(eval::SimEvalOptions so) {
+  std::string monitors;
+  for (const auto& m : so.monitors) monitors += (monitors.empty() ? "" : ",") + m;
+  LogStart({{"mode", "sim"},
+            {"config", so.config.string()},
+            {"train", so.train.string()},
+            {"calibration", so.calibration.string()},
+            {"test", so.test.string()},
+            {"robust_test", so.robust_test.string()},
+            {"monitors", monitors},
+            {"task", so.task.string()}});
+  Progress lines("pmon eval", Quiet());
+  so.progress = [&lines](std::string_view l) { lines.Note(l); };
+  auto r = eval::SimEvaluate(so);
+  if (!r.ok()) {
+    const absl::StatusCode c = r.status().code();
+    return Fail("pmon eval", r.status(),
+                c == absl::StatusCode::kInvalidArgument || c == absl::StatusCode::kNotFound ||
+                        c == absl::StatusCode::kFailedPrecondition
+                    ? kExitUsage
+                    : kExitFailed);
+  }
+  if (so.json) {
+    std::cout << eval::SimEvalJson(*r) << std::endl;
+  } else {
+    std::cout << eval::SimEvalTable(*r) << std::flush;
+  }
+  for (const auto& [flag, file, text] : {std::tuple{"--csv", so.csv, eval::SimEvalCsv(*r)},
+                                         {"--fusion-out", so.fusion_out, r->fusion_json + "\n"}}) {
+    if (file.empty()) continue;
+    std::ofstream out(file);
+    out << text;
+    out.close();
+    if (!out) {
+      return Fail("pmon eval",
+                  absl::UnavailableError(absl::StrCat("cannot write ", flag, " ", file.string())),
+                  kExitFailed);
+    }
+    LogFileWritten(flag, file);
+  }
+  if (!so.report_dir.empty()) {
+    if (auto s = eval::WriteSimEvalPictures(*r, so.report_dir); !s.ok()) {
+      return Fail("pmon eval", s, kExitFailed);
+    }
+    LogFileWritten("--report", so.report_dir);
+  }
+  // Each monitor's and policy's accuracy on the test set, as accuracy_<name>.
+  std::vector<std::string> keys;
+  std::vector<const eval::MethodStats*> methods;
+  for (const auto* group : {&r->test.monitors, &r->test.fusion}) {
+    for (const auto& m : *group) {
+      keys.push_back("accuracy_" + m.name);
+      methods.push_back(&m);
+    }
+  }
+  std::vector<service::LogField> figures = {
+      {"test_windows", r->test.monitors.empty() ? 0 : r->test.monitors.front().n},
+      {"train_windows", r->train_windows},
+      {"calibration_windows", r->calibration_windows}};
+  for (std::size_t i = 0; i < methods.size(); ++i) {
+    figures.push_back({keys[i], methods[i]->accuracy()});
+  }
+  return LogDone(kExitOk, std::span<const service::LogField>(figures));
 }
 
 int RunImportUci(const std::string& path, const std::string& out, bool json) {
@@ -339,7 +432,6 @@ void AddEvalCommands(CLI::App& app) {
                "One JSON object per file and line (JSONL): {\"file\":\"lp1\",\"n\":…,"
                "\"accuracy_mean\":…,\"accuracy_sd\":…,\"macro_f1_mean\":…,"
                "\"majority_baseline\":…,\"permuted_accuracy\":…,…}");
-  ev->add_flag("--quiet", o->quiet, "No progress lines on stderr");
   // Simulated-data mode (eval/include/pmon/eval/sim_eval.h, docs/eval.md): --train/--test.
   auto so = std::make_shared<eval::SimEvalOptions>();
   so->task = paths::DataFile(paths::kDefaultTask);
@@ -380,7 +472,7 @@ void AddEvalCommands(CLI::App& app) {
   OnRun(ev, [o, so, ev]() {
     if (EvalDataGiven()) {
       return RunEvalData(ConfigFile(o->config).string(), PluginDirs(o->plugin_dirs), o->json,
-                         o->quiet, o->folds, so->task,
+                         o->folds, so->task,
                          ev->count("--monitors") ? so->monitors : std::vector<std::string>{});
     }
     if (so->train.empty() && so->test.empty()) {
@@ -398,13 +490,11 @@ void AddEvalCommands(CLI::App& app) {
     if (auto st = CheckOutputFolder("--report", so->report_dir); !st.ok()) {
       return Fail("pmon eval", st, 2);
     }
-    so->config = o->config.empty() ? paths::DataFile(paths::kDefaultSimEvalConfig)
-                                   : ConfigFile(o->config);
+    so->config =
+        o->config.empty() ? paths::DataFile(paths::kDefaultSimEvalConfig) : ConfigFile(o->config);
     so->plugin_dirs = PluginDirs(o->plugin_dirs);
     so->json = o->json;
-    Progress lines("pmon eval", o->quiet);
-    so->progress = [&lines](std::string_view l) { lines.Note(l); };
-    return eval::RunSimEval(*so);
+    return RunSim(*so);
   });
 
   // `pmon dataset import-uci` joins the dataset group (registered before this one).

@@ -55,11 +55,12 @@ void AddEvalDataOptions(CLI::App* ev) {
   ev->add_option("--detector", a.detector,
                  "Data mode: detector JSON or a file holding it (pmon detector calibrate --out): "
                  "detector-placed windows and the end-to-end figure");
-  ev->add_option("--calibrate-detector", a.calibrate,
-                 "Data mode, without --detector: calibrate a detector inside each outer fold on its "
-                 "training trials' records (pmon detector calibrate's search): yes, no, or auto "
-                 "(yes when the data holds whole-trial records: pmon log import, or pmon simulate "
-                 "--record-hold)")
+  ev->add_option(
+        "--calibrate-detector", a.calibrate,
+        "Data mode, without --detector: calibrate a detector inside each outer fold on its "
+        "training trials' records (pmon detector calibrate's search): yes, no, or auto "
+        "(yes when the data holds whole-trial records: pmon log import, or pmon simulate "
+        "--record-hold)")
       ->capture_default_str();
   ev->add_option("--detector-budget-per-min", a.budget,
                  "Data mode, calibrated detector: false-alarm budget per minute of record")
@@ -85,13 +86,20 @@ void AddEvalDataOptions(CLI::App* ev) {
 bool EvalDataGiven() { return !Args().data.empty(); }
 
 int RunEvalData(const std::string& config, std::vector<std::filesystem::path> plugin_dirs,
-                bool json, bool quiet, int folds, const std::string& task_path,
+                bool json, int folds, const std::string& task_path,
                 const std::vector<std::string>& monitors) {
   const DataArgs& a = Args();
-  auto fail = [](const absl::Status& s, int code = 2) {
-    std::cerr << "pmon eval --data: " << s.message() << "\n";
-    return code;
+  auto fail = [](const absl::Status& s, int code = kExitUsage) {
+    return Fail("pmon eval --data", s, code);
   };
+  if (auto st = CheckOutputFile("--per-window", a.per_window); !st.ok()) return fail(st);
+  LogStart({{"mode", "data"},
+            {"config", config.empty() ? std::string("built-in") : config},
+            {"data", a.data},
+            {"task", task_path},
+            {"folds", folds > 0 ? folds : 5},
+            {"detector", a.detector.empty() ? std::string("none") : a.detector},
+            {"calibrate_detector", a.calibrate}});
   auto d = ReadDataset(a.data);
   if (!d.ok()) return fail(d.status());
   // "classification": one source state, one event per class of the header (the UCI sets).
@@ -142,9 +150,24 @@ int RunEvalData(const std::string& config, std::vector<std::filesystem::path> pl
     search.false_alarm_budget_per_min = a.budget;
     o.calibrate_detector = search;
   }
-  if (!quiet) o.progress = [](std::string_view l) { std::cerr << "eval: " << l << "\n"; };
+  Progress lines("pmon eval", Quiet());
+  o.progress = [&lines](std::string_view l) { lines.Note(l); };
   auto r = eval::EvaluateRecorded(*d, *task, o);
-  if (!r.ok()) return fail(r.status(), 1);
+  if (!r.ok()) return fail(r.status(), kExitFailed);
+  if (!a.per_window.empty()) LogFileWritten("--per-window", a.per_window);
+  // Each runnable monitor's accuracy at the onset, as accuracy_<name>, beside the baselines.
+  std::vector<std::string> keys;
+  for (const auto& m : r->monitors) keys.push_back("accuracy_" + m.name);
+  std::vector<service::LogField> figures = {
+      {"windows", r->windows},
+      {"trials", r->trials},
+      {"folds", r->folds},
+      {"accuracy_majority", r->majority.accuracy},
+      {"accuracy_nearest_centroid", r->nearest_centroid.accuracy}};
+  for (std::size_t i = 0; i < r->monitors.size(); ++i) {
+    if (r->monitors[i].runnable) figures.push_back({keys[i], r->monitors[i].at_onset.accuracy});
+  }
+  auto done = [&] { return LogDone(kExitOk, std::span<const service::LogField>(figures)); };
 
   if (json) {
     nlohmann::json j;
@@ -200,7 +223,7 @@ int RunEvalData(const std::string& config, std::vector<std::filesystem::path> pl
     }
     j["seconds"] = r->seconds;
     std::cout << j.dump() << "\n";
-    return 0;
+    return done();
   }
   std::printf(
       "%s: %d windows from %d trials, %d classes; %d-fold CV grouped by trial (trials in "
@@ -254,7 +277,7 @@ int RunEvalData(const std::string& config, std::vector<std::filesystem::path> pl
     std::printf(" %9.1f%%\n", 100 * r->nearest_centroid.per_class[e]);
   }
   if (!a.per_window.empty()) std::printf("\nper-window scores: %s\n", a.per_window.c_str());
-  return 0;
+  return done();
 }
 
 }  // namespace pmon::cli

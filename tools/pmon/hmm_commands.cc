@@ -55,16 +55,14 @@ double ThreadCpuUs() {
 
 // Returns the process exit code: 0 ok, 1 training/recognition failed, 2 bad input.
 int RunAnytime(const AnytimeArgs& a) {
-  auto fail = [](int code, const absl::Status& s) {
-    std::cerr << "pmon hmm anytime: " << s.message() << "\n";
-    return code;
-  };
+  auto fail = [](int code, const absl::Status& s) { return Fail("pmon hmm anytime", s, code); };
   eval::SimEvalConfig cfg;
   if (!a.config.empty()) {
     auto c = eval::LoadSimEvalConfig(ConfigFile(a.config));
     if (!c.ok()) return fail(2, c.status());
     cfg = *c;
   }
+  LogStart({{"config", cfg.source}, {"train", a.train}, {"test", a.test}, {"task", a.task}});
   auto task = TaskModel::FromTextFile(a.task);
   if (!task.ok()) return fail(2, task.status());
   auto train_data = ReadDataset(a.train);
@@ -89,8 +87,13 @@ int RunAnytime(const AnytimeArgs& a) {
   if (!conf.is_object())
     return fail(2, absl::InvalidArgumentError("hmm configuration: not a JSON object"));
   if (auto s = mon.Configure(conf.dump(), *task); !s.ok()) return fail(2, s);
+  const double train_t0 = RunSeconds();
   auto report = mon.Train(TrainingSet{train->windows});
   if (!report.ok()) return fail(1, report.status());
+  service::Log(service::LogLevel::kInfo, "training_done",
+               {{"plugin", "hmm"},
+                {"windows", train->windows.size()},
+                {"seconds", RoundedSeconds(RunSeconds() - train_t0)}});
   auto blob = mon.SaveModel();
   if (!blob.ok()) return fail(1, blob.status());
 
@@ -125,6 +128,13 @@ int RunAnytime(const AnytimeArgs& a) {
   const double rate = train_data->header.sample_rate_hz();
   // The feature frames are consecutive windows of samples_needed / T samples after the onset.
   const double ms_per_frame = 1e3 * (*stage)->samples_needed() / frames / rate;
+  auto accuracy = [](const AnytimePoint& p) { return static_cast<double>(p.correct) / p.n; };
+  auto done = [&] {
+    return LogDone(kExitOk, {{"test_windows", test->windows.size()},
+                             {"frames", frames},
+                             {"accuracy_first_frame", accuracy(points.front())},
+                             {"accuracy_all_frames", accuracy(points.back())}});
+  };
   if (a.json) {
     nlohmann::json j;
     j["train"] = a.train;
@@ -145,7 +155,7 @@ int RunAnytime(const AnytimeArgs& a) {
                              {"mean_recognize_cpu_us", p.cpu_us_sum / p.n}});
     }
     std::cout << j.dump() << "\n";
-    return 0;
+    return done();
   }
   std::printf("hmm plugin, anytime recognition: trained on %s (%zu windows), tested on %s (%zu)\n",
               a.train.c_str(), train->windows.size(), a.test.c_str(), test->windows.size());
@@ -157,7 +167,7 @@ int RunAnytime(const AnytimeArgs& a) {
                 100.0 * p.correct / p.n, p.correct, p.n, p.confidence_sum / p.n,
                 p.cpu_us_sum / p.n);
   }
-  return 0;
+  return done();
 }
 
 }  // namespace
@@ -217,31 +227,33 @@ void AddHmmCommands(CLI::App& app) {
                 "iteration lines");
   OnRun(fit, [fa]() {
     if (auto s = CheckOutputFile("--out", fa->out); !s.ok()) return Fail("pmon hmm fit", s, 2);
+    LogStart({{"model", fa->model},
+              {"data", fa->data},
+              {"covariance", fa->covariance},
+              {"max_iterations", fa->iterations}});
     auto model = hmm::ReadModel(fa->model);
     if (!model.ok()) {
-      std::cerr << "pmon hmm fit: " << model.status().message() << "\n";
-      return 2;
+      return Fail("pmon hmm fit", model.status(), 2);
     }
     auto data = hmm::ReadSequencesCsv(fa->data);
     if (!data.ok()) {
-      std::cerr << "pmon hmm fit: " << data.status().message() << "\n";
-      return 2;
+      return Fail("pmon hmm fit", data.status(), 2);
     }
     hmm::TrainOptions o;
     o.max_iterations = fa->iterations;
     o.tolerance = fa->tolerance;
     // The plugin's mapping of its "covariance" choice onto the trainer's options.
-    o.covariance = fa->covariance == "diagonal" ? hmm::CovarianceKind::kDiagonal
-                                                : hmm::CovarianceKind::kFull;
+    o.covariance =
+        fa->covariance == "diagonal" ? hmm::CovarianceKind::kDiagonal : hmm::CovarianceKind::kFull;
     o.prior_frames = fa->covariance == "shrinkage" ? fa->prior_frames : 0.0;
     o.shrinkage = fa->covariance == "shrinkage" ? fa->shrinkage : 0.0;
     o.covariance_floor = fa->covariance == "full" ? 0.0 : fa->floor;
     o.threads = fa->threads;
     auto bw = hmm::BaumWelch::Create(*data, model->dim(), o);
     if (!bw.ok()) {
-      std::cerr << "pmon hmm fit: " << bw.status().message() << "\n";
-      return 2;
+      return Fail("pmon hmm fit", bw.status(), 2);
     }
+    const double fit_t0 = RunSeconds();
     nlohmann::ordered_json iterations = nlohmann::ordered_json::array();
     auto summary = bw->Fit(*model, [&](const hmm::IterationReport& r) {
       if (fa->json) {
@@ -254,13 +266,24 @@ void AddHmmCommands(CLI::App& app) {
       std::fflush(stdout);
     });
     if (!summary.ok()) {
-      std::cerr << "pmon hmm fit: " << summary.status().message() << "\n";
-      return 1;
+      return Fail("pmon hmm fit", summary.status(), 1);
     }
+    service::Log(service::LogLevel::kInfo, "training_done",
+                 {{"iterations", summary->iterations.size()},
+                  {"final_loglik", summary->final_log_likelihood},
+                  {"converged", summary->converged},
+                  {"seconds", RoundedSeconds(RunSeconds() - fit_t0)}});
     if (auto s = hmm::WriteModel(fa->out, *model); !s.ok()) {
-      std::cerr << "pmon hmm fit: " << s.message() << "\n";
-      return 1;
+      return Fail("pmon hmm fit", s, 1);
     }
+    LogFileWritten("--out", fa->out);
+    auto done = [&] {
+      return LogDone(kExitOk, {{"iterations", summary->iterations.size()},
+                               {"final_loglik", summary->final_log_likelihood},
+                               {"converged", summary->converged},
+                               {"kernels", hmm::KernelIsa()},
+                               {"out", fa->out}});
+    };
     if (fa->json) {
       nlohmann::ordered_json j;
       j["iterations"] = iterations;
@@ -269,12 +292,12 @@ void AddHmmCommands(CLI::App& app) {
       j["kernels"] = hmm::KernelIsa();
       j["out"] = fa->out;
       std::cout << j.dump() << "\n";
-      return 0;
+      return done();
     }
     // stdout carries only the iteration lines (for comparison scripts); the summary goes to stderr.
     std::fprintf(stderr, "final loglik %.17g (%s), kernels %s\n", summary->final_log_likelihood,
                  summary->converged ? "converged" : "iteration limit", hmm::KernelIsa());
-    return 0;
+    return done();
   });
 
   auto sm = std::make_shared<std::string>();
@@ -289,13 +312,11 @@ void AddHmmCommands(CLI::App& app) {
   OnRun(score, [sm, sd, st, sj]() {
     auto model = hmm::ReadModel(*sm);
     if (!model.ok()) {
-      std::cerr << "pmon hmm score: " << model.status().message() << "\n";
-      return 2;
+      return Fail("pmon hmm score", model.status(), 2);
     }
     auto data = hmm::ReadSequencesCsv(*sd);
     if (!data.ok()) {
-      std::cerr << "pmon hmm score: " << data.status().message() << "\n";
-      return 2;
+      return Fail("pmon hmm score", data.status(), 2);
     }
     if (data->dim() != model->dim()) {
       std::cerr << "pmon hmm score: data dim = " << data->dim()
@@ -304,8 +325,7 @@ void AddHmmCommands(CLI::App& app) {
     }
     auto compiled = hmm::CompiledHmm::Compile(*model);
     if (!compiled.ok()) {
-      std::cerr << "pmon hmm score: " << compiled.status().message() << "\n";
-      return 2;
+      return Fail("pmon hmm score", compiled.status(), 2);
     }
     const double loglik = compiled->TotalLogLikelihood(*data, *st);
     if (*sj) {
@@ -342,17 +362,14 @@ void AddHmmCommands(CLI::App& app) {
     if (auto s = CheckOutputFile("--out", sa->out); !s.ok()) return Fail("pmon hmm sample", s, 2);
     auto model = hmm::ReadModel(sa->model);
     if (!model.ok()) {
-      std::cerr << "pmon hmm sample: " << model.status().message() << "\n";
-      return 2;
+      return Fail("pmon hmm sample", model.status(), 2);
     }
     if (auto c = hmm::CompiledHmm::Compile(*model); !c.ok()) {
-      std::cerr << "pmon hmm sample: " << c.status().message() << "\n";
-      return 2;
+      return Fail("pmon hmm sample", c.status(), 2);
     }
     const hmm::SequenceSet data = hmm::Sample(*model, sa->sequences, sa->length, sa->seed);
     if (auto s = hmm::WriteSequencesCsv(sa->out, data); !s.ok()) {
-      std::cerr << "pmon hmm sample: " << s.message() << "\n";
-      return 1;
+      return Fail("pmon hmm sample", s, 1);
     }
     if (sa->json) {
       nlohmann::ordered_json j;
@@ -374,10 +391,9 @@ void AddHmmCommands(CLI::App& app) {
   anytime->add_option("--config", aa->config,
                       "Evaluation configuration, a file or a shipped name (sim_default, paper): "
                       "features, pretrigger, hmm configuration; default: eval's built-in defaults");
-  anytime->add_option(
-      "--plugin-dir", aa->plugin_dirs,
-      "Plugin directory (repeatable; default PMON_PLUGIN_DIR, else "
-      "<prefix>/lib/pmon/plugins installed or <build>/plugins)");
+  anytime->add_option("--plugin-dir", aa->plugin_dirs,
+                      "Plugin directory (repeatable; default PMON_PLUGIN_DIR, else "
+                      "<prefix>/lib/pmon/plugins installed or <build>/plugins)");
   anytime->add_flag("--json", aa->json, "One JSON object instead of the table");
   OnRun(anytime, [aa]() { return RunAnytime(*aa); });
 }

@@ -28,8 +28,14 @@ bool RegisterCommands(AddCommands add, int order) {
   return true;
 }
 
+// Every command group, then the logging flags of every command that runs (commands.h): the
+// servers' --log-level, --log-format and --quiet, added here once for all.
 void AddAllCommands(CLI::App& app) {
   for (const auto& [_, add] : Groups()) add(app);
+  for (const auto& [sub, _] : Actions()) {
+    service::AddLoggingFlags(*sub, &LogOptions());
+    service::AddQuietFlag(*sub, &LogOptions());
+  }
 }
 
 // The command words of argv, followed down the groups: the first word that names no command of
@@ -75,13 +81,20 @@ int main(int argc, char** argv) {
     const int cli11 = app.exit(e);
     return cli11 == 0 ? pmon::cli::kExitOk : pmon::cli::kExitUsage;
   }
-  // The deepest subcommand that was given and has an action runs.
+  // The deepest subcommand that was given and has an action runs, its logger named after it.
+  std::string command = "pmon";
   for (CLI::App* sub = &app;;) {
     auto given = sub->get_subcommands();
     if (given.empty()) break;
     sub = given.front();
+    command += " " + sub->get_name();
     auto it = pmon::cli::Actions().find(sub);
-    if (it != pmon::cli::Actions().end() && sub->get_subcommands().empty()) return it->second();
+    if (it != pmon::cli::Actions().end() && sub->get_subcommands().empty()) {
+      if (absl::Status st = pmon::cli::BeginRun(command); !st.ok()) {
+        return pmon::cli::Fail(command, st, pmon::cli::kExitUsage);
+      }
+      return pmon::cli::EndRun(it->second());
+    }
   }
   std::cerr << "pmon: nothing to run; see pmon --help\n";
   return pmon::cli::kExitUsage;

@@ -62,7 +62,6 @@ struct SimArgs {
   bool sliding = false;
   double duration = 5.0;
   std::string pictures;
-  bool quiet = false;
   bool json = false;
   bool chain = false;
   int trials = 5;
@@ -96,8 +95,7 @@ int RunChainCommand(const TaskModel& task, const SimArgs& a, const std::vector<i
   }
   auto cell = sim::Cell::Create(task, sim::DrawScenario(go, 0, 0, 0));
   if (!cell.ok()) {
-    std::cerr << "pmon simulate --chain: " << cell.status().message() << "\n";
-    return 1;
+    return Fail("pmon simulate --chain", cell.status(), 1);
   }
   int reached = 0;
   nlohmann::ordered_json steps = nlohmann::ordered_json::array();
@@ -111,8 +109,7 @@ int RunChainCommand(const TaskModel& task, const SimArgs& a, const std::vector<i
     const sim::Pose start = geometry::PrimitiveStartPose(task, plan.front());
     auto r = sim::RunChain(**cell, plan, start, params, co);
     if (!r.ok()) {
-      std::cerr << "pmon simulate --chain: " << r.status().message() << "\n";
-      return 1;
+      return Fail("pmon simulate --chain", r.status(), 1);
     }
     for (std::size_t i = 0; i < r->steps.size(); ++i) {
       const auto& s = r->steps[i];
@@ -147,11 +144,13 @@ int RunChainCommand(const TaskModel& task, const SimArgs& a, const std::vector<i
     j["goal"] = task.state(task.event_to(plan.back())).name();
     j["steps"] = steps;
     std::cout << j.dump() << "\n";
-    return reached == a.trials ? 0 : 1;
+    return LogDone(reached == a.trials ? kExitOk : kExitFailed,
+                   {{"trials", a.trials}, {"reached", reached}});
   }
   std::printf("%d / %d trials reached %s (oracle triggers, MuJoCo ground truth)\n", reached,
               a.trials, task.state(task.event_to(plan.back())).name().c_str());
-  return reached == a.trials ? 0 : 1;
+  return LogDone(reached == a.trials ? kExitOk : kExitFailed,
+                 {{"trials", a.trials}, {"reached", reached}});
 }
 
 int RunSliding(const TaskModel& task, const SimArgs& a) {
@@ -161,21 +160,22 @@ int RunSliding(const TaskModel& task, const SimArgs& a) {
   so.noise_scale = a.noise_scale;
   auto rec = sim::RecordSliding(task, so);
   if (!rec.ok()) {
-    std::cerr << "pmon simulate --sliding: " << rec.status().message() << "\n";
-    return 1;
+    return Fail("pmon simulate --sliding", rec.status(), 1);
   }
   if (!a.out.empty()) {
     if (auto st = WriteCsv(a.out, *rec); !st.ok()) {
-      std::cerr << "pmon simulate --sliding: " << st.message() << "\n";
-      return 2;
+      return Fail("pmon simulate --sliding", st, 2);
     }
+    LogFileWritten("--out", a.out);
   }
   DetectorConfig dc;
   auto cal = CalibrateDetector(rec->samples, dc);
   if (!cal.ok()) {
-    std::cerr << "pmon simulate --sliding: " << cal.status().message() << "\n";
-    return 1;
+    return Fail("pmon simulate --sliding", cal.status(), 1);
   }
+  auto done = [&] {
+    return LogDone(kExitOk, {{"samples", rec->samples.size()}, {"delta_f", cal->delta_f}});
+  };
   if (a.json) {
     nlohmann::ordered_json j;
     j["samples"] = rec->samples.size();
@@ -188,7 +188,7 @@ int RunSliding(const TaskModel& task, const SimArgs& a) {
     j["max_h2"] = cal->max_h2;
     j["out"] = a.out;
     std::cout << j.dump() << "\n";
-    return 0;
+    return done();
   }
   std::printf("sliding record: %zu samples (%.1f s) along %s%s%s\n", rec->samples.size(),
               rec->samples.size() / rec->sample_rate_hz, "the top surface",
@@ -197,7 +197,7 @@ int RunSliding(const TaskModel& task, const SimArgs& a) {
       "calibration (ΔT = %.4f s, k = 3): mean H² = %.3f, σ = %.3f, ΔF² = %.3f, ΔF = %.3f "
       "N/s, max H² while sliding = %.3f\n",
       dc.delta_t_s, cal->mean_h2, cal->sigma_h2, cal->delta_f2, cal->delta_f, cal->max_h2);
-  return 0;
+  return done();
 }
 
 }  // namespace
@@ -234,7 +234,6 @@ void AddSimulateCommands(CLI::App& app) {
                 "Record sliding along a surface; print the ΔF calibration");
   sub->add_option("--duration", a->duration, "Sliding record length, s")->capture_default_str();
   sub->add_option("--pictures", a->pictures, "Write the realism pictures (SVG) into this folder");
-  sub->add_flag("--quiet", a->quiet, "No progress on stderr");
   sub->add_flag("--json", a->json,
                 "Print the figures as one JSON line: {\"examples\",\"dropped_attempts\","
                 "\"failed_examples\",\"simulated_s\",\"wall_s\",\"cpu_s\",\"out\","
@@ -272,10 +271,19 @@ void AddSimulateCommands(CLI::App& app) {
   OnRun(sub, [a]() {
     auto task = TaskModel::FromTextFile(a->task);
     if (!task.ok()) {
-      std::cerr << "pmon simulate: " << task.status().message() << "\n";
-      return 2;
+      return Fail("pmon simulate", task.status(), 2);
     }
     if (auto st = CheckOutputFile("--out", a->out); !st.ok()) return Fail("pmon simulate", st, 2);
+    LogStart({{"mode", a->sliding            ? "sliding"
+                       : a->chain            ? "chain"
+                       : a->pictures.empty() ? "dataset"
+                                             : "pictures"},
+              {"task", a->task},
+              {"seed", a->seed},
+              {"examples_per_event", a->per_event},
+              {"events", a->events.empty() ? std::string("all") : a->events},
+              {"fault", a->fault.empty() ? std::string("none") : a->fault},
+              {"out", a->out}});
     if (a->sliding) return RunSliding(*task, *a);
     sim::GeneratorOptions o;
     o.examples_per_event = a->per_event;
@@ -317,27 +325,33 @@ void AddSimulateCommands(CLI::App& app) {
       if (auto st = CheckOutputFolder("--pictures", a->pictures); !st.ok()) {
         return Fail("pmon simulate", st, 2);
       }
-      auto st = sim::WritePictures(*task, a->pictures, o.seed);
-      if (!st.ok()) {
-        std::cerr << "pmon simulate --pictures: " << st.message() << "\n";
-        return 1;
+      if (auto st = sim::WritePictures(*task, a->pictures, o.seed); !st.ok()) {
+        return Fail("pmon simulate --pictures", st, kExitFailed);
       }
-      return 0;
+      LogFileWritten("--pictures", a->pictures);
+      return LogDone(kExitOk);
     }
-    Progress progress("pmon simulate", a->quiet);
+    Progress progress("pmon simulate", Quiet());
     o.progress = [&progress](int done, int total) { progress.Count(done, total, "examples"); };
     sim::GenerationReport rep;
     auto ds = sim::GenerateDataset(*task, o, &rep);
     if (!ds.ok()) {
-      std::cerr << "pmon simulate: " << ds.status().message() << "\n";
-      return 1;
+      return Fail("pmon simulate", ds.status(), 1);
     }
     if (!a->out.empty()) {
       if (auto st = WriteDataset(a->out, *ds); !st.ok()) {
-        std::cerr << "pmon simulate: " << st.message() << "\n";
-        return 2;
+        return Fail("pmon simulate", st, 2);
       }
+      LogFileWritten("--out", a->out);
     }
+    auto done = [&] {
+      return LogDone(rep.failed_examples == 0 ? kExitOk : kExitFailed,
+                     {{"examples", ds->examples.size()},
+                      {"failed_examples", rep.failed_examples},
+                      {"simulated_s", rep.simulated_s},
+                      {"wall_s", rep.wall_s},
+                      {"cpu_s", rep.cpu_s}});
+    };
     if (a->json) {
       nlohmann::ordered_json j;
       int dropped = 0;
@@ -363,7 +377,7 @@ void AddSimulateCommands(CLI::App& app) {
       j["out"] = a->out;
       j["per_event"] = per;
       std::cout << j.dump() << "\n";
-      return rep.failed_examples == 0 ? 0 : 1;
+      return done();
     }
     std::printf("%-6s %-5s %-5s %8s %8s  %s\n", "event", "from", "to", "examples", "attempts",
                 "dropped (reason: count)");
@@ -385,7 +399,7 @@ void AddSimulateCommands(CLI::App& app) {
         ds->examples.size(), retries, rep.failed_examples, rep.simulated_s, rep.wall_s,
         rep.simulated_s / rep.wall_s, rep.simulated_s / std::max(rep.cpu_s, 1e-9),
         a->out.empty() ? "" : "; wrote ", a->out.c_str());
-    return rep.failed_examples == 0 ? 0 : 1;
+    return done();
   });
 }
 

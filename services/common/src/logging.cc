@@ -63,8 +63,8 @@ std::string_view LevelName(spdlog::level::level_enum l) {
 
 // RFC 8259 escaping by nlohmann::json (invalid UTF-8 is replaced, never thrown).
 void AppendJsonString(std::string& out, std::string_view s) {
-  out += nlohmann::json(std::string(s)).dump(-1, ' ', false,
-                                             nlohmann::json::error_handler_t::replace);
+  out +=
+      nlohmann::json(std::string(s)).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
 }
 
 template <typename T>
@@ -225,7 +225,7 @@ absl::Status InitLogging(const LoggingOptions& o, std::string_view program) {
   return absl::OkStatus();
 }
 
-std::string FormatEvent(bool json, std::string_view event, std::initializer_list<LogField> fields) {
+std::string FormatEvent(bool json, std::string_view event, std::span<const LogField> fields) {
   std::string out;
   if (json) {
     out += kEventKey;
@@ -248,11 +248,19 @@ std::string FormatEvent(bool json, std::string_view event, std::initializer_list
   return out;
 }
 
+std::string FormatEvent(bool json, std::string_view event, std::initializer_list<LogField> fields) {
+  return FormatEvent(json, event, std::span<const LogField>(fields.begin(), fields.size()));
+}
+
 bool LogIsJson() { return g_json.load(); }
 
 bool LogEnabled(LogLevel level) { return Logger().should_log(ToSpd(level)); }
 
 void Log(LogLevel level, std::string_view event, std::initializer_list<LogField> fields) {
+  Log(level, event, std::span<const LogField>(fields.begin(), fields.size()));
+}
+
+void Log(LogLevel level, std::string_view event, std::span<const LogField> fields) {
   spdlog::logger& logger = Logger();
   const auto l = ToSpd(level);
   if (!logger.should_log(l)) return;

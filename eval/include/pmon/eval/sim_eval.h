@@ -21,7 +21,7 @@
 // windows per event (in file order) and tests on the whole test set: the paper's Fig. 10.
 //
 // Threading: single-threaded apart from what the plugins do inside Train. Progress goes to the
-// callback (the CLI prints it on stderr).
+// callback (`pmon eval` logs each line as a milestone, tools/pmon/commands.h).
 
 #include <cstdint>
 #include <filesystem>
@@ -179,9 +179,5 @@ std::string SimEvalTable(const SimEvalResult& r);  // the terminal table
 std::string SimEvalJson(const SimEvalResult& r);   // {"monitors":{…},"fusion":{…},…}
 std::string SimEvalCsv(const SimEvalResult& r);
 absl::Status WriteSimEvalPictures(const SimEvalResult& r, const std::filesystem::path& dir);
-
-// The whole command: evaluates, prints the table (or the JSON) to stdout, writes CSV, pictures
-// and the fusion model. Returns the process exit code (0 ok, 1 evaluation failed, 2 bad input).
-int RunSimEval(const SimEvalOptions& options);
 
 }  // namespace pmon::eval

@@ -31,6 +31,7 @@
 #include <concepts>
 #include <cstdint>
 #include <initializer_list>
+#include <span>
 #include <string>
 #include <string_view>
 
@@ -110,9 +111,12 @@ struct LogField {
 bool LogEnabled(LogLevel level);
 bool LogIsJson();  // --log-format json is in effect
 void Log(LogLevel level, std::string_view event, std::initializer_list<LogField> fields = {});
+// The same with fields assembled at run time (a caller that adds its own to a caller's list).
+void Log(LogLevel level, std::string_view event, std::span<const LogField> fields);
 
 // The line's payload as the format writes it (without time, level and logger): what Log passes to
 // spdlog. Exposed for tests.
+std::string FormatEvent(bool json, std::string_view event, std::span<const LogField> fields);
 std::string FormatEvent(bool json, std::string_view event, std::initializer_list<LogField> fields);
 
 }  // namespace pmon::service
