@@ -3,7 +3,7 @@
 // promises (unary, Train) and async iterables (Monitor). Messages are plain objects with the
 // .proto's field names; 64-bit integers (stamps, counters) are BigInt both ways (src/int64.js).
 //
-//   const c = new MonitorClient('127.0.0.1:50051');
+//   const c = new MonitorClient('127.0.0.1:50051');   // TLS + token: { rootCa, token } (security.js)
 //   await c.waitReady();
 //   const { available } = await c.listPlugins();
 //   await c.loadPlugin('hmm', { covariance: 'floor', covariance_floor: 0.1 });   // its options
@@ -14,6 +14,7 @@ const protoLoader = require('@grpc/proto-loader');
 const { protoRoots, protoFiles, reflectionRoot } = require('./protos');
 const { withBigInts, forWire } = require('./int64');
 const { WRENCH, MOTION } = require('./dataset');
+const { secureChannel } = require('./security');
 
 const LOADER = { keepCase: true, longs: String, enums: String, defaults: true, oneofs: true };
 
@@ -86,18 +87,29 @@ function* batches(batch, size) {
 }
 
 class MonitorClient {
-  // `deadlineMs`: the deadline of every unary call.
-  constructor(address, { deadlineMs = 20000 } = {}) {
+  // `deadlineMs`: the deadline of every unary call. Plaintext by default; with `rootCa` TLS, the
+  // bearer `token` on every call, `clientCert`/`clientKey` for mutual TLS and `serverName` to
+  // verify another name than the address's host (security.js secureChannel). A token without
+  // rootCa is refused: it would cross in clear.
+  constructor(address, { deadlineMs = 20000, rootCa = null, token = null, clientCert = null,
+    clientKey = null, serverName = null } = {}) {
     const pkg = grpcPackage();
     this.address = address;
     this.deadlineMs = deadlineMs;
-    this.stub = new pkg.pmon.v1.MonitorService(address, grpc.credentials.createInsecure());
-    this.health = new pkg.grpc.health.v1.Health(address, grpc.credentials.createInsecure());
+    if (rootCa !== null) {
+      this.channel = secureChannel(address, rootCa, { token, clientCert, clientKey, serverName });
+    } else if (token || clientCert || clientKey) {
+      throw new TypeError('a token or client certificate needs TLS: give rootCa (the server\'s CA)');
+    } else {
+      this.channel = new grpc.Channel(address, grpc.credentials.createInsecure(), {});
+    }
+    // Both stubs share the one channel.
+    this.stub = new pkg.pmon.v1.MonitorService(address, null, { channelOverride: this.channel });
+    this.health = new pkg.grpc.health.v1.Health(address, null, { channelOverride: this.channel });
   }
 
   close() {
-    this.stub.close();
-    this.health.close();
+    this.channel.close();
   }
 
   deadline(ms = this.deadlineMs) {

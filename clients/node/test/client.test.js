@@ -9,20 +9,15 @@
 // server), PMON_PLUGIN_DIR, PMON_TASK, PMON_DATASET (the simulated .pmds file).
 const test = require('node:test');
 const assert = require('node:assert/strict');
-const { spawn, execFileSync } = require('node:child_process');
+const { execFileSync } = require('node:child_process');
 const fs = require('node:fs');
 const os = require('node:os');
 const path = require('node:path');
-const readline = require('node:readline');
 const grpc = require('@grpc/grpc-js');
 const {
   MonitorClient, batches, samplesToBatch, readDataset, iterExamples, perEvent, DatasetError,
 } = require('../src');
-
-const env = (name) => {
-  if (!process.env[name]) throw new Error(`${name} is not set (run through ctest)`);
-  return process.env[name];
-};
+const { env, startServer, stopServer } = require('./server');
 const BATCH = 25;
 
 test('the .pmds reader agrees with the C++ reader', () => {
@@ -68,26 +63,6 @@ test('the .pmds reader agrees with the C++ reader', () => {
     fs.rmSync(dir, { recursive: true, force: true });
   }
 });
-
-function startServer(args) {
-  const proc = spawn(env('PMON_MONITOR'), args, { stdio: ['ignore', 'pipe', 'pipe'] });
-  let stderr = '';
-  proc.stderr.on('data', (d) => { stderr += d; });
-  return new Promise((resolve, reject) => {
-    const timer = setTimeout(() => { proc.kill(); reject(new Error(`no listening line: ${stderr}`)); },
-      30000);
-    const lines = readline.createInterface({ input: proc.stdout });
-    lines.once('line', (line) => {
-      clearTimeout(timer);
-      if (!line.startsWith('listening on ')) {
-        proc.kill();
-        reject(new Error(`unexpected first line ${line}: ${stderr}`));
-      } else {
-        resolve({ proc, address: line.split(' ').pop() });
-      }
-    });
-  });
-}
 
 test('the client against a live pmon-monitor', async (t) => {
   const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'pmon_node_srv_'));
@@ -167,8 +142,7 @@ test('the client against a live pmon-monitor', async (t) => {
     assert.equal((await c.stats()).fusion.policy, 'product');
   } finally {
     c.close();
-    server.proc.kill('SIGTERM');
-    const code = await new Promise((resolve) => server.proc.on('exit', (code) => resolve(code)));
+    const code = await stopServer(server);
     fs.rmSync(dir, { recursive: true, force: true });
     assert.equal(code, 0);
   }
