@@ -187,5 +187,14 @@ if(PMON_BUILD_TESTS)
               --expect command_done:exit_code,duration_s,examples,failed_examples,wall_s --
               $<TARGET_FILE:pmon> simulate --task ${_task} --events e1 --examples-per-event 1
               --seed 3 --json --out ${_cli_out}/one_logs.pmds --log-format json)
+    set_tests_properties(pmon_cli_simulate_json_logs PROPERTIES FIXTURES_SETUP pmon_cli_one_logs)
+    # log export --json: the figures on stdout, the written manifest in the log.
+    add_test(NAME pmon_cli_log_export_json
+      COMMAND ${PMON_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/test/json_logs.py --exit 0 --stdout-json
+              --expect command_start:data,out --expect file_written:flag,path
+              --expect command_done:exit_code,duration_s,trials,samples --
+              $<TARGET_FILE:pmon> log export --data ${_cli_out}/one_logs.pmds
+              --out ${_cli_out}/exported --json --log-format json)
+    set_tests_properties(pmon_cli_log_export_json PROPERTIES FIXTURES_REQUIRED pmon_cli_one_logs)
   endif()
 endif()

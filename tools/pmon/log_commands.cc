@@ -141,6 +141,7 @@ int RunImport(const ImportArgs& a) {
 struct ExportArgs {
   std::string data, out, time_unit = "s", delimiter = "comma";
   bool no_header = false;
+  bool json = false;
 };
 
 int RunExport(const ExportArgs& a) {
@@ -170,6 +171,15 @@ int RunExport(const ExportArgs& a) {
   auto r = logs::ExportDataset(*d, a.out, o);
   if (!r.ok()) return fail(r.status());
   LogFileWritten("--out", r->manifest);
+  if (a.json) {
+    nlohmann::ordered_json j;
+    j["trials"] = r->trials;
+    j["samples"] = r->samples;
+    j["manifest"] = r->manifest.string();
+    j["records"] = d->records.empty() ? "one trial per example" : "the dataset's records";
+    std::cout << j.dump() << "\n";
+    return LogDone(kExitOk, {{"trials", r->trials}, {"samples", r->samples}});
+  }
   std::printf("%d trials, %lld samples → %s (%s)\n", r->trials, static_cast<long long>(r->samples),
               r->manifest.string().c_str(),
               d->records.empty() ? "one trial per example" : "the dataset's records");
@@ -232,6 +242,7 @@ void AddLogCommands(CLI::App& app) {
   exp->add_option("--time-unit", e->time_unit, "s, ms or ns")->capture_default_str();
   exp->add_option("--delimiter", e->delimiter, "comma, tab or space")->capture_default_str();
   exp->add_flag("--no-header", e->no_header, "Logs without a header line (import with --columns)");
+  exp->add_flag("--json", e->json, "Print {\"trials\",\"samples\",\"manifest\",\"records\"}");
   OnRun(exp, [e]() { return RunExport(*e); });
 }
 
