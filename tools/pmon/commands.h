@@ -20,7 +20,7 @@
 //
 // Logging (pmon/service/logging.h, docs/observability.md): main.cc gives every command
 // --log-level, --log-format text|json and --quiet (the servers' flags, added once for all) and
-// names the logger after the command ("pmon eval"). Log lines go to stderr; stdout keeps the
+// names the logger after the command ("pmon-eval", "pmon-hmm-fit"). Log lines go to stderr; stdout keeps the
 // table or the --json object. A long command logs `command_start` once its input is checked
 // (what it runs, with its effective configuration), milestones (Progress::Note lines and its own
 // events such as `file_written`), and `command_done` with its figures through LogDone; a started
@@ -81,7 +81,7 @@ double RunSeconds();
 // `seconds` rounded to the millisecond, for a log field (a duration needs no more digits).
 double RoundedSeconds(double seconds);
 
-// main.cc: installs the logger named `command` (the command's words, "pmon hmm fit") and starts
+// main.cc: installs the logger named `command` (the command's words, "pmon-hmm-fit") and starts
 // the clock; then, after the action, logs `command_failed` for a started run that did not call
 // LogDone and returns `exit_code`.
 absl::Status BeginRun(const std::string& command);

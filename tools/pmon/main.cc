@@ -1,4 +1,5 @@
 // pmon — process monitor for robotic assembly. See README.md.
+#include <algorithm>
 #include <iostream>
 #include <map>
 #include <string>
@@ -90,7 +91,11 @@ int main(int argc, char** argv) {
     command += " " + sub->get_name();
     auto it = pmon::cli::Actions().find(sub);
     if (it != pmon::cli::Actions().end() && sub->get_subcommands().empty()) {
-      if (absl::Status st = pmon::cli::BeginRun(command); !st.ok()) {
+      // The logger is "pmon-hmm-fit" (as the servers' "pmon-monitor"): a text log line is never
+      // taken for an error line "pmon hmm fit: message".
+      std::string logger = command;
+      std::replace(logger.begin(), logger.end(), ' ', '-');
+      if (absl::Status st = pmon::cli::BeginRun(logger); !st.ok()) {
         return pmon::cli::Fail(command, st, pmon::cli::kExitUsage);
       }
       return pmon::cli::EndRun(it->second());
