@@ -59,6 +59,7 @@ check(0 "task l_shape_planar: valid" pmon task check)
 check(0 "${P}/share/pmon/tasks/l_shape_planar.textproto" pmon task check --help)
 check(0 "${P}/share/pmon/eval/configs/sim_default.json|sim_default" pmon eval --help)
 check(0 "pmon-monitor 0\\.1\\.0" pmon-monitor --version)
+check(0 "pmon-plugin-host 0\\.1\\.0" pmon-plugin-host --version)
 check(0 "pmon-scorbot" pmon-scorbot --help)
 check(0 "pmon-dec" pmon-dec --help)
 check(0 "reached the goal[^\n]*1 \\(nominal 1/1" pmon demo --trials 1 --examples-per-event 2 --no-disturbances --quiet

@@ -100,6 +100,12 @@ if(PMON_BUILD_TESTS)
   pmon_cli_test(pmon_cli_dataset_info_flipped_bit dataset info
                 ${CMAKE_CURRENT_SOURCE_DIR}/test/dataset_flipped_bit.pmds EXIT 2
                 MATCH "pmon dataset info: [^\n]*dataset_flipped_bit.pmds: example 0: checksum mismatch \\(stored 0xeea6f92a, computed 0xe8c7628a\\) \\(record 1 at byte 94\\)")
+  # export-csv --json: one object naming what was written (the fuzz seed: one example of event
+  # "a", four samples, onset at sample 1, and one trial record).
+  pmon_cli_test(pmon_cli_dataset_export_csv_json dataset export-csv
+                ${PROJECT_SOURCE_DIR}/fuzz/corpus/dataset_fuzzer/v2_example_and_trial.pmds
+                --example 0 --out ${_cli_out}/export.csv --json EXIT 0
+                MATCH "^\\{\"event\":\"a\",\"example\":\"[^\"]*\",\"frame_id\":\"[^\"]*\",\"onset_index\":1,\"out\":\"[^\"]*export.csv\",\"samples\":4\\}\n")
   pmon_cli_test(pmon_cli_hmm_sample_negative_seed hmm sample
                 --model ${CMAKE_CURRENT_SOURCE_DIR}/test/hmm_model.json --sequences 2 --length 3
                 --seed -1 --out ${_cli_out}/seqs.csv EXIT 2 MATCH "seed = -1")

@@ -8,6 +8,7 @@ target_link_libraries(pmon_plugin_wire PUBLIC pmon::sdk PRIVATE pmon::flags)
 add_executable(pmon-plugin-host src/main.cc)
 target_link_libraries(pmon-plugin-host PRIVATE pmon::framework pmon::plugin_wire pmon::flags
                       Threads::Threads)
+target_compile_definitions(pmon-plugin-host PRIVATE PMON_VERSION="${PROJECT_VERSION}")
 
 if(PMON_BUILD_TESTS)
   add_subdirectory(test)

@@ -1,4 +1,4 @@
-// pmon dataset info FILE [--json]; pmon dataset export-csv FILE --example ID --out CSV;
+// pmon dataset info FILE [--json]; pmon dataset export-csv FILE --example ID --out CSV [--json];
 // pmon dataset triggers FILE [--detector JSON] [--features JSON] [--json]
 #include <algorithm>
 #include <cmath>
@@ -63,7 +63,11 @@ void AddDatasetCommands(CLI::App& app) {
   exp->add_option("FILE", *efile, "Dataset file")->required();
   exp->add_option("--example", *id, "Example id (see the dataset), or its 0-based index")->required();
   exp->add_option("--out", *out, "CSV file to write")->required();
-  OnRun(exp, [efile, id, out]() {
+  auto ejson = std::make_shared<bool>(false);
+  exp->add_flag("--json", *ejson,
+                "Print {\"out\":path,\"example\":id,\"event\":e,\"samples\":n,\"onset_index\":i,"
+                "\"frame_id\":f} instead of the sentence");
+  OnRun(exp, [efile, id, out, ejson]() {
     if (auto st = CheckOutputFile("--out", *out); !st.ok()) {
       return Fail("pmon dataset export-csv", st, 2);
     }
@@ -91,6 +95,17 @@ void AddDatasetCommands(CLI::App& app) {
     if (auto s = WriteCsv(*out, rec); !s.ok()) {
       std::cerr << "pmon dataset export-csv: " << s.message() << "\n";
       return 1;
+    }
+    if (*ejson) {
+      nlohmann::json j;
+      j["out"] = *out;
+      j["example"] = ex->id();
+      j["event"] = ex->event();
+      j["samples"] = rec.samples.size();
+      j["onset_index"] = ex->onset_index();
+      j["frame_id"] = rec.frame_id;
+      std::cout << j.dump() << "\n";
+      return 0;
     }
     std::cout << "wrote " << rec.samples.size() << " samples of " << ex->event() << " (onset at "
               << ex->onset_index() << ") to " << *out << "\n";

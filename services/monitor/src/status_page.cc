@@ -95,7 +95,18 @@ std::string StatusJson(const MonitorHost& host) {
                         {"confidence", Number(e.confidence)},
                         {"server_us", static_cast<double>(e.server_ns) * 1e-3},
                         {"monitors", std::move(monitors)},
-                        {"error", std::string(e.error.data())}});
+                        {"error", std::string(e.error.data())},
+                        // The belief's view (null when no tracker ran / novelty not calibrated).
+                        {"belief_state", e.belief.tracked ? json(StateName(task, e.belief.state))
+                                                          : json(nullptr)},
+                        {"entropy_bits", e.belief.tracked ? Number(e.belief.entropy_bits)
+                                                          : json(nullptr)},
+                        {"novelty", e.belief.novelty_calibrated ? Number(e.belief.novelty)
+                                                                : json(nullptr)},
+                        {"novelty_threshold", e.belief.novelty_calibrated
+                                                  ? Number(e.belief.novelty_threshold)
+                                                  : json(nullptr)},
+                        {"unknown", e.belief.unknown}});
   }
   j["verdicts"] = std::move(verdicts);
   if (!trail.window.stamp_ns.empty()) {

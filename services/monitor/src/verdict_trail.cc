@@ -47,6 +47,7 @@ void VerdictTrail::Add(const PipelineVerdict& v, std::int64_t server_ns,
                   : -1;
   }
   CopyText(e.error, v.error);
+  e.belief = v.belief;
   if (!window.empty()) {
     const std::size_t n = std::min<std::size_t>(window.size(), kWindowSamples);
     std::copy(window.end() - static_cast<std::ptrdiff_t>(n), window.end(), window_.begin());

@@ -113,6 +113,12 @@ TEST_P(MonitorObserveTest, MetricsAndStatusFollowTheStream) {
     EXPECT_DOUBLE_EQ(got["confidence"].get<double>(), want.confidence());
     ASSERT_EQ(got["monitors"].size(), static_cast<std::size_t>(want.monitors_size()));
     EXPECT_EQ(got["monitors"][0]["name"], "centroid");
+    // The belief's view, as in the verdict (this server has no novelty calibration: null).
+    EXPECT_EQ(got["belief_state"], want.belief_state());
+    EXPECT_DOUBLE_EQ(got["entropy_bits"].get<double>(), want.entropy_bits());
+    EXPECT_FALSE(want.novelty_calibrated());
+    EXPECT_TRUE(got["novelty"].is_null());
+    EXPECT_EQ(got["unknown"], want.unknown());
   }
   // The last window: the record's samples from the last verdict's trigger on.
   const v1::Verdict& last = verdicts.back();

@@ -14,6 +14,7 @@
 // It exits when any fd reaches end of stream (the server closed it, or died) and when its parent
 // is no longer PID (checked every 200 ms, so a host stuck in a hung plugin does not outlive the
 // server). Exit codes: 0 on end of stream, 2 bad arguments, 3 the plugin could not be loaded.
+// `pmon-plugin-host --version` and `--help` print a line and exit 0, as every pmon binary does.
 #include <time.h>
 #include <unistd.h>
 
@@ -24,6 +25,7 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -201,11 +203,22 @@ class Served {
   }
 }
 
+constexpr char kUsage[] =
+    "usage: pmon-plugin-host --plugin FILE --plugin-dir DIR… --fd N… --parent PID "
+    "(started by pmon-monitor --plugin-isolation process, docs/isolation.md)\n";
+
 int Main(int argc, char** argv) {
+  if (argc == 2 && std::string_view(argv[1]) == "--version") {
+    std::cout << "pmon-plugin-host " << PMON_VERSION << "\n";
+    return 0;
+  }
+  if (argc == 2 && (std::string_view(argv[1]) == "--help" || std::string_view(argv[1]) == "-h")) {
+    std::cout << kUsage;
+    return 0;
+  }
   Args args;
   if (!ParseArgs(argc, argv, &args)) {
-    std::cerr << "usage: pmon-plugin-host --plugin FILE --plugin-dir DIR… --fd N… --parent PID "
-                 "(started by pmon-monitor, docs/isolation.md)\n";
+    std::cerr << kUsage;
     return 2;
   }
   // Die with the server even when every thread here is stuck in the plugin.

@@ -1,6 +1,7 @@
 #pragma once
 // What the monitor's live status page shows beyond the host's counters: the last verdicts (with
-// each monitor's answer and confidence) and the wrench of the last scored window. The host adds
+// each monitor's answer and confidence, and the belief's state, entropy, novelty and `unknown`)
+// and the wrench of the last scored window. The host adds
 // every verdict here (MonitorHost::Record); the status page (status_page.h) snapshots it.
 //
 // Allocation: none in Add — a fixed ring of kVerdicts slots with fixed-size monitor names
@@ -48,6 +49,7 @@ class VerdictTrail {
     int monitors = 0;
     std::array<MonitorEntry, kMonitors> monitor{};
     std::array<char, kErrorChars + 1> error{};
+    BeliefSummary belief;  // the verdict's, copied (fixed size)
   };
   struct Window {
     std::uint64_t stream = 0, event_id = 0;
