@@ -101,6 +101,12 @@ int main(int argc, char** argv) {
   bool tls = false;
   app.add_flag("--tls", tls,
                "TLS + bearer tokens (a throwaway CA) between the streams and the server");
+  std::string isolation = "in-process";
+  app.add_option("--plugin-isolation", isolation,
+                 "How the server runs its plugins: in-process (dlopen) or process (a "
+                 "pmon-plugin-host child per plugin), passed to pmon-monitor")
+      ->check(CLI::IsMember({"in-process", "process"}))
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
   if (nice_value != 0 && setpriority(PRIO_PROCESS, 0, nice_value) != 0) {
@@ -155,7 +161,8 @@ int main(int argc, char** argv) {
       task_path.string(), "--features",
       spectral ? R"({"type":"spectral"})" : R"({"type":"raw","mode":"samples","frames":15})",
       "--detector", detector.str(), "--sample-rate", rate_s.str(), "--plugin", plugin,
-      "--max-streams", "2048", "--data-dir", train_path.parent_path().string()};
+      "--max-streams", "2048", "--data-dir", train_path.parent_path().string(),
+      "--plugin-isolation", isolation};
   pmon::service::ClientSecurity client = pmon::service::ClientSecurity::Insecure();
   if (tls) {
     auto sec = pmon::bench::AddThrowawayTls(dir / "tls", &server_argv);

@@ -21,12 +21,15 @@ function(pmon_add_plugin name)
   pmon_plugin_link_options(${name})
 endfunction()
 
-# pmon_add_test(NAME SOURCES... [LIBS ...]): a GoogleTest binary registered with ctest.
+# pmon_add_test(NAME SOURCES... [LIBS ...]): a GoogleTest binary registered with ctest, each of
+# its tests labelled NAME (`ctest -L '^hmm_test$'` runs one binary's tests; scripts/test.sh
+# --binaries selects by it).
 function(pmon_add_test name)
   cmake_parse_arguments(T "" "" "LIBS" ${ARGN})
   add_executable(${name} ${T_UNPARSED_ARGUMENTS})
   target_link_libraries(${name} PRIVATE GTest::gtest GTest::gtest_main pmon::flags ${T_LIBS})
   gtest_discover_tests(${name} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
     PROPERTIES ENVIRONMENT "PMON_PLUGIN_DIR=${PMON_PLUGIN_OUTPUT_DIRECTORY};PMON_SOURCE_DIR=${CMAKE_SOURCE_DIR}"
+               LABELS ${name}
     DISCOVERY_TIMEOUT 60)
 endfunction()

@@ -32,6 +32,11 @@ void AddIsolationFlags(CLI::App& app, IsolationOptions* o) {
          "Process isolation: deadline of one Train call (default " +
              std::to_string(o->train_deadline_ms / 1000) + ")")
       ->check(CLI::PositiveNumber);
+  app.add_option("--plugin-memory-limit-mb", o->memory_limit_mb,
+                 "Process isolation: address-space limit of each plugin host, MiB (0: none); a "
+                 "plugin allocating past it fails that call, not the server (default " +
+                     std::to_string(o->memory_limit_mb) + ")")
+      ->check(CLI::NonNegativeNumber);
 }
 
 absl::StatusOr<LoadedPlugin> LoadPluginInstance(const PluginLoader& loader, std::string_view name,

@@ -154,6 +154,7 @@ absl::StatusOr<std::shared_ptr<PluginProxy::Process>> PluginProxy::Spawn(PluginI
   for (const auto& d : dirs_) args.insert(args.end(), {"--plugin-dir", d.string()});
   for (int i = 0; i < channels_; ++i) args.insert(args.end(), {"--fd", std::to_string(3 + i)});
   args.insert(args.end(), {"--parent", std::to_string(::getpid())});
+  args.insert(args.end(), {"--memory-limit-mb", std::to_string(options_.memory_limit_mb)});
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);

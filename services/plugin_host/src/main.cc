@@ -2,7 +2,7 @@
 // monitor server's PluginProxy, never by hand:
 //
 //   pmon-plugin-host --plugin FILE --plugin-dir DIR [--plugin-dir DIR…] --fd 3 [--fd 4…]
-//                    --parent PID
+//                    --parent PID [--memory-limit-mb N]
 //
 // It loads FILE with the engine's PluginLoader (the same directory and ELF checks as in process),
 // sends a Hello on the first fd (the plugin's info, or why it could not be loaded), then serves
@@ -11,16 +11,26 @@
 // marks the plugin faulted exactly as in process (the lifecycle is the server's guard's too). A
 // plugin that crashes takes only this process with it, and the server sees end of stream.
 //
+// Before the plugin is loaded, the host limits itself (ApplyLimits): no core dumps, no_new_privs
+// (no exec of it can gain privileges), and an address space of N MiB (RLIMIT_AS, default from the
+// server: 4096; 0 none), so a plugin that allocates without bound gets std::bad_alloc in its call
+// (sent back as a throw) rather than the machine's memory. A sanitizer build already maps
+// terabytes of shadow at start: then the address-space limit cannot work and is left off, with a
+// line on stderr.
+//
 // It exits when any fd reaches end of stream (the server closed it, or died) and when its parent
 // is no longer PID (checked every 200 ms, so a host stuck in a hung plugin does not outlive the
 // server). Exit codes: 0 on end of stream, 2 bad arguments, 3 the plugin could not be loaded.
 // `pmon-plugin-host --version` and `--help` print a line and exit 0, as every pmon binary does.
+#include <sys/prctl.h>
+#include <sys/resource.h>
 #include <time.h>
 #include <unistd.h>
 
 #include <atomic>
 #include <cstdlib>
 #include <deque>
+#include <fstream>
 #include <iostream>
 #include <memory>
 #include <mutex>
@@ -40,6 +50,7 @@ struct Args {
   std::vector<std::filesystem::path> dirs;
   std::vector<int> fds;
   pid_t parent = 0;
+  long long memory_limit_mb = 0;
 };
 
 bool ParseArgs(int argc, char** argv, Args* a) {
@@ -53,6 +64,9 @@ bool ParseArgs(int argc, char** argv, Args* a) {
       a->fds.push_back(std::atoi(v.c_str()));
     } else if (k == "--parent") {
       a->parent = static_cast<pid_t>(std::atol(v.c_str()));
+    } else if (k == "--memory-limit-mb") {
+      a->memory_limit_mb = std::atoll(v.c_str());
+      if (a->memory_limit_mb < 0) return false;
     } else {
       return false;
     }
@@ -203,8 +217,33 @@ class Served {
   }
 }
 
+// This process's virtual size in bytes (/proc/self/statm, first field in pages); 0 if unknown.
+unsigned long long VirtualBytes() {
+  std::ifstream statm("/proc/self/statm");
+  unsigned long long pages = 0;
+  statm >> pages;
+  return pages * static_cast<unsigned long long>(sysconf(_SC_PAGESIZE));
+}
+
+void ApplyLimits(long long memory_limit_mb) {
+  const rlimit no_core{0, 0};
+  setrlimit(RLIMIT_CORE, &no_core);
+  prctl(PR_SET_NO_NEW_PRIVS, 1, 0, 0, 0);
+  if (memory_limit_mb <= 0) return;
+  const auto limit = static_cast<rlim_t>(memory_limit_mb) << 20;
+  if (VirtualBytes() >= limit) {
+    std::cerr << "pmon-plugin-host: memory limit " << memory_limit_mb
+              << " MiB not applied: the process already maps " << (VirtualBytes() >> 20)
+              << " MiB (a sanitizer build)\n";
+    return;
+  }
+  const rlimit as{limit, limit};
+  if (setrlimit(RLIMIT_AS, &as) != 0) std::perror("pmon-plugin-host: setrlimit(RLIMIT_AS)");
+}
+
 constexpr char kUsage[] =
     "usage: pmon-plugin-host --plugin FILE --plugin-dir DIR… --fd N… --parent PID "
+    "[--memory-limit-mb N] "
     "(started by pmon-monitor --plugin-isolation process, docs/isolation.md)\n";
 
 int Main(int argc, char** argv) {
@@ -229,6 +268,7 @@ int Main(int argc, char** argv) {
     }
   }).detach();
 
+  ApplyLimits(args.memory_limit_mb);
   PluginLoader loader(args.dirs);
   absl::StatusOr<LoadedPlugin> loaded = loader.LoadFile(args.plugin);
   std::vector<char> hello;

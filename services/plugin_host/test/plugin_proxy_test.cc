@@ -6,6 +6,7 @@
 #include "plugin_proxy.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <filesystem>
@@ -256,6 +257,36 @@ TEST(PluginProxyTest, HangInTrainIsDeadlineExceededAndAThrowIsInternal) {
   EXPECT_EQ(g.fault(), "Recognize threw: crashy was told to throw");
   EXPECT_EQ(proxy->Report().restarts, 2u);
   EXPECT_TRUE(proxy->Report().up);
+}
+
+// A sanitizer build maps terabytes of shadow memory at start, so no address-space limit can
+// apply (the host says so and leaves it off); the test process is built with the same flags.
+bool SanitizerShadowMapped() {
+  std::ifstream statm("/proc/self/statm");
+  unsigned long long pages = 0;
+  statm >> pages;
+  return pages * static_cast<unsigned long long>(sysconf(_SC_PAGESIZE)) > (1ull << 40);
+}
+
+TEST(PluginProxyTest, AnAllocationPastTheMemoryLimitFailsThatCallNotTheHost) {
+  if (SanitizerShadowMapped()) GTEST_SKIP() << "sanitizer build: no address-space limit applies";
+  IsolationOptions o = Options();
+  o.memory_limit_mb = 384;          // crashy's ALLOC asks for up to 4 GiB
+  o.recognize_deadline_ms = 20'000;  // touching the memory takes time on a loaded machine
+  auto proxy = StartProxy("crashy", o);
+  ASSERT_TRUE(proxy);
+  ASSERT_TRUE(proxy->Configure(R"({"recognize_fault":"ALLOC"})", Task()).ok());
+  ASSERT_TRUE(TrainIt(*proxy).ok());
+  const int pid = proxy->Report().pid;
+  GuardedMonitor g(proxy);
+  EXPECT_EQ(Ask(g, Window(2.5, 5000)).code, RecognizeCode::kInternal);
+  EXPECT_TRUE(g.faulted());
+  EXPECT_EQ(g.fault(), "Recognize threw: std::bad_alloc");
+  // The same host, which freed what the plugin held as the call unwound, answers the next window.
+  EXPECT_TRUE(proxy->Report().up) << proxy->Report().last_fault;
+  EXPECT_EQ(proxy->Report().pid, pid);
+  EXPECT_EQ(proxy->Report().restarts, 0u);
+  EXPECT_EQ(Ask(*proxy, Window(2.5, 0)).code, RecognizeCode::kOk);
 }
 
 TEST(PluginProxyTest, AConstructorThatAbortsFailsTheLoadNotTheServer) {

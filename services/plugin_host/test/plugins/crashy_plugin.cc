@@ -1,6 +1,7 @@
 // The isolation tests' plugin, built twice: "crashy" and "steady" (PMON_TEST_PLUGIN_NAME). It
 // behaves (a tiny trained model: the mean fx of the training windows) until told to fault
-// (crashy_options.proto): a segfault, an abort, a bus error, a hang or a throw, in Recognize when
+// (crashy_options.proto): a segfault, an abort, a bus error, a hang, a throw or a runaway
+// allocation, in Recognize when
 // a window holds a sample with fz above trigger_fz, or in Train.
 //
 // Model bytes: "crashy-model 1 <mean fx>". Scores of admissible event i: −|mean fx of the window
@@ -15,9 +16,12 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
+#include <cstring>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "crashy_options.pb.h"
 #include "pmon/framework/options.h"
@@ -40,6 +44,17 @@ constexpr std::string_view kMagic = "crashy-model 1 ";
   std::abort();
 }
 
+// 64 MiB blocks, each written, up to 4 GiB: under the host's memory limit the allocation throws
+// std::bad_alloc part way (and the blocks held so far are freed as it unwinds).
+void Allocate() {
+  constexpr std::size_t kBlock = std::size_t{64} << 20;
+  std::vector<std::unique_ptr<char[]>> held;
+  for (int i = 0; i < 64; ++i) {
+    held.push_back(std::make_unique<char[]>(kBlock));
+    std::memset(held.back().get(), 1, kBlock);
+  }
+}
+
 void Act(Fault f) {
   switch (f) {
     case pmon::crashy::v1::CrashyOptions::SEGV:
@@ -53,6 +68,9 @@ void Act(Fault f) {
       for (;;) std::this_thread::sleep_for(std::chrono::hours(1));
     case pmon::crashy::v1::CrashyOptions::THROW:
       throw std::runtime_error("crashy was told to throw");
+    case pmon::crashy::v1::CrashyOptions::ALLOC:
+      Allocate();
+      return;
     default:
       return;
   }

@@ -49,6 +49,11 @@ struct IsolationOptions {
   std::int64_t recognize_deadline_ms = 250;
   std::int64_t call_deadline_ms = 30'000;  // start, Configure, LoadModel, SaveModel
   std::int64_t train_deadline_ms = 600'000;
+  // The host's address space (RLIMIT_AS), MiB; 0: none. A plugin that allocates past it gets
+  // std::bad_alloc in that call (the call fails, the plugin is faulted, the server and the other
+  // plugins are untouched) instead of taking the machine's memory. Every host also runs with
+  // core dumps off and no_new_privs set (docs/isolation.md).
+  std::int64_t memory_limit_mb = 4096;
   // Channels (threads of the host) for concurrent Recognize; 0: the number of cores, 2…8.
   int channels = 0;
   // Restart back-off: first wait, doubling per failed or quick restart, up to the maximum.
@@ -56,7 +61,8 @@ struct IsolationOptions {
   std::int64_t restart_backoff_max_ms = 2'000;
 };
 
-// --plugin-isolation process|in-process, --plugin-deadline-ms, --plugin-train-deadline-s.
+// --plugin-isolation process|in-process, --plugin-deadline-ms, --plugin-train-deadline-s,
+// --plugin-memory-limit-mb.
 void AddIsolationFlags(CLI::App& app, IsolationOptions* options);
 
 // One fresh instance of plugin `name` from the loader's directories, in or out of process.
