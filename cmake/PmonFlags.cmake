@@ -29,7 +29,7 @@ function(pmon_add_test name)
   add_executable(${name} ${T_UNPARSED_ARGUMENTS})
   target_link_libraries(${name} PRIVATE GTest::gtest GTest::gtest_main pmon::flags ${T_LIBS})
   gtest_discover_tests(${name} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-    PROPERTIES ENVIRONMENT "PMON_PLUGIN_DIR=${PMON_PLUGIN_OUTPUT_DIRECTORY};PMON_SOURCE_DIR=${CMAKE_SOURCE_DIR}"
-               LABELS ${name}
+    PROPERTIES LABELS ${name}
+               ENVIRONMENT "PMON_PLUGIN_DIR=${PMON_PLUGIN_OUTPUT_DIRECTORY};PMON_SOURCE_DIR=${CMAKE_SOURCE_DIR}"
     DISCOVERY_TIMEOUT 60)
 endfunction()
