@@ -75,12 +75,20 @@ double WindowBelief::AddState(const PipelineVerdict& v) {
   return nov;
 }
 
+void WindowBelief::SetNoChange(std::shared_ptr<const novelty::NoChangeModel> no_change) {
+  no_change_ = std::move(no_change);
+}
+
 int WindowBelief::Update(PipelineVerdict& verdict, std::span<const PipelineVerdict> extra) {
   std::fill(loglik_.begin(), loglik_.end(), kNegInf);
   const double nov = AddState(verdict);
   for (const PipelineVerdict& v : extra) AddState(v);
   const double log_none =
-      !novelty_                              ? tracker_.options().log_likelihood_none
+      !novelty_ ? tracker_.options().log_likelihood_none
+      : no_change_ && !std::isnan(nov)
+          ? std::log(novelty_->Evidence(nov)) +
+                no_change_->LogRatio(novelty_->Shortfall(
+                    verdict.monitors, task_->Admissible(verdict.from_state)))
       : window_options_.none_evidence > 0.0 ? std::log(window_options_.none_evidence)
                                              : std::log(novelty_->Evidence(novelty_->threshold()));
   tracker_.Update(loglik_, log_none);

@@ -273,7 +273,6 @@ absl::StatusOr<SimEvalResult> SimEvaluate(const SimEvalOptions& o) {
   PluginLoader loader(PluginDirs(o));
   std::vector<Answers> calib_ans, test_ans, robust_ans;
   std::vector<std::vector<Answers>> fault_ans(o.faults.size());
-  auto trained = std::make_shared<MonitorSet>();  // for the standalone trials
   for (const std::string& name : o.monitors) {
     auto loaded = loader.LoadByName(name);
     if (!loaded.ok()) {
@@ -321,7 +320,6 @@ absl::StatusOr<SimEvalResult> SimEvaluate(const SimEvalOptions& o) {
       fault_ans[f].push_back(RunMonitor(mon, task, faults[f], idx));
     }
     r.monitors.push_back(name);
-    trained->monitors.push_back({name, loaded->plugin});
 
     if (o.curve && mon.info().needs_training) {
       std::vector<CurvePoint>& curve = r.curve[name];
@@ -353,9 +351,6 @@ absl::StatusOr<SimEvalResult> SimEvaluate(const SimEvalOptions& o) {
         }
         curve.push_back(std::move(p));
       }
-      // Back to the whole training set (the standalone trials run the monitor as trained).
-      if (auto s = train_on(train_idx); !s.ok())
-        return absl::Status(s.code(), "monitor " + name + ": train: " + std::string(s.message()));
     }
   }
   if (r.monitors.empty()) return absl::FailedPreconditionError("no monitor could be loaded");
@@ -436,10 +431,15 @@ absl::StatusOr<SimEvalResult> SimEvaluate(const SimEvalOptions& o) {
     const Dataset& cd = o.calibration.empty() ? train.data : calib_file.data;
     const std::uint64_t calibration_seed =
         cd.examples.empty() ? seed + 1 : cd.examples.front().scenario().seed();
-    r.standalone = internal::RunStandalone(task, cfg, rate, seed, calibration_seed,
-                                           o.standalone_trials, trained,
-                                           std::make_shared<const FusionModel>(fusion), novelty,
-                                           o.progress);
+    Say(o, "standalone: training the monitors on trigger-placed windows (as pmon-monitor does)");
+    auto online = internal::TrainOnline(task, cfg, rate, train.data, cd, r.monitors, loader, fo,
+                                        r.has_lambda_choice ? r.lambda_choice.lambda_us : 0.0);
+    if (!online.ok()) {
+      r.standalone.note = "on-line training: " + std::string(online.status().message());
+    } else {
+      r.standalone = internal::RunStandalone(task, cfg, rate, seed, calibration_seed,
+                                             o.standalone_trials, *online, o.progress);
+    }
   }
   return r;
 }

@@ -2,15 +2,19 @@
 // its own (sim_eval_standalone.h, docs/standalone.md).
 #include "sim_eval_standalone.h"
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <optional>
 #include <sstream>
 
 #include "pmon/belief/window_belief.h"
+#include "pmon/eval/augment.h"
+#include "pmon/framework/fusion_calibration.h"
 #include "pmon/framework/features.h"
 #include "pmon/framework/status.h"
 #include "pmon/geometry/transfer.h"
+#include "pmon/novelty/no_change.h"
 #include "pmon/sim/cell.h"
 #include "pmon/sim/chain.h"
 #include "pmon/sim/generator.h"
@@ -19,12 +23,20 @@ namespace pmon::eval::internal {
 namespace {
 
 
-// A labelled change is answered by the first trigger from kBeforeS before its onset (the
-// detector's ΔT derivative can fire a little early on a hard impact) to kAfterS after it (a soft
-// separation triggers up to ~0.27 s late on line, docs/demo.md).
-constexpr double kBeforeS = 0.15;
+// A labelled change is answered by the first unused verdict whose window holds its onset (the
+// primitive's start loads the contact and can trigger up to ~0.35 s before the onset, as in the
+// DEC, whose verdict for a primitive is its first trigger: the window still holds the event), or
+// whose trigger follows the onset by at most kAfterS (a soft separation triggers up to ~0.27 s
+// late on line, docs/demo.md).
 constexpr double kAfterS = 0.35;
 constexpr int kBatch = 10;  // samples per Push: the DEC's chunk
+// Shifted copies of each training window (samples): pmon demo's --train-window-offsets (the
+// on-line trigger of a soft event wanders by about this much, docs/demo.md).
+constexpr std::array<int, 6> kOnlineWindowOffsets = {-75, -50, -25, 25, 50, 75};
+// Collecting the no-change model's windows, the pipeline is told the labelled state this long
+// before each batch: longer than a change's trigger can follow it (kAfterS), shorter than a
+// transfer (≥ quiet_s).
+constexpr double kTellLagS = 0.4;
 
 struct Change {
   std::int64_t stamp;
@@ -33,6 +45,18 @@ struct Change {
 
 std::string StateName(const TaskModel& task, int s) {
   return s >= 0 ? task.state(s).name() : std::string("?");
+}
+
+// The demo's detector (demo/include/pmon/demo/run.h): ΔF 20 N/s, hold-off 340 samples, the
+// window from `pretrigger` samples before the trigger. The trial recorder waits for it to be
+// quiet before each primitive, the streamed pipeline runs it.
+DetectorConfig Detector(const SimEvalConfig& config, double rate_hz) {
+  DetectorConfig det;
+  det.sample_rate_hz = rate_hz;
+  det.delta_f = 20.0;
+  det.holdoff_samples = 340;
+  det.pretrigger_samples = config.pretrigger;
+  return det;
 }
 
 }  // namespace
@@ -45,7 +69,11 @@ struct Trial {
   bool reached = false;
 };
 
-absl::StatusOr<std::vector<Trial>> Simulate(const TaskModel& task, std::uint64_t seed, int trials) {
+// Whole runs of the task's trajectory, recorded. Like the DEC (kTransfer), the recorder holds each
+// transfer until the detector has been quiet for ChainOptions::quiet_s, so that the primitive's
+// event finds the streamed detector armed.
+absl::StatusOr<std::vector<Trial>> Simulate(const TaskModel& task, const DetectorConfig& det,
+                                            std::uint64_t seed, int trials) {
   sim::GeneratorOptions go;
   go.seed = seed;
   go.approach_angle_rad = 0;
@@ -57,6 +85,7 @@ absl::StatusOr<std::vector<Trial>> Simulate(const TaskModel& task, std::uint64_t
   std::vector<Trial> out(trials);
   for (int t = 0; t < trials; ++t) {
     sim::ChainOptions co;  // the transfer law's defaults (pmon simulate --chain)
+    co.quiet_detector = det;
     Trial& tr = out[t];
     co.on_sample = [&tr](const Sample& s, int state) {
       tr.samples.push_back(s);
@@ -72,72 +101,151 @@ absl::StatusOr<std::vector<Trial>> Simulate(const TaskModel& task, std::uint64_t
   return out;
 }
 
+// The labelled contact changes of a trial.
+std::vector<Change> Changes(const TaskModel& task, const Trial& trial) {
+  std::vector<Change> changes;
+  const std::vector<int>& labels = trial.labels;
+  int last = labels.empty() ? -1 : labels.front();
+  for (std::size_t i = 1; i < labels.size(); ++i) {
+    if (labels[i] < 0 || labels[i] == last) continue;
+    if (last >= 0)
+      changes.push_back(
+          {trial.samples[i].stamp_ns, last, labels[i], task.EventBetween(last, labels[i])});
+    last = labels[i];
+  }
+  return changes;
+}
+
+// Per change, the index of the verdict that answers it (−1: none): the first one not used by an
+// earlier change whose window holds the onset or whose trigger follows it within kAfterS.
+std::vector<int> Match(const std::vector<Change>& changes,
+                       const std::vector<PipelineVerdict>& verdicts) {
+  std::vector<int> hit(changes.size(), -1);
+  std::vector<char> used(verdicts.size(), 0);
+  for (std::size_t c = 0; c < changes.size(); ++c) {
+    for (std::size_t j = 0; j < verdicts.size(); ++j) {
+      const double dt = static_cast<double>(verdicts[j].trigger_stamp_ns - changes[c].stamp) * 1e-9;
+      const bool holds = verdicts[j].window_start_stamp_ns <= changes[c].stamp &&
+                         changes[c].stamp < verdicts[j].window_end_stamp_ns;
+      if (!used[j] && (holds || (dt >= 0 && dt <= kAfterS))) {
+        hit[c] = static_cast<int>(j);
+        used[j] = 1;
+        break;
+      }
+    }
+  }
+  return hit;
+}
+
+// Streams one trial through a fresh pipeline with `tracker` (may be null). `told_lag` ≥ 0: before
+// every batch the pipeline is told the labelled state of `told_lag` samples earlier (so a window
+// opened by a change's trigger, early or up to kAfterS late, is scored in the change's source
+// state); < 0: never told.
+absl::StatusOr<std::vector<PipelineVerdict>> Stream(
+    const TaskModel& task, const SimEvalConfig& config, double rate_hz, const Trial& trial,
+    const std::shared_ptr<const MonitorSet>& set, const Fusion& fusion, StateTracker* tracker,
+    int told_lag) {
+  PMON_ASSIGN_OR_RETURN(auto stage, MakeFeatureStage(config.features_json, rate_hz));
+  PMON_ASSIGN_OR_RETURN(auto pipe, Pipeline::Create(
+                                       &task, Detector(config, rate_hz), std::move(stage),
+                                       [set] { return set; }, &fusion, task.initial_state(),
+                                       tracker));
+  std::vector<PipelineVerdict> verdicts;
+  Pipeline::Sink sink;
+  sink.on_verdict = [&](PipelineVerdict&& v) { verdicts.push_back(std::move(v)); };
+  const std::vector<Sample>& samples = trial.samples;
+  for (std::size_t i = 0; i < samples.size(); i += kBatch) {
+    if (told_lag >= 0) {
+      const int told = trial.labels[i >= static_cast<std::size_t>(told_lag) ? i - told_lag : 0];
+      if (told >= 0 && told != pipe->state()) PMON_RETURN_IF_ERROR(pipe->SetState(told));
+    }
+    pipe->Push(std::span(samples).subspan(i, std::min<std::size_t>(kBatch, samples.size() - i)),
+               sink);
+  }
+  return verdicts;
+}
+
+// The no-change model's data (novelty/no_change.h) from trials streamed with the state told:
+// the shortfall, in the state the window was scored in, of every verdict that answers a change
+// from that state (event) and of every verdict that answers none (no change); and the measured
+// share of triggers that answer no change (the filter's p_false_alarm).
+struct NoChangeData {
+  std::vector<double> none, event;
+  int triggers = 0, false_triggers = 0;
+  int told_events = 0, told_right = 0;  // changes answered in their source state; named right
+};
+
+absl::Status CollectNoChange(const TaskModel& task, const SimEvalConfig& config, double rate_hz,
+                             const std::vector<Trial>& trials,
+                             const std::shared_ptr<const MonitorSet>& set, const Fusion& fusion,
+                             const novelty::MonitorNovelty& novelty, NoChangeData* d) {
+  const int lag = static_cast<int>(std::lround(kTellLagS * rate_hz));
+  for (const Trial& trial : trials) {
+    const std::vector<Change> changes = Changes(task, trial);
+    PMON_ASSIGN_OR_RETURN(std::vector<PipelineVerdict> verdicts,
+                          Stream(task, config, rate_hz, trial, set, fusion, nullptr, lag));
+    const std::vector<int> hit = Match(changes, verdicts);
+    std::vector<int> answers(verdicts.size(), -1);  // the change a verdict answers
+    for (std::size_t c = 0; c < changes.size(); ++c) {
+      if (hit[c] >= 0) answers[hit[c]] = static_cast<int>(c);
+    }
+    for (std::size_t j = 0; j < verdicts.size(); ++j) {
+      const PipelineVerdict& v = verdicts[j];
+      if (v.from_state < 0) continue;
+      const double u = novelty.Shortfall(v.monitors, task.Admissible(v.from_state));
+      ++d->triggers;
+      if (answers[j] < 0) {
+        ++d->false_triggers;
+        d->none.push_back(u);
+      } else if (changes[answers[j]].from == v.from_state) {
+        d->event.push_back(u);
+        ++d->told_events;
+        d->told_right += v.event == changes[answers[j]].event;
+      }
+    }
+  }
+  return absl::OkStatus();
+}
+
 // Streams every trial through a fresh pipeline (the monitor alone, never told the state) and
-// scores each labelled change against the first unused verdict triggered near its onset.
+// scores each labelled change against the verdict that answers it (Match).
 absl::Status Score(const TaskModel& task, const SimEvalConfig& config, double rate_hz,
                    const std::vector<Trial>& trials, const std::shared_ptr<const MonitorSet>& set,
                    const Fusion& fusion,
                    const std::shared_ptr<const novelty::MonitorNovelty>& novelty,
+                   const std::shared_ptr<const novelty::NoChangeModel>& no_change,
                    const belief::BeliefOptions& bo, const belief::WindowBeliefOptions& wo,
                    StandaloneEval* r) {
-  // The demo's detector (demo/include/pmon/demo/run.h): ΔF 20 N/s, hold-off 340 samples, the
-  // window from `pretrigger` samples before the trigger.
-  DetectorConfig det;
-  det.sample_rate_hz = rate_hz;
-  det.delta_f = 20.0;
-  det.holdoff_samples = 340;
-  det.pretrigger_samples = config.pretrigger;
   for (std::size_t t = 0; t < trials.size(); ++t) {
     const std::vector<Sample>& samples = trials[t].samples;
     const std::vector<int>& labels = trials[t].labels;
     ++r->trials;
     r->trials_reached += trials[t].reached ? 1 : 0;
-    std::vector<Change> changes;
-    int last = labels.empty() ? -1 : labels.front();
-    for (std::size_t i = 1; i < labels.size(); ++i) {
-      if (labels[i] < 0 || labels[i] == last) continue;
-      if (last >= 0)
-        changes.push_back(
-            {samples[i].stamp_ns, last, labels[i], task.EventBetween(last, labels[i])});
-      last = labels[i];
-    }
-    PMON_ASSIGN_OR_RETURN(auto stage, MakeFeatureStage(config.features_json, rate_hz));
+    const std::vector<Change> changes = Changes(task, trials[t]);
     PMON_ASSIGN_OR_RETURN(belief::WindowBelief wb, belief::WindowBelief::Create(task, bo, wo));
     wb.SetNovelty(novelty);
-    PMON_ASSIGN_OR_RETURN(auto pipe, Pipeline::Create(
-                                         &task, det, std::move(stage), [set] { return set; },
-                                         &fusion, task.initial_state(), &wb));
-    std::vector<PipelineVerdict> verdicts;
-    Pipeline::Sink sink;
-    sink.on_verdict = [&](PipelineVerdict&& v) { verdicts.push_back(std::move(v)); };
-    for (std::size_t i = 0; i < samples.size(); i += kBatch) {
-      pipe->Push(std::span(samples).subspan(i, std::min<std::size_t>(kBatch, samples.size() - i)),
-                 sink);
-    }
+    wb.SetNoChange(no_change);
+    PMON_ASSIGN_OR_RETURN(std::vector<PipelineVerdict> verdicts,
+                          Stream(task, config, rate_hz, trials[t], set, fusion, &wb, -1));
+    const std::vector<int> hit = Match(changes, verdicts);
     std::vector<char> used(verdicts.size(), 0);
     std::string line =
         "trial " + std::to_string(t) + (trials[t].reached ? "" : " (chain failed)") + ":";
     bool prev_wrong = false;
-    for (const Change& c : changes) {
+    for (std::size_t ci = 0; ci < changes.size(); ++ci) {
+      const Change& c = changes[ci];
       ++r->events;
-      int hit = -1;
-      for (std::size_t j = 0; j < verdicts.size(); ++j) {
-        const double dt = static_cast<double>(verdicts[j].trigger_stamp_ns - c.stamp) * 1e-9;
-        if (!used[j] && dt >= -kBeforeS && dt <= kAfterS) {
-          hit = static_cast<int>(j);
-          break;
-        }
-      }
+      const int hit_j = hit[ci];
       const std::string truth = c.event >= 0
                                     ? task.event(c.event).name()
                                     : StateName(task, c.from) + "->" + StateName(task, c.to);
       bool right = false;
-      if (hit < 0) {
+      if (hit_j < 0) {
         ++r->no_verdict;
         line += " " + truth + "?";
       } else {
-        used[hit] = 1;
-        const PipelineVerdict& v = verdicts[hit];
+        used[hit_j] = 1;
+        const PipelineVerdict& v = verdicts[hit_j];
         right = c.event >= 0 && v.event == c.event;
         r->right += right;
         const bool state_ok = v.belief.state == c.to;
@@ -171,12 +279,61 @@ absl::Status Score(const TaskModel& task, const SimEvalConfig& config, double ra
 
 }  // namespace
 
+absl::StatusOr<OnlineMonitors> TrainOnline(const TaskModel& task, const SimEvalConfig& config,
+                                           double rate_hz, const Dataset& train,
+                                           const Dataset& calibration,
+                                           const std::vector<std::string>& monitors,
+                                           const PluginLoader& loader,
+                                           const FusionOptions& fusion_options, double lambda_us) {
+  const DetectorConfig det = Detector(config, rate_hz);
+  PMON_ASSIGN_OR_RETURN(auto stage, MakeFeatureStage(config.features_json, rate_hz));
+  WindowPlacement train_placement{.detector = &det,
+                                  .extra_offsets = {kOnlineWindowOffsets.begin(),
+                                                    kOnlineWindowOffsets.end()}};
+  OnlineMonitors out;
+  PMON_ASSIGN_OR_RETURN(WindowSet tw, BuildWindows(train, task, *stage, config.pretrigger,
+                                                   train_placement, &out.train_at_onset));
+  PMON_ASSIGN_OR_RETURN(WindowSet cw, BuildWindows(calibration, task, *stage, config.pretrigger,
+                                                   WindowPlacement{.detector = &det}));
+  out.train_windows = static_cast<int>(tw.windows.size());
+  out.calibration_windows = static_cast<int>(cw.windows.size());
+  std::vector<LabelledWindow> train_windows = tw.windows;
+  PMON_ASSIGN_OR_RETURN(AugmentedWindows aug, AugmentWithNoise(train_windows, *stage,
+                                                               config.augment_noise, config.seed));
+  train_windows.insert(train_windows.end(), aug.windows.begin(), aug.windows.end());
+  out.set = std::make_shared<MonitorSet>();
+  std::vector<std::vector<MonitorAnswer>> answers;
+  for (const std::string& name : monitors) {
+    PMON_ASSIGN_OR_RETURN(LoadedPlugin loaded, loader.LoadByName(name));
+    GuardedMonitor mon(loaded.plugin);
+    const auto cit = config.monitor_config.find(name);
+    const std::string conf = cit == config.monitor_config.end() ? "{}" : cit->second;
+    PMON_RETURN_IF_ERROR(mon.Configure(conf, task));
+    if (mon.info().needs_training) PMON_RETURN_IF_ERROR(mon.Train(TrainingSet{train_windows}).status());
+    answers.push_back(RecognizeEach(mon, task, cw.windows));
+    out.set->monitors.push_back({name, loaded.plugin});
+  }
+  PMON_ASSIGN_OR_RETURN(FusionCalibration fc,
+                        CalibrateFusion(task, monitors, answers, cw.windows, fusion_options));
+  if (lambda_us > 0) PMON_RETURN_IF_ERROR(fc.model.SolvePolicy(lambda_us));
+  out.fusion = std::make_shared<const FusionModel>(std::move(fc.model));
+  std::vector<int> state, event;
+  for (const LabelledWindow& w : cw.windows) {
+    event.push_back(w.event);
+    state.push_back(task.event_from(w.event));
+  }
+  if (auto n = novelty::MonitorNovelty::Fit(task, monitors, answers, state, event); n.ok())
+    out.novelty = std::make_shared<const novelty::MonitorNovelty>(*std::move(n));
+  return out;
+}
+
 StandaloneEval RunStandalone(const TaskModel& task, const SimEvalConfig& config, double rate_hz,
                              std::uint64_t seed, std::uint64_t calibration_seed, int trials,
-                             std::shared_ptr<const MonitorSet> set,
-                             std::shared_ptr<const FusionModel> fusion_model,
-                             std::shared_ptr<const novelty::MonitorNovelty> novelty,
+                             const OnlineMonitors& online,
                              const std::function<void(std::string_view)>& progress) {
+  const std::shared_ptr<const MonitorSet> set = online.set;
+  const std::shared_ptr<const FusionModel>& fusion_model = online.fusion;
+  const std::shared_ptr<const novelty::MonitorNovelty>& novelty = online.novelty;
   StandaloneEval r;
   r.seed = seed;
   r.calibration_seed = calibration_seed;
@@ -200,46 +357,90 @@ StandaloneEval RunStandalone(const TaskModel& task, const SimEvalConfig& config,
   // The filter's false-alarm prior and no-change level, chosen on trials of the calibration seed.
   say("standalone: " + std::to_string(trials) + " calibration trials (seed " +
       std::to_string(calibration_seed) + ")");
-  auto cal = Simulate(task, calibration_seed, trials);
+  auto cal = Simulate(task, Detector(config, rate_hz), calibration_seed, trials);
   if (!cal.ok()) {
     r.note = "calibration trials: " + std::string(cal.status().message());
     return r;
   }
-  double best = -1;
+  // The no-change model and the measured false-trigger share, from the calibration trials
+  // streamed with the state told.
+  std::shared_ptr<const novelty::NoChangeModel> no_change;
+  double measured_p_fa = 0;
+  if (novelty) {
+    NoChangeData d;
+    if (auto s = CollectNoChange(task, config, rate_hz, *cal, set, fusion, *novelty, &d);
+        !s.ok()) {
+      r.note = "calibration trials: " + std::string(s.message());
+      return r;
+    }
+    r.calibration_triggers = d.triggers;
+    r.calibration_false_triggers = d.false_triggers;
+    if (auto m = novelty::NoChangeModel::Fit(d.none, d.event); m.ok()) {
+      no_change = std::make_shared<const novelty::NoChangeModel>(*std::move(m));
+      r.no_change = no_change->Describe();
+    } else {
+      r.no_change = "none: " + std::string(m.status().message());
+    }
+    measured_p_fa = d.triggers ? static_cast<double>(d.false_triggers) / d.triggers : 0.0;
+    r.calibration_told_events = d.told_events;
+    r.calibration_told_right = d.told_right;
+    say("standalone: " + r.no_change + "; " + std::to_string(d.false_triggers) + " of " +
+        std::to_string(d.triggers) + " calibration triggers answer no change; told the state, " +
+        std::to_string(d.told_right) + " of " + std::to_string(d.told_events) +
+        " changes named right");
+  }
+  struct Candidate {
+    double p_fa, p_miss, none;
+    bool model;
+  };
+  std::vector<Candidate> grid;
   for (double p_fa : {0.02, 0.1, 0.3, 0.5}) {
     for (double p_miss : {0.01, 0.1, 0.3}) {
-      for (double none : {0.0, 0.05, 0.2}) {
-        StandaloneEval c;
-        const belief::BeliefOptions bo{.p_false_alarm = p_fa, .p_missed = p_miss};
-        const belief::WindowBeliefOptions wo{.none_evidence = none};
-        if (auto s = Score(task, config, rate_hz, *cal, set, fusion, novelty, bo, wo, &c);
-            !s.ok()) {
-          r.note = "calibration trials: " + std::string(s.message());
-          return r;
-        }
-        char buf[160];
-        std::snprintf(buf, sizeof buf,
-                      "  p_false_alarm %.2f, p_missed %.2f, none_evidence %.2f: %.1f %% right",
-                      p_fa, p_miss, none, 100 * c.accuracy());
-        say(buf);
-        if (c.accuracy() > best) {
-          best = c.accuracy();
-          r.p_false_alarm = p_fa;
-          r.p_missed = p_miss;
-          r.none_evidence = none;
-          r.calibration_accuracy = c.accuracy();
-        }
-      }
+      for (double none : {0.0, 0.05, 0.2}) grid.push_back({p_fa, p_miss, none, false});
+    }
+  }
+  if (no_change) {
+    // The measured false-trigger share (capped so that one change keeps some prior) and two
+    // smaller priors.
+    for (double p_fa : {0.3, 0.5, std::min(measured_p_fa, 0.8)}) {
+      for (double p_miss : {0.01, 0.1, 0.3}) grid.push_back({p_fa, p_miss, 0.0, true});
+    }
+  }
+  double best = -1;
+  for (const Candidate& g : grid) {
+    StandaloneEval c;
+    const belief::BeliefOptions bo{.p_false_alarm = g.p_fa, .p_missed = g.p_miss};
+    const belief::WindowBeliefOptions wo{.none_evidence = g.none};
+    if (auto s = Score(task, config, rate_hz, *cal, set, fusion, novelty,
+                       g.model ? no_change : nullptr, bo, wo, &c);
+        !s.ok()) {
+      r.note = "calibration trials: " + std::string(s.message());
+      return r;
+    }
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "  p_false_alarm %.2f, p_missed %.2f, %s: %.1f %% right, hard state %.1f %%",
+                  g.p_fa, g.p_miss,
+                  g.model ? "no-change model" : Fmt("none_evidence %.2f", g.none).c_str(),
+                  100 * c.accuracy(), 100 * c.state_accuracy());
+    say(buf);
+    if (c.accuracy() > best) {
+      best = c.accuracy();
+      r.p_false_alarm = g.p_fa;
+      r.p_missed = g.p_miss;
+      r.none_evidence = g.none;
+      r.no_change_used = g.model;
+      r.calibration_accuracy = c.accuracy();
     }
   }
   say("standalone: " + std::to_string(trials) + " test trials (seed " + std::to_string(seed) + ")");
-  auto test = Simulate(task, seed, trials);
+  auto test = Simulate(task, Detector(config, rate_hz), seed, trials);
   if (!test.ok()) {
     r.note = "trials: " + std::string(test.status().message());
     return r;
   }
   if (auto s = Score(task, config, rate_hz, *test, set, fusion, novelty,
-                     {.p_false_alarm = r.p_false_alarm, .p_missed = r.p_missed},
+                     r.no_change_used ? no_change : nullptr, {.p_false_alarm = r.p_false_alarm, .p_missed = r.p_missed},
                      {.none_evidence = r.none_evidence}, &r);
       !s.ok()) {
     r.note = "trials: " + std::string(s.message());
@@ -284,6 +485,12 @@ nlohmann::ordered_json StandaloneJson(const StandaloneEval& s) {
   j["p_missed"] = s.p_missed;
   j["none_evidence"] = s.none_evidence;
   j["calibration_accuracy"] = s.calibration_accuracy;
+  j["no_change_model"] = s.no_change;
+  j["no_change_model_used"] = s.no_change_used;
+  j["calibration_triggers"] = s.calibration_triggers;
+  j["calibration_false_triggers"] = s.calibration_false_triggers;
+  j["calibration_told_state_right"] = s.calibration_told_right;
+  j["calibration_told_state_events"] = s.calibration_told_events;
   return j;
 }
 

@@ -14,7 +14,9 @@
 #include <vector>
 
 #include "pmon/eval/sim_eval.h"
+#include "pmon/framework/dataset.h"
 #include "pmon/framework/fusion.h"
+#include "pmon/framework/plugin_loader.h"
 #include "pmon/framework/pipeline.h"
 #include "pmon/framework/task_model.h"
 #include "pmon/novelty/monitor_novelty.h"
@@ -35,16 +37,36 @@ NoveltyEval EvaluateNovelty(const TaskModel& task, const std::vector<std::string
                             const std::map<std::string, AnswerSet>& faults,
                             std::shared_ptr<const novelty::MonitorNovelty>* model);
 
+// The monitors as pmon-monitor trains them for on-line use (--train-windows trigger, the
+// recipe of pmon demo, docs/demo.md): the windows of `train` placed where the standalone
+// detector (the DEC's) first triggers near each onset, each with shifted copies at
+// kOnlineWindowOffsets, then the fusion (the controller policy at `lambda_us`) and the novelty
+// calibrated on `calibration`'s windows placed the same way. `monitors`: the plugins to load from
+// `loader` (one fresh instance each), configured from config.monitor_config.
+struct OnlineMonitors {
+  std::shared_ptr<MonitorSet> set;
+  std::shared_ptr<const FusionModel> fusion;
+  std::shared_ptr<const novelty::MonitorNovelty> novelty;  // null when none could be fitted
+  int train_windows = 0, calibration_windows = 0;
+  int train_at_onset = 0;  // training examples with no trigger near the onset (kept there)
+};
+absl::StatusOr<OnlineMonitors> TrainOnline(const TaskModel& task, const SimEvalConfig& config,
+                                           double rate_hz, const Dataset& train,
+                                           const Dataset& calibration,
+                                           const std::vector<std::string>& monitors,
+                                           const PluginLoader& loader,
+                                           const FusionOptions& fusion_options, double lambda_us);
+
 // Simulates `trials` whole runs of the task's trajectory (sim/chain.h, scenarios drawn from
-// `seed`), streams each through a Pipeline with the trained monitors `set`, the calibrated fusion
-// (controller policy), a belief::WindowBelief with `novelty`, and never a state update; scores
-// every labelled contact change against the verdict of its trigger. The filter's p_false_alarm
-// and no-change level are chosen first, on as many trials of `calibration_seed`.
+// `seed`; the recorder waits for a quiet detector before each primitive, as the DEC does),
+// streams each through a Pipeline with `online` (TrainOnline: the monitors, the controller
+// fusion, the novelty), a belief::WindowBelief, and never a state update; scores every labelled
+// contact change against the verdict that answers it. The no-change model, the filter's
+// p_false_alarm (measured) and p_missed are chosen first, on as many trials of
+// `calibration_seed`.
 StandaloneEval RunStandalone(const TaskModel& task, const SimEvalConfig& config, double rate_hz,
                              std::uint64_t seed, std::uint64_t calibration_seed, int trials,
-                             std::shared_ptr<const MonitorSet> set,
-                             std::shared_ptr<const FusionModel> fusion,
-                             std::shared_ptr<const novelty::MonitorNovelty> novelty,
+                             const OnlineMonitors& online,
                              const std::function<void(std::string_view)>& progress);
 
 // printf-formats one number ("%.1f %%"): the writers' helper.

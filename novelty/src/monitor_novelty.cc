@@ -87,19 +87,38 @@ absl::StatusOr<MonitorNovelty> MonitorNovelty::Fit(
   return out;
 }
 
-double MonitorNovelty::Score(std::span<const MonitorAnswer> answers,
-                             std::span<const int> admissible) const {
-  double v = kNaN;
+namespace {
+template <typename F>
+double MaxOverMonitors(const std::vector<std::string>& names, std::span<const MonitorAnswer> answers,
+                       std::span<const int> admissible, F per_model) {
+  double v = std::numeric_limits<double>::quiet_NaN();
   for (const MonitorAnswer& a : answers) {
     if (a.code != RecognizeCode::kOk || a.log_scores.size() != admissible.size()) continue;
-    for (std::size_t j = 0; j < names_.size(); ++j) {
-      if (names_[j] != a.name) continue;
-      const double s = models_[j].Score(admissible, a.log_scores);
+    for (std::size_t j = 0; j < names.size(); ++j) {
+      if (names[j] != a.name) continue;
+      const double s = per_model(j, a.log_scores);
       v = std::isnan(v) ? s : std::max(v, s);
       break;
     }
   }
   return v;
+}
+}  // namespace
+
+double MonitorNovelty::Score(std::span<const MonitorAnswer> answers,
+                             std::span<const int> admissible) const {
+  return MaxOverMonitors(names_, answers, admissible,
+                         [&](std::size_t j, std::span<const double> scores) {
+                           return models_[j].Score(admissible, scores);
+                         });
+}
+
+double MonitorNovelty::Shortfall(std::span<const MonitorAnswer> answers,
+                                 std::span<const int> admissible) const {
+  return MaxOverMonitors(names_, answers, admissible,
+                         [&](std::size_t j, std::span<const double> scores) {
+                           return models_[j].Shortfall(admissible, scores);
+                         });
 }
 
 double MonitorNovelty::Evidence(double novelty) const {

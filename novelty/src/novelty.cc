@@ -103,6 +103,22 @@ double NoveltyModel::Score(std::span<const int> admissible, std::span<const doub
   return Score(best, top);
 }
 
+double NoveltyModel::Shortfall(std::span<const int> admissible,
+                               std::span<const double> scores) const {
+  int best = -1;
+  double top = -std::numeric_limits<double>::infinity();
+  const std::size_t n = std::min(admissible.size(), scores.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    if (scores[i] > top) {
+      top = scores[i];
+      best = admissible[i];
+    }
+  }
+  if (!calibrated(best) || !(top > -std::numeric_limits<double>::infinity()))
+    return std::numeric_limits<double>::infinity();
+  return (location_[best] - top) / scale_[best];
+}
+
 double ThresholdForFalseAlarm(std::span<const double> good, double alpha) {
   if (good.empty()) return std::numeric_limits<double>::quiet_NaN();
   std::vector<double> v(good.begin(), good.end());

@@ -23,13 +23,21 @@ absl::StatusOr<ChainResult> RunChain(Cell& cell, const std::vector<int>& plan, c
                                      const ChainOptions& o) {
   const TaskModel& task = cell.task();
   const double rate = cell.options().sensor_hz;
+  if (o.quiet_detector) PMON_RETURN_IF_ERROR(ValidateDetectorConfig(*o.quiet_detector));
+  if (!(o.quiet_s >= 0)) return InvalidField("ChainOptions.quiet_s", o.quiet_s, ">= 0");
   PMON_RETURN_IF_ERROR(cell.Reset(start, params));
   ChainResult res;
+  std::optional<EventDetector> detector;
+  if (o.quiet_detector) detector.emplace(*o.quiet_detector);
+  double last_trigger_s = -1e9;  // cell time of the quiet detector's last trigger
+  auto sampled = [&](const Sample& s) {
+    if (o.on_sample) o.on_sample(s, cell.contact_state());
+    if (detector && detector->Push(s)) last_trigger_s = cell.time_s();
+  };
   auto run = [&](const Twist& t, int n, std::vector<LabelledEvent>* events) -> absl::Status {
     PMON_RETURN_IF_ERROR(cell.SetCartesianVelocity(t));
     for (int i = 0; i < n; ++i) {
-      const Sample& s = cell.StepToNextSample();
-      if (o.on_sample) o.on_sample(s, cell.contact_state());
+      sampled(cell.StepToNextSample());
       if (auto e = cell.TakeEvent(); e && events) events->push_back(*e);
     }
     return absl::OkStatus();
@@ -56,6 +64,15 @@ absl::StatusOr<ChainResult> RunChain(Cell& cell, const std::vector<int>& plan, c
       PMON_RETURN_IF_ERROR(
           run(geometry::PressTwist(cell.mapper(), task, state, cell.workpiece_pose(), o.transfer),
               static_cast<int>(o.transfer.hold_s * rate), &changes));
+      while (detector && cell.time_s() - last_trigger_s < o.quiet_s) {
+        if (cell.time_s() - t0 > o.transfer.timeout_s) {
+          step.failure = "detector not quiet within the transfer timeout";
+          break;
+        }
+        PMON_RETURN_IF_ERROR(run(
+            geometry::PressTwist(cell.mapper(), task, state, cell.workpiece_pose(), o.transfer),
+            kControlSamples, &changes));
+      }
     }
     step.transfer_s = cell.time_s() - t0;
     for (const auto& e : changes) {
@@ -73,12 +90,14 @@ absl::StatusOr<ChainResult> RunChain(Cell& cell, const std::vector<int>& plan, c
     // The primitive, until the labeller's event (the oracle trigger).
     const auto& p = task.event(desired).primitive();
     const double timeout = (p.timeout_s() > 0 ? p.timeout_s() : 5.0) * o.timeout_factor;
-    PMON_RETURN_IF_ERROR(cell.SetCartesianVelocity({p.vx(), p.vy(), p.wz()}));
+    const Twist full{p.vx(), p.vy(), p.wz()};
+    const Twist translate{p.vx(), p.vy(), 0.0};
+    PMON_RETURN_IF_ERROR(cell.SetCartesianVelocity(full));
     const double tp = cell.time_s();
+    step.primitive_start_s = tp;
     std::optional<LabelledEvent> ev;
     while (!ev && cell.time_s() - tp < timeout) {
-      const Sample& s = cell.StepToNextSample();
-      if (o.on_sample) o.on_sample(s, cell.contact_state());
+      sampled(cell.StepToNextSample());
       ev = cell.TakeEvent();
     }
     if (!ev) {
@@ -89,9 +108,9 @@ absl::StatusOr<ChainResult> RunChain(Cell& cell, const std::vector<int>& plan, c
     }
     step.onset_s = ev->onset_s - tp;
     step.event = (ev->from >= 0 && ev->to >= 0) ? task.EventBetween(ev->from, ev->to) : -1;
-    const Twist after{p.vx(), p.vy(), o.keep_rotation ? p.wz() : 0.0};
     std::vector<LabelledEvent> later;
-    PMON_RETURN_IF_ERROR(run(after, static_cast<int>(o.after_trigger_s * rate), &later));
+    PMON_RETURN_IF_ERROR(run(o.keep_rotation ? full : translate,
+                             static_cast<int>(o.after_trigger_s * rate), &later));
     PMON_RETURN_IF_ERROR(run({}, kControlSamples, &later));
     step.to_state = cell.contact_state();
     if (step.event != desired) {

@@ -338,5 +338,81 @@ TEST(ChainTest, TrajectoryWithTransfersReachesTheGoalInGroundTruth) {
   }
 }
 
+TEST(ChainTest, QuietDetectorOptionStartsEveryPrimitiveWithTheDetectorArmed) {
+  // The standalone trial recorder (eval/src/sim_eval_standalone.cc): the demo's detector (ΔF
+  // 20 N/s, hold-off 340 samples) on the record of the whole trajectory. With quiet_detector the
+  // hold before each primitive lasts until that detector was quiet for quiet_s, as the DEC does:
+  // no trigger in the quiet_s before any primitive starts, every step still provokes its event,
+  // and every labelled change has a trigger from 0.4 s before its onset (the primitive's start
+  // loads the contact) to 0.35 s after. Without it some primitive starts right after a trigger
+  // of its transfer's press (measured: the detector is then in its hold-off).
+  const TaskModel& task = Task();
+  const std::vector<int> plan(task.trajectory().begin(), task.trajectory().end());
+  auto params = Nominal(11);
+  auto cell = Cell::Create(task, params);
+  ASSERT_TRUE(cell.ok()) << cell.status();
+  DetectorConfig det;
+  det.sample_rate_hz = (*cell)->options().sensor_hz;
+  det.delta_f = 20.0;
+  det.holdoff_samples = 340;
+  struct Run {
+    int steps_quiet = 0;  // primitives with no trigger in the quiet_s before their start
+    int changes = 0, triggered = 0;
+    std::string detail;
+  };
+  auto run = [&](bool quiet) {
+    ChainOptions co;
+    if (quiet) co.quiet_detector = det;
+    std::vector<Sample> samples;
+    std::vector<int> labels;
+    co.on_sample = [&](const Sample& s, int state) {
+      samples.push_back(s);
+      labels.push_back(state);
+    };
+    Run out;
+    auto r = RunChain(**cell, plan, geometry::PrimitiveStartPose(task, plan.front()), params, co);
+    EXPECT_TRUE(r.ok() && r->reached)
+        << (quiet ? "quiet: " : "plain: ")
+        << (r.ok() && !r->steps.empty() ? task.event(r->steps.back().desired).name() + " " +
+                                              r->steps.back().failure
+                                        : r.status().ToString());
+    if (!r.ok()) return out;
+    std::vector<double> triggers;  // s since the record's first sample
+    EventDetector d(det);
+    for (const Sample& s : samples) {
+      if (auto t = d.Push(s)) triggers.push_back((t->stamp_ns - samples[0].stamp_ns) * 1e-9);
+    }
+    const double t0 = (*cell)->time_s() - (samples.back().stamp_ns - samples[0].stamp_ns) * 1e-9;
+    for (const ChainStep& st : r->steps) {
+      const double start = st.primitive_start_s - t0;
+      bool armed = true;
+      for (double t : triggers) armed = armed && !(t >= start - co.quiet_s && t < start);
+      out.steps_quiet += armed;
+      if (!armed) out.detail += " " + task.event(st.desired).name();
+    }
+    for (std::size_t i = 1; i < labels.size(); ++i) {
+      if (labels[i] < 0 || labels[i - 1] < 0 || labels[i] == labels[i - 1]) continue;
+      ++out.changes;
+      const double onset = (samples[i].stamp_ns - samples[0].stamp_ns) * 1e-9;
+      bool hit = false;
+      for (double t : triggers) hit = hit || (t - onset >= -0.4 && t - onset <= 0.35);
+      out.triggered += hit;
+    }
+    return out;
+  };
+  const Run quiet = run(true);
+  EXPECT_EQ(quiet.steps_quiet, static_cast<int>(plan.size())) << "not armed at:" << quiet.detail;
+  EXPECT_EQ(quiet.changes, static_cast<int>(plan.size()));
+  EXPECT_EQ(quiet.triggered, quiet.changes);
+  const Run plain = run(false);
+  EXPECT_LT(plain.steps_quiet, static_cast<int>(plan.size()));
+  ChainOptions bad;
+  bad.quiet_s = -1;
+  EXPECT_EQ(RunChain(**cell, plan, geometry::PrimitiveStartPose(task, plan.front()), params, bad)
+                .status()
+                .code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
 }  // namespace
 }  // namespace pmon::sim

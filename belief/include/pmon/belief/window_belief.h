@@ -13,7 +13,10 @@
 // so that the one-change branch gives state s the mass P(s) · E_s, split among its events by the
 // fused posterior. The no-change likelihood is L_none = 1 − τ (τ the unknown threshold): a
 // trigger whose window every candidate state explains worse than an `unknown` window is more
-// likely a false alarm than an event (WindowBeliefOptions::none_evidence sets another level). Without a novelty calibration E_s = 1 and L_none =
+// likely a false alarm than an event (WindowBeliefOptions::none_evidence sets another level);
+// with a no-change model (SetNoChange, novelty/no_change.h) L_none = E_w · g_none(z_w)/g_event(z_w)
+// for the window state w (z its shortfall), a calibrated likelihood. Without a novelty calibration
+// E_s = 1 and L_none =
 // BeliefOptions::log_likelihood_none (the state's mass follows the network; the fusion picks the
 // event).
 //
@@ -39,6 +42,7 @@
 #include "pmon/framework/pipeline.h"
 #include "pmon/framework/task_model.h"
 #include "pmon/novelty/monitor_novelty.h"
+#include "pmon/novelty/no_change.h"
 
 namespace pmon::belief {
 
@@ -57,6 +61,11 @@ class WindowBelief final : public StateTracker {
                                              const WindowBeliefOptions& window_options = {});
 
   void SetNovelty(std::shared_ptr<const novelty::MonitorNovelty> novelty);
+  // With a novelty calibration and a no-change model (may be null: then L_none is the
+  // none_evidence level): L_none = E(u) · g_none(z)/g_event(z) for the window's novelty u and
+  // shortfall z in the window state (the one-change branch gives that state E(u), so the ratio
+  // decides between the two), instead of a constant level. Between windows.
+  void SetNoChange(std::shared_ptr<const novelty::NoChangeModel> no_change);
   const novelty::MonitorNovelty* novelty() const { return novelty_.get(); }
 
   std::uint32_t AlwaysRun(const MonitorSet& set) const override;
@@ -77,6 +86,7 @@ class WindowBelief final : public StateTracker {
   BeliefTracker tracker_;
   WindowBeliefOptions window_options_;
   std::shared_ptr<const novelty::MonitorNovelty> novelty_;
+  std::shared_ptr<const novelty::NoChangeModel> no_change_;
   std::vector<double> loglik_;     // per task event
   std::vector<int> extra_states_;  // capacity num_states
   std::vector<char> marked_;       // per state

@@ -149,6 +149,14 @@ struct StandaloneEval {
   // The filter's options, chosen on trials of the calibration set's seed.
   std::uint64_t calibration_seed = 0;
   double p_false_alarm = 0, p_missed = 0, none_evidence = 0, calibration_accuracy = 0;
+  // The no-change model (novelty/no_change.h) fitted on the calibration trials, and whether the
+  // chosen setting uses it (else L_none is none_evidence's level).
+  std::string no_change;
+  bool no_change_used = false;
+  int calibration_triggers = 0, calibration_false_triggers = 0;
+  // The calibration trials streamed with the state told (the supervised monitor on the same
+  // windows): changes answered in their source state, and how many of them were named right.
+  int calibration_told_events = 0, calibration_told_right = 0;
   double accuracy() const { return events ? static_cast<double>(right) / events : 0.0; }
   double state_accuracy() const { return events ? static_cast<double>(state_right) / events : 0.0; }
 };

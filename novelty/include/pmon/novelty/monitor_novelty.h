@@ -48,6 +48,9 @@ class MonitorNovelty {
   // admissible event) of each model's novelty over `admissible`; NaN when none has a model.
   double Score(std::span<const MonitorAnswer> answers, std::span<const int> admissible) const;
   bool IsUnknown(double novelty) const { return novelty > threshold_; }  // NaN: false
+  // The same max over the monitors of NoveltyModel::Shortfall (σ units; NaN when none has a
+  // model): the statistic the no-change model (no_change.h) reads.
+  double Shortfall(std::span<const MonitorAnswer> answers, std::span<const int> admissible) const;
   // How well a state's events explain the window, from its novelty: the calibration tail
   // P(a good window scores at least this novel) = 1 − novelty, floored at half a calibration
   // window (1/(2n)) so that no state is excluded by one window; 1 for NaN (no evidence).

@@ -58,6 +58,11 @@ class NoveltyModel {
   // The same from a recogniser's output: scores[i] belongs to admissible[i] (−inf: impossible).
   double Score(std::span<const int> admissible, std::span<const double> scores) const;
   bool IsUnknown(double novelty) const { return novelty > threshold_; }
+  // The standardised shortfall z = (m_k* − s_k*)/σ_k* of the best admissible event k*, before
+  // the calibration CDF (Score = F(z)): unbounded, so it still tells windows apart where the
+  // novelty is 1 (beyond every calibration window). +inf where Score gives 1 for want of a
+  // calibrated best event.
+  double Shortfall(std::span<const int> admissible, std::span<const double> scores) const;
 
   double threshold() const { return threshold_; }
   double false_alarm_rate() const { return options_.false_alarm_rate; }
