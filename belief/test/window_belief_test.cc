@@ -178,5 +178,43 @@ TEST(WindowBeliefTest, TheHotPathDoesNotAllocate) {
   EXPECT_EQ(state, 1);
 }
 
+TEST(WindowBeliefTest, NoChangeModelGivesTheFalseAlarmItsLikelihood) {
+  // The window of NoveltyWeighsTheStatesAndFlagsUnknown, with a no-change model: in S0 the
+  // window's shortfall is z = 0 (a scores −12, the calibration median), where the model (10
+  // no-change windows at z = 50, 10 event windows at z = 0) gives g_none/g_event = 0.5/10.5
+  // (novelty_test.cc, HandDerivedLogRatios). L_none = E(0.5) · 0.5/10.5 = 0.5/21 instead of
+  // 1 − τ = 0.3; every other branch as there.
+  const TaskModel task = Task(kThree);
+  auto wb = WindowBelief::Create(task, {.p_false_alarm = 0.1, .p_missed = 0.05, .floor = 0.0});
+  ASSERT_TRUE(wb.ok());
+  wb->SetNovelty(Calibrated(task));
+  auto nc = novelty::NoChangeModel::Fit(std::vector<double>(10, 50.0), std::vector<double>(10, 0.0));
+  ASSERT_TRUE(nc.ok()) << nc.status();
+  wb->SetNoChange(std::make_shared<const novelty::NoChangeModel>(*std::move(nc)));
+  wb->ExtraStates(0);
+  PipelineVerdict v = Scored(task, 0, {0.8, 0.2}, {Answer("m", {-12.0, -17.0})});
+  std::vector<PipelineVerdict> extra = {Scored(task, 1, {1.0}, {Answer("m", {-100.0})})};
+  {
+    scorbot::testing::ScopedAllocCount count;
+    EXPECT_EQ(wb->Update(v, extra), 1);
+    EXPECT_EQ(count.count(), 0);
+  }
+  const double fa = 0.1 * 0.5 / 21;
+  const double total = 0.34 + 0.085 + fa + 0.025 / 30;
+  ASSERT_EQ(v.belief.top_count, 3);
+  EXPECT_NEAR(v.belief.top[0].probability, 0.34 / total, kTol);
+  EXPECT_NEAR(v.belief.top[1].probability, 0.085 / total, kTol);
+  EXPECT_EQ(v.belief.top[2].state, 0);
+  EXPECT_NEAR(v.belief.top[2].probability, (fa + 0.025 / 30) / total, kTol);
+  // Null model: back to the constant level 1 − τ.
+  wb->SetNoChange(nullptr);
+  wb->SetCertain(0);
+  wb->ExtraStates(0);
+  PipelineVerdict w = Scored(task, 0, {0.8, 0.2}, {Answer("m", {-12.0, -17.0})});
+  wb->Update(w, extra);
+  EXPECT_NEAR(w.belief.top[2].probability,
+              (0.03 + 0.025 / 30) / (0.34 + 0.085 + 0.03 + 0.025 / 30), kTol);
+}
+
 }  // namespace
 }  // namespace pmon::belief

@@ -1,4 +1,5 @@
 #include "pmon/novelty/novelty.h"
+#include "pmon/novelty/no_change.h"
 
 #include <gtest/gtest.h>
 
@@ -74,6 +75,59 @@ TEST(NoveltyTest, RocAucIsMannWhitney) {
   EXPECT_NEAR(RocAuc(std::vector<double>{0.1, 0.2}, std::vector<double>{0.2, 0.9}), 0.875, kTol);
   EXPECT_NEAR(RocAuc(std::vector<double>{0.5}, std::vector<double>{0.1}), 0.0, kTol);
   EXPECT_TRUE(std::isnan(RocAuc(std::vector<double>{}, std::vector<double>{0.1})));
+}
+
+TEST(NoveltyTest, ShortfallIsTheStandardisedDistanceBeforeTheCdf) {
+  // Event 0 as in HandDerivedQuantiles: median −12, σ = 1.4826; event 1 uncalibrated.
+  const std::vector<int> ev = {0, 0, 0, 0, 0};
+  const std::vector<double> sc = {-10, -11, -12, -13, -14};
+  auto m = NoveltyModel::Fit(ev, sc, 2);
+  ASSERT_TRUE(m.ok()) << m.status();
+  const std::vector<int> adm = {0, 1};
+  EXPECT_NEAR(m->Shortfall(adm, std::vector<double>{-100.0, -200.0}), 88.0 / kSigma, kTol);
+  EXPECT_NEAR(m->Shortfall(adm, std::vector<double>{-12.0, -200.0}), 0.0, kTol);
+  // Beyond every calibration window the novelty is 1 for both; the shortfall still differs.
+  EXPECT_NEAR(m->Score(adm, std::vector<double>{-100.0, -200.0}),
+              m->Score(adm, std::vector<double>{-1000.0, -2000.0}), kTol);
+  EXPECT_LT(m->Shortfall(adm, std::vector<double>{-100.0, -200.0}),
+            m->Shortfall(adm, std::vector<double>{-1000.0, -2000.0}));
+  // The best is the uncalibrated event 1: +inf (novelty 1).
+  EXPECT_EQ(m->Shortfall(adm, std::vector<double>{-100.0, -1.0}),
+            std::numeric_limits<double>::infinity());
+}
+
+TEST(NoChangeModelTest, HandDerivedLogRatios) {
+  // 10 no-change windows at z = 50 (bin [35, 60)), 10 event windows at z = 0 (bin (−inf, 1)).
+  // 12 bins, add-half: each histogram's total is 10 + 6 = 16, so the ratio of a bin is
+  // (n_none + ½)/(n_event + ½): 0.5/10.5 at z < 1, 10.5/0.5 in [35, 60), 1 elsewhere.
+  const std::vector<double> none(10, 50.0), event(10, 0.0);
+  auto m = NoChangeModel::Fit(none, event);
+  ASSERT_TRUE(m.ok()) << m.status();
+  EXPECT_EQ(m->none_windows(), 10);
+  EXPECT_EQ(m->event_windows(), 10);
+  EXPECT_NEAR(m->LogRatio(0.0), std::log(0.5 / 10.5), kTol);
+  EXPECT_NEAR(m->LogRatio(-30.0), std::log(0.5 / 10.5), kTol);
+  EXPECT_NEAR(m->LogRatio(35.0), std::log(10.5 / 0.5), kTol);  // a bin holds its lower edge
+  EXPECT_NEAR(m->LogRatio(59.9), std::log(10.5 / 0.5), kTol);
+  EXPECT_NEAR(m->LogRatio(60.0), 0.0, kTol);
+  EXPECT_NEAR(m->LogRatio(1.0), 0.0, kTol);
+  EXPECT_NEAR(m->LogRatio(std::numeric_limits<double>::infinity()), 0.0, kTol);
+  EXPECT_NEAR(m->LogRatio(std::numeric_limits<double>::quiet_NaN()), 0.0, kTol);
+}
+
+TEST(NoChangeModelTest, RejectsTooFewWindowsAndMinusInfinity) {
+  const std::vector<double> ten(10, 3.0), nine(9, 3.0);
+  EXPECT_EQ(NoChangeModel::Fit(nine, ten).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(NoChangeModel::Fit(ten, nine).status().code(), absl::StatusCode::kInvalidArgument);
+  std::vector<double> bad = ten;
+  bad[4] = -std::numeric_limits<double>::infinity();
+  const auto s = NoChangeModel::Fit(bad, ten).status();
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("none[4]"), std::string::npos) << s.message();
+  // NaN values are skipped, not counted.
+  std::vector<double> with_nan = nine;
+  with_nan.push_back(std::numeric_limits<double>::quiet_NaN());
+  EXPECT_FALSE(NoChangeModel::Fit(with_nan, ten).ok());
 }
 
 }  // namespace
