@@ -84,7 +84,8 @@ BENCHMARK(BM_NoveltyScore);
 
 // What a Monitor stream adds per window (belief/window_belief.h): the extra states, the
 // likelihoods from the fused verdicts of the hard state and the extra ones, each with the novelty
-// of three monitors (500 calibration windows), the filter update, top-3 and entropy.
+// of three monitors (500 calibration windows), the filter update, top-3 and entropy. Arg 1: with
+// a no-change model (L_none from the window's shortfall, novelty/no_change.h).
 void BM_WindowBeliefUpdate(benchmark::State& state) {
   const auto task = LShape();
   std::mt19937_64 rng(13);
@@ -114,6 +115,17 @@ void BM_WindowBeliefUpdate(benchmark::State& state) {
   auto wb = pmon::belief::WindowBelief::Create(task, {});
   if (!wb.ok()) std::abort();
   wb->SetNovelty(std::make_shared<const pmon::novelty::MonitorNovelty>(*std::move(nov)));
+  if (state.range(0) == 1) {
+    std::vector<double> none, event;
+    std::exponential_distribution<double> z(0.05);
+    for (int i = 0; i < 100; ++i) {
+      none.push_back(z(rng));
+      event.push_back(z(rng) / 10);
+    }
+    auto nc = pmon::novelty::NoChangeModel::Fit(none, event);
+    if (!nc.ok()) std::abort();
+    wb->SetNoChange(std::make_shared<const pmon::novelty::NoChangeModel>(*std::move(nc)));
+  }
   // One scored verdict per state (K fused log-posteriors, three monitors' answers).
   std::vector<pmon::PipelineVerdict> per_state(task.num_states());
   for (int s = 0; s < task.num_states(); ++s) {
@@ -139,7 +151,7 @@ void BM_WindowBeliefUpdate(benchmark::State& state) {
     }
   }
 }
-BENCHMARK(BM_WindowBeliefUpdate);
+BENCHMARK(BM_WindowBeliefUpdate)->Arg(0)->Arg(1);
 
 }  // namespace
 

@@ -8,6 +8,7 @@
 #include <limits>
 
 #include "pmon/eval/sim_eval.h"
+#include "sim_eval_standalone.h"
 #include "pmon/framework/status.h"
 #include "pmon/report/plot.h"
 
@@ -205,6 +206,7 @@ absl::Status WriteSimEvalPictures(const SimEvalResult& r, const std::filesystem:
     PMON_RETURN_IF_ERROR(report::WriteSvg(dir / "tradeoff_robust.svg",
                                           Tradeoff(r.robust, "widened-variation test set")));
   }
+  PMON_RETURN_IF_ERROR(internal::WriteStandalonePicture(r.standalone, dir));
   return absl::OkStatus();
 }
 

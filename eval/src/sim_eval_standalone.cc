@@ -2,6 +2,7 @@
 // its own (sim_eval_standalone.h, docs/standalone.md).
 #include "sim_eval_standalone.h"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -15,6 +16,7 @@
 #include "pmon/framework/status.h"
 #include "pmon/geometry/transfer.h"
 #include "pmon/novelty/no_change.h"
+#include "pmon/report/plot.h"
 #include "pmon/sim/cell.h"
 #include "pmon/sim/chain.h"
 #include "pmon/sim/generator.h"
@@ -207,6 +209,38 @@ absl::Status CollectNoChange(const TaskModel& task, const SimEvalConfig& config,
   return absl::OkStatus();
 }
 
+constexpr int kPictureStride = 5;  // trace samples per picture point
+
+void KeepPicture(const TaskModel& task, const Trial& trial, const std::vector<Change>& changes,
+                 const std::vector<PipelineVerdict>& verdicts, StandaloneEval::Picture* p) {
+  *p = {};
+  if (trial.samples.empty()) return;
+  const std::int64_t t0 = trial.samples.front().stamp_ns;
+  auto secs = [t0](std::int64_t ns) { return static_cast<double>(ns - t0) * 1e-9; };
+  for (std::size_t i = 0; i < trial.samples.size(); i += kPictureStride) {
+    const Sample& s = trial.samples[i];
+    p->t.push_back(secs(s.stamp_ns));
+    p->fx.push_back(s.wrench[kFx]);
+    p->fy.push_back(s.wrench[kFy]);
+    p->tz.push_back(s.wrench[kTz]);
+    p->truth.push_back(trial.labels[i]);
+  }
+  for (const Change& c : changes) {
+    p->change_t.push_back(secs(c.stamp));
+    p->change_name.push_back(c.event >= 0 ? task.event(c.event).name() : "?");
+  }
+  for (int s = 0; s < task.num_states(); ++s) p->state_names.push_back(task.state(s).name());
+  const std::vector<int> hit = Match(changes, verdicts);
+  for (std::size_t j = 0; j < verdicts.size(); ++j) {
+    const BeliefSummary& b = verdicts[j].belief;
+    p->verdict_t.push_back(secs(verdicts[j].window_end_stamp_ns));
+    std::vector<double> row(task.num_states(), 0.0);
+    for (int k = 0; k < b.top_count; ++k) row[b.top[k].state] = b.top[k].probability;
+    p->belief.push_back(std::move(row));
+    p->answered.push_back(std::find(hit.begin(), hit.end(), static_cast<int>(j)) != hit.end());
+  }
+}
+
 // Streams every trial through a fresh pipeline (the monitor alone, never told the state) and
 // scores each labelled change against the verdict that answers it (Match).
 absl::Status Score(const TaskModel& task, const SimEvalConfig& config, double rate_hz,
@@ -273,6 +307,7 @@ absl::Status Score(const TaskModel& task, const SimEvalConfig& config, double ra
       if (verdicts[j].belief.state != truth) ++r->false_trigger_moved;
     }
     r->trial_lines.push_back(line);
+    if (t == 0) KeepPicture(task, trials[t], changes, verdicts, &r->picture);
   }
   return absl::OkStatus();
 }
@@ -459,6 +494,64 @@ StandaloneEval RunStandalone(const TaskModel& task, const SimEvalConfig& config,
                 100 * r.calibration_accuracy);
   say(buf);
   return r;
+}
+
+absl::Status WriteStandalonePicture(const StandaloneEval& s, const std::filesystem::path& dir) {
+  const StandaloneEval::Picture& p = s.picture;
+  if (!s.ran || p.t.empty()) return absl::OkStatus();
+  std::vector<report::VLine> changes;
+  for (std::size_t c = 0; c < p.change_t.size(); ++c)
+    changes.push_back({.x = p.change_t[c], .label = p.change_name[c]});
+  report::LinePanel ft{"F/T (labelled changes dashed)", "time (s)", "N, N·m"};
+  ft.series = {{.label = "Fx", .x = p.t, .y = p.fx},
+               {.label = "Fy", .x = p.t, .y = p.fy},
+               {.label = "Tz", .x = p.t, .y = p.tz}};
+  ft.vlines = changes;
+  // The belief per state as a heat map in time cells of one trace point; a verdict's belief
+  // holds until the next verdict (before the first: certain in the initial state, the truth).
+  const int states = static_cast<int>(p.state_names.size());
+  report::HeatPanel heat{"belief P(state) after each verdict", "time (s)", "state", "P"};
+  heat.z.assign(states, std::vector<double>(p.t.size(), 0.0));
+  std::size_t v = 0;
+  for (std::size_t i = 0; i < p.t.size(); ++i) {
+    while (v < p.verdict_t.size() && p.verdict_t[v] <= p.t[i]) ++v;
+    if (v == 0) {
+      if (p.truth.front() >= 0) heat.z[p.truth.front()][i] = 1.0;
+    } else {
+      for (int st = 0; st < states; ++st) heat.z[st][i] = p.belief[v - 1][st];
+    }
+  }
+  heat.x0 = p.t.front();
+  heat.x1 = p.t.back();
+  heat.y0 = 0;
+  heat.y1 = states;
+  heat.zmin = 0;
+  heat.zmax = 1;
+  heat.y_categories = p.state_names;
+  heat.vlines = changes;
+  // P(the labelled state) at each verdict: answers of a change and false triggers apart.
+  report::LinePanel truth{"P(labelled state) after each verdict", "time (s)", "P"};
+  truth.y_min = 0;
+  truth.y_max = 1.05;
+  report::Series ans{.label = "verdict answering a change", .markers = true, .line = false};
+  report::Series fa{.label = "false trigger", .markers = true, .line = false,
+                    .marker = report::Marker::kTriangle};
+  for (std::size_t j = 0; j < p.verdict_t.size(); ++j) {
+    const auto it = std::lower_bound(p.t.begin(), p.t.end(), p.verdict_t[j]);
+    const std::size_t i = std::min<std::size_t>(it - p.t.begin(), p.t.size() - 1);
+    const int st = p.truth[i];
+    if (st < 0) continue;
+    report::Series& into = p.answered[j] ? ans : fa;
+    into.x.push_back(p.verdict_t[j]);
+    into.y.push_back(p.belief[j][st]);
+  }
+  truth.series = {ans, fa};
+  truth.vlines = changes;
+  report::Figure f{.title = "one whole trial streamed with no state updates (seed " +
+                            std::to_string(s.seed) + ", trial 0)",
+                   .width = 1100,
+                   .panels = {ft, heat, truth}};
+  return report::WriteSvg(dir / "standalone_belief.svg", f);
 }
 
 nlohmann::ordered_json StandaloneJson(const StandaloneEval& s) {

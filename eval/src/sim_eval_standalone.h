@@ -5,6 +5,7 @@
 // no state updates (sim_eval_standalone.cc). Internal to pmon::eval; sim_eval.cc calls them.
 
 #include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <map>
 #include <memory>
@@ -68,6 +69,10 @@ StandaloneEval RunStandalone(const TaskModel& task, const SimEvalConfig& config,
                              std::uint64_t seed, std::uint64_t calibration_seed, int trials,
                              const OnlineMonitors& online,
                              const std::function<void(std::string_view)>& progress);
+
+// The belief over time under the F/T trace of StandaloneEval::picture (pmon eval --report DIR:
+// DIR/standalone_belief.svg). Nothing is written when the standalone trials did not run.
+absl::Status WriteStandalonePicture(const StandaloneEval& s, const std::filesystem::path& dir);
 
 // printf-formats one number ("%.1f %%"): the writers' helper.
 std::string Fmt(const char* format, double v);

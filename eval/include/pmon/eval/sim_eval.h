@@ -157,6 +157,18 @@ struct StandaloneEval {
   // The calibration trials streamed with the state told (the supervised monitor on the same
   // windows): changes answered in their source state, and how many of them were named right.
   int calibration_told_events = 0, calibration_told_right = 0;
+  // The first test trial, for the picture (standalone_belief.svg): the F/T trace (every 5th
+  // sample), the labelled changes, and per verdict its window end, its belief (per state, the
+  // verdict's top states; 0 for the rest) and whether it answered a change.
+  struct Picture {
+    std::vector<double> t, fx, fy, tz;  // s since the first sample; N, N, N·m
+    std::vector<double> change_t;
+    std::vector<std::string> change_name, state_names;
+    std::vector<int> truth;  // the labelled state per trace point
+    std::vector<double> verdict_t;
+    std::vector<std::vector<double>> belief;  // [verdict][state]
+    std::vector<char> answered;
+  } picture;
   double accuracy() const { return events ? static_cast<double>(right) / events : 0.0; }
   double state_accuracy() const { return events ? static_cast<double>(state_right) / events : 0.0; }
 };
