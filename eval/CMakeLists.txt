@@ -17,6 +17,7 @@ add_library(pmon_eval
   src/sim_eval_novelty.cc
   src/sim_eval_pictures.cc
   src/sim_eval_standalone.cc
+  src/sim_eval_standalone_picture.cc
   src/standardiser.cc
   src/uci.cc)
 add_library(pmon::eval ALIAS pmon_eval)

@@ -188,7 +188,8 @@ TEST(WindowBeliefTest, NoChangeModelGivesTheFalseAlarmItsLikelihood) {
   auto wb = WindowBelief::Create(task, {.p_false_alarm = 0.1, .p_missed = 0.05, .floor = 0.0});
   ASSERT_TRUE(wb.ok());
   wb->SetNovelty(Calibrated(task));
-  auto nc = novelty::NoChangeModel::Fit(std::vector<double>(10, 50.0), std::vector<double>(10, 0.0));
+  auto nc =
+      novelty::NoChangeModel::Fit(std::vector<double>(10, 50.0), std::vector<double>(10, 0.0));
   ASSERT_TRUE(nc.ok()) << nc.status();
   wb->SetNoChange(std::make_shared<const novelty::NoChangeModel>(*std::move(nc)));
   wb->ExtraStates(0);
@@ -212,8 +213,8 @@ TEST(WindowBeliefTest, NoChangeModelGivesTheFalseAlarmItsLikelihood) {
   wb->ExtraStates(0);
   PipelineVerdict w = Scored(task, 0, {0.8, 0.2}, {Answer("m", {-12.0, -17.0})});
   wb->Update(w, extra);
-  EXPECT_NEAR(w.belief.top[2].probability,
-              (0.03 + 0.025 / 30) / (0.34 + 0.085 + 0.03 + 0.025 / 30), kTol);
+  EXPECT_NEAR(w.belief.top[2].probability, (0.03 + 0.025 / 30) / (0.34 + 0.085 + 0.03 + 0.025 / 30),
+              kTol);
 }
 
 }  // namespace

@@ -6,24 +6,23 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <optional>
 #include <sstream>
 
 #include "pmon/belief/window_belief.h"
 #include "pmon/eval/augment.h"
-#include "pmon/framework/fusion_calibration.h"
 #include "pmon/framework/features.h"
+#include "pmon/framework/fusion_calibration.h"
 #include "pmon/framework/status.h"
 #include "pmon/geometry/transfer.h"
 #include "pmon/novelty/no_change.h"
-#include "pmon/report/plot.h"
 #include "pmon/sim/cell.h"
 #include "pmon/sim/chain.h"
 #include "pmon/sim/generator.h"
 
 namespace pmon::eval::internal {
 namespace {
-
 
 // A labelled change is answered by the first unused verdict whose window holds its onset (the
 // primitive's start loads the contact and can trigger up to ~0.35 s before the onset, as in the
@@ -143,15 +142,17 @@ std::vector<int> Match(const std::vector<Change>& changes,
 // every batch the pipeline is told the labelled state of `told_lag` samples earlier (so a window
 // opened by a change's trigger, early or up to kAfterS late, is scored in the change's source
 // state); < 0: never told.
-absl::StatusOr<std::vector<PipelineVerdict>> Stream(
-    const TaskModel& task, const SimEvalConfig& config, double rate_hz, const Trial& trial,
-    const std::shared_ptr<const MonitorSet>& set, const Fusion& fusion, StateTracker* tracker,
-    int told_lag) {
+absl::StatusOr<std::vector<PipelineVerdict>> Stream(const TaskModel& task,
+                                                    const SimEvalConfig& config, double rate_hz,
+                                                    const Trial& trial,
+                                                    const std::shared_ptr<const MonitorSet>& set,
+                                                    const Fusion& fusion, StateTracker* tracker,
+                                                    int told_lag) {
   PMON_ASSIGN_OR_RETURN(auto stage, MakeFeatureStage(config.features_json, rate_hz));
-  PMON_ASSIGN_OR_RETURN(auto pipe, Pipeline::Create(
-                                       &task, Detector(config, rate_hz), std::move(stage),
-                                       [set] { return set; }, &fusion, task.initial_state(),
-                                       tracker));
+  PMON_ASSIGN_OR_RETURN(
+      auto pipe, Pipeline::Create(
+                     &task, Detector(config, rate_hz), std::move(stage), [set] { return set; },
+                     &fusion, task.initial_state(), tracker));
   std::vector<PipelineVerdict> verdicts;
   Pipeline::Sink sink;
   sink.on_verdict = [&](PipelineVerdict&& v) { verdicts.push_back(std::move(v)); };
@@ -322,9 +323,9 @@ absl::StatusOr<OnlineMonitors> TrainOnline(const TaskModel& task, const SimEvalC
                                            const FusionOptions& fusion_options, double lambda_us) {
   const DetectorConfig det = Detector(config, rate_hz);
   PMON_ASSIGN_OR_RETURN(auto stage, MakeFeatureStage(config.features_json, rate_hz));
-  WindowPlacement train_placement{.detector = &det,
-                                  .extra_offsets = {kOnlineWindowOffsets.begin(),
-                                                    kOnlineWindowOffsets.end()}};
+  WindowPlacement train_placement{
+      .detector = &det,
+      .extra_offsets = {kOnlineWindowOffsets.begin(), kOnlineWindowOffsets.end()}};
   OnlineMonitors out;
   PMON_ASSIGN_OR_RETURN(WindowSet tw, BuildWindows(train, task, *stage, config.pretrigger,
                                                    train_placement, &out.train_at_onset));
@@ -333,8 +334,8 @@ absl::StatusOr<OnlineMonitors> TrainOnline(const TaskModel& task, const SimEvalC
   out.train_windows = static_cast<int>(tw.windows.size());
   out.calibration_windows = static_cast<int>(cw.windows.size());
   std::vector<LabelledWindow> train_windows = tw.windows;
-  PMON_ASSIGN_OR_RETURN(AugmentedWindows aug, AugmentWithNoise(train_windows, *stage,
-                                                               config.augment_noise, config.seed));
+  PMON_ASSIGN_OR_RETURN(AugmentedWindows aug,
+                        AugmentWithNoise(train_windows, *stage, config.augment_noise, config.seed));
   train_windows.insert(train_windows.end(), aug.windows.begin(), aug.windows.end());
   out.set = std::make_shared<MonitorSet>();
   std::vector<std::vector<MonitorAnswer>> answers;
@@ -344,7 +345,8 @@ absl::StatusOr<OnlineMonitors> TrainOnline(const TaskModel& task, const SimEvalC
     const auto cit = config.monitor_config.find(name);
     const std::string conf = cit == config.monitor_config.end() ? "{}" : cit->second;
     PMON_RETURN_IF_ERROR(mon.Configure(conf, task));
-    if (mon.info().needs_training) PMON_RETURN_IF_ERROR(mon.Train(TrainingSet{train_windows}).status());
+    if (mon.info().needs_training)
+      PMON_RETURN_IF_ERROR(mon.Train(TrainingSet{train_windows}).status());
     answers.push_back(RecognizeEach(mon, task, cw.windows));
     out.set->monitors.push_back({name, loaded.plugin});
   }
@@ -403,8 +405,7 @@ StandaloneEval RunStandalone(const TaskModel& task, const SimEvalConfig& config,
   double measured_p_fa = 0;
   if (novelty) {
     NoChangeData d;
-    if (auto s = CollectNoChange(task, config, rate_hz, *cal, set, fusion, *novelty, &d);
-        !s.ok()) {
+    if (auto s = CollectNoChange(task, config, rate_hz, *cal, set, fusion, *novelty, &d); !s.ok()) {
       r.note = "calibration trials: " + std::string(s.message());
       return r;
     }
@@ -475,7 +476,8 @@ StandaloneEval RunStandalone(const TaskModel& task, const SimEvalConfig& config,
     return r;
   }
   if (auto s = Score(task, config, rate_hz, *test, set, fusion, novelty,
-                     r.no_change_used ? no_change : nullptr, {.p_false_alarm = r.p_false_alarm, .p_missed = r.p_missed},
+                     r.no_change_used ? no_change : nullptr,
+                     {.p_false_alarm = r.p_false_alarm, .p_missed = r.p_missed},
                      {.none_evidence = r.none_evidence}, &r);
       !s.ok()) {
     r.note = "trials: " + std::string(s.message());
@@ -494,64 +496,6 @@ StandaloneEval RunStandalone(const TaskModel& task, const SimEvalConfig& config,
                 100 * r.calibration_accuracy);
   say(buf);
   return r;
-}
-
-absl::Status WriteStandalonePicture(const StandaloneEval& s, const std::filesystem::path& dir) {
-  const StandaloneEval::Picture& p = s.picture;
-  if (!s.ran || p.t.empty()) return absl::OkStatus();
-  std::vector<report::VLine> changes;
-  for (std::size_t c = 0; c < p.change_t.size(); ++c)
-    changes.push_back({.x = p.change_t[c], .label = p.change_name[c]});
-  report::LinePanel ft{"F/T (labelled changes dashed)", "time (s)", "N, N·m"};
-  ft.series = {{.label = "Fx", .x = p.t, .y = p.fx},
-               {.label = "Fy", .x = p.t, .y = p.fy},
-               {.label = "Tz", .x = p.t, .y = p.tz}};
-  ft.vlines = changes;
-  // The belief per state as a heat map in time cells of one trace point; a verdict's belief
-  // holds until the next verdict (before the first: certain in the initial state, the truth).
-  const int states = static_cast<int>(p.state_names.size());
-  report::HeatPanel heat{"belief P(state) after each verdict", "time (s)", "state", "P"};
-  heat.z.assign(states, std::vector<double>(p.t.size(), 0.0));
-  std::size_t v = 0;
-  for (std::size_t i = 0; i < p.t.size(); ++i) {
-    while (v < p.verdict_t.size() && p.verdict_t[v] <= p.t[i]) ++v;
-    if (v == 0) {
-      if (p.truth.front() >= 0) heat.z[p.truth.front()][i] = 1.0;
-    } else {
-      for (int st = 0; st < states; ++st) heat.z[st][i] = p.belief[v - 1][st];
-    }
-  }
-  heat.x0 = p.t.front();
-  heat.x1 = p.t.back();
-  heat.y0 = 0;
-  heat.y1 = states;
-  heat.zmin = 0;
-  heat.zmax = 1;
-  heat.y_categories = p.state_names;
-  heat.vlines = changes;
-  // P(the labelled state) at each verdict: answers of a change and false triggers apart.
-  report::LinePanel truth{"P(labelled state) after each verdict", "time (s)", "P"};
-  truth.y_min = 0;
-  truth.y_max = 1.05;
-  report::Series ans{.label = "verdict answering a change", .markers = true, .line = false};
-  report::Series fa{.label = "false trigger", .markers = true, .line = false,
-                    .marker = report::Marker::kTriangle};
-  for (std::size_t j = 0; j < p.verdict_t.size(); ++j) {
-    const auto it = std::lower_bound(p.t.begin(), p.t.end(), p.verdict_t[j]);
-    const std::size_t i = std::min<std::size_t>(it - p.t.begin(), p.t.size() - 1);
-    const int st = p.truth[i];
-    if (st < 0) continue;
-    report::Series& into = p.answered[j] ? ans : fa;
-    into.x.push_back(p.verdict_t[j]);
-    into.y.push_back(p.belief[j][st]);
-  }
-  truth.series = {ans, fa};
-  truth.vlines = changes;
-  report::Figure f{.title = "one whole trial streamed with no state updates (seed " +
-                            std::to_string(s.seed) + ", trial 0)",
-                   .width = 1100,
-                   .panels = {ft, heat, truth}};
-  return report::WriteSvg(dir / "standalone_belief.svg", f);
 }
 
 nlohmann::ordered_json StandaloneJson(const StandaloneEval& s) {

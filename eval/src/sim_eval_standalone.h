@@ -17,8 +17,8 @@
 #include "pmon/eval/sim_eval.h"
 #include "pmon/framework/dataset.h"
 #include "pmon/framework/fusion.h"
-#include "pmon/framework/plugin_loader.h"
 #include "pmon/framework/pipeline.h"
+#include "pmon/framework/plugin_loader.h"
 #include "pmon/framework/task_model.h"
 #include "pmon/novelty/monitor_novelty.h"
 

@@ -89,8 +89,9 @@ absl::StatusOr<MonitorNovelty> MonitorNovelty::Fit(
 
 namespace {
 template <typename F>
-double MaxOverMonitors(const std::vector<std::string>& names, std::span<const MonitorAnswer> answers,
-                       std::span<const int> admissible, F per_model) {
+double MaxOverMonitors(const std::vector<std::string>& names,
+                       std::span<const MonitorAnswer> answers, std::span<const int> admissible,
+                       F per_model) {
   double v = std::numeric_limits<double>::quiet_NaN();
   for (const MonitorAnswer& a : answers) {
     if (a.code != RecognizeCode::kOk || a.log_scores.size() != admissible.size()) continue;

@@ -69,9 +69,9 @@ absl::StatusOr<ChainResult> RunChain(Cell& cell, const std::vector<int>& plan, c
           step.failure = "detector not quiet within the transfer timeout";
           break;
         }
-        PMON_RETURN_IF_ERROR(run(
-            geometry::PressTwist(cell.mapper(), task, state, cell.workpiece_pose(), o.transfer),
-            kControlSamples, &changes));
+        PMON_RETURN_IF_ERROR(
+            run(geometry::PressTwist(cell.mapper(), task, state, cell.workpiece_pose(), o.transfer),
+                kControlSamples, &changes));
       }
     }
     step.transfer_s = cell.time_s() - t0;

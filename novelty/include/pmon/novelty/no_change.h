@@ -40,8 +40,8 @@ class NoChangeModel {
   // Bin b holds kEdges[b] <= z < kEdges[b + 1] (σ units); +inf (no calibrated event) is in the
   // last bin.
   static constexpr double kInf = std::numeric_limits<double>::infinity();
-  static constexpr std::array<double, 13> kEdges = {-kInf, 1, 2, 3, 5, 8, 13, 20, 35, 60, 100,
-                                                    200, kInf};
+  static constexpr std::array<double, 13> kEdges = {-kInf, 1,  2,  3,   5,   8,   13,
+                                                    20,    35, 60, 100, 200, kInf};
   static constexpr int kBins = static_cast<int>(kEdges.size()) - 1;
   // Windows each histogram needs at least (fewer leave the ratio to the smoothing).
   static constexpr int kMinWindows = 10;
