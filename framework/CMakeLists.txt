@@ -27,6 +27,7 @@ find_package(yaml-cpp REQUIRED)
 add_library(pmon_engine SHARED
   engine/src/config.cc
   engine/src/dataset.cc
+  engine/src/early_verdict.cc
   engine/src/elf_check.cc
   engine/src/event_detector.cc
   engine/src/features.cc

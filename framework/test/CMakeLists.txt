@@ -19,6 +19,7 @@ pmon_plugin_options(pmon_test_centroid plugins/centroid_options.proto)
 
 pmon_add_test(framework_test
   dataset_test.cc
+  early_verdict_test.cc
   elf_check_test.cc
   event_detector_test.cc
   features_test.cc

@@ -341,6 +341,103 @@ TEST_F(PipelineTest, SequentialFusionRunsOnlyTheMonitorsItAsksFor) {
   }
 }
 
+// Early verdicts: a policy with one checkpoint that always fires, or never.
+class FixedEarly final : public EarlyPolicy {
+ public:
+  FixedEarly(int samples, bool fires) : at_{samples}, fires_(fires) {}
+  std::span<const int> Checkpoints() const override { return at_; }
+  bool Fires(int index, const PipelineVerdict& v) const override {
+    EXPECT_EQ(index, 0);
+    EXPECT_TRUE(v.provisional);
+    ++asked;
+    return fires_;
+  }
+  mutable int asked = 0;
+
+ private:
+  int at_[1];
+  bool fires_;
+};
+
+TEST_F(PipelineTest, ProvisionalVerdictOnThePrefixThenTheFinal) {
+  // The centroid reads features: its prefix scorer of t frames is itself (raw samples, one frame
+  // each, so the padded frames are copies of the last real sample and it scores all 15).
+  auto set = std::make_shared<MonitorSet>();
+  set->monitors.push_back({"centroid", plugins_[0]});
+  set->monitors[0].prefix.assign(14, plugins_[0]);
+  std::shared_ptr<const MonitorSet> current = set;
+  auto p = Pipeline::Create(
+      task_.get(), Detector(), MakeStage(), [&] { return current; }, &fusion_,
+      task_->initial_state());
+  ASSERT_TRUE(p.ok()) << p.status();
+  constexpr int kPrefix = 8;
+  FixedEarly early(kPrefix, true);
+  (*p)->SetEarlyPolicy(&early);
+  EventDetector reference(Detector());
+  std::vector<std::int64_t> at;
+  for (std::size_t i = 0; i < stream_.size(); ++i) {
+    if (reference.Push(stream_[i])) at.push_back(static_cast<std::int64_t>(i));
+  }
+  std::vector<PipelineVerdict> verdicts;
+  std::vector<int> state_at_verdict;
+  Pipeline::Sink sink{nullptr, [&](PipelineVerdict&& v) {
+                        state_at_verdict.push_back((*p)->state());
+                        const bool final = !v.provisional;
+                        verdicts.push_back(std::move(v));
+                        if (final) ASSERT_TRUE((*p)->SetState(task_->initial_state()).ok());
+                      }};
+  for (std::size_t i = 0; i < stream_.size(); i += 25) {
+    (*p)->Push(std::span(stream_).subspan(i, std::min<std::size_t>(25, stream_.size() - i)),
+               sink);
+  }
+  ASSERT_GE(verdicts.size(), 2 * 20u);
+  for (std::size_t i = 0; i + 1 < verdicts.size(); i += 2) {
+    const PipelineVerdict& pv = verdicts[i];
+    const PipelineVerdict& fv = verdicts[i + 1];
+    const std::int64_t t = at[i / 2];
+    ASSERT_TRUE(pv.provisional) << i << ": " << pv.error;
+    EXPECT_FALSE(fv.provisional);
+    EXPECT_EQ(pv.event_id, fv.event_id);
+    EXPECT_EQ(pv.event_id, i / 2 + 1);
+    EXPECT_EQ(pv.samples_used, kPrefix);
+    EXPECT_EQ(fv.samples_used, 15);
+    EXPECT_EQ(pv.trigger_stamp_ns, stream_[t].stamp_ns);
+    EXPECT_EQ(pv.window_end_stamp_ns, stream_[t + kPrefix - 1].stamp_ns);
+    EXPECT_EQ(fv.window_end_stamp_ns, stream_[t + 14].stamp_ns);
+    // The prefix verdict is the nearest centroid of the first 8 samples, the rest held at the
+    // eighth (computed here, independently of the pipeline's padding).
+    std::vector<Sample> padded(stream_.begin() + t, stream_.begin() + t + 15);
+    for (int k = kPrefix; k < 15; ++k) padded[k] = padded[kPrefix - 1];
+    EXPECT_EQ(pv.event, Nearest(padded)) << "event " << pv.event_id;
+    EXPECT_EQ(fv.event, Nearest(std::span(stream_).subspan(t, 15)));
+    // Handed out before the window closed: the state is still the window's.
+    EXPECT_EQ(state_at_verdict[i], pv.from_state);
+  }
+  EXPECT_EQ(early.asked, static_cast<int>((verdicts.size() + 1) / 2));
+}
+
+TEST_F(PipelineTest, NoProvisionalWhenThePolicyDeclinesOrTheMonitorHasNoPrefixMode) {
+  for (bool prefix_mode : {true, false}) {
+    auto set = std::make_shared<MonitorSet>();
+    set->monitors.push_back({"centroid", plugins_[0]});
+    if (prefix_mode) set->monitors[0].prefix.assign(14, plugins_[0]);
+    std::shared_ptr<const MonitorSet> current = set;
+    auto p = Pipeline::Create(
+        task_.get(), Detector(), MakeStage(), [&] { return current; }, &fusion_,
+        task_->initial_state());
+    ASSERT_TRUE(p.ok());
+    FixedEarly early(5, !prefix_mode);  // fires only where the monitor cannot answer
+    (*p)->SetEarlyPolicy(&early);
+    std::vector<PipelineVerdict> verdicts;
+    (*p)->Push(std::span(stream_).first(300),
+               {nullptr, [&](PipelineVerdict&& v) { verdicts.push_back(std::move(v)); }});
+    ASSERT_FALSE(verdicts.empty());
+    for (const PipelineVerdict& v : verdicts) EXPECT_FALSE(v.provisional);
+    // Without a prefix scorer the monitor sits out and there is no event to ask about.
+    EXPECT_EQ(early.asked, prefix_mode ? static_cast<int>(verdicts.size()) : 0);
+  }
+}
+
 TEST_F(PipelineTest, RejectsHoldoffShorterThanTheWindow) {
   DetectorConfig c = Detector();
   c.holdoff_samples = 10;

@@ -115,9 +115,11 @@ bool StartVerdict(const TaskModel& task, int state, std::span<const Sample> wind
 
 // Monitors, fusion and the verdict's event over a frame StartVerdict made; t1 = when the features
 // were ready (for the timings).
+// A null monitors[m] sits out (code kBadInput, named after base[m]).
 void RunMonitors(const TaskModel& task, int state, const EventWindow& ew,
                  std::span<const std::shared_ptr<GuardedMonitor>> monitors, const Fusion& fusion,
-                 std::uint32_t always_run, std::int64_t t1, PipelineVerdict& out) {
+                 std::uint32_t always_run, std::int64_t t1, PipelineVerdict& out,
+                 std::span<const std::shared_ptr<GuardedMonitor>> base = {}) {
   const std::span<const int> admissible = task.Admissible(state);
   const std::size_t n = admissible.size();
   constexpr int kMaxSlots = 32;  // monitors beyond this many are never tracked in `slot`
@@ -128,14 +130,20 @@ void RunMonitors(const TaskModel& task, int state, const EventWindow& ew,
     if (m < kMaxSlots && slot[m] >= 0) return out.monitors[slot[m]];
     if (m < kMaxSlots) slot[m] = static_cast<int>(out.monitors.size());
     MonitorAnswer& r = out.monitors.emplace_back();
-    GuardedMonitor& g = *monitors[m];
-    r.name = g.info().name;
     r.code = RecognizeCode::kNotTrained;
     r.faulted = false;
     r.fault.clear();
     r.best = -1;
     r.confidence = 0.0;
     r.log_scores.assign(n, kNegInf);
+    if (!monitors[m]) {
+      r.name = static_cast<std::size_t>(m) < base.size() ? base[m]->info().name : std::string();
+      r.code = RecognizeCode::kBadInput;
+      r.compute_ns = 0;
+      return r;
+    }
+    GuardedMonitor& g = *monitors[m];
+    r.name = g.info().name;
     Recognition rec{std::span<double>(r.log_scores)};
     const std::int64_t m0 = NowNs();
     r.code = g.Recognize(ew, admissible, rec);
@@ -238,6 +246,50 @@ void RecognizeInState(const TaskModel& task, int state, const EventWindow& windo
   RunMonitors(task, state, window, monitors, fusion, always_run, NowNs(), out);
 }
 
+void RecognizePrefix(const TaskModel& task, int state, std::span<Sample> window, int onset_index,
+                     int samples, double sample_rate_hz, FeatureStage& stage,
+                     std::span<const std::shared_ptr<GuardedMonitor>> monitors,
+                     std::span<const std::vector<std::shared_ptr<GuardedMonitor>>> prefix_monitors,
+                     const Fusion& fusion, std::span<double> features, PipelineVerdict& out) {
+  const int needed = stage.samples_needed();
+  const int before = stage.samples_before();
+  const int real = onset_index + samples;
+  const bool has_events = StartVerdict(task, state, window.first(real), fusion, out);
+  out.provisional = true;
+  out.samples_used = samples;
+  if (!has_events) return;
+  if (samples < 1 || samples >= needed || onset_index < before ||
+      static_cast<int>(window.size()) < onset_index + needed) {
+    out.error = "prefix of " + std::to_string(samples) + " samples: outside 1 … " +
+                std::to_string(needed - 1) + " or the window buffer is short";
+    return;
+  }
+  for (int i = real; i < onset_index + needed; ++i) window[i] = window[real - 1];
+  const int frames = stage.frames(), dim = stage.dim();
+  const int t = std::min(frames - 1, samples / (needed / frames));
+  if (t >= static_cast<int>(prefix_monitors.size())) {
+    out.error = "no prefix scorers for " + std::to_string(t) + " frames";
+    return;
+  }
+  const std::int64_t t0 = NowNs();
+  stage.Compute(window.subspan(onset_index - before), features);
+  const std::int64_t t1 = NowNs();
+  out.features_ns = t1 - t0;
+  for (int i = 0; i < t * dim; ++i) {
+    if (!std::isfinite(features[i])) {
+      out.error = "feature " + std::to_string(i % dim) + " of frame " + std::to_string(i / dim) +
+                  " is not finite";
+      return;
+    }
+  }
+  EventWindow ew;
+  ew.samples = window.first(real);
+  ew.onset_index = onset_index;
+  ew.sample_rate_hz = sample_rate_hz;
+  ew.features = FeatureView{features.data(), frames, dim};
+  RunMonitors(task, state, ew, prefix_monitors[t], fusion, 0, t1, out, monitors);
+}
+
 absl::StatusOr<std::unique_ptr<Pipeline>> Pipeline::Create(
     const TaskModel* task, DetectorConfig detector, std::unique_ptr<FeatureStage> stage,
     MonitorSource monitors, const Fusion* fusion, int initial_state, StateTracker* tracker) {
@@ -279,11 +331,16 @@ Pipeline::Pipeline(const TaskModel* task, DetectorConfig detector,
       fusion_(fusion),
       tracker_(tracker),
       extra_(tracker ? static_cast<std::size_t>(task->num_states()) : 0),
+      prefix_window_(
+          static_cast<std::size_t>(detector.pretrigger_samples + stage_->samples_needed())),
+      prefix_features_(static_cast<std::size_t>(stage_->frames()) * stage_->dim()),
       ring_(static_cast<std::size_t>(detector.pretrigger_samples + stage_->samples_needed()),
             std::llround(1e9 / detector.sample_rate_hz)),
       window_(static_cast<std::size_t>(detector.pretrigger_samples + stage_->samples_needed())),
       features_(static_cast<std::size_t>(stage_->frames()) * stage_->dim()),
       state_(initial_state) {}
+
+void Pipeline::SetEarlyPolicy(const EarlyPolicy* policy) { early_next_ = policy; }
 
 absl::Status Pipeline::SetState(int state) {
   if (state < 0 || state >= task_->num_states()) {
@@ -300,9 +357,20 @@ void Pipeline::RefreshMonitors() {
   if (now == set_) return;
   set_ = std::move(now);
   guards_.clear();
+  prefix_guards_.assign(static_cast<std::size_t>(stage_->frames()), {});
   if (!set_) return;
   for (const auto& e : set_->monitors) {
     guards_.push_back(std::make_shared<GuardedMonitor>(e.plugin));
+    const bool features = guards_.back()->info().needs & kNeedsFeatures;
+    for (int t = 0; t < stage_->frames(); ++t) {
+      std::shared_ptr<GuardedMonitor> g;
+      if (!features) {
+        g = guards_.back();
+      } else if (t >= 1 && t - 1 < static_cast<int>(e.prefix.size()) && e.prefix[t - 1]) {
+        g = std::make_shared<GuardedMonitor>(e.prefix[t - 1]);
+      }
+      prefix_guards_[t].push_back(std::move(g));
+    }
   }
 }
 
@@ -312,7 +380,11 @@ void Pipeline::Push(std::span<const Sample> samples, const Sink& sink) {
     ++samples_;
     std::optional<Trigger> t = detector_.Push(s);
     if (open_) {
-      if (--remaining_ == 0) CloseWindow(sink);
+      if (--remaining_ == 0) {
+        CloseWindow(sink);
+      } else if (early_) {
+        Checkpoint(stage_->samples_needed() - remaining_, sink);
+      }
       continue;
     }
     if (!t) continue;
@@ -324,9 +396,37 @@ void Pipeline::Push(std::span<const Sample> samples, const Sink& sink) {
     onset_in_window_ =
         std::min<int>(detector_config_.pretrigger_samples, static_cast<int>(ring_.size()) - 1);
     remaining_ = stage_->samples_needed() - 1;
+    early_ = early_next_;
+    next_checkpoint_ = 0;
+    provisional_sent_ = false;
     if (sink.on_event) sink.on_event(EventNotice{open_id_, trigger_, window_state_});
-    if (remaining_ == 0) CloseWindow(sink);
+    if (remaining_ == 0) {
+      CloseWindow(sink);
+    } else if (early_) {
+      Checkpoint(1, sink);
+    }
   }
+}
+
+void Pipeline::Checkpoint(int elapsed, const Sink& sink) {
+  const std::span<const int> at = early_->Checkpoints();
+  if (provisional_sent_ || next_checkpoint_ >= static_cast<int>(at.size()) ||
+      at[next_checkpoint_] != elapsed) {
+    return;
+  }
+  const int index = next_checkpoint_++;
+  RefreshMonitors();
+  const std::size_t len = static_cast<std::size_t>(onset_in_window_ + stage_->samples_needed());
+  std::span<Sample> window(prefix_window_.data(), len);
+  ring_.CopyLatest(window.first(static_cast<std::size_t>(onset_in_window_ + elapsed)));
+  RecognizePrefix(*task_, window_state_, window, onset_in_window_, elapsed,
+                  detector_config_.sample_rate_hz, *stage_, guards_, prefix_guards_, *fusion_,
+                  prefix_features_, prefix_);
+  prefix_.event_id = open_id_;
+  prefix_.trigger_stamp_ns = trigger_.stamp_ns;
+  if (prefix_.event < 0 || !early_->Fires(index, prefix_)) return;
+  provisional_sent_ = true;
+  if (sink.on_verdict) sink.on_verdict(PipelineVerdict(prefix_));
 }
 
 void Pipeline::CloseWindow(const Sink& sink) {
@@ -339,6 +439,7 @@ void Pipeline::CloseWindow(const Sink& sink) {
   PipelineVerdict v;
   v.event_id = open_id_;
   v.trigger_stamp_ns = trigger_.stamp_ns;
+  v.samples_used = stage_->samples_needed();
   // The verdict keeps exactly the monitors its policy ran (a sequential policy saves their
   // compute); only the extra states the tracker asks for also run what it reads (AlwaysRun: may
   // change between windows with a new calibration, so asked per window).

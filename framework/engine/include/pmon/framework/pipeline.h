@@ -21,10 +21,17 @@
 // GuardedMonitor, so a plugin that throws is marked faulted in this stream's verdicts (until the
 // plugin is replaced) and the other monitors carry on.
 //
+// Early verdicts (early_verdict.h): with an EarlyPolicy, an open window is also scored on its
+// first n samples at each of the policy's checkpoints (RecognizePrefix) and the first prefix
+// verdict the policy accepts is handed out at once as provisional (same event_id, `provisional`
+// set, `samples_used` = n); the final verdict follows when the window is complete, as without.
+// A provisional verdict moves neither the state nor the tracker.
+//
 // Threading: a Pipeline is not thread-safe (one per stream, one caller at a time). The plugins it
 // calls must allow concurrent Recognize (monitor_plugin.h). Allocation: Create sizes every buffer;
 // Push allocates only when the monitor set changes or a verdict is handed out (its strings and
-// score vectors).
+// score vectors); a checkpoint that does not fire allocates nothing once the prefix verdict's
+// buffers have grown (the first window).
 
 #include <array>
 #include <cstdint>
@@ -140,6 +147,11 @@ struct MonitorSet {
   struct Entry {
     std::string name;
     std::shared_ptr<MonitorPlugin> plugin;
+    // For a monitor that reads the feature stage (kNeedsFeatures): prefix[t - 1] scores the
+    // first t of the T feature frames as the beginning of a longer sequence (the hmm plugin's
+    // "anytime_frames": t, the same model), t = 1 … T − 1; empty when it has no such mode, and
+    // it then sits out prefix verdicts. A monitor that reads samples is handed the prefix itself.
+    std::vector<std::shared_ptr<MonitorPlugin>> prefix = {};
   };
   std::vector<Entry> monitors;
 };
@@ -189,6 +201,10 @@ struct PipelineVerdict {
   std::int64_t trigger_stamp_ns = 0, window_start_stamp_ns = 0, window_end_stamp_ns = 0;
   std::int64_t features_ns = 0, recognize_ns = 0, fusion_ns = 0;
   BeliefSummary belief;
+  // Early verdicts: a provisional verdict was scored on the first `samples_used` samples from
+  // the trigger; a final one on the whole window (samples_used = the stage's samples_needed()).
+  bool provisional = false;
+  int samples_used = 0;
 };
 
 struct EventNotice {
@@ -215,6 +231,32 @@ void RecognizeWindow(const TaskModel& task, int state, std::span<const Sample> w
 void RecognizeInState(const TaskModel& task, int state, const EventWindow& window,
                       std::span<const std::shared_ptr<GuardedMonitor>> monitors,
                       const Fusion& fusion, std::uint32_t always_run, PipelineVerdict& out);
+
+// Scores the first `samples` samples from the trigger of a window (samples < the stage's
+// samples_needed()): the early verdicts' core, shared by the pipeline and the calibration.
+// `window` is a buffer of onset_index + samples_needed() samples whose first onset_index +
+// `samples` are real; the rest are overwritten with the last real one, so the stage can run
+// (its frames from t = samples / frame length on are then not the event's and no monitor reads
+// them). `prefix_monitors[t][m]` is what scores monitor m (the set's order, as `monitors`) with
+// t frames complete: for a monitor that reads features its prefix scorer of t frames (null: it
+// sits out, code kBadInput, as always at t = 0), for the others the monitor itself, handed the
+// real samples only. The verdict's `samples_used` = samples. Allocation as RecognizeWindow.
+void RecognizePrefix(const TaskModel& task, int state, std::span<Sample> window, int onset_index,
+                     int samples, double sample_rate_hz, FeatureStage& stage,
+                     std::span<const std::shared_ptr<GuardedMonitor>> monitors,
+                     std::span<const std::vector<std::shared_ptr<GuardedMonitor>>> prefix_monitors,
+                     const Fusion& fusion, std::span<double> features, PipelineVerdict& out);
+
+// When to hand a prefix verdict out (early_verdict.h has the calibrated rule). Called on the
+// pipeline's thread; must not allocate or throw.
+class EarlyPolicy {
+ public:
+  virtual ~EarlyPolicy() = default;
+  // Samples from the trigger, ascending, each below the window's samples_needed().
+  virtual std::span<const int> Checkpoints() const = 0;
+  // `prefix` was scored at checkpoint `index`: true hands it out as provisional.
+  virtual bool Fires(int index, const PipelineVerdict& prefix) const = 0;
+};
 
 // Keeps a pipeline's contact state from the windows' verdicts (belief/window_belief.h is the one
 // implementation: a forward filter over the contact network with a novelty score). Without one,
@@ -263,6 +305,8 @@ class Pipeline {
   // then leaves the state as set here (the newer information).
   absl::Status SetState(int state);
   int state() const { return state_; }
+  // Early verdicts from the next window on (nullptr: none). `policy` must outlive its use.
+  void SetEarlyPolicy(const EarlyPolicy* policy);
 
   std::int64_t samples() const { return samples_; }
   std::int64_t events() const { return next_event_id_ - 1; }
@@ -279,6 +323,7 @@ class Pipeline {
            StateTracker* tracker);
   void RefreshMonitors();
   void CloseWindow(const Sink& sink);
+  void Checkpoint(int elapsed, const Sink& sink);  // early verdicts of the open window
 
   const TaskModel* task_;
   DetectorConfig detector_config_;
@@ -290,6 +335,15 @@ class Pipeline {
   std::vector<PipelineVerdict> extra_;  // one per state: reused, so their buffers are kept
   std::shared_ptr<const MonitorSet> set_;
   std::vector<std::shared_ptr<GuardedMonitor>> guards_;
+  // prefix_guards_[t][m]: what scores monitor m with t frames complete (RecognizePrefix).
+  std::vector<std::vector<std::shared_ptr<GuardedMonitor>>> prefix_guards_;
+  const EarlyPolicy* early_ = nullptr;       // the open window's (taken when it opened)
+  const EarlyPolicy* early_next_ = nullptr;  // SetEarlyPolicy's, from the next window on
+  int next_checkpoint_ = 0;                  // index into early_->Checkpoints()
+  bool provisional_sent_ = false;
+  PipelineVerdict prefix_;                   // reused: its buffers keep their capacity
+  std::vector<Sample> prefix_window_;
+  std::vector<double> prefix_features_;
   SampleRing ring_;
   std::vector<Sample> window_;
   std::span<const Sample> last_window_;  // into window_
