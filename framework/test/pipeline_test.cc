@@ -346,7 +346,7 @@ class FixedEarly final : public EarlyPolicy {
  public:
   FixedEarly(int samples, bool fires) : at_{samples}, fires_(fires) {}
   std::span<const int> Checkpoints() const override { return at_; }
-  bool Fires(int index, const PipelineVerdict& v) const override {
+  bool Fires(int index, PipelineVerdict& v) const override {
     EXPECT_EQ(index, 0);
     EXPECT_TRUE(v.provisional);
     ++asked;

@@ -5,6 +5,7 @@ file(READ ${CMAKE_CURRENT_SOURCE_DIR}/status/index.html PMON_STATUS_HTML)
 configure_file(src/status_page_html.cc.in ${CMAKE_CURRENT_BINARY_DIR}/status_page_html.cc @ONLY)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS status/index.html)
 add_library(pmon_monitor_server STATIC
+  src/host_early.cc
   src/host_fusion.cc
   src/host_metrics.cc
   src/monitor_host.cc

@@ -257,6 +257,7 @@ void RecognizePrefix(const TaskModel& task, int state, std::span<Sample> window,
   const bool has_events = StartVerdict(task, state, window.first(real), fusion, out);
   out.provisional = true;
   out.samples_used = samples;
+  out.window_samples = stage.samples_needed();
   if (!has_events) return;
   if (samples < 1 || samples >= needed || onset_index < before ||
       static_cast<int>(window.size()) < onset_index + needed) {
@@ -357,21 +358,32 @@ void Pipeline::RefreshMonitors() {
   if (now == set_) return;
   set_ = std::move(now);
   guards_.clear();
-  prefix_guards_.assign(static_cast<std::size_t>(stage_->frames()), {});
+  prefix_guards_.clear();
   if (!set_) return;
   for (const auto& e : set_->monitors) {
     guards_.push_back(std::make_shared<GuardedMonitor>(e.plugin));
-    const bool features = guards_.back()->info().needs & kNeedsFeatures;
-    for (int t = 0; t < stage_->frames(); ++t) {
+  }
+  prefix_guards_ = MakePrefixGuards(*set_, guards_, stage_->frames());
+}
+
+std::vector<std::vector<std::shared_ptr<GuardedMonitor>>> MakePrefixGuards(
+    const MonitorSet& set, std::span<const std::shared_ptr<GuardedMonitor>> guards, int frames) {
+  std::vector<std::vector<std::shared_ptr<GuardedMonitor>>> rows(
+      static_cast<std::size_t>(std::max(frames, 0)));
+  for (std::size_t m = 0; m < set.monitors.size() && m < guards.size(); ++m) {
+    const MonitorSet::Entry& e = set.monitors[m];
+    const bool features = guards[m]->info().needs & kNeedsFeatures;
+    for (int t = 0; t < frames; ++t) {
       std::shared_ptr<GuardedMonitor> g;
       if (!features) {
-        g = guards_.back();
+        g = guards[m];
       } else if (t >= 1 && t - 1 < static_cast<int>(e.prefix.size()) && e.prefix[t - 1]) {
         g = std::make_shared<GuardedMonitor>(e.prefix[t - 1]);
       }
-      prefix_guards_[t].push_back(std::move(g));
+      rows[t].push_back(std::move(g));
     }
   }
+  return rows;
 }
 
 void Pipeline::Push(std::span<const Sample> samples, const Sink& sink) {
@@ -440,6 +452,7 @@ void Pipeline::CloseWindow(const Sink& sink) {
   v.event_id = open_id_;
   v.trigger_stamp_ns = trigger_.stamp_ns;
   v.samples_used = stage_->samples_needed();
+  v.window_samples = v.samples_used;
   // The verdict keeps exactly the monitors its policy ran (a sequential policy saves their
   // compute); only the extra states the tracker asks for also run what it reads (AlwaysRun: may
   // change between windows with a new calibration, so asked per window).

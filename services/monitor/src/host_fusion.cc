@@ -232,6 +232,7 @@ absl::StatusOr<CalibrateResult> MonitorHost::Calibrate(const CalibrateRequest& r
                                                                 : "no novelty (" +
                                                                       std::string(nov.status().message()) + ")"),
                                             shared_novelty));
+  result.fusion = InstallEarlyLocked(windows.windows, *stage);  // early verdicts (host_early.cc)
   return result;
 }
 

@@ -7,6 +7,7 @@
 #include <iostream>
 
 #include "pmon/framework/options.h"
+#include "pmon/monitor/early_flags.h"
 #include "pmon/monitor/limit_flags.h"
 #include "pmon/monitor/monitor_server.h"
 #include "pmon/paths/paths.h"
@@ -133,6 +134,8 @@ int main(int argc, char** argv) {
   pmon::monitor::AddIsolationFlags(app, &isolation);
   pmon::monitor::MonitorLimits limits;
   pmon::monitor::AddLimitFlags(app, &limits);
+  pmon::monitor::EarlyOptions early;
+  pmon::monitor::AddEarlyFlags(app, &early);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -192,6 +195,7 @@ int main(int argc, char** argv) {
   monitor::ServerConfig config = monitor::FromMessage(m);
   config.isolation = isolation;  // flags only (plugin_isolation.h)
   config.limits = limits;        // flags only (limit_flags.h)
+  config.early = early;          // flags only (early_flags.h)
   if (auto s = monitor::ValidateServerConfig(config); !s.ok()) {
     return Usage("--config " + config_file + " with the flags", s);
   }

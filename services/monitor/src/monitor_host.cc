@@ -484,7 +484,7 @@ HostStats MonitorHost::Stats() const {
 
 void MonitorHost::RebuildSetLocked() {
   auto s = std::make_shared<MonitorSet>();
-  for (const auto& [n, h] : plugins_) s->monitors.push_back({n, h->plugin});
+  for (const auto& [n, h] : plugins_) s->monitors.push_back({n, h->plugin, PrefixScorersLocked(*h)});
   set_ = std::move(s);
 }
 

@@ -37,6 +37,7 @@ MonitorStream::MonitorStream(MonitorHost* host, SliceScheduler* slices,
     return;
   }
   pipeline_ = std::move(*p);
+  Refresh();  // again, now that the pipeline is there: its early policy
   counters_->state = pipeline_->state();
   sink_.on_event = [this](const EventNotice& n) {
     v1::MonitorResponse r;
@@ -47,6 +48,12 @@ MonitorStream::MonitorStream(MonitorHost* host, SliceScheduler* slices,
   };
   sink_.on_verdict = [this](PipelineVerdict&& v) {
     const std::int64_t server_ns = SteadyNowNs() - batch_received_ns_;
+    if (v.provisional) {
+      v1::MonitorResponse r;
+      ToProto(host_->task(), v, server_ns, r.mutable_verdict());
+      Enqueue(std::move(r));
+      return;
+    }
     host_->Record(v, server_ns, pipeline_->last_window(), counters_->id);
     counters_->unknown = belief_->unknown_count();
     counters_->worst_novelty = belief_->worst_novelty();
@@ -211,6 +218,8 @@ void MonitorStream::Refresh() {
   if (belief_->novelty() != (f ? f->novelty.get() : nullptr)) {
     belief_->SetNovelty(f ? f->novelty : nullptr);
   }
+  if (early_.rule() != (f ? f->early.get() : nullptr)) early_.Refresh(f ? f->early : nullptr);
+  if (pipeline_) pipeline_->SetEarlyPolicy(early_.rule() ? &early_ : nullptr);
 }
 
 void MonitorStream::ReleaseLargeBuffers() {

@@ -27,6 +27,13 @@
 // contact states from the fused verdicts and the installed novelty calibration — which chooses
 // the state each window is scored in; a ContactStateUpdate makes it certain. Its counters (unknown
 // verdicts, worst novelty) are the stream's anomaly summary in GetStats.
+//
+// Early verdicts (early_rule.h): with the installed calibration's stopping rule the stream's
+// pipeline also scores each open window at the rule's checkpoints and sends the first prefix
+// verdict the rule accepts as a provisional Verdict (same event_id, `provisional`,
+// `samples_used`, `window_fraction`) before the final one. Provisional verdicts are not counted
+// in the stream's verdicts, nor recorded in the latency and the status page: those stay the
+// finals'.
 
 #include <grpcpp/grpcpp.h>
 
@@ -71,6 +78,7 @@ class MonitorStream final : public grpc::ServerBidiReactor<v1::MonitorRequest, v
   std::shared_ptr<StreamCounters> counters_;
   HostFusion fusion_;                           // before pipeline_, which points to it
   std::optional<belief::WindowBelief> belief_;  // the same
+  EarlyGate early_;                             // the same
   std::unique_ptr<Pipeline> pipeline_;
   Pipeline::Sink sink_;
   v1::MonitorRequest request_;

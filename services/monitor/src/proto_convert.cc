@@ -158,6 +158,11 @@ void ToProto(const TaskModel& task, const PipelineVerdict& v, std::int64_t serve
   out->set_novelty(b.novelty);
   out->set_novelty_threshold(b.novelty_threshold);
   out->set_unknown(b.unknown);
+  out->set_provisional(v.provisional);
+  out->set_samples_used(v.samples_used);
+  if (v.window_samples > 0) {
+    out->set_window_fraction(static_cast<double>(v.samples_used) / v.window_samples);
+  }
 }
 
 CalibrateRequest FromProto(const v1::CalibrateRequest& in) {

@@ -205,6 +205,7 @@ struct PipelineVerdict {
   // the trigger; a final one on the whole window (samples_used = the stage's samples_needed()).
   bool provisional = false;
   int samples_used = 0;
+  int window_samples = 0;  // the stage's samples_needed() (0 for RecognizeWindow)
 };
 
 struct EventNotice {
@@ -249,13 +250,20 @@ void RecognizePrefix(const TaskModel& task, int state, std::span<Sample> window,
 
 // When to hand a prefix verdict out (early_verdict.h has the calibrated rule). Called on the
 // pipeline's thread; must not allocate or throw.
+// The rows RecognizePrefix takes, for a monitor set and its guards (same order): row t (t = 0 …
+// frames − 1) holds, per monitor, a guard of its prefix scorer of t frames, null where it has
+// none, or the monitor's own guard when it reads samples, not features.
+std::vector<std::vector<std::shared_ptr<GuardedMonitor>>> MakePrefixGuards(
+    const MonitorSet& set, std::span<const std::shared_ptr<GuardedMonitor>> guards, int frames);
+
 class EarlyPolicy {
  public:
   virtual ~EarlyPolicy() = default;
   // Samples from the trigger, ascending, each below the window's samples_needed().
   virtual std::span<const int> Checkpoints() const = 0;
-  // `prefix` was scored at checkpoint `index`: true hands it out as provisional.
-  virtual bool Fires(int index, const PipelineVerdict& prefix) const = 0;
+  // `prefix` was scored at checkpoint `index`: true hands it out as provisional. The policy may
+  // fill prefix.belief's novelty fields (what the provisional verdict then carries).
+  virtual bool Fires(int index, PipelineVerdict& prefix) const = 0;
 };
 
 // Keeps a pipeline's contact state from the windows' verdicts (belief/window_belief.h is the one

@@ -48,6 +48,7 @@
 #include "pmon/framework/pipeline.h"
 #include "pmon/framework/plugin_loader.h"
 #include "pmon/framework/task_model.h"
+#include "pmon/monitor/early_rule.h"
 #include "pmon/monitor/server_config.h"
 #include "pmon/novelty/monitor_novelty.h"
 #include "pmon/service/data_dirs.h"
@@ -150,6 +151,9 @@ struct HostedPlugin {
   std::filesystem::path path;
   PluginInfo info;
   std::shared_ptr<MonitorPlugin> plugin;
+  // Its prefix scorers for early verdicts (host_early.cc), made from `prefix_of`.
+  std::shared_ptr<MonitorPlugin> prefix_of;
+  std::vector<std::shared_ptr<MonitorPlugin>> prefix;
   std::atomic<std::uint64_t> recognitions{0};
   std::atomic<std::uint64_t> faults{0};
   std::string last_fault;
@@ -172,6 +176,8 @@ struct InstalledFusion {
   std::optional<PolicyFusion> fusion;        // resolved against the monitor set; shared
   // The novelty calibration of the same Calibrate (null: none; verdicts then carry no novelty).
   std::shared_ptr<const novelty::MonitorNovelty> novelty;
+  // The early verdicts' stopping rule of the same Calibrate (null: none; early_rule.h).
+  std::shared_ptr<const EarlyRule> early;
   std::string source;                        // where the model came from
   std::string message;                       // e.g. why the product rule is in use
   std::string Policy() const { return fusion ? fusion->name() : "product"; }
@@ -285,6 +291,11 @@ class MonitorHost {
       std::shared_ptr<const FusionModel> model, std::string_view policy, std::string source,
       std::string message, std::shared_ptr<const novelty::MonitorNovelty> novelty = nullptr);
   std::string NoteRetrainedLocked(const std::string& plugin);
+  // Early verdicts (host_early.cc): fits the rule on Calibrate's windows for the fusion just
+  // installed and installs it beside it; returns the fusion's description. Takes mu_.
+  std::string InstallEarlyLocked(std::span<const LabelledWindow> windows, FeatureStage& stage);
+  // `h`'s prefix scorers, made again when its plugin changed (under mu_).
+  std::vector<std::shared_ptr<MonitorPlugin>> PrefixScorersLocked(HostedPlugin& h);
   void RebuildSetLocked();
   void UpdateHealth();
 

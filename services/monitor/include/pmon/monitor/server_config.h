@@ -36,6 +36,7 @@
 #include "pmon/framework/event_detector.h"
 #include "pmon/framework/features.h"
 #include "pmon/framework/guarded_monitor.h"
+#include "pmon/monitor/early_options.h"
 #include "pmon/framework/task_model.h"
 #include "pmon/monitor/limits.h"
 #include "pmon/monitor/plugin_isolation.h"
@@ -83,6 +84,7 @@ struct ServerConfig {
   // In or out of process, and the per-call deadlines (plugin_isolation.h; flags only).
   IsolationOptions isolation;
   MonitorLimits limits;  // flags only (limit_flags.h), not in the file
+  EarlyOptions early;    // flags only (early_flags.h): early verdicts
 };
 
 // The file of a named configuration (see the top), or `name_or_path` itself when it is not a name.
