@@ -6,7 +6,7 @@
 #   pmon_dec:      the gRPC links (pmon-scorbot, pmon-monitor) and the ControllerService;
 #   pmon-dec:      the binary.
 add_library(pmon_dec_core STATIC src/controller.cc src/decide.cc src/request_checks.cc src/stop.cc
-            src/trial.cc)
+            src/trial.cc src/trial_listen.cc)
 add_library(pmon::dec_core ALIAS pmon_dec_core)
 target_include_directories(pmon_dec_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(pmon_dec_core

@@ -40,6 +40,8 @@ absl::Status ValidateOptions(const ControllerOptions& o, bool need_addresses) {
   if (!(o.transfer.press >= 0)) return bad("transfer.press", o.transfer.press, ">= 0");
   if (!(o.transfer.hold_s >= 0)) return bad("transfer.hold_s", o.transfer.hold_s, ">= 0");
   if (!(o.quiet_s >= 0)) return bad("quiet_s", o.quiet_s, ">= 0");
+  if (!(o.provisional_motion_s >= 0) || !std::isfinite(o.provisional_motion_s))
+    return bad("provisional_motion_s", o.provisional_motion_s, ">= 0");
   return absl::OkStatus();
 }
 

@@ -66,6 +66,22 @@ int main(int argc, char** argv) {
                  "with --after-trigger translate: keep the rotation this long after the trigger, s")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  app.add_option_function<std::string>(
+         "--act-on-provisional", [&o](const std::string& v) { o.act_on_provisional = v == "on"; },
+         "on: decide on the monitor's provisional verdicts (early verdicts) and await the final "
+         "during the transfer, re-checking one that contradicts; off: final verdicts only "
+         "(default on)")
+      ->check(CLI::IsMember({"on", "off"}));
+  app.add_option("--provisional-motion", o.provisional_motion_s,
+                 "after acting on a provisional verdict, keep the primitive until it has run "
+                 "this long after the trigger, s")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option_function<std::string>(
+         "--transfer-events", [&o](const std::string& v) { o.transfer_events = v == "on"; },
+         "on: a confident known event recognised during a transfer updates the belief and "
+         "replans; off: ignored (default on)")
+      ->check(CLI::IsMember({"on", "off"}));
   app.add_option("--transfer-speed", o.transfer.max_speed,
                  "speed limit of the transfer to each primitive's start pose, m/s (0: no "
                  "transfers, primitives chained where the previous one ended)")

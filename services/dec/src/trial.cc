@@ -106,6 +106,12 @@ TrialState Trial::StopWith(StopCode code, std::string reason, v1::StepOutcome st
 }
 
 void Trial::Finish(TrialState terminal) {
+  if (awaited_ && awaited_->step_ready && !cancelled_) {  // its final never came
+    v1::TaskProgress m;
+    *m.mutable_step() = awaited_->step;
+    if (!emit_(m)) cancelled_ = true;
+  }
+  awaited_.reset();
   if (session_) (void)session_->Close();
   if (terminal != TrialState::kDone) ctx_.driver->Abort();  // safe stop: zero velocity now
   final_.set_outcome(TaskOutcomeFor(stop_.code));
@@ -276,8 +282,10 @@ TrialState Trial::StepStart() {
   sp_.set_from_state(StateName(task_, belief_));
   sp_.set_desired_event(EventName(task_, desired_));
   sp_.set_desired_state(StateName(task_, task_.event_to(desired_)));
+  const bool disturb = disturbed_step_ != steps_;  // not again after a transfer event's replan
+  disturbed_step_ = steps_;
   for (const auto& d : req_.disturbances()) {
-    if (d.kind() == "slip" && d.at_step() == steps_) {
+    if (disturb && d.kind() == "slip" && d.at_step() == steps_) {
       // The part slips in the gripper: the cell restarts with the workpiece displaced.
       auto now = ctx_.driver->GetState();
       if (!now.ok()) return StopWith(StopCode::kDriverRpc, RpcFailure(now.status(), "GetState"));
@@ -306,7 +314,9 @@ TrialState Trial::StepStart() {
     }
   }
   // Not before the first primitive: the trial starts above it.
-  return steps_ > 0 && o_.transfer.max_speed > 0 ? TrialState::kTransfer : TrialState::kPrimitive;
+  if (steps_ > 0 && o_.transfer.max_speed > 0) return TrialState::kTransfer;
+  if (auto next = AwaitFinal()) return *next;  // no transfer to await it in
+  return TrialState::kPrimitive;
 }
 
 // --- kTransfer: to the primitive's start pose, then hold there until the detector is quiet.
@@ -338,14 +348,28 @@ TrialState Trial::Transfer() {
     const v1::Twist2 cmd = ToProto(t);
     if (auto s = StreamChunk(&cmd, o_.chunk_samples)) return StopStep(*s);
     for (auto& item : session_->Drain()) {
-      if (item.response.has_event()) {
+      const auto& r = item.response;
+      if (r.has_verdict() && r.verdict().provisional()) continue;  // finals only here
+      if (awaited_ && r.has_verdict() && r.verdict().event_id() == awaited_->event_id) {
+        if (ResolveAwaited(r.verdict(), item.received)) return TrialState::kHold;
+        continue;
+      }
+      if (r.has_event()) {
         ++pending;
         sp_.set_transfer_triggers(sp_.transfer_triggers() + 1);
-        last_trigger = item.response.event().trigger_stamp_ns();
+        last_trigger = r.event().trigger_stamp_ns();
       }
-      if (item.response.has_verdict()) pending = std::max(0, pending - 1);
+      if (r.has_verdict()) {
+        pending = std::max(0, pending - 1);
+        if (auto next = TransferEvent(r.verdict(), item.received)) return *next;
+      }
     }
-    if (arrived && last_stamp_ - hold_from >= Ns(o_.transfer.hold_s) &&
+    if (awaited_ && last_stamp_ - awaited_->trigger_ns > Ns(o_.window_s + kVerdictGraceS)) {
+      return StopStep({StopCode::kVerdictTimeout,
+                       "timeout: no final verdict within the observation window + grace of the "
+                       "provisional verdict acted on"});
+    }
+    if (arrived && !awaited_ && last_stamp_ - hold_from >= Ns(o_.transfer.hold_s) &&
         last_stamp_ - last_trigger >= Ns(o_.quiet_s) &&
         (pending == 0 || last_stamp_ - last_trigger > Ns(o_.window_s + kVerdictGraceS))) {
       break;
@@ -374,6 +398,9 @@ TrialState Trial::Primitive() {
       (prim.timeout_s() > 0 ? prim.timeout_s() : 5.0) * plan_.event_timeout_factor;
   bool triggered = false;
   std::uint64_t event_id = 0;
+  std::optional<v1::Verdict> provisional;
+  Clock::time_point provisional_at;
+  step_final_.reset();
   while (!verdict_) {
     if (auto s = CheckAbort()) return StopWith(s->code, s->reason);
     v1::Twist2 cmd = twist;
@@ -405,11 +432,20 @@ TrialState Trial::Primitive() {
         event_id = r.event().event_id();
         trigger_ns_ = r.event().trigger_stamp_ns();
       } else if (r.has_verdict() && triggered && r.verdict().event_id() == event_id) {
-        verdict_ = r.verdict();
-        verdict_at_ = item.received;
+        if (!r.verdict().provisional()) {
+          verdict_ = r.verdict();
+          verdict_at_ = item.received;
+        } else if (o_.act_on_provisional && !provisional && Actionable(r.verdict())) {
+          provisional = r.verdict();
+          provisional_at = item.received;
+        }
       }
     }
     if (verdict_) break;
+    if (provisional &&
+        last_stamp_ + sample_ns_ - trigger_ns_ >= Ns(o_.provisional_motion_s)) {
+      break;
+    }
     if (session_->closed()) {
       return StopStep({StopCode::kMonitorClosed, "monitor: the Monitor stream ended"});
     }
@@ -422,6 +458,16 @@ TrialState Trial::Primitive() {
       return StopStep({StopCode::kVerdictTimeout,
                        "timeout: no verdict within the observation window + grace"});
     }
+  }
+  // The verdict the step acts on: the provisional one when there is one. A final already in
+  // that contradicts it wins before anything was done on it.
+  if (verdict_) {
+    step_final_ = verdict_;
+    step_final_at_ = verdict_at_;
+  }
+  if (provisional && !(step_final_ && Contradicts(*step_final_, provisional->event()))) {
+    verdict_ = provisional;
+    verdict_at_ = provisional_at;
   }
   return TrialState::kVerdict;
 }
@@ -447,19 +493,18 @@ TrialState Trial::Verdict() {
   // Timings.
   auto* tm = sp_.mutable_timings();
   tm->set_motion_s(static_cast<double>(trigger_ns_ - step_start_) * 1e-9);
-  std::int64_t completing = v.window_end_stamp_ns();
-  Clock::time_point sent_at = verdict_at_;
-  for (const auto& sb : sent_) {
-    if (sb.last_stamp >= v.window_end_stamp_ns()) {
-      completing = sb.last_stamp;
-      sent_at = sb.sent;
-      break;
-    }
-  }
-  tm->set_window_s(static_cast<double>(completing - trigger_ns_) * 1e-9);
-  tm->set_verdict_wall_ms(std::chrono::duration<double, std::milli>(verdict_at_ - sent_at).count());
-  tm->set_latency_ms(tm->window_s() * 1e3 + tm->verdict_wall_ms());
+  double window_s = 0, wall_ms = 0;
+  tm->set_latency_ms(LatencyMs(v, verdict_at_, &window_s, &wall_ms));
+  tm->set_window_s(window_s);
+  tm->set_verdict_wall_ms(wall_ms);
   tm->set_server_ms(static_cast<double>(v.timings().server_ns()) * 1e-6);
+  sp_.set_provisional(v.provisional());
+  sp_.set_samples_used(v.samples_used());
+  if (step_final_) {
+    tm->set_final_latency_ms(LatencyMs(*step_final_, step_final_at_, &window_s, &wall_ms));
+    sp_.set_final_event(step_final_->event());
+    sp_.set_final_agrees(!v.provisional() || !Contradicts(*step_final_, v.event()));
+  }
   // Evaluation only: the first labelled transition of this step.
   for (std::size_t i = transitions_before_; i < transitions_.size(); ++i) {
     const auto& t = transitions_[i];
@@ -475,6 +520,18 @@ TrialState Trial::Verdict() {
   ++steps_;
   const bool known = !v.event().empty() && task_.EventIndex(v.event()) >= 0;
   if (!known || v.confidence() < plan_.min_confidence || v.unknown()) return TrialState::kHold;
+  if (v.provisional() && !step_final_) {  // acted on before its final: remembered until it comes
+    Awaited a;
+    a.event_id = v.event_id();
+    a.event = v.event();
+    a.from = belief_;
+    a.desired = desired_;
+    a.plan = plan_.events;
+    a.mismatches = mismatches_;
+    a.recoveries = recoveries_;
+    a.trigger_ns = trigger_ns_;
+    awaited_ = std::move(a);
+  }
   return Apply(DecideVerdict());
 }
 
@@ -521,13 +578,18 @@ TrialState Trial::Apply(const Decision& d) {
 
 // --- kAdvance: report the step; the next one or done.
 TrialState Trial::Advance() {
-  v1::TaskProgress m;
-  *m.mutable_step() = sp_;
-  if (!emit_(m)) {
-    cancelled_ = true;
-    return StopWith(StopCode::kClientCancelled, "the client cancelled RunTask");
+  if (awaited_ && !awaited_->step_ready) {  // emitted with its final (ResolveAwaited)
+    awaited_->step = sp_;
+    awaited_->step_ready = true;
+  } else {
+    v1::TaskProgress m;
+    *m.mutable_step() = sp_;
+    if (!emit_(m)) cancelled_ = true;
   }
+  if (cancelled_) return StopWith(StopCode::kClientCancelled, "the client cancelled RunTask");
   if (plan_.events.empty()) {
+    if (auto next = AwaitFinal()) return *next;  // the goal only once its final agrees
+    if (cancelled_) return StopWith(StopCode::kClientCancelled, "the client cancelled RunTask");
     stop_ = {};
     return TrialState::kDone;
   }

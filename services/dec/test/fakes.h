@@ -8,6 +8,10 @@
 // answers with a verdict once the stream has passed the trigger by `verdict_after_s`. What each
 // verdict says comes from `script` in order (then: the commanded event at confidence 0.99).
 // Faults: `fault_after_samples` puts the driver in FAULT; `never_trigger`, `never_verdict`.
+// Early verdicts: with `provisional_after_s` ≥ 0 each trigger also gets a provisional verdict
+// that long after it (from `provisional_script`, then the commanded event). Transfer events:
+// while `transfer_script` is not empty, a transfer (a twist that is no primitive's) triggers once
+// after kTriggerAfter samples, and its verdict says the script's next entry.
 
 #include <cmath>
 #include <cstdint>
@@ -34,6 +38,8 @@ struct ScriptedVerdict {
   bool unknown = false;  // the monitor's "none of these" (novelty 1 > threshold 0.99)
 };
 
+inline constexpr int kTransferRun = -2;  // FakeCell's run key of a transfer's twists
+
 class FakeCell {
  public:
   static constexpr int kTriggerAfter = 50;  // samples of a primitive's twist before the trigger
@@ -46,6 +52,9 @@ class FakeCell {
   // Script and faults.
   std::deque<ScriptedVerdict> script;
   double verdict_after_s = 0.512;
+  double provisional_after_s = -1.0;
+  std::deque<ScriptedVerdict> provisional_script;
+  std::deque<ScriptedVerdict> transfer_script;
   bool never_trigger = false, never_verdict = false;
   std::int64_t fault_after_samples = -1;
 
@@ -78,7 +87,8 @@ class FakeCell {
                       const std::function<bool(v1::ScorbotBatch&)>& on_batch) {
     geometry::Twist t;
     if (twist) t = {twist->vx(), twist->vy(), twist->wz()};
-    const int matched = twist ? MatchPrimitive(*twist) : -1;
+    int matched = twist ? MatchPrimitive(*twist) : -1;
+    if (twist && matched < 0) matched = kTransferRun;
     if (matched != run_event_) {
       run_event_ = matched;
       run_samples_ = 0;
@@ -101,6 +111,12 @@ class FakeCell {
       if (run_event_ >= 0 && ++run_samples_ == kTriggerAfter && !fired_ && !never_trigger) {
         fired_ = true;
         pending_.push_back({++event_id_, stamp_, run_event_});
+      } else if (run_event_ == kTransferRun && !transfer_script.empty() &&
+                 ++run_samples_ == kTriggerAfter && !fired_) {
+        fired_ = true;
+        pending_.push_back({++event_id_, stamp_, -1});
+        pending_.back().says = transfer_script.front();
+        transfer_script.pop_front();
       }
       batch->add_stamp_ns(stamp_);
       for (auto* col : {batch->mutable_fx(), batch->mutable_fy(), batch->mutable_fz(),
@@ -136,6 +152,12 @@ class FakeCell {
         item.received = Clock::now();
         queue_.push_back(item);
       }
+      const std::int64_t early = it->stamp + std::llround(provisional_after_s * 1e9);
+      if (it->announced && provisional_after_s >= 0 && !it->provisional_sent && !never_verdict &&
+          last >= early && it->event >= 0) {
+        it->provisional_sent = true;
+        queue_.push_back(VerdictFor(*it, early, /*provisional=*/true));
+      }
       const std::int64_t due = it->stamp + std::llround(verdict_after_s * 1e9);
       if (it->announced && !never_verdict && last >= due) {
         queue_.push_back(VerdictFor(*it, due));
@@ -156,8 +178,10 @@ class FakeCell {
   struct Pending {
     std::uint64_t id;
     std::int64_t stamp;
-    int event;  // the commanded event
+    int event;  // the commanded event (-1: a transfer)
     bool announced = false;
+    bool provisional_sent = false;
+    std::optional<ScriptedVerdict> says;  // a transfer trigger's verdict
   };
 
   int MatchPrimitive(const v1::Twist2& t) const {
@@ -171,11 +195,14 @@ class FakeCell {
     return -1;
   }
 
-  MonitorItem VerdictFor(const Pending& p, std::int64_t window_end) {
+  MonitorItem VerdictFor(const Pending& p, std::int64_t window_end, bool provisional = false) {
     ScriptedVerdict s;
-    if (!script.empty()) {
-      s = script.front();
-      script.pop_front();
+    std::deque<ScriptedVerdict>& from = provisional ? provisional_script : script;
+    if (p.says) {
+      s = *p.says;
+    } else if (!from.empty()) {
+      s = from.front();
+      from.pop_front();
     } else {
       s.event = task_->event(p.event).name();
     }
@@ -194,6 +221,9 @@ class FakeCell {
     for (double lp : s.log_posterior) v->mutable_fused()->add_log_posterior(lp);
     v->set_trigger_stamp_ns(p.stamp);
     v->set_window_end_stamp_ns(window_end);
+    v->set_window_start_stamp_ns(p.stamp);
+    v->set_provisional(provisional);
+    v->set_samples_used(static_cast<int>((window_end - p.stamp) / period_ns_) + 1);
     item.received = Clock::now();
     return item;
   }

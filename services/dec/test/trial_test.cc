@@ -204,6 +204,147 @@ TEST_F(TrialTest, UnknownHoldsRechecksThenSafeStops) {
   EXPECT_EQ(cell_->rest_samples, 300 + 150);
 }
 
+// Early verdicts: a provisional verdict 128 ms after each trigger, the final at 512 ms.
+class EarlyTrialTest : public TrialTest {
+ protected:
+  void WithTransfers() {
+    options_.transfer.max_speed = 0.01;
+    options_.transfer.press = 0;  // the fake has no contacts to press into
+    options_.quiet_s = 0.1;
+  }
+  void MakeEarly() {
+    Make();
+    cell_->provisional_after_s = 0.128;
+  }
+};
+
+TEST_F(EarlyTrialTest, ActsOnTheProvisionalVerdictAndItsAgreeingFinalCompletesTheStep) {
+  WithTransfers();
+  MakeEarly();
+  const TrialResult r = Run();
+  EXPECT_EQ(r.stop.code, StopCode::kNone) << r.stop.reason;
+  EXPECT_EQ(final_.final_state(), "g10");
+  EXPECT_EQ(std::count(r.path.begin(), r.path.end(), S::kHold), 0);
+  ASSERT_EQ(steps_.size(), task_->trajectory().size());
+  for (std::size_t i = 0; i < steps_.size(); ++i) {
+    const v1::StepProgress& s = steps_[i];
+    EXPECT_EQ(s.step(), static_cast<int>(i));  // emitted in order, each once its final was in
+    EXPECT_TRUE(s.provisional()) << i;
+    EXPECT_EQ(s.samples_used(), 65);  // 128 ms at 500 Hz, the trigger included
+    EXPECT_TRUE(s.final_agrees()) << i;
+    EXPECT_EQ(s.final_event(), s.recognised_event());
+    EXPECT_EQ(s.outcome(), v1::STEP_OUTCOME_MATCH);
+    // Acted on at 128 ms (rounded up to the 10-sample chunk), the final at 512 ms.
+    EXPECT_GE(s.timings().latency_ms(), 128.0);
+    EXPECT_LT(s.timings().latency_ms(), 128.0 + 20.0 + 50.0);  // chunk + wall time
+    EXPECT_GE(s.timings().final_latency_ms(), 512.0);
+    EXPECT_EQ(s.kind(), "");
+  }
+}
+
+TEST_F(EarlyTrialTest, AContradictingFinalIsRecheckedAfterAHoldAndReplanned) {
+  WithTransfers();
+  MakeEarly();
+  // e1 (g1 → g2) is acted on from its provisional verdict; its final, arriving during the
+  // transfer to e5's start pose, says e3 (g1 → g6): hold, re-check on the final, replan g6 → g10.
+  cell_->script.push_back({"e3", 0.95, {}, {}});
+  const TrialResult r = Run();
+  EXPECT_EQ(r.stop.code, StopCode::kNone) << r.stop.reason;
+  EXPECT_TRUE(Has(r.path, {S::kTransfer, S::kHold, S::kRecheck, S::kAdvance, S::kStepStart}));
+  ASSERT_GE(steps_.size(), 3u);
+  EXPECT_TRUE(steps_[0].provisional());
+  EXPECT_EQ(steps_[0].recognised_event(), "e1");
+  EXPECT_EQ(steps_[0].final_event(), "e3");
+  EXPECT_FALSE(steps_[0].final_agrees());
+  const v1::StepProgress& re = steps_[1];
+  EXPECT_EQ(re.kind(), "recheck");
+  EXPECT_EQ(re.trigger_ns(), 0);  // no new verdict: not scored twice
+  EXPECT_EQ(re.from_state(), "g1");  // the step's belief, restored
+  EXPECT_EQ(re.recognised_event(), "e3");
+  EXPECT_EQ(re.outcome(), v1::STEP_OUTCOME_MISMATCH);
+  EXPECT_EQ(re.new_state(), "g6");
+  auto path = task_->ShortestPath(task_->StateIndex("g6"), task_->StateIndex("g10"));
+  ASSERT_TRUE(path.ok());
+  ASSERT_EQ(re.plan_size(), static_cast<int>(path->size()));
+  EXPECT_EQ(steps_[2].desired_event(), task_->event(path->front()).name());
+  EXPECT_EQ(final_.final_state(), "g10");
+  EXPECT_EQ(final_.mismatches(), 1);
+  // The monitor was told the re-checked belief.
+  EXPECT_NE(std::find(cell_->state_updates.begin(), cell_->state_updates.end(), "g6"),
+            cell_->state_updates.end());
+}
+
+TEST_F(EarlyTrialTest, AContradictingUnknownFinalSafeStops) {
+  MakeEarly();  // no transfers: the final is awaited at rest before the next primitive
+  ScriptedVerdict f{
+      "e2", 0.99, {"e1", "e2", "e3"}, {std::log(0.005), std::log(0.99), std::log(0.005)}};
+  f.unknown = true;
+  cell_->script.push_back(f);
+  const TrialResult r = Run();
+  EXPECT_EQ(r.stop.code, StopCode::kLowConfidence) << r.stop.reason;
+  EXPECT_TRUE(Has(r.path, {S::kAdvance, S::kStepStart, S::kHold, S::kRecheck, S::kSafeStop}));
+  EXPECT_EQ(final_.outcome(), v1::TASK_OUTCOME_SAFE_STOP);
+  EXPECT_EQ(final_.final_state(), "g1");  // the provisional e1 undone
+  ASSERT_GE(steps_.size(), 2u);
+  EXPECT_FALSE(steps_[0].final_agrees());
+  EXPECT_EQ(steps_[1].kind(), "recheck");
+  EXPECT_EQ(cell_->aborts, 1);
+}
+
+TEST_F(EarlyTrialTest, OffTheFinalIsActedOn) {
+  options_.act_on_provisional = false;
+  MakeEarly();
+  const TrialResult r = Run();
+  EXPECT_EQ(r.stop.code, StopCode::kNone) << r.stop.reason;
+  ASSERT_FALSE(steps_.empty());
+  for (const v1::StepProgress& s : steps_) {
+    EXPECT_FALSE(s.provisional());
+    EXPECT_GE(s.timings().latency_ms(), 512.0);
+    EXPECT_EQ(s.timings().final_latency_ms(), s.timings().latency_ms());
+  }
+}
+
+TEST_F(TrialTest, AnEventDuringATransferUpdatesTheBeliefAndThePlan) {
+  options_.transfer.max_speed = 0.01;
+  options_.transfer.press = 0;
+  options_.quiet_s = 0.1;
+  Make();
+  // After e1 (belief g2), the transfer to e5's start pose triggers and the monitor recognises e5
+  // itself (g2 → g3) before its primitive ran: belief and plan follow it (from g3: e8 …). (e4,
+  // back to g1, would do as well, but the fake cannot tell e2 from e1: the same primitive.)
+  const int e5 = E("e5");
+  ASSERT_EQ(task_->event_from(e5), task_->StateIndex("g2"));
+  const int to = task_->event_to(e5);
+  auto path = task_->ShortestPath(to, task_->StateIndex("g10"));
+  ASSERT_TRUE(path.ok());
+  cell_->transfer_script.push_back({"e5", 0.97, {}, {}});
+  const TrialResult r = Run();
+  EXPECT_EQ(r.stop.code, StopCode::kNone) << r.stop.reason;
+  ASSERT_EQ(steps_.size(), 2 + path->size());
+  const v1::StepProgress& t = steps_[1];
+  EXPECT_EQ(t.kind(), "transfer");
+  EXPECT_EQ(t.from_state(), "g2");
+  EXPECT_EQ(t.recognised_event(), "e5");
+  EXPECT_EQ(t.new_state(), task_->state(to).name());
+  EXPECT_EQ(t.outcome(), v1::STEP_OUTCOME_MISMATCH);
+  EXPECT_NE(t.trigger_ns(), 0);
+  ASSERT_EQ(t.plan_size(), static_cast<int>(path->size()));
+  EXPECT_EQ(steps_[2].desired_event(), task_->event(path->front()).name());
+  EXPECT_EQ(steps_[2].from_state(), task_->state(to).name());
+  EXPECT_EQ(final_.final_state(), "g10");
+  EXPECT_EQ(final_.mismatches(), 1);
+  EXPECT_TRUE(Has(r.path, {S::kTransfer, S::kStepStart, S::kTransfer, S::kPrimitive}));
+  // Off: the same transfer event is counted and ignored, and the plan goes on unchanged.
+  options_.transfer_events = false;
+  Make();
+  cell_->transfer_script.push_back({"e5", 0.97, {}, {}});
+  const TrialResult off = Run();
+  EXPECT_EQ(off.stop.code, StopCode::kNone) << off.stop.reason;
+  ASSERT_EQ(steps_.size(), task_->trajectory().size());
+  EXPECT_EQ(steps_[1].transfer_triggers(), 1);
+  EXPECT_EQ(final_.mismatches(), 0);
+}
+
 TEST_F(TrialTest, NoEventBeforeTheTimeoutSafeStops) {
   Make();
   cell_->never_trigger = true;

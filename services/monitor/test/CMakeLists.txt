@@ -102,6 +102,19 @@ if(TARGET pmon_hmm AND TARGET pmon_qualitative AND TARGET pmon_energy AND TARGET
            WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
   set_tests_properties(monitor_fusion_test PROPERTIES FIXTURES_REQUIRED sim_eval_data
     TIMEOUT 120)
+  # Early verdicts (provisional, then final) with the same plugins and fixture.
+  add_executable(monitor_early_test monitor_early_test.cc)
+  target_link_libraries(monitor_early_test PRIVATE pmon::monitor_server
+                        GTest::gtest GTest::gtest_main)
+  target_compile_definitions(monitor_early_test PRIVATE
+    PMON_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    PMON_PLUGIN_OUTPUT_DIR="${PMON_PLUGIN_OUTPUT_DIRECTORY}"
+    PMON_SIM_EVAL_DATA="${CMAKE_BINARY_DIR}/sim_eval_data")
+  add_dependencies(monitor_early_test pmon_hmm pmon_qualitative pmon_energy pmon)
+  add_test(NAME monitor_early_test COMMAND monitor_early_test
+           WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+  set_tests_properties(monitor_early_test PROPERTIES FIXTURES_REQUIRED sim_eval_data
+    TIMEOUT 120)
 endif()
 
 # The monitor on its own: belief, novelty and `unknown` on the verdicts (the same fixture).

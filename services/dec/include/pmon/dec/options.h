@@ -42,6 +42,7 @@ struct ControllerOptions {
   // seats the tip: g11 ~0.45 s after its trigger). Measured with `pmon simulate --chain` and
   // `pmon demo` (docs/demo.md).
   double keep_rotation_s = 0.35;
+  // (Early verdicts and transfer events: see act_on_provisional below.)
   // Each primitive's twist ramps up linearly over this time, so that the change of command is no
   // force step the detector would take for an event.
   double ramp_s = 0.0;
@@ -52,10 +53,24 @@ struct ControllerOptions {
   // holds the quiet, loaded contact when the primitive begins. Triggers during a transfer are
   // counted and their verdicts ignored (no commanded event); the hold lasts until `quiet_s` have
   // passed since the last such trigger, so the detector is armed (not in its hold-off) when the
-  // primitive starts. transfer.max_speed = 0 turns transfers off (primitives chained as they end).
+  // primitive starts (unless transfer_events, below, acts on them). transfer.max_speed = 0 turns
+  // transfers off (primitives chained as they end).
   geometry::TransferOptions transfer;
   double quiet_s =
       0.9;  // > hold-off (0.68 s at 340 samples) + ΔT/2: detector re-armed, history fresh
+  // Early verdicts (docs/dec.md "Early verdicts"): act on a provisional verdict (a known event,
+  // confidence ≥ min_confidence, not unknown) — decide at once and end the primitive as soon as
+  // it has run `provisional_motion_s` after the trigger (a trigger often precedes the event
+  // itself by up to ~0.35 s: e19, e14) — instead of waiting for the final verdict, which is then
+  // awaited during the transfer; a final that contradicts it (another event, unknown or below
+  // min_confidence) is re-checked: a safe hold, then the decision on the final.
+  bool act_on_provisional = true;
+  double provisional_motion_s = 0.4;
+  // Listen during transfers: the final verdict of a trigger during a transfer that names a known
+  // event leaving the believed state (confidence ≥ min_confidence, not unknown) — e.g. the part
+  // slipping in the gripper — updates the belief and replans from the event's target, as a
+  // mismatch does. Off: such verdicts are counted and ignored (the transfer's servo absorbs it).
+  bool transfer_events = true;
   int max_replans = 4;
   double min_confidence = 0.6;
   double event_timeout_factor = 1.5;

@@ -14,13 +14,22 @@
 //               | stream failure / driver fault / abort                  | kSafeStop / kAborted
 //   kStepStart  | disturbances of this step applied; step > 0 and        | kTransfer
 //               | transfers on                                           |
-//               | step 0, or transfer.max_speed = 0                      | kPrimitive
+//               | step 0, or transfer.max_speed = 0 (an awaited final in | kPrimitive
+//               | first, at rest; contradicting: kHold, re-check)        |
 //               | a driver call failed (slip reset)                      | kSafeStop
 //   kTransfer   | arrived, held transfer.hold_s, quiet_s since the last  | kPrimitive
-//               | (ignored) trigger and its verdict in or overdue        |
-//               | not arrived within transfer.timeout_s                  | kSafeStop (TIMEOUT)
+//               | trigger, its verdict in or overdue, and the final of an |
+//               | acted-on provisional verdict in                        |
+//               | that final contradicts the provisional                 | kHold (re-check)
+//               | a transfer event (listening): replanned                | kStepStart
+//               | … and the new plan is empty (belief = goal)            | kDone
+//               | … mismatch limit / no path                             | kSafeStop (MISMATCH)
+//               | not arrived within transfer.timeout_s, or an awaited   | kSafeStop (TIMEOUT)
+//               | final not within window_s + kVerdictGraceS             |
 //               | stream failure / driver fault / monitor closed         | kSafeStop (FAULT)
 //   kPrimitive  | the verdict of the first trigger since its first sample| kVerdict
+//               | (act_on_provisional: its actionable provisional verdict |
+//               | once the primitive ran provisional_motion_s after it)  |
 //               | no trigger within event_timeout_factor × timeout_s, or | kSafeStop (TIMEOUT)
 //               | no verdict within window_s + kVerdictGraceS            |
 //               | stream failure / driver fault / monitor closed         | kSafeStop (FAULT)
@@ -31,7 +40,8 @@
 //               | stream failure / driver fault                          | kSafeStop
 //   kRecheck    | plan-prior posterior ≥ min_confidence (match/replan)   | kAdvance
 //               | else, `unknown`, or mismatch limit / no path            | kSafeStop
-//   kAdvance    | plan done (belief = goal)                              | kDone
+//   kAdvance    | plan done (belief = goal), an awaited final agreeing   | kDone
+//               | plan done, the awaited final contradicting             | kHold (re-check)
 //               | more events                                            | kStepStart
 //               | the client cancelled (emit returned false)             | kAborted
 //   (streaming) | Controller::Abort (checked before every chunk)         | kAborted
@@ -146,6 +156,22 @@ class Trial {
   // Applies the decision of a verdict (or of its re-check): belief, plan, counters, the step
   // message, the monitor's state.
   TrialState Apply(const Decision& d);
+  // Early verdicts: a provisional verdict the DEC may act on (a known event, confident, not
+  // unknown); a final that contradicts the provisional event.
+  bool Actionable(const pmon::v1::Verdict& v) const;
+  bool Contradicts(const pmon::v1::Verdict& final, const std::string& provisional_event) const;
+  // The awaited final arrived: completes and emits the acted step; when it contradicts, restores
+  // the step's belief and plan and sets up its re-check (sp_, verdict_): true.
+  bool ResolveAwaited(const pmon::v1::Verdict& final, Clock::time_point received);
+  // At rest until the awaited final is in: nullopt when it agreed, else the next state (kHold
+  // for a re-check, kSafeStop when it never came).
+  std::optional<TrialState> AwaitFinal();
+  // Listening during a transfer: a final verdict of a transfer trigger that names an event out
+  // of the believed state updates belief and plan (nullopt: nothing to act on).
+  std::optional<TrialState> TransferEvent(const pmon::v1::Verdict& v, Clock::time_point received);
+  // Event-to-verdict latency as for StepTimings.latency_ms; *window_s and *wall_ms its parts.
+  double LatencyMs(const pmon::v1::Verdict& v, Clock::time_point received, double* window_s,
+                   double* wall_ms) const;
   Decision DecideVerdict() const;
   void SetMonitorState();
   std::int64_t Ns(double s) const { return static_cast<std::int64_t>(s * 1e9); }
@@ -197,8 +223,24 @@ class Trial {
   std::int64_t step_start_ = 0;
   std::size_t transitions_before_ = 0;
   std::int64_t trigger_ns_ = 0;
-  std::optional<pmon::v1::Verdict> verdict_;
+  std::optional<pmon::v1::Verdict> verdict_;  // the one the step acts on
   Clock::time_point verdict_at_;
+  std::optional<pmon::v1::Verdict> step_final_;  // its final, when it came within the primitive
+  Clock::time_point step_final_at_;
+  int disturbed_step_ = -1;  // the step whose disturbances were applied (once, on a replan too)
+
+  // A step that acted on a provisional verdict whose final is still to come.
+  struct Awaited {
+    std::uint64_t event_id = 0;
+    std::string event;            // the provisional verdict's
+    int from = -1, desired = -1;  // belief and desired event before the step was applied
+    std::vector<int> plan;        // the plan before
+    int mismatches = 0, recoveries = 0;
+    std::int64_t trigger_ns = 0;
+    pmon::v1::StepProgress step;  // the step's message, emitted once the final is in
+    bool step_ready = false;      // Advance has filled `step`
+  };
+  std::optional<Awaited> awaited_;
 };
 
 }  // namespace pmon::dec
