@@ -18,10 +18,11 @@ namespace {
 // demo's own target (0.97) is measured over its ≥ 10 trials (docs/demo.md); over 3 trials one
 // wrong verdict is 5 points, so the bound here is lower.
 constexpr double kMinOnlineRate = 0.9;
-// The window: no verdict can come before its 0.512 s window is complete. The latency target
-// (window + 10 ms at p99) includes the verdict's wall time, so it is a figure of the demo run on a
-// quiet machine (README, docs/demo.md), not an assertion here: on a loaded machine it fails
-// without anything being wrong.
+// The window: no final verdict can come before its 0.512 s window is complete; the verdicts the
+// DEC acts on (provisional ones among them) come no later than the finals. The latency targets
+// include the verdict's wall time, so they are figures of the demo run on a quiet machine
+// (README, docs/demo.md), not assertions here: on a loaded machine they fail without anything
+// being wrong.
 constexpr double kWindowMs = 512.0;
 
 TEST(DemoE2E, ThreeTrialsReachTheGoalWithOnlineRecognition) {
@@ -45,7 +46,9 @@ TEST(DemoE2E, ThreeTrialsReachTheGoalWithOnlineRecognition) {
   EXPECT_EQ(j.at("reached_goal").get<int>(), 3) << text;
   EXPECT_GE(j.at("events").get<int>(), 21) << text;
   EXPECT_GE(j.at("online_recognition_rate").get<double>(), kMinOnlineRate) << text;
-  EXPECT_GE(j.at("latency_ms_p50").get<double>(), kWindowMs) << text;
+  EXPECT_GE(j.at("final_latency_ms_p50").get<double>(), kWindowMs) << text;
+  EXPECT_LE(j.at("latency_ms_p50").get<double>(), j.at("final_latency_ms_p50").get<double>())
+      << text;
   EXPECT_GE(j.at("latency_ms_p99").get<double>(), j.at("latency_ms_p50").get<double>()) << text;
   EXPECT_TRUE(std::filesystem::exists(out / "report.md"));
   EXPECT_TRUE(std::filesystem::exists(out / "trial_1.svg"));

@@ -151,6 +151,13 @@ std::string ReportMarkdown(const DemoSetup& setup, const DemoRun& run, const Dem
      << "/" << sc.events << ") |\n"
      << "| event-to-verdict latency p50 / p99 (trigger → verdict, real-time equivalent) | "
      << absl::StrFormat("%.1f / %.1f ms", sc.latency_ms_p50, sc.latency_ms_p99) << " |\n"
+     << "| final verdicts' latency p50 / p99 | "
+     << absl::StrFormat("%.1f / %.1f ms", sc.final_latency_ms_p50, sc.final_latency_ms_p99)
+     << " |\n"
+     << "| acted on provisional verdicts (final agreed; right against MuJoCo; re-checks) | "
+     << sc.provisional << " (" << sc.provisional_agree << "; " << sc.provisional_correct << "; "
+     << sc.rechecks << ") |\n"
+     << "| events acted on during transfers | " << sc.transfer_events << " |\n"
      << "| server time p50 / p99 (batch → verdict queued) | "
      << absl::StrFormat("%.2f / %.2f ms", sc.server_ms_p50, sc.server_ms_p99) << " |\n"
      << "| recoveries (replans + re-checks) | " << sc.recoveries << " |\n"
@@ -237,6 +244,21 @@ std::string SummaryJson(const DemoSetup& setup, const DemoRun& run, const DemoSc
   j["online_recognition_rate"] = sc.rate;
   j["latency_ms_p50"] = sc.latency_ms_p50;
   j["latency_ms_p99"] = sc.latency_ms_p99;
+  j["final_latency_ms_p50"] = sc.final_latency_ms_p50;
+  j["final_latency_ms_p99"] = sc.final_latency_ms_p99;
+  j["latency_ms_quantiles"] = {{"p10", sc.latency_ms_quantiles[0]},
+                               {"p25", sc.latency_ms_quantiles[1]},
+                               {"p50", sc.latency_ms_quantiles[2]},
+                               {"p75", sc.latency_ms_quantiles[3]},
+                               {"p90", sc.latency_ms_quantiles[4]}};
+  j["provisional"] = {{"acted_on", sc.provisional},
+                      {"agree_with_final", sc.provisional_agree},
+                      {"agreement", sc.provisional > 0
+                                        ? static_cast<double>(sc.provisional_agree) / sc.provisional
+                                        : 0.0},
+                      {"correct", sc.provisional_correct},
+                      {"rechecks", sc.rechecks}};
+  j["transfer_events"] = sc.transfer_events;
   j["recoveries"] = sc.recoveries;
   j["monitors"] = setup.options.monitors;
   j["fusion"] = setup.monitors.size() > 1 ? setup.options.fusion : std::string("none");
@@ -263,6 +285,12 @@ std::string SummaryTable(const DemoSetup& setup, const DemoRun& run, const DemoS
                         sc.events, sc.rate);
   absl::StrAppendFormat(&s, "%-48s %.1f / %.1f ms\n", "event-to-verdict latency p50 / p99",
                         sc.latency_ms_p50, sc.latency_ms_p99);
+  absl::StrAppendFormat(&s, "%-48s %.1f / %.1f ms\n", "final verdicts' latency p50 / p99",
+                        sc.final_latency_ms_p50, sc.final_latency_ms_p99);
+  absl::StrAppendFormat(&s, "%-48s %d (final agreed %d, right %d; re-checks %d)\n",
+                        "acted on provisional verdicts", sc.provisional, sc.provisional_agree,
+                        sc.provisional_correct, sc.rechecks);
+  absl::StrAppendFormat(&s, "%-48s %d\n", "events acted on during transfers", sc.transfer_events);
   absl::StrAppendFormat(&s, "%-48s %d\n", "recoveries (replans + re-checks)", sc.recoveries);
   absl::StrAppendFormat(&s, "%-48s %.1f s\n", "wall time", wall_s);
   absl::StrAppendFormat(&s, "\n%-8s %8s %6s %7s\n", "event", "correct", "total", "rate");

@@ -230,6 +230,7 @@ absl::StatusOr<DemoRun> RunDemo(const DemoSetup& setup, const DemoCallbacks& cb)
     margv.insert(margv.end(), {"--train-window-offsets", a.train_window_offsets});
   }
   for (const auto& m : setup.monitors) margv.insert(margv.end(), {"--plugin", m});
+  margv.insert(margv.end(), {"--early-verdicts", a.early_verdicts ? "on" : "off"});
   // The first monitor's (configs pair with plugins by position).
   if (!a.plugin_config.empty()) margv.insert(margv.end(), {"--plugin-config", a.plugin_config});
   if (auto st = monitor.Start(margv, setup.out / "pmon-monitor.log", kStartTimeoutS); !st.ok()) {
@@ -268,7 +269,13 @@ absl::StatusOr<DemoRun> RunDemo(const DemoSetup& setup, const DemoCallbacks& cb)
                                           "--ramp",
                                           absl::StrCat(a.ramp_s),
                                           "--transfer-speed",
-                                          absl::StrCat(a.transfer_speed)};
+                                          absl::StrCat(a.transfer_speed),
+                                          "--act-on-provisional",
+                                          a.act_on_provisional ? "on" : "off",
+                                          "--provisional-motion",
+                                          absl::StrCat(a.provisional_motion_s),
+                                          "--transfer-events",
+                                          a.transfer_events ? "on" : "off"};
   dargv.insert(dargv.end(), server_tls.begin(), server_tls.end());
   dargv.insert(dargv.end(), dec_clients.begin(), dec_clients.end());
   if (auto st = dec.Start(dargv, setup.out / "pmon-dec.log", kStartTimeoutS); !st.ok()) return st;

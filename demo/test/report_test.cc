@@ -125,7 +125,9 @@ TEST(DemoReport, SummaryJsonKeysInOrder) {
   EXPECT_EQ(keys, (std::vector<std::string>{
                       "trials", "nominal_trials", "reached_goal", "nominal_reached_goal",
                       "dec_reached_goal", "safe_stops", "events", "online_recognition_rate",
-                      "latency_ms_p50", "latency_ms_p99", "recoveries", "monitors", "fusion",
+                      "latency_ms_p50", "latency_ms_p99", "final_latency_ms_p50",
+                      "final_latency_ms_p99", "latency_ms_quantiles", "provisional",
+                      "transfer_events", "recoveries", "monitors", "fusion",
                       "per_event", "report", "wall_s"}));
   EXPECT_EQ(j["reached_goal"], 1);
   EXPECT_EQ(j["fusion"], "controller");

@@ -66,6 +66,39 @@ TEST(DemoScore, CountsVerdictsTrialsAndLatencies) {
   EXPECT_TRUE(s.all_finished);
 }
 
+TEST(DemoScore, ProvisionalVerdictsTheirFinalsAndTransferEvents) {
+  // Acted on at 130 ms: right and agreed; wrong and contradicted (then its re-check, no trigger);
+  // a final at 515 ms; a transfer event (no truth: wrong).
+  std::vector<v1::StepProgress> steps = {Step("e1", "e1", 130, 1), Step("e5", "e7", 140, 1),
+                                         Step("", "", 0, 0, 0), Step("e8", "e8", 515, 1),
+                                         Step("", "e9", 520, 1)};
+  for (int i : {0, 1}) {
+    steps[i].set_provisional(true);
+    steps[i].mutable_timings()->set_final_latency_ms(513 + i);
+  }
+  steps[0].set_final_agrees(true);
+  steps[2].set_kind("recheck");
+  steps[3].set_final_agrees(true);
+  steps[3].mutable_timings()->set_final_latency_ms(515);
+  steps[4].set_kind("transfer");
+  steps[4].mutable_timings()->set_final_latency_ms(520);
+  const DemoScore s =
+      Score({Trial(v1::TASK_OUTCOME_REACHED_GOAL, "g10", 1, std::move(steps))}, 1, "g10");
+  EXPECT_EQ(s.events, 4);
+  EXPECT_EQ(s.correct, 2);
+  EXPECT_EQ(s.provisional, 2);
+  EXPECT_EQ(s.provisional_agree, 1);
+  EXPECT_EQ(s.provisional_correct, 1);
+  EXPECT_EQ(s.rechecks, 1);
+  EXPECT_EQ(s.transfer_events, 1);
+  // Acted on {130, 140, 515, 520}: p50 327.5; finals {513, 514, 515, 520}: p50 514.5.
+  EXPECT_NEAR(s.latency_ms_p50, 327.5, kExact);
+  EXPECT_NEAR(s.final_latency_ms_p50, 514.5, kExact);
+  ASSERT_EQ(s.latency_ms_quantiles.size(), 5u);
+  EXPECT_NEAR(s.latency_ms_quantiles[2], s.latency_ms_p50, kExact);
+  EXPECT_NEAR(s.latency_ms_quantiles[0], 133.0, kExact);  // h = 0.3: 130 + 0.3·10
+}
+
 TEST(DemoScore, AFailedOrUnfinishedTrialIsNotFinished) {
   std::vector<TrialResult> trials;
   trials.push_back(Trial(v1::TASK_OUTCOME_RUNNING, "", 0, {}));

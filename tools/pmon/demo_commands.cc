@@ -57,7 +57,8 @@ int RunDemoCommand(const demo::DemoOptions& options, bool json) {
                   {"correct", score.correct},
                   {"online_recognition_rate", score.rate},
                   {"latency_ms_p50", score.latency_ms_p50},
-                  {"latency_ms_p99", score.latency_ms_p99}});
+                  {"latency_ms_p99", score.latency_ms_p99},
+                  {"final_latency_ms_p50", score.final_latency_ms_p50}});
 }
 
 }  // namespace
@@ -142,11 +143,25 @@ void AddDemoCommands(CLI::App& app) {
   sub->add_option("--transfer-speed", a->transfer_speed,
                   "the DEC's transfer speed to each primitive's start pose, m/s (0: no transfers)")
       ->capture_default_str();
+  sub->add_flag("--early-verdicts,!--no-early-verdicts", a->early_verdicts,
+                "pmon-monitor --early-verdicts on (the default) / off: provisional verdicts before "
+                "the window ends, from the stopping rule calibrated with the fusion");
+  sub->add_flag("--act-on-provisional,!--no-act-on-provisional", a->act_on_provisional,
+                "pmon-dec --act-on-provisional on (the default) / off");
+  sub->add_option("--provisional-motion", a->provisional_motion_s,
+                  "pmon-dec --provisional-motion: the primitive's least run after its trigger "
+                  "when the DEC acts on a provisional verdict, s")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  sub->add_flag("--transfer-events,!--no-transfer-events", a->transfer_events,
+                "pmon-dec --transfer-events on (the default) / off: events recognised during a "
+                "transfer update the belief and the plan");
   sub->add_flag("!--no-tls", a->tls,
                 "plaintext without tokens instead of TLS + tokens of a throwaway CA (<out>/tls)");
   sub->add_flag("--json", *json,
                 "print the figures as one JSON line: {\"trials\",\"reached_goal\",\"events\","
-                "\"online_recognition_rate\",\"latency_ms_p50\",\"latency_ms_p99\",…}");
+                "\"online_recognition_rate\",\"latency_ms_p50\",\"latency_ms_p99\","
+                "\"final_latency_ms_p50\",\"provisional\",…}");
   OnRun(sub, [a, json] { return RunDemoCommand(*a, *json); });
 }
 PMON_REGISTER_COMMANDS(AddDemoCommands, 90)

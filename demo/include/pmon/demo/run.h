@@ -77,6 +77,13 @@ struct DemoOptions {
   // (docs/demo.md: ±100 ms gave 0.966 on seed 1).
   std::string train_window_offsets = "-75,-50,-25,25,50,75";
   std::string fusion = "controller";
+  // Early verdicts (docs/demo.md "Early verdicts"): pmon-monitor --early-verdicts (on: provisional
+  // verdicts after the calibration), pmon-dec --act-on-provisional, --provisional-motion and
+  // --transfer-events (the DEC listening during its transfers).
+  bool early_verdicts = true;
+  bool act_on_provisional = true;
+  double provisional_motion_s = 0.4;
+  bool transfer_events = true;
   // Where pmon-scorbot, pmon-monitor and pmon-dec are, and the plugin folder; "" = beside the
   // running executable, and pmon::paths::PluginDir() (<prefix>/lib/pmon/plugins installed,
   // <build>/plugins in the build tree).

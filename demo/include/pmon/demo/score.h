@@ -11,6 +11,13 @@
 // goal state; `dec_reached` counts the DEC's belief alone. Latencies are the DEC's trigger →
 // verdict time (real-time equivalent) and the server's batch → verdict time, in ms, as
 // percentiles of eval::Percentile (linear interpolation; NaN without verdicts).
+//
+// Early verdicts: the latency and the recognition are those of the verdict the DEC acted on
+// (provisional or final); `final_latency_ms_*` are the finals' (for a step decided on its final:
+// the same). Of the steps that acted on a provisional verdict: how many, how many their final
+// agreed with, how many were right against MuJoCo; `rechecks` counts the contradicted ones'
+// re-checks and `transfer_events` the events the DEC acted on during its transfers (those are
+// scored verdicts too).
 
 #include <map>
 #include <string>
@@ -32,6 +39,11 @@ struct DemoScore {
   double rate = 0;  // correct / events; 0 without events
   double latency_ms_p50 = 0, latency_ms_p99 = 0;
   double server_ms_p50 = 0, server_ms_p99 = 0;
+  double final_latency_ms_p50 = 0, final_latency_ms_p99 = 0;
+  // The acted-on verdicts' latency distribution: p10, p25, p50, p75, p90 (ms).
+  std::vector<double> latency_ms_quantiles;
+  int provisional = 0, provisional_agree = 0, provisional_correct = 0;
+  int rechecks = 0, transfer_events = 0;
   // Every trial's RunTask succeeded and ended (no trial left RUNNING).
   bool all_finished = true;
 };
