@@ -148,7 +148,8 @@ absl::Status TrainMonitor(v1::MonitorService::Stub& monitor, const std::string& 
 }
 
 absl::Status CalibrateFusion(v1::MonitorService::Stub& monitor, const fs::path& calibration_path,
-                             const std::string& fusion_policy, const NoteFn& note) {
+                             const std::string& fusion_policy, const NoteFn& note,
+                             std::string* early_note) {
   grpc::ClientContext c;
   c.set_deadline(Deadline(kTrainDeadlineS));
   v1::CalibrateRequest r;
@@ -159,6 +160,10 @@ absl::Status CalibrateFusion(v1::MonitorService::Stub& monitor, const fs::path& 
     return service::FromGrpcStatus(s, "Calibrate failed");
   }
   if (note) note(absl::StrCat("  calibrate: ", done.windows(), " windows — fusion: ", done.fusion()));
+  if (early_note) {  // the early verdicts' part of the description (docs/monitor.md)
+    const std::size_t at = done.fusion().find("early verdicts");
+    *early_note = at == std::string::npos ? "" : done.fusion().substr(at);
+  }
   return absl::OkStatus();
 }
 
@@ -312,12 +317,15 @@ absl::StatusOr<DemoRun> RunDemo(const DemoSetup& setup, const DemoCallbacks& cb)
     }
     run.calibration_path = setup.out / "calibration.pmds";
     if (auto st = WriteDataset(run.calibration_path, *cal); !st.ok()) return st;
-    if (auto st = CalibrateFusion(*mon, run.calibration_path, a.fusion, cb.note); !st.ok()) {
+    std::string early;
+    if (auto st = CalibrateFusion(*mon, run.calibration_path, a.fusion, cb.note, &early);
+        !st.ok()) {
       if (auto dead = FirstDead({&monitor}); !dead.ok()) return dead;
       return st;
     }
     run.fusion_note = absl::StrCat(a.fusion, ", calibrated on ", cal->examples.size(),
-                                   " simulated examples (seed ", cal_seed, ")");
+                                   " simulated examples (seed ", cal_seed, ")",
+                                   early.empty() ? "" : "; " + early);
   }
 
   // 4. Trials.

@@ -38,6 +38,12 @@ pmon_add_test(framework_test
 target_compile_definitions(framework_test PRIVATE
   PMON_TEST_PLUGIN_DIR="${PMON_TEST_PLUGIN_DIR}"
   PMON_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+# Its own binary: it replaces operator new to count the early verdicts' allocations.
+pmon_add_test(early_alloc_test early_alloc_test.cc LIBS pmon::framework)
+target_compile_definitions(early_alloc_test PRIVATE
+  PMON_TEST_PLUGIN_DIR="${PMON_TEST_PLUGIN_DIR}"
+  PMON_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_dependencies(early_alloc_test pmon_test_centroid)
 # Its own binary: it interposes fsync(2), which no other test should see.
 pmon_add_test(atomic_file_test atomic_file_test.cc LIBS pmon::sdk ${CMAKE_DL_LIBS})
 

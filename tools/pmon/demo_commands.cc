@@ -154,7 +154,7 @@ void AddDemoCommands(CLI::App& app) {
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   sub->add_flag("--transfer-events,!--no-transfer-events", a->transfer_events,
-                "pmon-dec --transfer-events on (the default) / off: events recognised during a "
+                "pmon-dec --transfer-events on / off (the default): events recognised during a "
                 "transfer update the belief and the plan");
   sub->add_flag("!--no-tls", a->tls,
                 "plaintext without tokens instead of TLS + tokens of a throwaway CA (<out>/tls)");

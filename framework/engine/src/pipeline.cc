@@ -98,7 +98,6 @@ bool StartVerdict(const TaskModel& task, int state, std::span<const Sample> wind
   out.event = -1;
   out.confidence = 0.0;
   out.error.clear();
-  out.monitors.clear();
   out.fusion = fusion.name();
   const std::span<const int> admissible = task.Admissible(state);
   out.admissible.assign(admissible.begin(), admissible.end());
@@ -113,6 +112,10 @@ bool StartVerdict(const TaskModel& task, int state, std::span<const Sample> wind
   return true;
 }
 
+// The verdict of a window no monitor ran on (StartVerdict leaves out.monitors to RunMonitors,
+// which reuses its elements and their buffers).
+void NoMonitors(PipelineVerdict& out) { out.monitors.clear(); }
+
 // Monitors, fusion and the verdict's event over a frame StartVerdict made; t1 = when the features
 // were ready (for the timings).
 // A null monitors[m] sits out (code kBadInput, named after base[m]).
@@ -126,10 +129,14 @@ void RunMonitors(const TaskModel& task, int state, const EventWindow& ew,
   std::array<int, kMaxSlots> slot;  // index into out.monitors, -1 until run
   slot.fill(-1);
   out.monitors.reserve(monitors.size());  // never reallocates: run's references stay valid
+  // The answers of the previous window are reused in place (their buffers keep their capacity);
+  // `used` of them are this window's, the rest are cut off at the end.
+  std::size_t used = 0;
   auto run = [&](int m) -> const MonitorAnswer& {
     if (m < kMaxSlots && slot[m] >= 0) return out.monitors[slot[m]];
-    if (m < kMaxSlots) slot[m] = static_cast<int>(out.monitors.size());
-    MonitorAnswer& r = out.monitors.emplace_back();
+    if (m < kMaxSlots) slot[m] = static_cast<int>(used);
+    MonitorAnswer& r = used < out.monitors.size() ? out.monitors[used] : out.monitors.emplace_back();
+    ++used;
     r.code = RecognizeCode::kNotTrained;
     r.faulted = false;
     r.fault.clear();
@@ -165,13 +172,15 @@ void RunMonitors(const TaskModel& task, int state, const EventWindow& ew,
     fusion.Decide(state, static_cast<int>(monitors.size()), std::cref(run), out.fused);
     t2 = NowNs();
     out.recognize_ns = 0;
-    for (const MonitorAnswer& r : out.monitors) out.recognize_ns += r.compute_ns;
+    for (std::size_t i = 0; i < used; ++i) out.recognize_ns += out.monitors[i].compute_ns;
     out.fusion_ns = t2 - t1 - out.recognize_ns;
     for (std::size_t m = 0; m < monitors.size() && m < 32; ++m) {
       if (always_run >> m & 1u) run(static_cast<int>(m));
     }
+    out.monitors.resize(used);
   } else {
     for (std::size_t m = 0; m < monitors.size(); ++m) run(static_cast<int>(m));
+    out.monitors.resize(used);
     t2 = NowNs();
     out.recognize_ns = t2 - t1;
     fusion.FuseInState(state, out.monitors, out.fused);  // all ran, in set order
@@ -205,29 +214,29 @@ void RecognizeWindow(const TaskModel& task, int state, std::span<const Sample> w
   const int needed = stage.samples_needed();
   const int before = stage.samples_before();
   if (onset_index < 0 || static_cast<int>(window.size()) - onset_index < needed) {
-    if (!has_events) return;  // its error stands
+    if (!has_events) return NoMonitors(out);  // its error stands
     out.error = "window has " + std::to_string(window.size() - std::max(onset_index, 0)) +
                 " samples from the onset; the feature stage needs " + std::to_string(needed);
-    return;
+    return NoMonitors(out);
   }
   if (onset_index < before) {
-    if (!has_events) return;  // its error stands
+    if (!has_events) return NoMonitors(out);  // its error stands
     out.error = "window has " + std::to_string(onset_index) +
                 " samples before the onset; the feature stage needs " + std::to_string(before);
-    return;
+    return NoMonitors(out);
   }
   const int frames = stage.frames(), dim = stage.dim();
   const std::int64_t t0 = NowNs();
   stage.Compute(window.subspan(onset_index - before), features);
   const std::int64_t t1 = NowNs();
   out.features_ns = t1 - t0;
-  if (!has_events) return;
+  if (!has_events) return NoMonitors(out);
   for (int i = 0; i < frames * dim; ++i) {
     if (!std::isfinite(features[i])) {
       out.error = "feature " + std::to_string(i % dim) + " of frame " + std::to_string(i / dim) +
                   " is not finite: a channel the '" + stage.name() +
                   "' stage reads is missing (NaN) in the window";
-      return;
+      return NoMonitors(out);
     }
   }
   EventWindow ew;
@@ -241,7 +250,7 @@ void RecognizeWindow(const TaskModel& task, int state, std::span<const Sample> w
 void RecognizeInState(const TaskModel& task, int state, const EventWindow& window,
                       std::span<const std::shared_ptr<GuardedMonitor>> monitors,
                       const Fusion& fusion, std::uint32_t always_run, PipelineVerdict& out) {
-  if (!StartVerdict(task, state, window.samples, fusion, out)) return;
+  if (!StartVerdict(task, state, window.samples, fusion, out)) return NoMonitors(out);
   out.features_ns = 0;
   RunMonitors(task, state, window, monitors, fusion, always_run, NowNs(), out);
 }
@@ -258,19 +267,19 @@ void RecognizePrefix(const TaskModel& task, int state, std::span<Sample> window,
   out.provisional = true;
   out.samples_used = samples;
   out.window_samples = stage.samples_needed();
-  if (!has_events) return;
+  if (!has_events) return NoMonitors(out);
   if (samples < 1 || samples >= needed || onset_index < before ||
       static_cast<int>(window.size()) < onset_index + needed) {
     out.error = "prefix of " + std::to_string(samples) + " samples: outside 1 … " +
                 std::to_string(needed - 1) + " or the window buffer is short";
-    return;
+    return NoMonitors(out);
   }
   for (int i = real; i < onset_index + needed; ++i) window[i] = window[real - 1];
   const int frames = stage.frames(), dim = stage.dim();
   const int t = std::min(frames - 1, samples / (needed / frames));
   if (t >= static_cast<int>(prefix_monitors.size())) {
     out.error = "no prefix scorers for " + std::to_string(t) + " frames";
-    return;
+    return NoMonitors(out);
   }
   const std::int64_t t0 = NowNs();
   stage.Compute(window.subspan(onset_index - before), features);
@@ -280,7 +289,7 @@ void RecognizePrefix(const TaskModel& task, int state, std::span<Sample> window,
     if (!std::isfinite(features[i])) {
       out.error = "feature " + std::to_string(i % dim) + " of frame " + std::to_string(i / dim) +
                   " is not finite";
-      return;
+      return NoMonitors(out);
     }
   }
   EventWindow ew;

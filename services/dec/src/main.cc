@@ -80,7 +80,7 @@ int main(int argc, char** argv) {
   app.add_option_function<std::string>(
          "--transfer-events", [&o](const std::string& v) { o.transfer_events = v == "on"; },
          "on: a confident known event recognised during a transfer updates the belief and "
-         "replans; off: ignored (default on)")
+         "replans; off: ignored (default off: on measured worse, docs/dec.md)")
       ->check(CLI::IsMember({"on", "off"}));
   app.add_option("--transfer-speed", o.transfer.max_speed,
                  "speed limit of the transfer to each primitive's start pose, m/s (0: no "

@@ -305,6 +305,7 @@ TEST_F(EarlyTrialTest, OffTheFinalIsActedOn) {
 }
 
 TEST_F(TrialTest, AnEventDuringATransferUpdatesTheBeliefAndThePlan) {
+  options_.transfer_events = true;  // off by default (options.h says why)
   options_.transfer.max_speed = 0.01;
   options_.transfer.press = 0;
   options_.quiet_s = 0.1;

@@ -83,7 +83,7 @@ struct DemoOptions {
   bool early_verdicts = true;
   bool act_on_provisional = true;
   double provisional_motion_s = 0.4;
-  bool transfer_events = true;
+  bool transfer_events = false;  // the DEC's default (services/dec options.h says why)
   // Where pmon-scorbot, pmon-monitor and pmon-dec are, and the plugin folder; "" = beside the
   // running executable, and pmon::paths::PluginDir() (<prefix>/lib/pmon/plugins installed,
   // <build>/plugins in the build tree).
@@ -145,9 +145,11 @@ absl::Status TrainMonitor(v1::MonitorService::Stub& monitor, const std::string& 
                           const std::function<void(const std::string&)>& note);
 // Calibrates the server's fusion on the server's file `calibration_path` and switches it to
 // `fusion_policy` (every plugin trained already).
+// `early_note` (optional): the early verdicts' part of the calibration's description.
 absl::Status CalibrateFusion(v1::MonitorService::Stub& monitor,
                              const std::filesystem::path& calibration_path,
                              const std::string& fusion_policy,
-                             const std::function<void(const std::string&)>& note);
+                             const std::function<void(const std::string&)>& note,
+                             std::string* early_note = nullptr);
 
 }  // namespace pmon::demo

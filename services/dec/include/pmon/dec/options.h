@@ -69,8 +69,12 @@ struct ControllerOptions {
   // Listen during transfers: the final verdict of a trigger during a transfer that names a known
   // event leaving the believed state (confidence ≥ min_confidence, not unknown) — e.g. the part
   // slipping in the gripper — updates the belief and replans from the event's target, as a
-  // mismatch does. Off: such verdicts are counted and ignored (the transfer's servo absorbs it).
-  bool transfer_events = true;
+  // mismatch does. Off (the default): such verdicts are counted and ignored (the transfer's servo
+  // absorbs a slip). Off because it measured worse: `pmon demo --trials 3` with it on acted on 22
+  // transfer "events" in 5 trials, nearly all on transfers whose contact state never changed (the
+  // transfer's own motion, confidently taken for the next event), and no trial reached the goal
+  // (docs/dec.md "Listening during transfers").
+  bool transfer_events = false;
   int max_replans = 4;
   double min_confidence = 0.6;
   double event_timeout_factor = 1.5;
