@@ -38,8 +38,11 @@ pmon_add_test(framework_test
 target_compile_definitions(framework_test PRIVATE
   PMON_TEST_PLUGIN_DIR="${PMON_TEST_PLUGIN_DIR}"
   PMON_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-# Its own binary: it replaces operator new to count the early verdicts' allocations.
-pmon_add_test(early_alloc_test early_alloc_test.cc LIBS pmon::framework)
+# Its own binary: the allocation counter of the driver's hot-path tests (one home) replaces
+# operator new, to count the early verdicts' allocations.
+pmon_add_test(early_alloc_test early_alloc_test.cc
+  ${CMAKE_SOURCE_DIR}/services/scorbot/test/alloc_counter.cc LIBS pmon::framework)
+target_include_directories(early_alloc_test PRIVATE ${CMAKE_SOURCE_DIR}/services/scorbot/test)
 target_compile_definitions(early_alloc_test PRIVATE
   PMON_TEST_PLUGIN_DIR="${PMON_TEST_PLUGIN_DIR}"
   PMON_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

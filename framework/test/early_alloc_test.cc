@@ -1,36 +1,12 @@
 // The early verdicts' hot path allocates nothing: once a stream's buffers have grown (its first
 // window), a checkpoint that scores an open window's prefix and does not fire makes no heap
-// allocation. Its own binary: it replaces the global operator new to count them.
+// allocation. Counted exactly with the replaced operator new of the driver's hot-path tests
+// (services/scorbot/test/alloc_counter.cc, one home), so it is a binary of its own.
 #include <gtest/gtest.h>
 
-#include <cstdlib>
-#include <new>
-
+#include "alloc_counter.h"
 #include "pmon/framework/pipeline.h"
 #include "pmon/framework/plugin_loader.h"
-
-namespace {
-thread_local bool g_counting = false;
-thread_local long g_allocations = 0;
-void* CountedAlloc(std::size_t n) {
-  if (g_counting) ++g_allocations;
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-}  // namespace
-void* operator new(std::size_t n) { return CountedAlloc(n); }
-void* operator new[](std::size_t n) { return CountedAlloc(n); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
-  if (g_counting) ++g_allocations;
-  return std::malloc(n == 0 ? 1 : n);
-}
-void* operator new[](std::size_t n, const std::nothrow_t& t) noexcept { return operator new(n, t); }
-void operator delete(void* p, const std::nothrow_t&) noexcept { std::free(p); }
-void operator delete[](void* p, const std::nothrow_t&) noexcept { std::free(p); }
 
 namespace pmon {
 namespace {
@@ -103,14 +79,17 @@ TEST(EarlyAllocationTest, ACheckpointThatDoesNotFireAllocatesNothing) {
   for (std::size_t i = 0; i < stream.size(); ++i) {
     const int asked = early.asked;
     handed_out = false;
-    g_allocations = 0;
-    g_counting = i >= 120;  // after the first windows: buffers grown
-    (*pipe)->Push(std::span(stream).subspan(i, 1), sink);
-    g_counting = false;
+    std::int64_t allocations = 0;
+    {
+      scorbot::testing::ScopedAllocCount count;
+      (*pipe)->Push(std::span(stream).subspan(i, 1), sink);
+      allocations = count.count();
+    }
     ASSERT_TRUE((*pipe)->SetState(task->initial_state()).ok());
+    // After the first windows (buffers grown): a checkpoint asked, nothing handed out.
     if (i >= 120 && early.asked > asked && !handed_out) {
       ++quiet_checkpoints;
-      EXPECT_EQ(g_allocations, 0) << "sample " << i;
+      EXPECT_EQ(allocations, 0) << "sample " << i;
     }
   }
   EXPECT_GE(quiet_checkpoints, 10);

@@ -505,18 +505,7 @@ TrialState Trial::Verdict() {
     sp_.set_final_event(step_final_->event());
     sp_.set_final_agrees(!v.provisional() || !Contradicts(*step_final_, v.event()));
   }
-  // Evaluation only: the first labelled transition of this step.
-  for (std::size_t i = transitions_before_; i < transitions_.size(); ++i) {
-    const auto& t = transitions_[i];
-    if (t.from == t.to) continue;
-    const int k = t.from >= 0 && t.to >= 0 ? task_.EventBetween(t.from, t.to) : -1;
-    sp_.set_truth_event(k >= 0 ? EventName(task_, k)
-                               : absl::StrCat(StateName(task_, t.from), "->",
-                                              StateName(task_, t.to)));
-    sp_.set_truth_onset_ns(t.stamp);
-    break;
-  }
-  sp_.set_truth_state(StateName(task_, truth_state_));
+  SetTruth(transitions_before_, std::numeric_limits<std::int64_t>::min(), sp_);
   ++steps_;
   const bool known = !v.event().empty() && task_.EventIndex(v.event()) >= 0;
   if (!known || v.confidence() < plan_.min_confidence || v.unknown()) return TrialState::kHold;

@@ -80,6 +80,21 @@ bool Trial::ResolveAwaited(const v1::Verdict& final, Clock::time_point received)
   return true;
 }
 
+void Trial::SetTruth(std::size_t from_transition, std::int64_t not_before,
+                     v1::StepProgress& step) const {
+  for (std::size_t i = from_transition; i < transitions_.size(); ++i) {
+    const auto& t = transitions_[i];
+    if (t.from == t.to || t.stamp < not_before) continue;
+    const int k = t.from >= 0 && t.to >= 0 ? task_.EventBetween(t.from, t.to) : -1;
+    step.set_truth_event(k >= 0 ? EventName(task_, k)
+                                : absl::StrCat(StateName(task_, t.from), "->",
+                                               StateName(task_, t.to)));
+    step.set_truth_onset_ns(t.stamp);
+    break;
+  }
+  step.set_truth_state(StateName(task_, truth_state_));
+}
+
 std::optional<TrialState> Trial::AwaitFinal() {
   while (awaited_) {
     if (auto s = CheckAbort()) return StopWith(s->code, s->reason);
@@ -123,17 +138,7 @@ std::optional<TrialState> Trial::TransferEvent(const v1::Verdict& v, Clock::time
   tm->set_verdict_wall_ms(wall_ms);
   tm->set_final_latency_ms(tm->latency_ms());
   tm->set_server_ms(static_cast<double>(v.timings().server_ns()) * 1e-6);
-  // Evaluation only: the first labelled change since the window began.
-  for (const auto& tr : transitions_) {
-    if (tr.from == tr.to || tr.stamp < v.window_start_stamp_ns()) continue;
-    const int e = tr.from >= 0 && tr.to >= 0 ? task_.EventBetween(tr.from, tr.to) : -1;
-    t.set_truth_event(e >= 0 ? EventName(task_, e)
-                             : absl::StrCat(StateName(task_, tr.from), "->",
-                                            StateName(task_, tr.to)));
-    t.set_truth_onset_ns(tr.stamp);
-    break;
-  }
-  t.set_truth_state(StateName(task_, truth_state_));
+  SetTruth(0, v.window_start_stamp_ns(), t);  // the first labelled change since the window began
   t.set_outcome(v1::STEP_OUTCOME_MISMATCH);
   ++mismatches_;
   t.set_mismatches(mismatches_);

@@ -90,31 +90,19 @@ endif()
 # `sim_eval_data` fixture (eval/CMakeLists.txt: e4/e5, 4 examples per event, seeds 101/202/303).
 # Not pmon_add_test: its discovered tests cannot carry the fixture.
 if(TARGET pmon_hmm AND TARGET pmon_qualitative AND TARGET pmon_energy AND TARGET pmon_sim)
-  add_executable(monitor_fusion_test monitor_fusion_test.cc)
-  target_link_libraries(monitor_fusion_test PRIVATE pmon::monitor_server pmon::flags
-                        GTest::gtest GTest::gtest_main)
-  target_compile_definitions(monitor_fusion_test PRIVATE
-    PMON_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-    PMON_PLUGIN_OUTPUT_DIR="${PMON_PLUGIN_OUTPUT_DIRECTORY}"
-    PMON_SIM_EVAL_DATA="${CMAKE_BINARY_DIR}/sim_eval_data")
-  add_dependencies(monitor_fusion_test pmon_hmm pmon_qualitative pmon_energy pmon)
-  add_test(NAME monitor_fusion_test COMMAND monitor_fusion_test
-           WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
-  set_tests_properties(monitor_fusion_test PROPERTIES FIXTURES_REQUIRED sim_eval_data
-    TIMEOUT 120)
-  # Early verdicts (provisional, then final) with the same plugins and fixture.
-  add_executable(monitor_early_test monitor_early_test.cc)
-  target_link_libraries(monitor_early_test PRIVATE pmon::monitor_server
-                        GTest::gtest GTest::gtest_main)
-  target_compile_definitions(monitor_early_test PRIVATE
-    PMON_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-    PMON_PLUGIN_OUTPUT_DIR="${PMON_PLUGIN_OUTPUT_DIRECTORY}"
-    PMON_SIM_EVAL_DATA="${CMAKE_BINARY_DIR}/sim_eval_data")
-  add_dependencies(monitor_early_test pmon_hmm pmon_qualitative pmon_energy pmon)
-  add_test(NAME monitor_early_test COMMAND monitor_early_test
-           WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
-  set_tests_properties(monitor_early_test PROPERTIES FIXTURES_REQUIRED sim_eval_data
-    TIMEOUT 120)
+  # monitor_early_test: early verdicts (provisional, then final) with the same plugins and fixture.
+  foreach(t monitor_fusion_test monitor_early_test)
+    add_executable(${t} ${t}.cc)
+    target_link_libraries(${t} PRIVATE pmon::monitor_server pmon::flags
+                          GTest::gtest GTest::gtest_main)
+    target_compile_definitions(${t} PRIVATE
+      PMON_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+      PMON_PLUGIN_OUTPUT_DIR="${PMON_PLUGIN_OUTPUT_DIRECTORY}"
+      PMON_SIM_EVAL_DATA="${CMAKE_BINARY_DIR}/sim_eval_data")
+    add_dependencies(${t} pmon_hmm pmon_qualitative pmon_energy pmon)
+    add_test(NAME ${t} COMMAND ${t} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+    set_tests_properties(${t} PROPERTIES FIXTURES_REQUIRED sim_eval_data TIMEOUT 120)
+  endforeach()
 endif()
 
 # The monitor on its own: belief, novelty and `unknown` on the verdicts (the same fixture).

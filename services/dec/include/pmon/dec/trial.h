@@ -169,6 +169,10 @@ class Trial {
   // Listening during a transfer: a final verdict of a transfer trigger that names an event out
   // of the believed state updates belief and plan (nullopt: nothing to act on).
   std::optional<TrialState> TransferEvent(const pmon::v1::Verdict& v, Clock::time_point received);
+  // Evaluation only: the step's truth_event/onset — the first labelled change from transition
+  // `from_transition` on, not before `not_before` — and truth_state.
+  void SetTruth(std::size_t from_transition, std::int64_t not_before,
+                pmon::v1::StepProgress& step) const;
   // Event-to-verdict latency as for StepTimings.latency_ms; *window_s and *wall_ms its parts.
   double LatencyMs(const pmon::v1::Verdict& v, Clock::time_point received, double* window_s,
                    double* wall_ms) const;
