@@ -251,13 +251,13 @@ std::string SummaryJson(const DemoSetup& setup, const DemoRun& run, const DemoSc
                                {"p50", sc.latency_ms_quantiles[2]},
                                {"p75", sc.latency_ms_quantiles[3]},
                                {"p90", sc.latency_ms_quantiles[4]}};
-  j["provisional"] = {{"acted_on", sc.provisional},
-                      {"agree_with_final", sc.provisional_agree},
-                      {"agreement", sc.provisional > 0
-                                        ? static_cast<double>(sc.provisional_agree) / sc.provisional
-                                        : 0.0},
-                      {"correct", sc.provisional_correct},
-                      {"rechecks", sc.rechecks}};
+  j["provisional"] = {
+      {"acted_on", sc.provisional},
+      {"agree_with_final", sc.provisional_agree},
+      {"agreement",
+       sc.provisional > 0 ? static_cast<double>(sc.provisional_agree) / sc.provisional : 0.0},
+      {"correct", sc.provisional_correct},
+      {"rechecks", sc.rechecks}};
   j["transfer_events"] = sc.transfer_events;
   j["recoveries"] = sc.recoveries;
   j["monitors"] = setup.options.monitors;

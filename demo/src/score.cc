@@ -27,7 +27,8 @@ DemoScore Score(const std::vector<TrialResult>& trials, int nominal_trials,
         r.provisional_agree += s.final_agrees() ? 1 : 0;
         r.provisional_correct += s.recognised_event() == s.truth_event() ? 1 : 0;
       }
-      if (s.timings().final_latency_ms() > 0) final_latency.push_back(s.timings().final_latency_ms());
+      if (s.timings().final_latency_ms() > 0)
+        final_latency.push_back(s.timings().final_latency_ms());
       ++r.events;
       EventTally& pe = r.per_event[s.truth_event().empty() ? std::string("none") : s.truth_event()];
       ++pe.total;

@@ -387,8 +387,7 @@ TEST_F(PipelineTest, ProvisionalVerdictOnThePrefixThenTheFinal) {
                         if (final) ASSERT_TRUE((*p)->SetState(task_->initial_state()).ok());
                       }};
   for (std::size_t i = 0; i < stream_.size(); i += 25) {
-    (*p)->Push(std::span(stream_).subspan(i, std::min<std::size_t>(25, stream_.size() - i)),
-               sink);
+    (*p)->Push(std::span(stream_).subspan(i, std::min<std::size_t>(25, stream_.size() - i)), sink);
   }
   ASSERT_GE(verdicts.size(), 2 * 20u);
   for (std::size_t i = 0; i + 1 < verdicts.size(); i += 2) {

@@ -50,21 +50,22 @@ absl::StatusOr<StoppingRule> FitStoppingRule(std::span<const int> checkpoint_sam
   }
   if (options.min_fired < 1) return InvalidField("early.min_fired", options.min_fired, ">= 1");
   if (checkpoint_samples.size() != outcomes.size()) {
-    return InvalidField("early.checkpoints", checkpoint_samples.size(),
-                        "one list of outcomes per checkpoint (" +
-                            std::to_string(outcomes.size()) + ")");
+    return InvalidField(
+        "early.checkpoints", checkpoint_samples.size(),
+        "one list of outcomes per checkpoint (" + std::to_string(outcomes.size()) + ")");
   }
   StoppingRule rule;
   rule.windows = outcomes.empty() ? 0 : static_cast<int>(outcomes[0].size());
   for (std::size_t c = 0; c < checkpoint_samples.size(); ++c) {
-    if (checkpoint_samples[c] < 1 || (c > 0 && checkpoint_samples[c] <= checkpoint_samples[c - 1])) {
+    if (checkpoint_samples[c] < 1 ||
+        (c > 0 && checkpoint_samples[c] <= checkpoint_samples[c - 1])) {
       return InvalidField("early.checkpoints[" + std::to_string(c) + "]", checkpoint_samples[c],
                           "positive and strictly ascending");
     }
     if (static_cast<int>(outcomes[c].size()) != rule.windows) {
-      return InvalidField("early.outcomes[" + std::to_string(c) + "]", outcomes[c].size(),
-                          "the same windows at every checkpoint (" +
-                              std::to_string(rule.windows) + ")");
+      return InvalidField(
+          "early.outcomes[" + std::to_string(c) + "]", outcomes[c].size(),
+          "the same windows at every checkpoint (" + std::to_string(rule.windows) + ")");
     }
   }
   std::vector<char> done(static_cast<std::size_t>(rule.windows), 0);  // fired earlier

@@ -86,9 +86,9 @@ void Trial::SetTruth(std::size_t from_transition, std::int64_t not_before,
     const auto& t = transitions_[i];
     if (t.from == t.to || t.stamp < not_before) continue;
     const int k = t.from >= 0 && t.to >= 0 ? task_.EventBetween(t.from, t.to) : -1;
-    step.set_truth_event(k >= 0 ? EventName(task_, k)
-                                : absl::StrCat(StateName(task_, t.from), "->",
-                                               StateName(task_, t.to)));
+    step.set_truth_event(
+        k >= 0 ? EventName(task_, k)
+               : absl::StrCat(StateName(task_, t.from), "->", StateName(task_, t.to)));
     step.set_truth_onset_ns(t.stamp);
     break;
   }
@@ -147,9 +147,9 @@ std::optional<TrialState> Trial::TransferEvent(const v1::Verdict& v, Clock::time
     *m.mutable_step() = t;
     if (!emit_(m)) cancelled_ = true;
   };
-  const std::string during =
-      absl::StrCat("during the transfer to ", EventName(task_, desired_), "'s start pose: ",
-                   v.event(), " (confidence ", v.confidence(), ") → ", StateName(task_, to));
+  const std::string during = absl::StrCat("during the transfer to ", EventName(task_, desired_),
+                                          "'s start pose: ", v.event(), " (confidence ",
+                                          v.confidence(), ") → ", StateName(task_, to));
   if (mismatches_ > plan_.max_replans) {
     t.set_new_state(StateName(task_, belief_));
     t.set_note(during);

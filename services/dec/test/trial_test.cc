@@ -258,7 +258,7 @@ TEST_F(EarlyTrialTest, AContradictingFinalIsRecheckedAfterAHoldAndReplanned) {
   EXPECT_FALSE(steps_[0].final_agrees());
   const v1::StepProgress& re = steps_[1];
   EXPECT_EQ(re.kind(), "recheck");
-  EXPECT_EQ(re.trigger_ns(), 0);  // no new verdict: not scored twice
+  EXPECT_EQ(re.trigger_ns(), 0);     // no new verdict: not scored twice
   EXPECT_EQ(re.from_state(), "g1");  // the step's belief, restored
   EXPECT_EQ(re.recognised_event(), "e3");
   EXPECT_EQ(re.outcome(), v1::STEP_OUTCOME_MISMATCH);

@@ -74,8 +74,7 @@ absl::StatusOr<std::shared_ptr<const EarlyRule>> FitEarlyRule(
   const int needed = stage.samples_needed();
   for (std::size_t c = 0; c < options.checkpoints.size(); ++c) {
     if (options.checkpoints[c] >= needed) {
-      return InvalidField("--early-checkpoints[" + std::to_string(c) + "]",
-                          options.checkpoints[c],
+      return InvalidField("--early-checkpoints[" + std::to_string(c) + "]", options.checkpoints[c],
                           "below the feature stage's window (" + std::to_string(needed) +
                               " samples after the trigger)");
     }
@@ -102,15 +101,16 @@ absl::StatusOr<std::shared_ptr<const EarlyRule>> FitEarlyRule(
     if (static_cast<int>(w.samples.size()) < w.onset_index + needed) continue;
     for (std::size_t c = 0; c < nc; ++c) {
       buffer.assign(w.samples.begin(), w.samples.begin() + w.onset_index + needed);
-      RecognizePrefix(task, state[i], buffer, w.onset_index, options.checkpoints[c],
-                      sample_rate_hz, stage, guards, rows, all, features, v);
+      RecognizePrefix(task, state[i], buffer, w.onset_index, options.checkpoints[c], sample_rate_hz,
+                      stage, guards, rows, all, features, v);
       if (v.monitors.size() != nm) continue;  // no event could be scored
       for (std::size_t m = 0; m < nm; ++m) answers[c][m][i] = v.monitors[m];
       FusedVerdict f;
       f.log_posterior.assign(v.admissible.size(), kNegInf);
       if (fusion.sequential()) {
-        fusion.Decide(state[i], static_cast<int>(nm),
-                      [&](int m) -> const MonitorAnswer& { return v.monitors[m]; }, f);
+        fusion.Decide(
+            state[i], static_cast<int>(nm),
+            [&](int m) -> const MonitorAnswer& { return v.monitors[m]; }, f);
       } else {
         fusion.FuseInState(state[i], v.monitors, f);
       }
@@ -122,15 +122,14 @@ absl::StatusOr<std::shared_ptr<const EarlyRule>> FitEarlyRule(
   auto rule = std::make_shared<EarlyRule>();
   rule->samples = options.checkpoints;
   for (std::size_t c = 0; c < nc; ++c) {
-    absl::StatusOr<novelty::MonitorNovelty> nov = novelty::MonitorNovelty::Fit(
-        task, names, answers[c], state, event,
-        {.false_alarm_rate = novelty::kDefaultFalseAlarmRate});
+    absl::StatusOr<novelty::MonitorNovelty> nov =
+        novelty::MonitorNovelty::Fit(task, names, answers[c], state, event,
+                                     {.false_alarm_rate = novelty::kDefaultFalseAlarmRate});
     if (nov.ok()) {
       std::vector<MonitorAnswer> one(nm);
       for (std::size_t i = 0; i < nw; ++i) {
         for (std::size_t m = 0; m < nm; ++m) one[m] = answers[c][m][i];
-        outcomes[c][i].eligible =
-            !nov->IsUnknown(nov->Score(one, task.Admissible(state[i])));
+        outcomes[c][i].eligible = !nov->IsUnknown(nov->Score(one, task.Admissible(state[i])));
       }
       rule->novelty.emplace_back(*std::move(nov));
     } else {
@@ -158,9 +157,8 @@ std::string MonitorHost::InstallEarlyLocked(std::span<const LabelledWindow> wind
   } else {
     HostFusion fusion;
     fusion.Refresh(installed);
-    absl::StatusOr<std::shared_ptr<const EarlyRule>> rule =
-        FitEarlyRule(task_, *set, names, windows, stage, fusion, config_.sample_rate_hz,
-                     config_.early);
+    absl::StatusOr<std::shared_ptr<const EarlyRule>> rule = FitEarlyRule(
+        task_, *set, names, windows, stage, fusion, config_.sample_rate_hz, config_.early);
     if (rule.ok()) {
       f->early = *std::move(rule);
       f->message += "; " + f->early->Describe(config_.sample_rate_hz);

@@ -98,8 +98,9 @@ std::vector<std::vector<v1::Verdict>> StreamAll(v1::MonitorService::Stub& stub,
     const std::vector<Sample> samples = ToSamples(ex.samples());
     for (std::size_t i = 0; i < samples.size(); i += kBatch) {
       v1::MonitorRequest b;
-      AppendSamples(std::span(samples).subspan(i, std::min<std::size_t>(kBatch, samples.size() - i)),
-                    b.mutable_batch());
+      AppendSamples(
+          std::span(samples).subspan(i, std::min<std::size_t>(kBatch, samples.size() - i)),
+          b.mutable_batch());
       EXPECT_TRUE(call->Write(b));
     }
     call->WritesDone();
@@ -169,8 +170,8 @@ TEST(MonitorEarlyTest, ProvisionalThenFinalVerdictsAndTheSameFinalsAsWithout) {
   }
   EXPECT_GT(provisional, 0) << on.fusion;
   EXPECT_LE(provisional, finals);
-  std::printf("early verdicts: %d provisional of %d finals, %d agreeing; %s\n", provisional,
-              finals, agree, on.fusion.c_str());
+  std::printf("early verdicts: %d provisional of %d finals, %d agreeing; %s\n", provisional, finals,
+              agree, on.fusion.c_str());
 }
 
 }  // namespace

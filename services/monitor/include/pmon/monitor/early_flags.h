@@ -15,8 +15,7 @@ namespace pmon::monitor {
 
 inline void AddEarlyFlags(CLI::App& app, EarlyOptions* o) {
   app.add_option_function<std::string>(
-         "--early-verdicts",
-         [o](const std::string& v) { o->enabled = v == "on"; },
+         "--early-verdicts", [o](const std::string& v) { o->enabled = v == "on"; },
          "on: after a Calibrate with a dataset, provisional verdicts before the window ends, "
          "where the calibrated stopping rule allows (docs/monitor.md \"Early verdicts\"); off: "
          "final verdicts only (default on)")

@@ -29,8 +29,8 @@
 #include <vector>
 
 #include "pmon/framework/early_verdict.h"
-#include "pmon/monitor/early_options.h"
 #include "pmon/framework/pipeline.h"
+#include "pmon/monitor/early_options.h"
 #include "pmon/novelty/monitor_novelty.h"
 
 namespace pmon::monitor {
