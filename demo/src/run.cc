@@ -148,7 +148,8 @@ absl::Status TrainMonitor(v1::MonitorService::Stub& monitor, const std::string& 
 }
 
 absl::Status CalibrateFusion(v1::MonitorService::Stub& monitor, const fs::path& calibration_path,
-                             const std::string& fusion_policy, const NoteFn& note) {
+                             const std::string& fusion_policy, const NoteFn& note,
+                             std::string* early_note) {
   grpc::ClientContext c;
   c.set_deadline(Deadline(kTrainDeadlineS));
   v1::CalibrateRequest r;
@@ -159,6 +160,10 @@ absl::Status CalibrateFusion(v1::MonitorService::Stub& monitor, const fs::path& 
     return service::FromGrpcStatus(s, "Calibrate failed");
   }
   if (note) note(absl::StrCat("  calibrate: ", done.windows(), " windows — fusion: ", done.fusion()));
+  if (early_note) {  // the early verdicts' part of the description (docs/monitor.md)
+    const std::size_t at = done.fusion().find("early verdicts");
+    *early_note = at == std::string::npos ? "" : done.fusion().substr(at);
+  }
   return absl::OkStatus();
 }
 
@@ -230,6 +235,7 @@ absl::StatusOr<DemoRun> RunDemo(const DemoSetup& setup, const DemoCallbacks& cb)
     margv.insert(margv.end(), {"--train-window-offsets", a.train_window_offsets});
   }
   for (const auto& m : setup.monitors) margv.insert(margv.end(), {"--plugin", m});
+  margv.insert(margv.end(), {"--early-verdicts", a.early_verdicts ? "on" : "off"});
   // The first monitor's (configs pair with plugins by position).
   if (!a.plugin_config.empty()) margv.insert(margv.end(), {"--plugin-config", a.plugin_config});
   if (auto st = monitor.Start(margv, setup.out / "pmon-monitor.log", kStartTimeoutS); !st.ok()) {
@@ -268,7 +274,13 @@ absl::StatusOr<DemoRun> RunDemo(const DemoSetup& setup, const DemoCallbacks& cb)
                                           "--ramp",
                                           absl::StrCat(a.ramp_s),
                                           "--transfer-speed",
-                                          absl::StrCat(a.transfer_speed)};
+                                          absl::StrCat(a.transfer_speed),
+                                          "--act-on-provisional",
+                                          a.act_on_provisional ? "on" : "off",
+                                          "--provisional-motion",
+                                          absl::StrCat(a.provisional_motion_s),
+                                          "--transfer-events",
+                                          a.transfer_events ? "on" : "off"};
   dargv.insert(dargv.end(), server_tls.begin(), server_tls.end());
   dargv.insert(dargv.end(), dec_clients.begin(), dec_clients.end());
   if (auto st = dec.Start(dargv, setup.out / "pmon-dec.log", kStartTimeoutS); !st.ok()) return st;
@@ -305,12 +317,15 @@ absl::StatusOr<DemoRun> RunDemo(const DemoSetup& setup, const DemoCallbacks& cb)
     }
     run.calibration_path = setup.out / "calibration.pmds";
     if (auto st = WriteDataset(run.calibration_path, *cal); !st.ok()) return st;
-    if (auto st = CalibrateFusion(*mon, run.calibration_path, a.fusion, cb.note); !st.ok()) {
+    std::string early;
+    if (auto st = CalibrateFusion(*mon, run.calibration_path, a.fusion, cb.note, &early);
+        !st.ok()) {
       if (auto dead = FirstDead({&monitor}); !dead.ok()) return dead;
       return st;
     }
     run.fusion_note = absl::StrCat(a.fusion, ", calibrated on ", cal->examples.size(),
-                                   " simulated examples (seed ", cal_seed, ")");
+                                   " simulated examples (seed ", cal_seed, ")",
+                                   early.empty() ? "" : "; " + early);
   }
 
   // 4. Trials.

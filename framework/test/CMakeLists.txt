@@ -19,6 +19,7 @@ pmon_plugin_options(pmon_test_centroid plugins/centroid_options.proto)
 
 pmon_add_test(framework_test
   dataset_test.cc
+  early_verdict_test.cc
   elf_check_test.cc
   event_detector_test.cc
   features_test.cc
@@ -37,6 +38,15 @@ pmon_add_test(framework_test
 target_compile_definitions(framework_test PRIVATE
   PMON_TEST_PLUGIN_DIR="${PMON_TEST_PLUGIN_DIR}"
   PMON_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+# Its own binary: the allocation counter of the driver's hot-path tests (one home) replaces
+# operator new, to count the early verdicts' allocations.
+pmon_add_test(early_alloc_test early_alloc_test.cc
+  ${CMAKE_SOURCE_DIR}/services/scorbot/test/alloc_counter.cc LIBS pmon::framework)
+target_include_directories(early_alloc_test PRIVATE ${CMAKE_SOURCE_DIR}/services/scorbot/test)
+target_compile_definitions(early_alloc_test PRIVATE
+  PMON_TEST_PLUGIN_DIR="${PMON_TEST_PLUGIN_DIR}"
+  PMON_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_dependencies(early_alloc_test pmon_test_centroid)
 # Its own binary: it interposes fsync(2), which no other test should see.
 pmon_add_test(atomic_file_test atomic_file_test.cc LIBS pmon::sdk ${CMAKE_DL_LIBS})
 

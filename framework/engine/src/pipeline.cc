@@ -98,7 +98,6 @@ bool StartVerdict(const TaskModel& task, int state, std::span<const Sample> wind
   out.event = -1;
   out.confidence = 0.0;
   out.error.clear();
-  out.monitors.clear();
   out.fusion = fusion.name();
   const std::span<const int> admissible = task.Admissible(state);
   out.admissible.assign(admissible.begin(), admissible.end());
@@ -113,29 +112,45 @@ bool StartVerdict(const TaskModel& task, int state, std::span<const Sample> wind
   return true;
 }
 
+// The verdict of a window no monitor ran on (StartVerdict leaves out.monitors to RunMonitors,
+// which reuses its elements and their buffers).
+void NoMonitors(PipelineVerdict& out) { out.monitors.clear(); }
+
 // Monitors, fusion and the verdict's event over a frame StartVerdict made; t1 = when the features
 // were ready (for the timings).
+// A null monitors[m] sits out (code kBadInput, named after base[m]).
 void RunMonitors(const TaskModel& task, int state, const EventWindow& ew,
                  std::span<const std::shared_ptr<GuardedMonitor>> monitors, const Fusion& fusion,
-                 std::uint32_t always_run, std::int64_t t1, PipelineVerdict& out) {
+                 std::uint32_t always_run, std::int64_t t1, PipelineVerdict& out,
+                 std::span<const std::shared_ptr<GuardedMonitor>> base = {}) {
   const std::span<const int> admissible = task.Admissible(state);
   const std::size_t n = admissible.size();
   constexpr int kMaxSlots = 32;  // monitors beyond this many are never tracked in `slot`
   std::array<int, kMaxSlots> slot;  // index into out.monitors, -1 until run
   slot.fill(-1);
   out.monitors.reserve(monitors.size());  // never reallocates: run's references stay valid
+  // The answers of the previous window are reused in place (their buffers keep their capacity);
+  // `used` of them are this window's, the rest are cut off at the end.
+  std::size_t used = 0;
   auto run = [&](int m) -> const MonitorAnswer& {
     if (m < kMaxSlots && slot[m] >= 0) return out.monitors[slot[m]];
-    if (m < kMaxSlots) slot[m] = static_cast<int>(out.monitors.size());
-    MonitorAnswer& r = out.monitors.emplace_back();
-    GuardedMonitor& g = *monitors[m];
-    r.name = g.info().name;
+    if (m < kMaxSlots) slot[m] = static_cast<int>(used);
+    MonitorAnswer& r = used < out.monitors.size() ? out.monitors[used] : out.monitors.emplace_back();
+    ++used;
     r.code = RecognizeCode::kNotTrained;
     r.faulted = false;
     r.fault.clear();
     r.best = -1;
     r.confidence = 0.0;
     r.log_scores.assign(n, kNegInf);
+    if (!monitors[m]) {
+      r.name = static_cast<std::size_t>(m) < base.size() ? base[m]->info().name : std::string();
+      r.code = RecognizeCode::kBadInput;
+      r.compute_ns = 0;
+      return r;
+    }
+    GuardedMonitor& g = *monitors[m];
+    r.name = g.info().name;
     Recognition rec{std::span<double>(r.log_scores)};
     const std::int64_t m0 = NowNs();
     r.code = g.Recognize(ew, admissible, rec);
@@ -157,13 +172,15 @@ void RunMonitors(const TaskModel& task, int state, const EventWindow& ew,
     fusion.Decide(state, static_cast<int>(monitors.size()), std::cref(run), out.fused);
     t2 = NowNs();
     out.recognize_ns = 0;
-    for (const MonitorAnswer& r : out.monitors) out.recognize_ns += r.compute_ns;
+    for (std::size_t i = 0; i < used; ++i) out.recognize_ns += out.monitors[i].compute_ns;
     out.fusion_ns = t2 - t1 - out.recognize_ns;
     for (std::size_t m = 0; m < monitors.size() && m < 32; ++m) {
       if (always_run >> m & 1u) run(static_cast<int>(m));
     }
+    out.monitors.resize(used);
   } else {
     for (std::size_t m = 0; m < monitors.size(); ++m) run(static_cast<int>(m));
+    out.monitors.resize(used);
     t2 = NowNs();
     out.recognize_ns = t2 - t1;
     fusion.FuseInState(state, out.monitors, out.fused);  // all ran, in set order
@@ -197,29 +214,29 @@ void RecognizeWindow(const TaskModel& task, int state, std::span<const Sample> w
   const int needed = stage.samples_needed();
   const int before = stage.samples_before();
   if (onset_index < 0 || static_cast<int>(window.size()) - onset_index < needed) {
-    if (!has_events) return;  // its error stands
+    if (!has_events) return NoMonitors(out);  // its error stands
     out.error = "window has " + std::to_string(window.size() - std::max(onset_index, 0)) +
                 " samples from the onset; the feature stage needs " + std::to_string(needed);
-    return;
+    return NoMonitors(out);
   }
   if (onset_index < before) {
-    if (!has_events) return;  // its error stands
+    if (!has_events) return NoMonitors(out);  // its error stands
     out.error = "window has " + std::to_string(onset_index) +
                 " samples before the onset; the feature stage needs " + std::to_string(before);
-    return;
+    return NoMonitors(out);
   }
   const int frames = stage.frames(), dim = stage.dim();
   const std::int64_t t0 = NowNs();
   stage.Compute(window.subspan(onset_index - before), features);
   const std::int64_t t1 = NowNs();
   out.features_ns = t1 - t0;
-  if (!has_events) return;
+  if (!has_events) return NoMonitors(out);
   for (int i = 0; i < frames * dim; ++i) {
     if (!std::isfinite(features[i])) {
       out.error = "feature " + std::to_string(i % dim) + " of frame " + std::to_string(i / dim) +
                   " is not finite: a channel the '" + stage.name() +
                   "' stage reads is missing (NaN) in the window";
-      return;
+      return NoMonitors(out);
     }
   }
   EventWindow ew;
@@ -233,9 +250,54 @@ void RecognizeWindow(const TaskModel& task, int state, std::span<const Sample> w
 void RecognizeInState(const TaskModel& task, int state, const EventWindow& window,
                       std::span<const std::shared_ptr<GuardedMonitor>> monitors,
                       const Fusion& fusion, std::uint32_t always_run, PipelineVerdict& out) {
-  if (!StartVerdict(task, state, window.samples, fusion, out)) return;
+  if (!StartVerdict(task, state, window.samples, fusion, out)) return NoMonitors(out);
   out.features_ns = 0;
   RunMonitors(task, state, window, monitors, fusion, always_run, NowNs(), out);
+}
+
+void RecognizePrefix(const TaskModel& task, int state, std::span<Sample> window, int onset_index,
+                     int samples, double sample_rate_hz, FeatureStage& stage,
+                     std::span<const std::shared_ptr<GuardedMonitor>> monitors,
+                     std::span<const std::vector<std::shared_ptr<GuardedMonitor>>> prefix_monitors,
+                     const Fusion& fusion, std::span<double> features, PipelineVerdict& out) {
+  const int needed = stage.samples_needed();
+  const int before = stage.samples_before();
+  const int real = onset_index + samples;
+  const bool has_events = StartVerdict(task, state, window.first(real), fusion, out);
+  out.provisional = true;
+  out.samples_used = samples;
+  out.window_samples = stage.samples_needed();
+  if (!has_events) return NoMonitors(out);
+  if (samples < 1 || samples >= needed || onset_index < before ||
+      static_cast<int>(window.size()) < onset_index + needed) {
+    out.error = "prefix of " + std::to_string(samples) + " samples: outside 1 … " +
+                std::to_string(needed - 1) + " or the window buffer is short";
+    return NoMonitors(out);
+  }
+  for (int i = real; i < onset_index + needed; ++i) window[i] = window[real - 1];
+  const int frames = stage.frames(), dim = stage.dim();
+  const int t = std::min(frames - 1, samples / (needed / frames));
+  if (t >= static_cast<int>(prefix_monitors.size())) {
+    out.error = "no prefix scorers for " + std::to_string(t) + " frames";
+    return NoMonitors(out);
+  }
+  const std::int64_t t0 = NowNs();
+  stage.Compute(window.subspan(onset_index - before), features);
+  const std::int64_t t1 = NowNs();
+  out.features_ns = t1 - t0;
+  for (int i = 0; i < t * dim; ++i) {
+    if (!std::isfinite(features[i])) {
+      out.error = "feature " + std::to_string(i % dim) + " of frame " + std::to_string(i / dim) +
+                  " is not finite";
+      return NoMonitors(out);
+    }
+  }
+  EventWindow ew;
+  ew.samples = window.first(real);
+  ew.onset_index = onset_index;
+  ew.sample_rate_hz = sample_rate_hz;
+  ew.features = FeatureView{features.data(), frames, dim};
+  RunMonitors(task, state, ew, prefix_monitors[t], fusion, 0, t1, out, monitors);
 }
 
 absl::StatusOr<std::unique_ptr<Pipeline>> Pipeline::Create(
@@ -279,11 +341,16 @@ Pipeline::Pipeline(const TaskModel* task, DetectorConfig detector,
       fusion_(fusion),
       tracker_(tracker),
       extra_(tracker ? static_cast<std::size_t>(task->num_states()) : 0),
+      prefix_window_(
+          static_cast<std::size_t>(detector.pretrigger_samples + stage_->samples_needed())),
+      prefix_features_(static_cast<std::size_t>(stage_->frames()) * stage_->dim()),
       ring_(static_cast<std::size_t>(detector.pretrigger_samples + stage_->samples_needed()),
             std::llround(1e9 / detector.sample_rate_hz)),
       window_(static_cast<std::size_t>(detector.pretrigger_samples + stage_->samples_needed())),
       features_(static_cast<std::size_t>(stage_->frames()) * stage_->dim()),
       state_(initial_state) {}
+
+void Pipeline::SetEarlyPolicy(const EarlyPolicy* policy) { early_next_ = policy; }
 
 absl::Status Pipeline::SetState(int state) {
   if (state < 0 || state >= task_->num_states()) {
@@ -300,10 +367,32 @@ void Pipeline::RefreshMonitors() {
   if (now == set_) return;
   set_ = std::move(now);
   guards_.clear();
+  prefix_guards_.clear();
   if (!set_) return;
   for (const auto& e : set_->monitors) {
     guards_.push_back(std::make_shared<GuardedMonitor>(e.plugin));
   }
+  prefix_guards_ = MakePrefixGuards(*set_, guards_, stage_->frames());
+}
+
+std::vector<std::vector<std::shared_ptr<GuardedMonitor>>> MakePrefixGuards(
+    const MonitorSet& set, std::span<const std::shared_ptr<GuardedMonitor>> guards, int frames) {
+  std::vector<std::vector<std::shared_ptr<GuardedMonitor>>> rows(
+      static_cast<std::size_t>(std::max(frames, 0)));
+  for (std::size_t m = 0; m < set.monitors.size() && m < guards.size(); ++m) {
+    const MonitorSet::Entry& e = set.monitors[m];
+    const bool features = guards[m]->info().needs & kNeedsFeatures;
+    for (int t = 0; t < frames; ++t) {
+      std::shared_ptr<GuardedMonitor> g;
+      if (!features) {
+        g = guards[m];
+      } else if (t >= 1 && t - 1 < static_cast<int>(e.prefix.size()) && e.prefix[t - 1]) {
+        g = std::make_shared<GuardedMonitor>(e.prefix[t - 1]);
+      }
+      rows[t].push_back(std::move(g));
+    }
+  }
+  return rows;
 }
 
 void Pipeline::Push(std::span<const Sample> samples, const Sink& sink) {
@@ -312,7 +401,11 @@ void Pipeline::Push(std::span<const Sample> samples, const Sink& sink) {
     ++samples_;
     std::optional<Trigger> t = detector_.Push(s);
     if (open_) {
-      if (--remaining_ == 0) CloseWindow(sink);
+      if (--remaining_ == 0) {
+        CloseWindow(sink);
+      } else if (early_) {
+        Checkpoint(stage_->samples_needed() - remaining_, sink);
+      }
       continue;
     }
     if (!t) continue;
@@ -324,9 +417,37 @@ void Pipeline::Push(std::span<const Sample> samples, const Sink& sink) {
     onset_in_window_ =
         std::min<int>(detector_config_.pretrigger_samples, static_cast<int>(ring_.size()) - 1);
     remaining_ = stage_->samples_needed() - 1;
+    early_ = early_next_;
+    next_checkpoint_ = 0;
+    provisional_sent_ = false;
     if (sink.on_event) sink.on_event(EventNotice{open_id_, trigger_, window_state_});
-    if (remaining_ == 0) CloseWindow(sink);
+    if (remaining_ == 0) {
+      CloseWindow(sink);
+    } else if (early_) {
+      Checkpoint(1, sink);
+    }
   }
+}
+
+void Pipeline::Checkpoint(int elapsed, const Sink& sink) {
+  const std::span<const int> at = early_->Checkpoints();
+  if (provisional_sent_ || next_checkpoint_ >= static_cast<int>(at.size()) ||
+      at[next_checkpoint_] != elapsed) {
+    return;
+  }
+  const int index = next_checkpoint_++;
+  RefreshMonitors();
+  const std::size_t len = static_cast<std::size_t>(onset_in_window_ + stage_->samples_needed());
+  std::span<Sample> window(prefix_window_.data(), len);
+  ring_.CopyLatest(window.first(static_cast<std::size_t>(onset_in_window_ + elapsed)));
+  RecognizePrefix(*task_, window_state_, window, onset_in_window_, elapsed,
+                  detector_config_.sample_rate_hz, *stage_, guards_, prefix_guards_, *fusion_,
+                  prefix_features_, prefix_);
+  prefix_.event_id = open_id_;
+  prefix_.trigger_stamp_ns = trigger_.stamp_ns;
+  if (prefix_.event < 0 || !early_->Fires(index, prefix_)) return;
+  provisional_sent_ = true;
+  if (sink.on_verdict) sink.on_verdict(PipelineVerdict(prefix_));
 }
 
 void Pipeline::CloseWindow(const Sink& sink) {
@@ -339,6 +460,8 @@ void Pipeline::CloseWindow(const Sink& sink) {
   PipelineVerdict v;
   v.event_id = open_id_;
   v.trigger_stamp_ns = trigger_.stamp_ns;
+  v.samples_used = stage_->samples_needed();
+  v.window_samples = v.samples_used;
   // The verdict keeps exactly the monitors its policy ran (a sequential policy saves their
   // compute); only the extra states the tracker asks for also run what it reads (AlwaysRun: may
   // change between windows with a new calibration, so asked per window).
