@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <utility>
 #include <nlohmann/json.hpp>
 
 #include "pmon/eval/grouped_folds.h"
@@ -28,6 +29,11 @@ struct Rec {
   std::string trial;
   std::vector<Sample> samples;
   std::vector<Change> changes;
+  // Where the believed contact state changes (sample index, state name), from the labels (the
+  // first label's state is the labelled span's source state); ids: Search::Prepare.
+  std::vector<std::pair<std::int64_t, std::string>> states;
+  std::vector<int> state_ids;  // per `states` entry
+  int source_state = -1;       // state id of the first label
   std::int64_t first = 0;  // the first label's sample: the labelled span starts here
   double minutes = 0;
 };
@@ -36,6 +42,7 @@ struct Point {
   std::int64_t count;  // the detector's sample count (NaN samples are skipped by it)
   std::int64_t index;  // sample index
   double h2;
+  int state;           // the believed contact state there (Rec::state_at), −1 before any label
 };
 
 // One (channel set, ΔT) over every record.
@@ -45,6 +52,7 @@ struct Combo {
   double cutoff_h2 = 0;
   std::vector<std::vector<Point>> points;  // per record, h2 ≥ cutoff
   std::vector<std::int64_t> valid;         // per record, samples with an H value
+  std::vector<std::int64_t> first_count;   // per record, the detector's count at Rec::first
   std::vector<double> quiet_sum, quiet_sum2;
   std::vector<std::int64_t> quiet_n;
 };
@@ -111,8 +119,10 @@ bool Better(const DetectionCounts& a, const DetectionCounts& b, double budget) {
   return a.FalseAlarmsPerMinute() < b.FalseAlarmsPerMinute();
 }
 
-DetectorConfig Config(const DetectorSearch& s, const Combo& c, double delta_f, double holdoff_s) {
+DetectorConfig Config(const DetectorSearch& s, const Combo& c, double delta_f, double holdoff_s,
+                      double blank_s = 0) {
   DetectorConfig d;
+  d.motion_blank_samples = static_cast<int>(std::lround(blank_s * s.sample_rate_hz));
   d.sample_rate_hz = s.sample_rate_hz;
   d.delta_t_s = c.delta_t_s;
   d.delta_f = delta_f;
@@ -125,16 +135,27 @@ DetectorConfig Config(const DetectorSearch& s, const Combo& c, double delta_f, d
 }
 
 // The real detector over `samples`; triggers before `first` are not kept and its hold-off ends
-// at `first` (dataset.h PlaceWindow's rule at a record's motion start).
+// at `first` (dataset.h PlaceWindow's rule at a record's motion start), where the commanded
+// motion starts (NotifyMotionStart); at each label the believed state becomes the label's.
 std::vector<std::int64_t> TriggersOf(const DetectorConfig& config, const std::vector<Sample>& s,
-                                     std::int64_t first) {
+                                     std::int64_t first,
+                                     std::span<const std::pair<std::int64_t, std::string>> states) {
   EventDetector d(config);
   std::vector<std::int64_t> out;
+  std::size_t next = 0;
   for (std::size_t i = 0; i < s.size(); ++i) {
     const auto k = static_cast<std::int64_t>(i);
     if (k == first && first > 0) d.ReleaseHoldoff();
+    if (k == first) d.NotifyMotionStart();
+    while (next < states.size() && states[next].first <= k) d.SetContactState(states[next++].second);
     if (d.Push(s[i]) && k >= first) out.push_back(k);
   }
+  return out;
+}
+
+std::vector<std::pair<std::int64_t, std::string>> StatesOf(const pmon::v1::TrialRecord& r) {
+  std::vector<std::pair<std::int64_t, std::string>> out;
+  for (const auto& l : r.labels()) out.emplace_back(l.index(), l.state());
   return out;
 }
 
@@ -143,6 +164,11 @@ class Search {
   Search(std::vector<Rec> recs, const DetectorSearch& s) : recs_(std::move(recs)), s_(s) {}
 
   absl::Status Prepare() {
+    for (Rec& r : recs_) {
+      r.state_ids.clear();
+      for (const auto& st : r.states) r.state_ids.push_back(StateId(st.second));
+      r.source_state = r.state_ids.empty() ? -1 : r.state_ids.front();
+    }
     std::vector<ChannelSet> sets = s_.channels;
     if (sets.empty()) {
       std::vector<int> present;
@@ -179,6 +205,7 @@ class Search {
         std::vector<std::vector<Point>> all(recs_.size());
         std::vector<double> values;
         c.valid.assign(recs_.size(), 0);
+        c.first_count.assign(recs_.size(), 0);
         c.quiet_sum.assign(recs_.size(), 0);
         c.quiet_sum2.assign(recs_.size(), 0);
         c.quiet_n.assign(recs_.size(), 0);
@@ -186,24 +213,29 @@ class Search {
           EventDetector d(probe);
           const Rec& rec = recs_[r];
           std::int64_t count = 0;
+          std::size_t next_state = 0;
+          int state = -1;
           const std::int64_t last = rec.changes.empty() ? -1 : rec.changes.back().index + margin;
           for (std::size_t i = 0; i < rec.samples.size(); ++i) {
+            const auto k_index = static_cast<std::int64_t>(i);
+            if (k_index == rec.first) c.first_count[r] = count;
+            while (next_state < rec.states.size() && rec.states[next_state].first <= k_index) {
+              state = rec.state_ids[next_state++];
+            }
             const Sample& smp = rec.samples[i];
             if (Missing(smp, set)) continue;
             d.Push(smp);
             const std::int64_t k = count++;
             if (k < d.lag_samples()) continue;
             const double h2 = d.last_h2();
-            all[r].push_back({k, static_cast<std::int64_t>(i), h2});
+            all[r].push_back({k, k_index, h2, state});
             values.push_back(h2);
             ++c.valid[r];
             bool quiet = true;
             for (const Change& ch : rec.changes) {
-              quiet = quiet && std::llabs(ch.index - static_cast<std::int64_t>(i)) > margin;
+              quiet = quiet && std::llabs(ch.index - k_index) > margin;
             }
-            if (s_.exclude_after_last_label && last >= 0 && static_cast<std::int64_t>(i) > last) {
-              quiet = false;
-            }
+            if (s_.exclude_after_last_label && last >= 0 && k_index > last) quiet = false;
             if (quiet) {
               c.quiet_sum[r] += h2;
               c.quiet_sum2[r] += h2 * h2;
@@ -233,57 +265,75 @@ class Search {
     FoldChoice best;
     bool have = false;
     int n = 0;
+    const double budget = s_.false_alarm_budget_per_min;
+    std::vector<bool> seen(state_names_.size(), false);  // source states of the training trials
+    for (int r : train) {
+      if (recs_[r].source_state >= 0) seen[recs_[r].source_state] = true;
+    }
     for (const Combo& c : combos_) {
-      std::vector<double> thresholds;  // ΔF values
-      if (s_.rule == ThresholdRule::kSigmaRule) {
-        double sum = 0, sum2 = 0;
-        std::int64_t m = 0;
-        for (int r : train) {
-          sum += c.quiet_sum[r];
-          sum2 += c.quiet_sum2[r];
-          m += c.quiet_n[r];
-        }
-        if (m < 2) continue;
-        const double mean = sum / m;
-        const double var = std::max(0.0, (sum2 - m * mean * mean) / (m - 1));
-        thresholds.push_back(std::sqrt(mean + s_.k_sigma * std::sqrt(var)));
-      } else {
-        std::vector<double> v;
-        std::int64_t total = 0;
-        for (int r : train) {
-          total += c.valid[r];
-          for (const Point& p : c.points[r]) v.push_back(p.h2);
-        }
-        if (v.empty()) continue;
-        std::sort(v.begin(), v.end(), std::greater<>());
-        const std::size_t rank = std::min<std::size_t>(
-            v.size() - 1, static_cast<std::size_t>((1.0 - kSearchLowQuantile) * total));
-        const double lo = std::sqrt(std::max(v[rank], c.cutoff_h2)), hi = std::sqrt(v.front());
-        for (int k = 0; k < kThresholdSteps; ++k) {
-          thresholds.push_back(lo * std::pow(hi / lo, k / double(kThresholdSteps - 1)));
-        }
-      }
+      const std::vector<double> thresholds = Thresholds(c, train);
+      if (thresholds.empty()) continue;
       for (double hs : s_.holdoff_s) {
-        // Thresholds that score equally best form a run; its middle one keeps the widest
-        // margin to both the noise below and the events above (the run's ends generalise worst).
-        std::vector<FoldChoice> tied;
-        for (double df : thresholds) {
-          if (!(df > 0) || !std::isfinite(df)) continue;
-          const DetectorConfig cfg = Config(s_, c, df, hs);
-          ++n;
-          DetectionCounts counts = Score(c, cfg, train);
-          const double budget = s_.false_alarm_budget_per_min;
-          if (tied.empty() || Better(counts, tied.front().train, budget)) {
-            tied = {{cfg, counts}};
-          } else if (!Better(tied.front().train, counts, budget)) {
-            tied.push_back({cfg, counts});
+        for (double bs : s_.motion_blank_s) {
+          // One threshold everywhere. Thresholds that score equally best form a run; its middle
+          // one keeps the widest margin to both the noise below and the events above.
+          std::vector<FoldChoice> tied;
+          // Per threshold, the counts of the training trials of each source state.
+          std::vector<std::vector<DetectionCounts>> by_state(thresholds.size());
+          for (std::size_t k = 0; k < thresholds.size(); ++k) {
+            const DetectorConfig cfg = Config(s_, c, thresholds[k], hs, bs);
+            ++n;
+            DetectionCounts counts =
+                Score(c, cfg, train, s_.threshold_per_state ? &by_state[k] : nullptr);
+            if (tied.empty() || Better(counts, tied.front().train, budget)) {
+              tied = {{cfg, counts}};
+            } else if (!Better(tied.front().train, counts, budget)) {
+              tied.push_back({cfg, counts});
+            }
           }
-        }
-        if (tied.empty()) continue;
-        const FoldChoice& mid = tied[tied.size() / 2];
-        if (!have || Better(mid.train, best.train, s_.false_alarm_budget_per_min)) {
-          best = mid;
-          have = true;
+          const FoldChoice& mid = tied[tied.size() / 2];
+          if (!have || Better(mid.train, best.train, budget)) {
+            best = mid;
+            have = true;
+          }
+          if (!s_.threshold_per_state) continue;
+          // A threshold per source state: for a price λ of a false alarm in hits, each state takes
+          // the threshold maximising hits − λ·false alarms (ties: the middle one); the λ whose
+          // summed counts are best by the criterion is scored exactly.
+          FoldChoice pick;
+          bool have_pick = false;
+          for (double lambda : {0.0, 0.1, 0.3, 1.0, 3.0, 10.0, 30.0, 100.0, 1e6}) {
+            DetectorConfig cfg = Config(s_, c, thresholds.back(), hs, bs);
+            DetectionCounts sum;
+            for (std::size_t st = 0; st < seen.size(); ++st) {
+              if (!seen[st]) continue;
+              double top = -std::numeric_limits<double>::infinity();
+              std::vector<std::size_t> at;
+              for (std::size_t k = 0; k < thresholds.size(); ++k) {
+                const DetectionCounts& x = by_state[k][st];
+                const double v = x.hits - lambda * x.false_alarms;
+                if (v > top) {
+                  top = v;
+                  at = {k};
+                } else if (v == top) {
+                  at.push_back(k);
+                }
+              }
+              const std::size_t k = at[at.size() / 2];
+              sum.Add(by_state[k][st]);
+              cfg.delta_f_by_state.push_back({state_names_[st], thresholds[k]});
+            }
+            std::sort(cfg.delta_f_by_state.begin(), cfg.delta_f_by_state.end(),
+                      [](const auto& a, const auto& b) { return a.state < b.state; });
+            if (!have_pick || Better(sum, pick.train, budget)) {
+              pick = {cfg, sum};
+              have_pick = true;
+            }
+          }
+          if (!have_pick) continue;
+          ++n;
+          pick.train = Score(c, pick.detector, train, nullptr);  // exact
+          if (Better(pick.train, best.train, budget)) best = pick;
         }
       }
     }
@@ -291,33 +341,90 @@ class Search {
     return best;
   }
 
-  const std::vector<Rec>& records() const { return recs_; }
-
  private:
-  // Equivalent to running EventDetector(cfg) over the records, from the stored points; falls back
-  // to the real detector when the threshold is under the storage cutoff.
-  DetectionCounts Score(const Combo& c, const DetectorConfig& cfg, const std::vector<int>& train) {
+  int StateId(const std::string& name) {
+    for (std::size_t i = 0; i < state_names_.size(); ++i) {
+      if (state_names_[i] == name) return static_cast<int>(i);
+    }
+    state_names_.push_back(name);
+    return static_cast<int>(state_names_.size() - 1);
+  }
+
+  // The candidate ΔF values of a channel set and ΔT on the training trials (the rule's).
+  std::vector<double> Thresholds(const Combo& c, const std::vector<int>& train) const {
+    std::vector<double> thresholds;
+    if (s_.rule == ThresholdRule::kSigmaRule) {
+      double sum = 0, sum2 = 0;
+      std::int64_t m = 0;
+      for (int r : train) {
+        sum += c.quiet_sum[r];
+        sum2 += c.quiet_sum2[r];
+        m += c.quiet_n[r];
+      }
+      if (m < 2) return thresholds;
+      const double mean = sum / m;
+      const double var = std::max(0.0, (sum2 - m * mean * mean) / (m - 1));
+      thresholds.push_back(std::sqrt(mean + s_.k_sigma * std::sqrt(var)));
+    } else {
+      std::vector<double> v;
+      std::int64_t total = 0;
+      for (int r : train) {
+        total += c.valid[r];
+        for (const Point& p : c.points[r]) v.push_back(p.h2);
+      }
+      if (v.empty()) return thresholds;
+      std::sort(v.begin(), v.end(), std::greater<>());
+      const std::size_t rank = std::min<std::size_t>(
+          v.size() - 1, static_cast<std::size_t>((1.0 - kSearchLowQuantile) * total));
+      const double lo = std::sqrt(std::max(v[rank], c.cutoff_h2)), hi = std::sqrt(v.front());
+      for (int k = 0; k < kThresholdSteps; ++k) {
+        thresholds.push_back(lo * std::pow(hi / lo, k / double(kThresholdSteps - 1)));
+      }
+    }
+    std::erase_if(thresholds, [](double df) { return !(df > 0) || !std::isfinite(df); });
+    return thresholds;
+  }
+
+  // Equivalent to running EventDetector(cfg) over the records (TriggersOf), from the stored
+  // points; falls back to the real detector when a threshold is under the storage cutoff.
+  // `per_state` (optional): the counts of each source state's trials, indexed by state id.
+  DetectionCounts Score(const Combo& c, const DetectorConfig& cfg, const std::vector<int>& train,
+                        std::vector<DetectionCounts>* per_state) {
     DetectionCounts counts;
-    const double thr2 = cfg.delta_f * cfg.delta_f;
+    if (per_state) per_state->assign(state_names_.size(), DetectionCounts{});
+    // Squared thresholds per state id (the default for states not listed).
+    thr2_.assign(state_names_.size() + 1, cfg.delta_f * cfg.delta_f);
+    double min_thr2 = thr2_.back();
+    for (const auto& t : cfg.delta_f_by_state) {
+      for (std::size_t i = 0; i < state_names_.size(); ++i) {
+        if (state_names_[i] == t.state) thr2_[i] = t.delta_f * t.delta_f;
+      }
+      min_thr2 = std::min(min_thr2, t.delta_f * t.delta_f);
+    }
     const std::int64_t tol = std::llround(s_.tolerance_s * s_.sample_rate_hz);
     std::vector<std::int64_t> triggers;
     for (int r : train) {
       const Rec& rec = recs_[r];
       triggers.clear();
-      if (thr2 < c.cutoff_h2) {
-        triggers = TriggersOf(cfg, rec.samples, rec.first);
+      if (min_thr2 < c.cutoff_h2) {
+        triggers = TriggersOf(cfg, rec.samples, rec.first, rec.states);
       } else {
         std::int64_t until = -1;
+        const std::int64_t blank_until = c.first_count[r] + cfg.motion_blank_samples;
         for (const Point& p : c.points[r]) {
           if (p.index < rec.first) continue;
-          if (p.h2 >= thr2 && p.count > until) {
+          const double thr2 = p.state >= 0 ? thr2_[p.state] : thr2_.back();
+          if (p.h2 >= thr2 && p.count > until && p.count >= blank_until) {
             triggers.push_back(p.index);
             until = p.count + cfg.holdoff_samples;
           }
         }
       }
-      Match(rec.changes, triggers, tol, s_.sample_rate_hz, counts, nullptr, nullptr);
-      counts.minutes += rec.minutes;
+      DetectionCounts one;
+      Match(rec.changes, triggers, tol, s_.sample_rate_hz, one, nullptr, nullptr);
+      one.minutes = rec.minutes;
+      counts.Add(one);
+      if (per_state && rec.source_state >= 0) (*per_state)[rec.source_state].Add(one);
     }
     return counts;
   }
@@ -325,6 +432,8 @@ class Search {
   std::vector<Rec> recs_;
   const DetectorSearch& s_;
   std::vector<Combo> combos_;
+  std::vector<std::string> state_names_;
+  std::vector<double> thr2_;  // Score's scratch
 };
 
 Rec ToRec(const pmon::v1::TrialRecord& r, double rate) {
@@ -335,6 +444,7 @@ Rec ToRec(const pmon::v1::TrialRecord& r, double rate) {
     if (!l.event().empty()) out.changes.push_back({l.index(), l.event()});
   }
   out.first = r.labels_size() > 0 ? r.labels(0).index() : 0;
+  out.states = StatesOf(r);
   out.minutes = static_cast<double>(out.samples.size() - out.first) / rate / 60.0;
   return out;
 }
@@ -374,7 +484,7 @@ void DetectionCounts::Add(const DetectionCounts& o) {
 std::vector<std::int64_t> Triggers(const DetectorConfig& config,
                                    const pmon::v1::TrialRecord& record) {
   return TriggersOf(config, ToSamples(record.samples()),
-                    record.labels_size() > 0 ? record.labels(0).index() : 0);
+                    record.labels_size() > 0 ? record.labels(0).index() : 0, StatesOf(record));
 }
 
 DetectionReport ScoreDetector(const DetectorConfig& config,
@@ -386,7 +496,7 @@ DetectionReport ScoreDetector(const DetectorConfig& config,
     const Rec rec = ToRec(r, rate);
     TrialDetection t;
     t.trial = rec.trial;
-    Match(rec.changes, TriggersOf(config, rec.samples, rec.first), tol, rate, t.counts, &rep,
+    Match(rec.changes, TriggersOf(config, rec.samples, rec.first, rec.states), tol, rate, t.counts, &rep,
           &t.lags_s);
     t.counts.minutes = rec.minutes;
     rep.total.Add(t.counts);
@@ -463,6 +573,8 @@ std::string DetectorJson(const DetectorConfig& c) {
   j["delta_f"] = c.delta_f;
   j["holdoff_samples"] = c.holdoff_samples;
   j["pretrigger_samples"] = c.pretrigger_samples;
+  if (c.motion_blank_samples > 0) j["motion_blank_samples"] = c.motion_blank_samples;
+  for (const auto& t : c.delta_f_by_state) j["delta_f_by_state"][t.state] = t.delta_f;
   if (c.force_norm) {
     j["force_norm"] = true;
   } else {

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
 #include <map>
 #include <random>
@@ -13,6 +14,7 @@
 
 #include "pmon/eval/detector_calibration.h"
 #include "pmon/eval/grouped_folds.h"
+#include "pmon/framework/config.h"
 
 namespace pmon::eval {
 namespace {
@@ -124,6 +126,81 @@ TEST(DetectorCalibration, SigmaRuleAndMatching) {
   const std::vector<std::int64_t> changes = {100, 110, 300};
   const std::vector<std::int64_t> triggers = {95, 250, 420};
   EXPECT_EQ(MatchChanges(changes, triggers, 50), (std::vector<int>{0, -1, 1}));
+}
+
+// Trials of two source states, 500 Hz, σ 0.05 N on fx, the commanded motion starting at sample
+// 250 (the first label). State "slide": the motion's start steps fx by 4 N (not a contact
+// change), the change at 700 by 2 N. State "lift": the change at 700 steps fx by 6 N, and an
+// unlabelled bump of 3 N follows at 1200. One threshold without a blank cannot hit the slides'
+// 2 N without firing on their motion start or on the lifts' bump; a blank after the motion start
+// and a threshold per state can.
+std::vector<pmon::v1::TrialRecord> TwoStateRecords(int trials, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> g(0.0, 0.05);
+  std::vector<pmon::v1::TrialRecord> out;
+  for (int t = 0; t < trials; ++t) {
+    const bool slide = t % 2 == 0;
+    pmon::v1::TrialRecord r;
+    r.set_trial("t" + std::to_string(t));
+    auto* first = r.add_labels();
+    first->set_index(250);
+    first->set_state(slide ? "slide" : "lift");
+    auto* change = r.add_labels();
+    change->set_index(700);
+    change->set_state(slide ? "slide2" : "free");
+    change->set_event(slide ? "a" : "b");
+    std::vector<Sample> s(3000);  // 6 s: the steps are under 5 % of the samples
+    for (int i = 0; i < 3000; ++i) {
+      double level = 0;
+      if (slide) level = (i >= 250 ? 4.0 : 0.0) + (i >= 700 ? 2.0 : 0.0);
+      if (!slide) level = (i >= 700 ? 6.0 : 0.0) + (i >= 1200 ? 3.0 : 0.0);
+      s[i].stamp_ns = i * 2'000'000LL;
+      s[i].wrench = {level + g(rng), kNaN, kNaN, kNaN, kNaN, kNaN};
+    }
+    AppendSamples(s, r.mutable_samples());
+    out.push_back(r);
+  }
+  return out;
+}
+
+TEST(DetectorCalibration, MotionBlankAndThresholdPerStateFindWhatOneThresholdCannot) {
+  const auto recs = TwoStateRecords(20, 5);
+  DetectorSearch s;
+  s.sample_rate_hz = 500;
+  s.channels = {{kFx, kFx}};
+  s.delta_t_s = {0.1};
+  s.holdoff_s = {0.5};
+  s.false_alarm_budget_per_min = 0;
+  auto one = CalibrateDetectorOnRecords(recs, s, 5, 7);
+  ASSERT_TRUE(one.ok()) << one.status();
+  EXPECT_LT(one->cross_validated.total.F1(), 0.9);
+  s.motion_blank_s = {0.0, 0.2};
+  s.threshold_per_state = true;
+  auto r = CalibrateDetectorOnRecords(recs, s, 5, 7);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->cross_validated.total.labelled, 20);
+  EXPECT_EQ(r->cross_validated.total.hits, 20);
+  EXPECT_EQ(r->cross_validated.total.false_alarms, 0);
+  EXPECT_EQ(r->detector.motion_blank_samples, 100);
+  ASSERT_EQ(r->detector.delta_f_by_state.size(), 2u);
+  EXPECT_EQ(r->detector.delta_f_by_state[0].state, "lift");  // by name
+  EXPECT_EQ(r->detector.delta_f_by_state[1].state, "slide");
+  // H of a step of S N over ΔT 0.1 s is 10·S N/s (√2 · that for a pair of one axis): the slides'
+  // threshold lies under their change, the lifts' between their bump and their change.
+  EXPECT_LT(r->detector.delta_f_by_state[1].delta_f, 20 * std::sqrt(2.0));
+  EXPECT_GT(r->detector.delta_f_by_state[0].delta_f, 30 * std::sqrt(2.0));
+  EXPECT_LT(r->detector.delta_f_by_state[0].delta_f, 60 * std::sqrt(2.0));
+  // The search's fast scan and the real detector agree; the JSON reads back to the same detector.
+  const DetectionReport real = ScoreDetector(r->detector, recs, s.tolerance_s);
+  EXPECT_EQ(real.total.hits, r->all_train.hits);
+  EXPECT_EQ(real.total.false_alarms, r->all_train.false_alarms);
+  auto back = ParseDetectorConfig(DetectorJson(r->detector), DetectorConfig{});
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->motion_blank_samples, 100);
+  ASSERT_EQ(back->delta_f_by_state.size(), 2u);
+  const DetectionReport again = ScoreDetector(*back, recs, s.tolerance_s);
+  EXPECT_EQ(again.total.hits, 20);
+  EXPECT_EQ(again.total.false_alarms, 0);
 }
 
 // Two event types that differ in sign of the step.

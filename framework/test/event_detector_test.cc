@@ -123,6 +123,73 @@ TEST(EventDetectorTest, ForceNormSeesMagnitudeNotDirection) {
   EXPECT_FALSE(ParseDetectorConfig(R"({"force_norm": true, "delta_f": 0})", DetectorConfig{}).ok());
 }
 
+TEST(EventDetectorTest, MotionStartBlanksItsTransient) {
+  // The controller commands a motion at sample 200 and the force steps there by 10 N (its own
+  // transient: H = 100 N/s); a contact change at 400 steps it by 10 N again. Without the blank
+  // both trigger; with a blank of 0.2 s (100 samples) after NotifyMotionStart only the change
+  // does, and a step inside the blank never triggers late (H is back under ΔF at its end).
+  DetectorConfig c = Config(50.0);
+  c.holdoff_samples = 60;  // more than ΔT: one trigger per step
+  EventDetector plain(c);
+  c.motion_blank_samples = 100;
+  EventDetector blanked(c);
+  std::vector<std::int64_t> a, b;
+  for (int i = 0; i < 600; ++i) {
+    if (i == 200) {
+      plain.NotifyMotionStart();  // blank 0: no effect
+      blanked.NotifyMotionStart();
+    }
+    const Sample s = At(i, i >= 400 ? 20.0 : i >= 200 ? 10.0 : 0.0, 0.0);
+    if (auto t = plain.Push(s)) a.push_back(t->sample_index);
+    if (auto t = blanked.Push(s)) b.push_back(t->sample_index);
+  }
+  EXPECT_EQ(a, (std::vector<std::int64_t>{200, 400}));
+  EXPECT_EQ(b, (std::vector<std::int64_t>{400}));
+  // Reset ends a blank.
+  blanked.Reset();
+  blanked.NotifyMotionStart();
+  blanked.Reset();
+  std::vector<std::int64_t> after;
+  for (int i = 0; i < 200; ++i) {
+    if (auto t = blanked.Push(At(i, i >= 100 ? 10.0 : 0.0, 0.0))) after.push_back(t->sample_index);
+  }
+  EXPECT_EQ(after, (std::vector<std::int64_t>{100}));
+}
+
+TEST(EventDetectorTest, ThresholdPerContactState) {
+  // A 3 N step (H = 30 N/s) triggers in state "slide" (ΔF 20) and not in "free" (ΔF 40); a state
+  // not listed, or none set, takes delta_f (25: triggers).
+  DetectorConfig c = Config(25.0);
+  c.delta_f_by_state = {{"free", 40.0}, {"slide", 20.0}};
+  ASSERT_TRUE(ValidateDetectorConfig(c).ok());
+  auto steps = [&](std::string_view state, bool set) {
+    EventDetector d(c);
+    if (set) d.SetContactState(state);
+    int n = 0;
+    for (int i = 0; i < 400; ++i) n += d.Push(At(i, i >= 200 ? 3.0 : 0.0, 0.0)).has_value();
+    return n;
+  };
+  EXPECT_EQ(steps("slide", true), 1);
+  EXPECT_EQ(steps("free", true), 0);
+  EXPECT_EQ(steps("other", true), 1);
+  EXPECT_EQ(steps("", false), 1);
+  // The JSON reads it (seconds or samples for the blank); bad values name the field.
+  auto parsed = ParseDetectorConfig(
+      R"({"delta_f": 25, "delta_f_by_state": {"slide": 20, "free": 40}, "motion_blank_s": 0.1})",
+      Config(1.0));
+  ASSERT_TRUE(parsed.ok()) << parsed.status();
+  ASSERT_EQ(parsed->delta_f_by_state.size(), 2u);
+  EXPECT_EQ(parsed->delta_f_by_state[0].state, "free");  // sorted by name
+  EXPECT_EQ(parsed->delta_f_by_state[1].delta_f, 20.0);
+  EXPECT_EQ(parsed->motion_blank_samples, 50);
+  auto bad = ParseDetectorConfig(R"({"delta_f_by_state": {"slide": -2}})", Config(1.0));
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("detector.delta_f_by_state.slide = -2"), std::string::npos)
+      << bad.status();
+  c.motion_blank_samples = -1;
+  EXPECT_NE(ValidateDetectorConfig(c).message().find("motion_blank_samples"), std::string::npos);
+}
+
 TEST(EventDetectorTest, ValidationNamesTheField) {
   DetectorConfig c = Config(-1);
   auto s = ValidateDetectorConfig(c);

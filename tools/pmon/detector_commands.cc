@@ -4,7 +4,7 @@
 //   pmon detector calibrate --data D.pmds --folds 5 [--json] [--out DETECTOR.json]
 //        [--rule f1|sigma] [--tolerance-s 0.1] [--budget-per-min 0.5] [--exclude-after-last-label]
 //        [--delta-t-s 0.01,0.02,0.05,0.1,0.2,0.3333] [--holdoff-s 0.25,0.5,1]
-//        [--channels fx+fy,fz,norm]
+//        [--channels fx+fy,fz,norm] [--motion-blank-s 0,0.05,0.1] [--threshold-per-state]
 //   pmon detector score --data D.pmds --detector DETECTOR.json [--json] [--tolerance-s 0.1]
 #include <algorithm>
 #include <cmath>
@@ -27,14 +27,16 @@ namespace pmon::cli {
 namespace {
 
 struct CalibrateArgs {
-  std::string data, out, rule = "f1", delta_t, holdoff, channels;
+  std::string data, out, rule = "f1", delta_t, holdoff, channels, blank;
   int folds = 5;
   std::uint64_t seed = 20261217;
   double tolerance = 0.1, budget = 0.5, k_sigma = 3.0, quiet_margin = 0.5;
-  bool exclude_after_last = false, json = false;
+  bool exclude_after_last = false, json = false, per_state = false;
 };
 
-bool ParseList(const std::string& s, std::vector<double>* out, const char* flag) {
+// A comma-separated list of seconds, each > 0 (>= 0 with `zero_ok`).
+bool ParseList(const std::string& s, std::vector<double>* out, const char* flag,
+               bool zero_ok = false) {
   if (s.empty()) return true;
   out->clear();
   std::stringstream ss(s);
@@ -42,9 +44,10 @@ bool ParseList(const std::string& s, std::vector<double>* out, const char* flag)
   while (std::getline(ss, tok, ',')) {
     char* end = nullptr;
     const double v = std::strtod(tok.c_str(), &end);
-    if (end == tok.c_str() || *end != '\0' || !(v > 0)) {
+    if (end == tok.c_str() || *end != '\0' || !(zero_ok ? v >= 0 : v > 0)) {
       std::cerr << "pmon detector calibrate: " << flag << " = '" << s << "': '" << tok
-                << "'. Violated constraint: a list of numbers > 0 (seconds)\n";
+                << "'. Violated constraint: a list of numbers " << (zero_ok ? ">= 0" : "> 0")
+                << " (seconds)\n";
       return false;
     }
     out->push_back(v);
@@ -162,6 +165,7 @@ int RunCalibrate(const CalibrateArgs& a) {
   s.k_sigma = a.k_sigma;
   s.quiet_margin_s = a.quiet_margin;
   s.exclude_after_last_label = a.exclude_after_last;
+  s.threshold_per_state = a.per_state;
   if (a.rule == "sigma") {
     s.rule = eval::ThresholdRule::kSigmaRule;
   } else if (a.rule != "f1") {
@@ -170,7 +174,8 @@ int RunCalibrate(const CalibrateArgs& a) {
     return 2;
   }
   if (!ParseList(a.delta_t, &s.delta_t_s, "--delta-t-s") ||
-      !ParseList(a.holdoff, &s.holdoff_s, "--holdoff-s")) {
+      !ParseList(a.holdoff, &s.holdoff_s, "--holdoff-s") ||
+      !ParseList(a.blank, &s.motion_blank_s, "--motion-blank-s", true)) {
     return 2;
   }
   if (!a.channels.empty()) {
@@ -207,7 +212,8 @@ int RunCalibrate(const CalibrateArgs& a) {
       "max F1 of hits within ±" + std::to_string(a.tolerance) +
       " s with false alarms <= " + std::to_string(a.budget) + " per minute; threshold " +
       (s.rule == eval::ThresholdRule::kSigmaRule ? "mean + k·σ of H² over quiet samples"
-                                                 : "searched");
+                                                 : "searched") +
+      (a.per_state ? ", one or one per source state" : "");
   if (a.json) {
     nlohmann::json j = ReportJson(cv, trials, a.tolerance);
     j["folds"] = a.folds;
@@ -315,6 +321,12 @@ void AddDetectorCommands(CLI::App& app) {
   cal->add_option("--channels", a->channels,
                   "Candidate channel sets, e.g. fx+fy,fz,norm (default: every pair of present "
                   "axes and the force norm)");
+  cal->add_option("--motion-blank-s", a->blank,
+                  "Candidate blanks after the commanded motion start (the record's first label), "
+                  "s; 0: none (default 0)");
+  cal->add_flag("--threshold-per-state", a->per_state,
+                "Also search a ΔF per source contact state (delta_f_by_state: the monitor sets "
+                "the state it believes the cell is in)");
   cal->add_option("--out", a->out,
                   "Write the chosen detector JSON (pmon-monitor --detector, "
                   "pmon eval --detector) here");

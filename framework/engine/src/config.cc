@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <regex>
@@ -193,6 +194,15 @@ absl::StatusOr<DetectorConfig> DetectorFromMessage(const v1::DetectorConfig& m, 
   if (m.has_channel_x()) c.channel_x = m.channel_x();
   if (m.has_channel_y()) c.channel_y = m.channel_y();
   if (m.has_force_norm()) c.force_norm = m.force_norm();
+  PMON_RETURN_IF_ERROR(Time(w, "motion_blank", m.has_motion_blank_s(), m.motion_blank_s(),
+                            m.has_motion_blank_samples(), m.motion_blank_samples(), rate,
+                            c.motion_blank_samples));
+  if (!m.delta_f_by_state().empty()) {
+    c.delta_f_by_state.clear();
+    for (const auto& [state, df] : m.delta_f_by_state()) c.delta_f_by_state.push_back({state, df});
+    std::sort(c.delta_f_by_state.begin(), c.delta_f_by_state.end(),
+              [](const auto& a, const auto& b) { return a.state < b.state; });
+  }
   PMON_RETURN_IF_ERROR(ValidateDetectorConfig(c));
   return c;
 }

@@ -21,6 +21,7 @@ v1::DetectorConfig DetectorToMessage(const DetectorConfig& c) {
   m.set_channel_x(static_cast<v1::WrenchAxis::Name>(c.channel_x));  // checked before
   m.set_channel_y(static_cast<v1::WrenchAxis::Name>(c.channel_y));
   m.set_force_norm(c.force_norm);
+  m.set_motion_blank_samples(c.motion_blank_samples);
   return m;
 }
 
@@ -45,6 +46,7 @@ absl::Status ValidateDetectorConfig(const DetectorConfig& c) {
       PMON_OPTION_GT(delta_f, 0),
       PMON_OPTION_GE(holdoff_samples, 0),
       PMON_OPTION_GE(pretrigger_samples, 0),
+      PMON_OPTION_GE(motion_blank_samples, 0),
   };
   // The axes first, as code: an out-of-range enum number does not survive into the message.
   if (c.channel_x < 0 || c.channel_x >= kWrenchAxes) {
@@ -56,6 +58,17 @@ absl::Status ValidateDetectorConfig(const DetectorConfig& c) {
                          "0 <= channel_y <= 5");
   }
   PMON_RETURN_IF_ERROR(CheckOptions(DetectorToMessage(c), "detector", rules));
+  for (std::size_t i = 0; i < c.delta_f_by_state.size(); ++i) {
+    const auto& t = c.delta_f_by_state[i];
+    if (!(t.delta_f > 0)) {
+      return InvalidField("detector.delta_f_by_state." + t.state, t.delta_f, "delta_f > 0");
+    }
+    for (std::size_t j = 0; j < i; ++j) {
+      if (c.delta_f_by_state[j].state == t.state) {
+        return InvalidField("detector.delta_f_by_state", t.state, "each state at most once");
+      }
+    }
+  }
   if (c.delta_t_s * c.sample_rate_hz < 0.5) {
     return InvalidField("detector.delta_t_s", c.delta_t_s, "delta_t_s >= half a sample period");
   }
@@ -72,7 +85,17 @@ EventDetector::EventDetector(const DetectorConfig& config)
 void EventDetector::Reset() {
   count_ = 0;
   holdoff_until_ = -1;
+  blank_until_ = 0;
   last_h2_ = 0.0;
+  threshold2_ = config_.delta_f * config_.delta_f;
+}
+
+void EventDetector::SetContactState(std::string_view state) {
+  double df = config_.delta_f;
+  for (const auto& t : config_.delta_f_by_state) {
+    if (t.state == state) df = t.delta_f;
+  }
+  threshold2_ = df * df;
 }
 
 std::optional<Trigger> EventDetector::Push(const Sample& s) {
@@ -89,7 +112,7 @@ std::optional<Trigger> EventDetector::Push(const Sample& s) {
     const double hx = (fx - hist_x_[slot]) / dt;
     const double hy = config_.force_norm ? 0.0 : (fy - hist_y_[slot]) / dt;
     last_h2_ = hx * hx + hy * hy;
-    if (last_h2_ >= threshold2_ && i > holdoff_until_) {
+    if (last_h2_ >= threshold2_ && i > holdoff_until_ && i >= blank_until_) {
       trigger = Trigger{i, s.stamp_ns, last_h2_};
       holdoff_until_ = i + config_.holdoff_samples;
     }

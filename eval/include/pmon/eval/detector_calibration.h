@@ -29,10 +29,22 @@
 //     last label + quiet_margin_s, where a log often holds unlabelled activity.
 // Among thresholds that score equally (same channel set, ΔT and hold-off), the middle one of the
 // tied range is taken: the widest margin to the noise below and the events above.
+// Two inputs the controller has (event_detector.h), searched when asked:
+//   motion_blank_s: the record's first label is the commanded motion's start (NotifyMotionStart);
+//     each candidate blank (0: none) is tried with every combination above;
+//   threshold_per_state: the believed contact state is each label's state from that label on
+//     (SetContactState; i.e. the monitor tracks the state right). Per (channel set, ΔT, hold-off,
+//     blank), each source state's training trials are scored at every candidate threshold; for a
+//     price λ ∈ {0, 0.1, …, 10⁶} hits per false alarm each state takes the threshold maximising
+//     hits − λ·false alarms, the λ best by the criterion (summed counts) is scored exactly, and
+//     it competes with the single threshold. States no training trial starts in get delta_f,
+//     the largest candidate.
 // Each fold's chosen detector is then run (the real EventDetector) on its test trials; the
 // reported hits, misses, false alarms and lags are those test-fold figures. The detector written
 // out is the one the same search chooses on every trial.
 //
+// Scoring (ScoreDetector, Triggers) always notifies the motion start at the first label and sets
+// each label's state, so a detector with a blank or per-state thresholds is scored as searched.
 // Cost: H² of every sample is computed once per (channel set, ΔT) with the real detector; a
 // search step scans only the samples above the 90th percentile of that series (label-free
 // storage cutoff), so the grid costs little more than one pass per candidate channel set and ΔT.
@@ -62,6 +74,10 @@ struct DetectorSearch {
   double sample_rate_hz = 0;  // the records' (dataset header)
   std::vector<double> delta_t_s = {0.01, 0.02, 0.05, 0.1, 0.2, 1.0 / 3.0};
   std::vector<double> holdoff_s = {0.25, 0.5, 1.0};
+  // Blanks after the commanded motion start (event_detector.h motion_blank_samples), s; 0: none.
+  std::vector<double> motion_blank_s = {0.0};
+  // Also search a threshold per source state (DetectorConfig::delta_f_by_state), see above.
+  bool threshold_per_state = false;
   // Channel sets; empty: every pair of the axes present and the force norm.
   std::vector<ChannelSet> channels;
   ThresholdRule rule = ThresholdRule::kF1Search;

@@ -10,7 +10,17 @@
 // it sees a contact made or lost whatever its direction, and ignores a force that only turns.
 //
 // After a trigger the detector holds off for `holdoff_samples` (the event window fills meanwhile:
-// one event → one window → one verdict). Units: N and s; ΔF in N/s·s = N (H is N/s, ΔF is compared
+// one event → one window → one verdict).
+//
+// Two inputs the controller has and the force does not (both optional, both off by default):
+//  - NotifyMotionStart(): the controller commands a new motion. For `motion_blank_samples` from
+//    there no sample triggers (the commanded motion's own force transient — friction building
+//    up, the arm accelerating — is not a contact change); H keeps being computed, so after the
+//    blank H compares samples of the new motion with each other once the blank is ≥ ΔT.
+//  - SetContactState(name): the contact state the monitor believes the cell is in (from the
+//    DEC, or its own verdicts). With `delta_f_by_state` the threshold is that state's ΔF (a state
+//    not listed, or no state set: `delta_f`) — a separation or a landing out of one state steps
+//    the force far more than a slide out of another. Units: N and s; ΔF in N/s·s = N (H is N/s, ΔF is compared
 // with H so its unit is N/s; the paper quotes it as "9.5 N" for ΔT = 1/3 s).
 //
 // Allocation: construction only. Not thread-safe (one detector per stream).
@@ -18,6 +28,8 @@
 #include <cstdint>
 #include <optional>
 #include <span>
+#include <string>
+#include <string_view>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -34,11 +46,18 @@ struct DetectorConfig {
   int channel_x = kFx;
   int channel_y = kFy;
   bool force_norm = false;  // watch ‖(fx, fy, fz)‖ instead of channel_x, channel_y
+  int motion_blank_samples = 0;  // no trigger for this long after NotifyMotionStart()
+  struct StateThreshold {
+    std::string state;  // a contact state's name (TaskModel)
+    double delta_f = 0;
+  };
+  std::vector<StateThreshold> delta_f_by_state;  // ΔF while in that state (SetContactState)
 };
 
 // Checks the rule table of pmon.v1.DetectorConfig (event_detector.cc): sample_rate_hz > 0,
 // delta_t_s > 0 and at least half a sample period, delta_f > 0, holdoff_samples >= 0,
-// pretrigger_samples >= 0, channels 0…5. INVALID_ARGUMENT "detector.<field> = <v>. Violated
+// pretrigger_samples >= 0, channels 0…5, motion_blank_samples >= 0, every per-state delta_f > 0
+// and no state listed twice. INVALID_ARGUMENT "detector.<field> = <v>. Violated
 // constraint: <rule>".
 absl::Status ValidateDetectorConfig(const DetectorConfig& c);
 
@@ -58,6 +77,12 @@ class EventDetector {
   // fx, fy and fz all are.
   std::optional<Trigger> Push(const Sample& s);
   void Reset();
+  // The controller commands a motion now (before the Push of its first sample): the next
+  // motion_blank_samples samples do not trigger. A running hold-off is kept.
+  void NotifyMotionStart() { blank_until_ = count_ + config_.motion_blank_samples; }
+  // The threshold of contact state `state` from now on (delta_f_by_state; `delta_f` when the
+  // state is not listed or empty). No allocation: a scan of the listed states.
+  void SetContactState(std::string_view state);
   // Ends a running hold-off (the history is kept): the next sample may trigger.
   void ReleaseHoldoff() { holdoff_until_ = -1; }
 
@@ -74,6 +99,7 @@ class EventDetector {
   std::vector<double> hist_x_, hist_y_;  // ring of the last `lag_` values (force_norm: x only)
   std::int64_t count_ = 0;               // valid samples pushed
   std::int64_t holdoff_until_ = -1;
+  std::int64_t blank_until_ = 0;  // samples with count < this do not trigger
   double last_h2_ = 0.0;
 };
 
