@@ -19,6 +19,7 @@ namespace {
 constexpr double kStoredQuantile = 0.90;
 constexpr double kSearchLowQuantile = 0.95;
 constexpr int kThresholdSteps = 16;
+constexpr double kStateBeliefLagS = 0.5;  // see StatesOf
 
 struct Change {
   std::int64_t index;
@@ -153,9 +154,17 @@ std::vector<std::int64_t> TriggersOf(const DetectorConfig& config, const std::ve
   return out;
 }
 
-std::vector<std::pair<std::int64_t, std::string>> StatesOf(const pmon::v1::TrialRecord& r) {
+// The believed contact state over a record: the first label's from its sample, each later
+// label's from kStateBeliefLagS after it (the monitor names a change one observation window after
+// detecting it, so the change itself is detected with the source state's threshold).
+std::vector<std::pair<std::int64_t, std::string>> StatesOf(const pmon::v1::TrialRecord& r,
+                                                           double rate) {
   std::vector<std::pair<std::int64_t, std::string>> out;
-  for (const auto& l : r.labels()) out.emplace_back(l.index(), l.state());
+  const std::int64_t lag = std::llround(kStateBeliefLagS * rate);
+  for (int i = 0; i < r.labels_size(); ++i) {
+    const auto& l = r.labels(i);
+    out.emplace_back(l.index() + (i > 0 ? lag : 0), l.state());
+  }
   return out;
 }
 
@@ -444,7 +453,7 @@ Rec ToRec(const pmon::v1::TrialRecord& r, double rate) {
     if (!l.event().empty()) out.changes.push_back({l.index(), l.event()});
   }
   out.first = r.labels_size() > 0 ? r.labels(0).index() : 0;
-  out.states = StatesOf(r);
+  out.states = StatesOf(r, rate);
   out.minutes = static_cast<double>(out.samples.size() - out.first) / rate / 60.0;
   return out;
 }
@@ -484,7 +493,8 @@ void DetectionCounts::Add(const DetectionCounts& o) {
 std::vector<std::int64_t> Triggers(const DetectorConfig& config,
                                    const pmon::v1::TrialRecord& record) {
   return TriggersOf(config, ToSamples(record.samples()),
-                    record.labels_size() > 0 ? record.labels(0).index() : 0, StatesOf(record));
+                    record.labels_size() > 0 ? record.labels(0).index() : 0,
+                    StatesOf(record, config.sample_rate_hz));
 }
 
 DetectionReport ScoreDetector(const DetectorConfig& config,

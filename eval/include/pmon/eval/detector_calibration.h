@@ -32,8 +32,9 @@
 // Two inputs the controller has (event_detector.h), searched when asked:
 //   motion_blank_s: the record's first label is the commanded motion's start (NotifyMotionStart);
 //     each candidate blank (0: none) is tried with every combination above;
-//   threshold_per_state: the believed contact state is each label's state from that label on
-//     (SetContactState; i.e. the monitor tracks the state right). Per (channel set, ΔT, hold-off,
+//   threshold_per_state: the believed contact state (SetContactState) is the first label's from
+//     that label, each later label's from 0.5 s after it (the monitor tracks the state right, and
+//     names a change about one observation window after detecting it). Per (channel set, ΔT, hold-off,
 //     blank), each source state's training trials are scored at every candidate threshold; for a
 //     price λ ∈ {0, 0.1, …, 10⁶} hits per false alarm each state takes the threshold maximising
 //     hits − λ·false alarms, the λ best by the criterion (summed counts) is scored exactly, and
