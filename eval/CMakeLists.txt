@@ -91,3 +91,22 @@ if(PMON_BUILD_TESTS AND TARGET pmon_sim AND TARGET pmon_hmm)
     PASS_REGULAR_EXPRESSION "\"robustness\":{\"test\":[^}]*\"monitors\":{\"hmm\":{\"accuracy\":[01].*\"fusion\":{\"product\":{\"accuracy\":[01].*\"baselines\":{\"majority\":{\"accuracy\":[01].*\"lambda_choice\":{\"lambda_us\":[0-9]"
     FAIL_REGULAR_EXPRESSION "pmon eval:")
 endif()
+
+# `pmon detector calibrate` on the simulator's own events: whole record-hold trials of all 25
+# events (4 each, seed 7), a threshold per source state searched, 4 folds by trial. Measured
+# 42 / 100 hits within ±0.1 s at 2.7 false alarms per minute (one threshold: 21 / 100 at 0.7);
+# the floor is 30 %, at most 4 per minute (docs/recorded-logs.md §3 says why not 95 %).
+if(PMON_BUILD_TESTS AND TARGET pmon_sim)
+  set(_det_sim ${CMAKE_BINARY_DIR}/detector_sim_data)
+  file(MAKE_DIRECTORY ${_det_sim})
+  add_test(NAME detector_sim_data
+    COMMAND $<TARGET_FILE:pmon> simulate --task ${CMAKE_SOURCE_DIR}/tasks/l_shape_planar.textproto
+            --examples-per-event 4 --seed 7 --record-hold --quiet --out ${_det_sim}/held7.pmds)
+  set_tests_properties(detector_sim_data PROPERTIES FIXTURES_SETUP detector_sim)
+  add_test(NAME detector_calibrate_finds_the_simulators_events
+    COMMAND ${CMAKE_COMMAND} -DPMON=$<TARGET_FILE:pmon>
+            "-DARGS=detector;calibrate;--data;${_det_sim}/held7.pmds;--folds;4;--threshold-per-state;--motion-blank-s;0,0.1;--holdoff-s;0.75;--json"
+            -DMIN_HIT_RATE=0.30 -DMAX_FA_PER_MIN=4 -P ${CMAKE_CURRENT_SOURCE_DIR}/test/detector_floor.cmake)
+  set_tests_properties(detector_calibrate_finds_the_simulators_events PROPERTIES
+    FIXTURES_REQUIRED detector_sim)
+endif()

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
+#include <tuple>
 #include <utility>
 #include <nlohmann/json.hpp>
 
@@ -168,6 +170,18 @@ std::vector<std::pair<std::int64_t, std::string>> StatesOf(const pmon::v1::Trial
   return out;
 }
 
+struct StateCandidate {
+  ChannelSet ch;
+  double delta_f;
+  DetectionCounts counts;  // of the state's training trials
+};
+
+struct PerState {
+  FoldChoice single;  // the best single threshold at this ΔT, hold-off and blank
+  bool have_single = false;
+  std::vector<std::vector<StateCandidate>> per_state;  // by state id
+};
+
 class Search {
  public:
   Search(std::vector<Rec> recs, const DetectorSearch& s) : recs_(std::move(recs)), s_(s) {}
@@ -279,6 +293,8 @@ class Search {
     for (int r : train) {
       if (recs_[r].source_state >= 0) seen[recs_[r].source_state] = true;
     }
+    // (ΔT, hold-off, blank, channel set: x, y, norm; −1, −1, 0 with channels_per_state)
+    std::map<std::tuple<double, double, double, int, int, bool>, PerState> per_state;
     for (const Combo& c : combos_) {
       const std::vector<double> thresholds = Thresholds(c, train);
       if (thresholds.empty()) continue;
@@ -306,45 +322,73 @@ class Search {
             have = true;
           }
           if (!s_.threshold_per_state) continue;
-          // A threshold per source state: for a price λ of a false alarm in hits, each state takes
-          // the threshold maximising hits − λ·false alarms (ties: the middle one); the λ whose
-          // summed counts are best by the criterion is scored exactly.
-          FoldChoice pick;
-          bool have_pick = false;
-          for (double lambda : {0.0, 0.1, 0.3, 1.0, 3.0, 10.0, 30.0, 100.0, 1e6}) {
-            DetectorConfig cfg = Config(s_, c, thresholds.back(), hs, bs);
-            DetectionCounts sum;
-            for (std::size_t st = 0; st < seen.size(); ++st) {
-              if (!seen[st]) continue;
-              double top = -std::numeric_limits<double>::infinity();
-              std::vector<std::size_t> at;
-              for (std::size_t k = 0; k < thresholds.size(); ++k) {
-                const DetectionCounts& x = by_state[k][st];
-                const double v = x.hits - lambda * x.false_alarms;
-                if (v > top) {
-                  top = v;
-                  at = {k};
-                } else if (v == top) {
-                  at.push_back(k);
-                }
-              }
-              const std::size_t k = at[at.size() / 2];
-              sum.Add(by_state[k][st]);
-              cfg.delta_f_by_state.push_back({state_names_[st], thresholds[k]});
-            }
-            std::sort(cfg.delta_f_by_state.begin(), cfg.delta_f_by_state.end(),
-                      [](const auto& a, const auto& b) { return a.state < b.state; });
-            if (!have_pick || Better(sum, pick.train, budget)) {
-              pick = {cfg, sum};
-              have_pick = true;
+          const bool any = s_.channels_per_state;
+          PerState& ps = per_state[{c.delta_t_s, hs, bs, any ? -1 : c.ch.x, any ? -1 : c.ch.y,
+                                    !any && c.ch.force_norm}];
+          ps.per_state.resize(seen.size());
+          if (!ps.have_single || Better(mid.train, ps.single.train, budget)) {
+            ps.single = mid;
+            ps.have_single = true;
+          }
+          if (any && c.ch.force_norm) continue;  // per-state channels are axes
+          for (std::size_t st = 0; st < seen.size(); ++st) {
+            if (!seen[st]) continue;
+            for (std::size_t k = 0; k < thresholds.size(); ++k) {
+              ps.per_state[st].push_back({c.ch, thresholds[k], by_state[k][st]});
             }
           }
-          if (!have_pick) continue;
-          ++n;
-          pick.train = Score(c, pick.detector, train, nullptr);  // exact
-          if (Better(pick.train, best.train, budget)) best = pick;
         }
       }
+    }
+    // A threshold per source state, for each channel set (or, channels_per_state, across them),
+    // ΔT, hold-off and blank: for a price λ of a false alarm in hits, each state takes the
+    // threshold (and channel set) maximising hits − λ·false alarms (ties: the middle threshold of
+    // the first tied channel set); the λ whose summed counts are best by the criterion is scored
+    // exactly (the real detector) and competes with the rest.
+    for (auto& [key, ps] : per_state) {
+      if (!ps.have_single) continue;
+      DetectorConfig base = ps.single.detector;  // states not listed: the best single threshold
+      if (s_.channels_per_state && base.force_norm) {
+        base.force_norm = false;
+        base.channel_x = kFx;
+        base.channel_y = kFy;
+      }
+      FoldChoice pick;
+      bool have_pick = false;
+      for (double lambda : {0.0, 0.1, 0.3, 1.0, 3.0, 10.0, 30.0, 100.0, 1e6}) {
+        DetectorConfig cfg = base;
+        DetectionCounts sum;
+        for (std::size_t st = 0; st < ps.per_state.size(); ++st) {
+          const std::vector<StateCandidate>& cand = ps.per_state[st];
+          if (cand.empty()) continue;
+          double top = -std::numeric_limits<double>::infinity();
+          for (const StateCandidate& x : cand) {
+            top = std::max(top, x.counts.hits - lambda * x.counts.false_alarms);
+          }
+          std::vector<std::size_t> at;
+          for (std::size_t i = 0; i < cand.size(); ++i) {
+            const StateCandidate& x = cand[i];
+            if (x.counts.hits - lambda * x.counts.false_alarms != top) continue;
+            if (!at.empty() && (x.ch.x != cand[at[0]].ch.x || x.ch.y != cand[at[0]].ch.y)) continue;
+            at.push_back(i);
+          }
+          const StateCandidate& x = cand[at[at.size() / 2]];
+          sum.Add(x.counts);
+          const bool own = s_.channels_per_state;
+          cfg.delta_f_by_state.push_back(
+              {state_names_[st], x.delta_f, own ? x.ch.x : -1, own ? x.ch.y : -1});
+        }
+        std::sort(cfg.delta_f_by_state.begin(), cfg.delta_f_by_state.end(),
+                  [](const auto& a, const auto& b) { return a.state < b.state; });
+        if (!have_pick || Better(sum, pick.train, budget)) {
+          pick = {cfg, sum};
+          have_pick = true;
+        }
+      }
+      if (!have_pick) continue;
+      ++n;
+      pick.train = ScoreReal(pick.detector, train);
+      if (Better(pick.train, best.train, budget)) best = pick;
     }
     if (candidates) *candidates = n;
     return best;
@@ -394,35 +438,27 @@ class Search {
     return thresholds;
   }
 
-  // Equivalent to running EventDetector(cfg) over the records (TriggersOf), from the stored
-  // points; falls back to the real detector when a threshold is under the storage cutoff.
-  // `per_state` (optional): the counts of each source state's trials, indexed by state id.
+  // Equivalent to running EventDetector(cfg) (one threshold, the combination's channels) over
+  // the records (TriggersOf), from the stored points; falls back to the real detector when the
+  // threshold is under the storage cutoff. `per_state` (optional): the counts of each source
+  // state's trials, indexed by state id.
   DetectionCounts Score(const Combo& c, const DetectorConfig& cfg, const std::vector<int>& train,
                         std::vector<DetectionCounts>* per_state) {
     DetectionCounts counts;
     if (per_state) per_state->assign(state_names_.size(), DetectionCounts{});
-    // Squared thresholds per state id (the default for states not listed).
-    thr2_.assign(state_names_.size() + 1, cfg.delta_f * cfg.delta_f);
-    double min_thr2 = thr2_.back();
-    for (const auto& t : cfg.delta_f_by_state) {
-      for (std::size_t i = 0; i < state_names_.size(); ++i) {
-        if (state_names_[i] == t.state) thr2_[i] = t.delta_f * t.delta_f;
-      }
-      min_thr2 = std::min(min_thr2, t.delta_f * t.delta_f);
-    }
+    const double thr2 = cfg.delta_f * cfg.delta_f;
     const std::int64_t tol = std::llround(s_.tolerance_s * s_.sample_rate_hz);
     std::vector<std::int64_t> triggers;
     for (int r : train) {
       const Rec& rec = recs_[r];
       triggers.clear();
-      if (min_thr2 < c.cutoff_h2) {
+      if (thr2 < c.cutoff_h2) {
         triggers = TriggersOf(cfg, rec.samples, rec.first, rec.states);
       } else {
         std::int64_t until = -1;
         const std::int64_t blank_until = c.first_count[r] + cfg.motion_blank_samples;
         for (const Point& p : c.points[r]) {
           if (p.index < rec.first) continue;
-          const double thr2 = p.state >= 0 ? thr2_[p.state] : thr2_.back();
           if (p.h2 >= thr2 && p.count > until && p.count >= blank_until) {
             triggers.push_back(p.index);
             until = p.count + cfg.holdoff_samples;
@@ -438,11 +474,25 @@ class Search {
     return counts;
   }
 
+  // The real detector over the records `train`.
+  DetectionCounts ScoreReal(const DetectorConfig& cfg, const std::vector<int>& train) const {
+    DetectionCounts counts;
+    const std::int64_t tol = std::llround(s_.tolerance_s * s_.sample_rate_hz);
+    for (int r : train) {
+      const Rec& rec = recs_[r];
+      DetectionCounts one;
+      Match(rec.changes, TriggersOf(cfg, rec.samples, rec.first, rec.states), tol,
+            s_.sample_rate_hz, one, nullptr, nullptr);
+      one.minutes = rec.minutes;
+      counts.Add(one);
+    }
+    return counts;
+  }
+
   std::vector<Rec> recs_;
   const DetectorSearch& s_;
   std::vector<Combo> combos_;
   std::vector<std::string> state_names_;
-  std::vector<double> thr2_;  // Score's scratch
 };
 
 Rec ToRec(const pmon::v1::TrialRecord& r, double rate) {
@@ -584,7 +634,13 @@ std::string DetectorJson(const DetectorConfig& c) {
   j["holdoff_samples"] = c.holdoff_samples;
   j["pretrigger_samples"] = c.pretrigger_samples;
   if (c.motion_blank_samples > 0) j["motion_blank_samples"] = c.motion_blank_samples;
-  for (const auto& t : c.delta_f_by_state) j["delta_f_by_state"][t.state] = t.delta_f;
+  for (const auto& t : c.delta_f_by_state) {
+    j["delta_f_by_state"][t.state] = t.delta_f;
+    if (t.channel_x >= 0) {
+      j["channels_by_state"][t.state] =
+          ChannelSetName({t.channel_x, t.channel_y < 0 ? t.channel_x : t.channel_y, false});
+    }
+  }
   if (c.force_norm) {
     j["force_norm"] = true;
   } else {

@@ -5,6 +5,7 @@
 //        [--rule f1|sigma] [--tolerance-s 0.1] [--budget-per-min 0.5] [--exclude-after-last-label]
 //        [--delta-t-s 0.01,0.02,0.05,0.1,0.2,0.3333] [--holdoff-s 0.25,0.5,1]
 //        [--channels fx+fy,fz,norm] [--motion-blank-s 0,0.05,0.1] [--threshold-per-state]
+//        [--channels-per-state]
 //   pmon detector score --data D.pmds --detector DETECTOR.json [--json] [--tolerance-s 0.1]
 #include <algorithm>
 #include <cmath>
@@ -31,7 +32,8 @@ struct CalibrateArgs {
   int folds = 5;
   std::uint64_t seed = 20261217;
   double tolerance = 0.1, budget = 0.5, k_sigma = 3.0, quiet_margin = 0.5;
-  bool exclude_after_last = false, json = false, per_state = false;
+  bool exclude_after_last = false, json = false, per_state = false,
+       channels_per_state = false;
 };
 
 // A comma-separated list of seconds, each > 0 (>= 0 with `zero_ok`).
@@ -165,7 +167,8 @@ int RunCalibrate(const CalibrateArgs& a) {
   s.k_sigma = a.k_sigma;
   s.quiet_margin_s = a.quiet_margin;
   s.exclude_after_last_label = a.exclude_after_last;
-  s.threshold_per_state = a.per_state;
+  s.threshold_per_state = a.per_state || a.channels_per_state;
+  s.channels_per_state = a.channels_per_state;
   if (a.rule == "sigma") {
     s.rule = eval::ThresholdRule::kSigmaRule;
   } else if (a.rule != "f1") {
@@ -327,6 +330,8 @@ void AddDetectorCommands(CLI::App& app) {
   cal->add_flag("--threshold-per-state", a->per_state,
                 "Also search a ΔF per source contact state (delta_f_by_state: the monitor sets "
                 "the state it believes the cell is in)");
+  cal->add_flag("--channels-per-state", a->channels_per_state,
+                "With --threshold-per-state: also a channel set per state (channels_by_state)");
   cal->add_option("--out", a->out,
                   "Write the chosen detector JSON (pmon-monitor --detector, "
                   "pmon eval --detector) here");

@@ -8,6 +8,7 @@
 #include <regex>
 #include <sstream>
 
+#include "pmon/framework/features.h"
 #include "pmon/framework/pipeline.h"
 #include "pmon/framework/status.h"
 
@@ -200,8 +201,27 @@ absl::StatusOr<DetectorConfig> DetectorFromMessage(const v1::DetectorConfig& m, 
   if (!m.delta_f_by_state().empty()) {
     c.delta_f_by_state.clear();
     for (const auto& [state, df] : m.delta_f_by_state()) c.delta_f_by_state.push_back({state, df});
+    for (auto& t : c.delta_f_by_state) {
+      const auto ch = m.channels_by_state().find(t.state);
+      if (ch == m.channels_by_state().end()) continue;
+      const std::string_view text = ch->second;
+      const auto plus = text.find('+');
+      t.channel_x = AxisFromName(text.substr(0, plus));
+      t.channel_y =
+          plus == std::string_view::npos ? t.channel_x : AxisFromName(text.substr(plus + 1));
+      if (t.channel_x < 0 || t.channel_y < 0) {
+        return InvalidOption(w, "channels_by_state." + t.state, ch->second,
+                             "AXIS or AXIS+AXIS of fx fy fz tx ty tz");
+      }
+    }
     std::sort(c.delta_f_by_state.begin(), c.delta_f_by_state.end(),
               [](const auto& a, const auto& b) { return a.state < b.state; });
+  }
+  for (const auto& [state, text] : m.channels_by_state()) {
+    if (!m.delta_f_by_state().contains(state)) {
+      return InvalidOption(w, "channels_by_state." + state, text,
+                           "a state of delta_f_by_state");
+    }
   }
   PMON_RETURN_IF_ERROR(ValidateDetectorConfig(c));
   return c;

@@ -10,6 +10,8 @@ namespace pmon {
 
 namespace {
 
+constexpr int kNormSlot = kWrenchAxes;  // the ring of the force norm
+
 // The struct as its message, for the rule table (channels must already be in 0…5).
 v1::DetectorConfig DetectorToMessage(const DetectorConfig& c) {
   v1::DetectorConfig m;
@@ -63,6 +65,15 @@ absl::Status ValidateDetectorConfig(const DetectorConfig& c) {
     if (!(t.delta_f > 0)) {
       return InvalidField("detector.delta_f_by_state." + t.state, t.delta_f, "delta_f > 0");
     }
+    for (int ch : {t.channel_x, t.channel_y}) {
+      if (ch < -1 || ch >= kWrenchAxes) {
+        return InvalidField("detector.channels_by_state." + t.state, ch, "an axis 0…5");
+      }
+      if (ch >= 0 && c.force_norm) {
+        return InvalidField("detector.channels_by_state." + t.state, ch,
+                            "no per-state channels with force_norm");
+      }
+    }
     for (std::size_t j = 0; j < i; ++j) {
       if (c.delta_f_by_state[j].state == t.state) {
         return InvalidField("detector.delta_f_by_state", t.state, "each state at most once");
@@ -79,46 +90,58 @@ EventDetector::EventDetector(const DetectorConfig& config)
     : config_(config),
       lag_(std::max(1, static_cast<int>(std::lround(config.delta_t_s * config.sample_rate_hz)))),
       threshold2_(config.delta_f * config.delta_f),
-      hist_x_(lag_),
-      hist_y_(lag_) {}
+      cx_(config.force_norm ? kNormSlot : config.channel_x),
+      cy_(config.force_norm ? kNormSlot : config.channel_y),
+      hist_(static_cast<std::size_t>(kWrenchAxes + 1) * lag_) {}
 
 void EventDetector::Reset() {
   count_ = 0;
   holdoff_until_ = -1;
   blank_until_ = 0;
   last_h2_ = 0.0;
-  threshold2_ = config_.delta_f * config_.delta_f;
+  SetContactState("");
 }
 
 void EventDetector::SetContactState(std::string_view state) {
   double df = config_.delta_f;
+  int cx = config_.force_norm ? kNormSlot : config_.channel_x;
+  int cy = config_.force_norm ? kNormSlot : config_.channel_y;
   for (const auto& t : config_.delta_f_by_state) {
-    if (t.state == state) df = t.delta_f;
+    if (t.state != state) continue;
+    df = t.delta_f;
+    if (t.channel_x >= 0) cx = t.channel_x;
+    if (t.channel_y >= 0) cy = t.channel_y;
   }
   threshold2_ = df * df;
+  cx_ = cx;
+  cy_ = cy;
 }
 
 std::optional<Trigger> EventDetector::Push(const Sample& s) {
   // With force_norm, y is the same value as x and its H is not added (below).
-  const double fx = config_.force_norm ? ForceNorm(s) : s.wrench[config_.channel_x];
-  const double fy = config_.force_norm ? fx : s.wrench[config_.channel_y];
+  const double norm = config_.force_norm ? ForceNorm(s) : 0.0;
+  const double fx = cx_ == kNormSlot ? norm : s.wrench[cx_];
+  const double fy = cy_ == kNormSlot ? norm : s.wrench[cy_];
   if (std::isnan(fx) || std::isnan(fy)) return std::nullopt;
   const std::int64_t i = count_++;
   const std::size_t slot = static_cast<std::size_t>(i % lag_);
+  const auto ring = [&](int a) -> double& {
+    return hist_[static_cast<std::size_t>(a) * static_cast<std::size_t>(lag_) + slot];
+  };
   std::optional<Trigger> trigger;
   if (i >= lag_) {
     // The sample ΔT ago sits in the slot this sample is about to overwrite.
     const double dt = static_cast<double>(lag_) / config_.sample_rate_hz;
-    const double hx = (fx - hist_x_[slot]) / dt;
-    const double hy = config_.force_norm ? 0.0 : (fy - hist_y_[slot]) / dt;
+    const double hx = (fx - ring(cx_)) / dt;
+    const double hy = config_.force_norm ? 0.0 : (fy - ring(cy_)) / dt;
     last_h2_ = hx * hx + hy * hy;
     if (last_h2_ >= threshold2_ && i > holdoff_until_ && i >= blank_until_) {
       trigger = Trigger{i, s.stamp_ns, last_h2_};
       holdoff_until_ = i + config_.holdoff_samples;
     }
   }
-  hist_x_[slot] = fx;
-  hist_y_[slot] = fy;
+  for (int a = 0; a < kWrenchAxes; ++a) ring(a) = s.wrench[a];
+  ring(kNormSlot) = norm;
   return trigger;
 }
 

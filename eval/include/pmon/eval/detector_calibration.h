@@ -38,8 +38,9 @@
 //     blank), each source state's training trials are scored at every candidate threshold; for a
 //     price λ ∈ {0, 0.1, …, 10⁶} hits per false alarm each state takes the threshold maximising
 //     hits − λ·false alarms, the λ best by the criterion (summed counts) is scored exactly, and
-//     it competes with the single threshold. States no training trial starts in get delta_f,
-//     the largest candidate.
+//     it competes with the single threshold (per channel set, ΔT, hold-off and blank; with
+//     channels_per_state each state also picks its channel set among those of one ΔT). States no
+//     training trial starts in get the best single threshold's channels and ΔF.
 // Each fold's chosen detector is then run (the real EventDetector) on its test trials; the
 // reported hits, misses, false alarms and lags are those test-fold figures. The detector written
 // out is the one the same search chooses on every trial.
@@ -79,6 +80,9 @@ struct DetectorSearch {
   std::vector<double> motion_blank_s = {0.0};
   // Also search a threshold per source state (DetectorConfig::delta_f_by_state), see above.
   bool threshold_per_state = false;
+  // With threshold_per_state: also a channel set per state (DetectorConfig channels_by_state),
+  // chosen across the channel sets of one ΔT.
+  bool channels_per_state = false;
   // Channel sets; empty: every pair of the axes present and the force norm.
   std::vector<ChannelSet> channels;
   ThresholdRule rule = ThresholdRule::kF1Search;

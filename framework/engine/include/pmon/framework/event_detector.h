@@ -18,9 +18,11 @@
 //    up, the arm accelerating — is not a contact change); H keeps being computed, so after the
 //    blank H compares samples of the new motion with each other once the blank is ≥ ΔT.
 //  - SetContactState(name): the contact state the monitor believes the cell is in (from the
-//    DEC, or its own verdicts). With `delta_f_by_state` the threshold is that state's ΔF (a state
-//    not listed, or no state set: `delta_f`) — a separation or a landing out of one state steps
-//    the force far more than a slide out of another. Units: N and s; ΔF in N/s·s = N (H is N/s, ΔF is compared
+//    DEC, or its own verdicts). With `delta_f_by_state` the threshold is that state's ΔF, and the
+//    channels that state's when it names them (a state not listed, or no state set: `delta_f`,
+//    channel_x, channel_y) — a separation or a landing out of one state steps the force far more
+//    than a slide out of another, and some changes show only in an out-of-plane torque. The
+//    detector keeps ΔT of history of all six axes, so a switch of channels needs no refill. Units: N and s; ΔF in N/s·s = N (H is N/s, ΔF is compared
 // with H so its unit is N/s; the paper quotes it as "9.5 N" for ΔT = 1/3 s).
 //
 // Allocation: construction only. Not thread-safe (one detector per stream).
@@ -50,6 +52,7 @@ struct DetectorConfig {
   struct StateThreshold {
     std::string state;  // a contact state's name (TaskModel)
     double delta_f = 0;
+    int channel_x = -1, channel_y = -1;  // −1: the config's channel_x, channel_y
   };
   std::vector<StateThreshold> delta_f_by_state;  // ΔF while in that state (SetContactState)
 };
@@ -57,7 +60,7 @@ struct DetectorConfig {
 // Checks the rule table of pmon.v1.DetectorConfig (event_detector.cc): sample_rate_hz > 0,
 // delta_t_s > 0 and at least half a sample period, delta_f > 0, holdoff_samples >= 0,
 // pretrigger_samples >= 0, channels 0…5, motion_blank_samples >= 0, every per-state delta_f > 0
-// and no state listed twice. INVALID_ARGUMENT "detector.<field> = <v>. Violated
+// and no state listed twice, per-state channels −1 or 0…5 and not with force_norm. INVALID_ARGUMENT "detector.<field> = <v>. Violated
 // constraint: <rule>".
 absl::Status ValidateDetectorConfig(const DetectorConfig& c);
 
@@ -96,7 +99,10 @@ class EventDetector {
   DetectorConfig config_;
   int lag_;
   double threshold2_;
-  std::vector<double> hist_x_, hist_y_;  // ring of the last `lag_` values (force_norm: x only)
+  int cx_, cy_;  // the channels watched now (force_norm: kNormSlot)
+  // Rings of the last `lag_` values of the six axes and (force_norm) the force norm: slot
+  // a·lag_ + i.
+  std::vector<double> hist_;
   std::int64_t count_ = 0;               // valid samples pushed
   std::int64_t holdoff_until_ = -1;
   std::int64_t blank_until_ = 0;  // samples with count < this do not trigger
