@@ -190,6 +190,42 @@ TEST(EventDetectorTest, ThresholdPerContactState) {
   EXPECT_NE(ValidateDetectorConfig(c).message().find("motion_blank_samples"), std::string::npos);
 }
 
+TEST(EventDetectorTest, ChannelsPerContactState) {
+  // A 3 N step in tx only (H = 30 N·m/s): the default channels fx, fy never see it; in state "g4"
+  // the detector watches tx (history of all six axes is kept, so the switch at sample 100, after
+  // ΔT of history, needs no refill) and triggers at the step.
+  DetectorConfig c = Config(20.0);
+  c.delta_f_by_state = {{"g4", 20.0, kTx, kTx}};
+  ASSERT_TRUE(ValidateDetectorConfig(c).ok());
+  auto run = [&](bool in_g4) {
+    EventDetector d(c);
+    std::vector<std::int64_t> t;
+    for (int i = 0; i < 400; ++i) {
+      if (i == 100 && in_g4) d.SetContactState("g4");
+      Sample s = At(i, 0.0, 0.0);
+      s.wrench[kTx] = i >= 200 ? 3.0 : 0.0;
+      if (auto x = d.Push(s)) t.push_back(x->sample_index);
+    }
+    return t;
+  };
+  EXPECT_EQ(run(true), (std::vector<std::int64_t>{200}));
+  EXPECT_TRUE(run(false).empty());
+  auto parsed = ParseDetectorConfig(
+      R"({"delta_f_by_state": {"g4": 20}, "channels_by_state": {"g4": "tx"}})", Config(1.0));
+  ASSERT_TRUE(parsed.ok()) << parsed.status();
+  EXPECT_EQ(parsed->delta_f_by_state[0].channel_x, kTx);
+  EXPECT_EQ(parsed->delta_f_by_state[0].channel_y, kTx);
+  auto orphan = ParseDetectorConfig(R"({"channels_by_state": {"g4": "tx"}})", Config(1.0));
+  ASSERT_FALSE(orphan.ok());
+  EXPECT_NE(orphan.status().message().find("channels_by_state.g4"), std::string::npos);
+  EXPECT_FALSE(ParseDetectorConfig(
+                   R"({"delta_f_by_state": {"g4": 20}, "channels_by_state": {"g4": "tq"}})",
+                   Config(1.0))
+                   .ok());
+  c.force_norm = true;
+  EXPECT_FALSE(ValidateDetectorConfig(c).ok());  // per-state axes and the norm do not mix
+}
+
 TEST(EventDetectorTest, ValidationNamesTheField) {
   DetectorConfig c = Config(-1);
   auto s = ValidateDetectorConfig(c);
