@@ -1,3 +1,6 @@
+// Longer than 600 lines: the search (Prepare, Choose with its per-state selection, the fast
+// scorer over the stored H² series) is one class sharing those series; splitting it would pass
+// them across files for no reader's benefit.
 #include "pmon/eval/detector_calibration.h"
 
 #include <algorithm>
