@@ -2,11 +2,13 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <regex>
 #include <sstream>
 
+#include "pmon/framework/features.h"
 #include "pmon/framework/pipeline.h"
 #include "pmon/framework/status.h"
 
@@ -193,6 +195,34 @@ absl::StatusOr<DetectorConfig> DetectorFromMessage(const v1::DetectorConfig& m, 
   if (m.has_channel_x()) c.channel_x = m.channel_x();
   if (m.has_channel_y()) c.channel_y = m.channel_y();
   if (m.has_force_norm()) c.force_norm = m.force_norm();
+  PMON_RETURN_IF_ERROR(Time(w, "motion_blank", m.has_motion_blank_s(), m.motion_blank_s(),
+                            m.has_motion_blank_samples(), m.motion_blank_samples(), rate,
+                            c.motion_blank_samples));
+  if (!m.delta_f_by_state().empty()) {
+    c.delta_f_by_state.clear();
+    for (const auto& [state, df] : m.delta_f_by_state()) c.delta_f_by_state.push_back({state, df});
+    for (auto& t : c.delta_f_by_state) {
+      const auto ch = m.channels_by_state().find(t.state);
+      if (ch == m.channels_by_state().end()) continue;
+      const std::string_view text = ch->second;
+      const auto plus = text.find('+');
+      t.channel_x = AxisFromName(text.substr(0, plus));
+      t.channel_y =
+          plus == std::string_view::npos ? t.channel_x : AxisFromName(text.substr(plus + 1));
+      if (t.channel_x < 0 || t.channel_y < 0) {
+        return InvalidOption(w, "channels_by_state." + t.state, ch->second,
+                             "AXIS or AXIS+AXIS of fx fy fz tx ty tz");
+      }
+    }
+    std::sort(c.delta_f_by_state.begin(), c.delta_f_by_state.end(),
+              [](const auto& a, const auto& b) { return a.state < b.state; });
+  }
+  for (const auto& [state, text] : m.channels_by_state()) {
+    if (!m.delta_f_by_state().contains(state)) {
+      return InvalidOption(w, "channels_by_state." + state, text,
+                           "a state of delta_f_by_state");
+    }
+  }
   PMON_RETURN_IF_ERROR(ValidateDetectorConfig(c));
   return c;
 }
