@@ -52,6 +52,36 @@ NOMINAL_X = {"noise (x sensor noise)": 1, "friction (Coulomb mu)": 0.3,
              "combined": 0}
 
 
+# Domain randomisation (#16): the training and calibration sets' ranges, as overrides of NOMINAL.
+# "nominal" trains on the nominal cell; "randomised" widens speed, approach angle (0.1 ± 0.1 rad:
+# every approach from straight to 0.2 rad) and draws a bias drift (σ 0.08 N/s per reset) — the
+# factors that cost the HMM most when it was trained on nominal data only. A JSON object gives any
+# other ranges, e.g. '{"speed": [0.5, 2.0]}'.
+DOMAINS = {"nominal": {},
+           "randomised": {"speed": (0.5, 2.0), "angle": 0.1, "jitter": 0.1, "drift": 0.08}}
+
+
+def train_domain(text):
+    if text in DOMAINS:
+        return DOMAINS[text]
+    try:
+        d = json.loads(text)
+    except ValueError:
+        sys.exit("--train-domain: %r is neither %s nor a JSON object" % (text, "/".join(DOMAINS)))
+    bad = [k for k in d if k not in NOMINAL]
+    if not isinstance(d, dict) or bad:
+        sys.exit("--train-domain: unknown factor(s) %s (known: %s)" % (bad, " ".join(NOMINAL)))
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
+
+
+def domain_name(domain):
+    for name, d in DOMAINS.items():
+        if d == domain:
+            return name
+    return "custom_" + "_".join("%s%s" % (k, "-".join("%g" % x for x in v) if isinstance(v, tuple)
+                                          else "%g" % v) for k, v in sorted(domain.items()))
+
+
 def simulate_args(p):
     return ["--vary-friction", "%g,%g" % p["friction"], "--vary-speed", "%g,%g" % p["speed"],
             "--vary-stiffness", "%g,%g" % p["stiffness"], "--approach-angle", "%g" % p["angle"],
@@ -175,8 +205,10 @@ def svg(rows, methods, path):
 
 def run_grid(a):
     os.makedirs(a.out, exist_ok=True)
-    train = dataset(a, "nominal", a.train_seed, 20, {})
-    calib = dataset(a, "nominal", a.calibration_seed, 20, {})
+    domain = train_domain(a.train_domain)
+    name = "train_" + domain_name(domain)
+    train = dataset(a, name, a.train_seed, 20, domain)
+    calib = dataset(a, name, a.calibration_seed, 20, domain)
     factors = a.factors or list(GRID)
     tests = []  # (factor, x, label, path, seed)
     for seed in a.seeds:
@@ -211,6 +243,9 @@ def main():
     ap.add_argument("--out", required=True, help="folder for the datasets")
     ap.add_argument("--train-seed", type=int, default=101)
     ap.add_argument("--calibration-seed", type=int, default=202)
+    ap.add_argument("--train-domain", default="nominal",
+                    help="training/calibration ranges: nominal, randomised, or a JSON object of "
+                         "overrides of the nominal ranges (domain randomisation)")
     ap.add_argument("--seeds", type=int, nargs="+", default=[2001, 2002])
     ap.add_argument("--per-event", type=int, default=8)
     ap.add_argument("--factors", nargs="*", default=None, help="subset of the grid's factors")

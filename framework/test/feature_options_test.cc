@@ -62,6 +62,39 @@ TEST(FeatureOptionsTest, LevelStageAlone) {
   EXPECT_NEAR(m.row(3)[1], std::asinh(2.0), kTol);
 }
 
+TEST(FeatureOptionsTest, ChangeOnlyIgnoresASensorBias) {
+  // level_absolute false: only m_t − m_pre per channel. A bias of +7 N on every sample (drift
+  // since the tare) moves the absolute level but not the change.
+  auto stage = MakeFeatureStage(
+      R"({"type":"level","channels":["fx","fy"],"pre_window":32,"level_absolute":false})", kRate);
+  ASSERT_TRUE(stage.ok()) << stage.status();
+  EXPECT_EQ((*stage)->name(), "change");
+  EXPECT_EQ((*stage)->dim(), 2);
+  EXPECT_EQ((*stage)->samples_before(), 32);
+  auto biased = Step(32, 4 * kW, -1.0, 0.0, 1.0, 0.0);
+  const FeatureMatrix plain = (*stage)->Compute(biased);
+  for (auto& x : biased) x.wrench[kFx] += 7.0;
+  const FeatureMatrix shifted = (*stage)->Compute(biased);
+  for (int t = 0; t < 4; ++t) {
+    EXPECT_NEAR(plain.row(t)[0], std::asinh(2.0), kTol);
+    EXPECT_NEAR(plain.row(t)[1], 0.0, kTol);  // Fy flat at 1
+    EXPECT_NEAR(shifted.row(t)[0], plain.row(t)[0], kTol);
+  }
+  auto with_spectrum = MakeFeatureStage(
+      R"({"type":"spectral","channels":["fx"],"with_level":true,"level_absolute":false})", kRate);
+  ASSERT_TRUE(with_spectrum.ok()) << with_spectrum.status();
+  EXPECT_EQ((*with_spectrum)->name(), "spectral+change");
+  EXPECT_EQ((*with_spectrum)->dim(), 10 + 1);
+  // Without the level block there is nothing to drop: named, not ignored.
+  auto bad = MakeFeatureStage(R"({"type":"spectral","level_absolute":false})", kRate);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(bad.status().message().find("level_absolute"), std::string::npos) << bad.status();
+  auto raw = MakeFeatureStage(R"({"type":"raw","level_absolute":true})", kRate);
+  ASSERT_FALSE(raw.ok());
+  EXPECT_NE(raw.status().message().find("level_absolute"), std::string::npos) << raw.status();
+}
+
 TEST(FeatureOptionsTest, NoiseScalesUseThePreTriggerSpectrum) {
   // Bin 3 of Fx: |F| = W·A/2 for amplitude A. Before: A = 1 (the "noise"), after: A = 2.
   const auto s = Step(2 * kW, 4 * kW, 0.0, 1.0, 0.0, 2.0);

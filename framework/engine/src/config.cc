@@ -211,9 +211,9 @@ absl::StatusOr<std::unique_ptr<FeatureStage>> MakeFeatureStage(const v1::Feature
     const bool level = m.type() == v1::FeatureConfig::level;
     const char* stage_name = level ? "level" : "spectral";
     const char* keys = level ? "window windows channels level_force_unit level_torque_unit "
-                               "pre_window"
+                               "level_absolute pre_window"
                              : "window windows channels frequencies_hz dc_floor scale with_level "
-                               "level_force_unit level_torque_unit pre_window";
+                               "level_force_unit level_torque_unit level_absolute pre_window";
     if (m.has_mode()) return NotForStage("mode", stage_name, keys);
     if (m.has_frames()) return NotForStage("frames", stage_name, keys);
     if (level && m.frequencies_hz_size() > 0)
@@ -240,6 +240,7 @@ absl::StatusOr<std::unique_ptr<FeatureStage>> MakeFeatureStage(const v1::Feature
     }
     if (m.has_level_force_unit()) c.level_force_unit = m.level_force_unit();
     if (m.has_level_torque_unit()) c.level_torque_unit = m.level_torque_unit();
+    if (m.has_level_absolute()) c.level_absolute = m.level_absolute();
     PMON_RETURN_IF_ERROR(Time(w, "pre_window", m.has_pre_window_s(), m.pre_window_s(),
                               m.has_pre_window(), m.pre_window(), sample_rate_hz, c.pre_window));
     c.sample_rate_hz = sample_rate_hz;
@@ -256,6 +257,7 @@ absl::StatusOr<std::unique_ptr<FeatureStage>> MakeFeatureStage(const v1::Feature
                                    {"with_level", m.has_with_level()},
                                    {"level_force_unit", m.has_level_force_unit()},
                                    {"level_torque_unit", m.has_level_torque_unit()},
+                                   {"level_absolute", m.has_level_absolute()},
                                    {"pre_window", m.has_pre_window() || m.has_pre_window_s()}}) {
     if (set) return NotForStage(field, "raw", "mode frames window channels");
   }

@@ -100,6 +100,9 @@ absl::StatusOr<std::unique_ptr<SpectralFeatureStage>> SpectralFeatureStage::Crea
   if (!(config.level_torque_unit > 0) || !std::isfinite(config.level_torque_unit)) {
     return InvalidField("spectral.level_torque_unit", config.level_torque_unit, "> 0");
   }
+  if (!config.level && !config.level_absolute) {
+    return InvalidField("spectral.level_absolute", "false", "only with the level block");
+  }
   if (!config.spectrum && !config.level) {
     return InvalidField("spectral.level", "false", "the stage \"level\" computes the level");
   }
@@ -138,7 +141,8 @@ absl::StatusOr<std::unique_ptr<SpectralFeatureStage>> SpectralFeatureStage::Crea
 }
 
 std::string SpectralFeatureStage::name() const {
-  if (!config_.spectrum) return "level";
+  const char* level = config_.level_absolute ? "level" : "change";
+  if (!config_.spectrum) return level;
   std::string n = "spectral";
   switch (config_.scale) {
     case SpectralConfig::Scale::kPaper:
@@ -153,7 +157,7 @@ std::string SpectralFeatureStage::name() const {
       n += "/log_minus_noise";
       break;
   }
-  return config_.level ? n + "+level" : n;
+  return config_.level ? n + "+" + level : n;
 }
 
 void SpectralFeatureStage::Compute(std::span<const Sample> samples, std::span<double> out) {
@@ -201,8 +205,13 @@ void SpectralFeatureStage::Compute(std::span<const Sample> samples, std::span<do
       if (config_.level) {
         const double u = axis < 3 ? config_.level_force_unit : config_.level_torque_unit;
         const double mean = fftw_->out[0][0] / w;
-        row[spectral_dim + c] = std::asinh(mean / u);
-        row[spectral_dim + nc + c] = std::asinh((mean - pre_mean_[c]) / u);
+        const double change = std::asinh((mean - pre_mean_[c]) / u);
+        if (config_.level_absolute) {
+          row[spectral_dim + c] = std::asinh(mean / u);
+          row[spectral_dim + nc + c] = change;
+        } else {
+          row[spectral_dim + c] = change;
+        }
       }
       if (!config_.spectrum) continue;
       const double dc = std::max(std::abs(fftw_->out[0][0]), dc_floor);

@@ -77,6 +77,9 @@ struct SpectralConfig {
   // u = level_force_unit (N) for forces, level_torque_unit (N·m) for moments (asinh: linear
   // within a unit, logarithmic beyond, so an impact does not dominate).
   bool level = false;
+  // false: the change block only, no absolute level — a sensor bias (drift since the last tare)
+  // moves m_t but not m_t − m_pre, so the features do not see it (docs/features.md).
+  bool level_absolute = true;
   double level_force_unit = 1.0;
   double level_torque_unit = 0.05;
   // Samples before the trigger read for m_pre and N(ω): 0 = W when level or a noise scale needs
@@ -94,7 +97,7 @@ class SpectralFeatureStage final : public FeatureStage {
   static absl::StatusOr<std::unique_ptr<SpectralFeatureStage>> Create(SpectralConfig config);
   ~SpectralFeatureStage() override;
 
-  // "spectral", "spectral+level" or "level"; with a scale other than the paper's, "/log",
+  // "spectral", "spectral+level" or "level" ("…change" for level_absolute false); with a scale other than the paper's, "/log",
   // "/log_over_noise" or "/log_minus_noise" after "spectral".
   std::string name() const override;
   int samples_needed() const override { return config_.window * config_.windows; }
@@ -103,7 +106,7 @@ class SpectralFeatureStage final : public FeatureStage {
   int dim() const override {
     const int c = static_cast<int>(config_.channels.size());
     return (config_.spectrum ? c * static_cast<int>(bins_.size()) : 0) +
-           (config_.level ? 2 * c : 0);
+           (config_.level ? (config_.level_absolute ? 2 : 1) * c : 0);
   }
   void Compute(std::span<const Sample> samples, std::span<double> out) override;
   using FeatureStage::Compute;
