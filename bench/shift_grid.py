@@ -14,8 +14,10 @@ baselines.<name>.accuracy, and the same under robustness.*).
       --config eval/configs/sim_default.json --seeds 2001 2002 --per-event 8 \\
       --table docs/robustness.md.table --svg docs/img/robustness.svg
 
-Datasets are cached in --out (a file that exists is not simulated again). The nominal training
-and calibration sets are --train-seed / --calibration-seed at 20 examples per event.
+Datasets are cached in --out (a file that exists is not simulated again). The training and
+calibration sets are --train-seed / --calibration-seed at 20 examples per event, nominal unless
+--train-domain randomises them (domain randomisation: `randomised`, or a JSON object of ranges);
+the test sets are the same either way.
 """
 import argparse
 import csv
@@ -128,7 +130,7 @@ def evaluate(a, train, calib, test, robust):
     return res
 
 
-def svg(rows, methods, path):
+def svg(rows, methods, path, domain="nominal"):
     """Small multiples: one panel per factor, accuracy (%) against the factor's level."""
     factors = list(GRID)
     cols, pw, ph, ml, mt = 4, 260, 190, 46, 30
@@ -140,9 +142,9 @@ def svg(rows, methods, path):
     out = ['<svg xmlns="http://www.w3.org/2000/svg" width="%d" height="%d" '
            'font-family="sans-serif" font-size="11">' % (width, height),
            '<rect width="100%" height="100%" fill="white"/>',
-           '<text x="10" y="18" font-size="13">Accuracy (%) under one shift at a time and '
-           'combined; models trained on nominal data; mean over the test seeds (y from 60 %)'
-           '</text>']
+           '<text x="10" y="18" font-size="13">Accuracy (%%) under one shift at a time and '
+           'combined; models trained on %s data; mean over the test seeds (y from 60 %%)'
+           '</text>' % domain]
     lo = 60.0  # the majority baseline (~44 %) is in the table, not drawn
     methods = [m for m in methods if m != ("baselines", "majority")]
     # The HMM last, thick, on top of the fusion lines that share its 100 %.
@@ -303,7 +305,7 @@ def main():
             json.dump([dict(r, acc={"%s.%s" % m: v for m, v in r["acc"].items()}) for r in rows],
                       fh)
     if a.svg:
-        svg(rows, methods, a.svg)
+        svg(rows, methods, a.svg, domain_name(train_domain(a.train_domain)))
 
 
 if __name__ == "__main__":
