@@ -14,8 +14,10 @@ baselines.<name>.accuracy, and the same under robustness.*).
       --config eval/configs/sim_default.json --seeds 2001 2002 --per-event 8 \\
       --table docs/robustness.md.table --svg docs/img/robustness.svg
 
-Datasets are cached in --out (a file that exists is not simulated again). The nominal training
-and calibration sets are --train-seed / --calibration-seed at 20 examples per event.
+Datasets are cached in --out (a file that exists is not simulated again). The training and
+calibration sets are --train-seed / --calibration-seed at 20 examples per event, nominal unless
+--train-domain randomises them (domain randomisation: `randomised`, or a JSON object of ranges);
+the test sets are the same either way.
 """
 import argparse
 import csv
@@ -50,6 +52,36 @@ NOMINAL_X = {"noise (x sensor noise)": 1, "friction (Coulomb mu)": 0.3,
              "speed (x primitive twist)": 1.0, "stiffness (x contact)": 1.05,
              "approach angle (rad)": 0.08, "bias drift (N/s)": 0.0, "sensor rate (Hz)": 500,
              "combined": 0}
+
+
+# Domain randomisation (#16): the training and calibration sets' ranges, as overrides of NOMINAL.
+# "nominal" trains on the nominal cell; "randomised" widens speed, approach angle (0.1 ± 0.1 rad:
+# every approach from straight to 0.2 rad) and draws a bias drift (σ 0.08 N/s per reset) — the
+# factors that cost the HMM most when it was trained on nominal data only. A JSON object gives any
+# other ranges, e.g. '{"speed": [0.5, 2.0]}'.
+DOMAINS = {"nominal": {},
+           "randomised": {"speed": (0.5, 2.0), "angle": 0.1, "jitter": 0.1, "drift": 0.08}}
+
+
+def train_domain(text):
+    if text in DOMAINS:
+        return DOMAINS[text]
+    try:
+        d = json.loads(text)
+    except ValueError:
+        sys.exit("--train-domain: %r is neither %s nor a JSON object" % (text, "/".join(DOMAINS)))
+    bad = [k for k in d if k not in NOMINAL]
+    if not isinstance(d, dict) or bad:
+        sys.exit("--train-domain: unknown factor(s) %s (known: %s)" % (bad, " ".join(NOMINAL)))
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
+
+
+def domain_name(domain):
+    for name, d in DOMAINS.items():
+        if d == domain:
+            return name
+    return "custom_" + "_".join("%s%s" % (k, "-".join("%g" % x for x in v) if isinstance(v, tuple)
+                                          else "%g" % v) for k, v in sorted(domain.items()))
 
 
 def simulate_args(p):
@@ -98,7 +130,7 @@ def evaluate(a, train, calib, test, robust):
     return res
 
 
-def svg(rows, methods, path):
+def svg(rows, methods, path, domain="nominal"):
     """Small multiples: one panel per factor, accuracy (%) against the factor's level."""
     factors = list(GRID)
     cols, pw, ph, ml, mt = 4, 260, 190, 46, 30
@@ -110,9 +142,9 @@ def svg(rows, methods, path):
     out = ['<svg xmlns="http://www.w3.org/2000/svg" width="%d" height="%d" '
            'font-family="sans-serif" font-size="11">' % (width, height),
            '<rect width="100%" height="100%" fill="white"/>',
-           '<text x="10" y="18" font-size="13">Accuracy (%) under one shift at a time and '
-           'combined; models trained on nominal data; mean over the test seeds (y from 60 %)'
-           '</text>']
+           '<text x="10" y="18" font-size="13">Accuracy (%%) under one shift at a time and '
+           'combined; models trained on %s data; mean over the test seeds (y from 60 %%)'
+           '</text>' % domain]
     lo = 60.0  # the majority baseline (~44 %) is in the table, not drawn
     methods = [m for m in methods if m != ("baselines", "majority")]
     # The HMM last, thick, on top of the fusion lines that share its 100 %.
@@ -175,8 +207,10 @@ def svg(rows, methods, path):
 
 def run_grid(a):
     os.makedirs(a.out, exist_ok=True)
-    train = dataset(a, "nominal", a.train_seed, 20, {})
-    calib = dataset(a, "nominal", a.calibration_seed, 20, {})
+    domain = train_domain(a.train_domain)
+    name = "train_" + domain_name(domain)
+    train = dataset(a, name, a.train_seed, 20, domain)
+    calib = dataset(a, name, a.calibration_seed, 20, domain)
     factors = a.factors or list(GRID)
     tests = []  # (factor, x, label, path, seed)
     for seed in a.seeds:
@@ -211,6 +245,9 @@ def main():
     ap.add_argument("--out", required=True, help="folder for the datasets")
     ap.add_argument("--train-seed", type=int, default=101)
     ap.add_argument("--calibration-seed", type=int, default=202)
+    ap.add_argument("--train-domain", default="nominal",
+                    help="training/calibration ranges: nominal, randomised, or a JSON object of "
+                         "overrides of the nominal ranges (domain randomisation)")
     ap.add_argument("--seeds", type=int, nargs="+", default=[2001, 2002])
     ap.add_argument("--per-event", type=int, default=8)
     ap.add_argument("--factors", nargs="*", default=None, help="subset of the grid's factors")
@@ -268,7 +305,7 @@ def main():
             json.dump([dict(r, acc={"%s.%s" % m: v for m, v in r["acc"].items()}) for r in rows],
                       fh)
     if a.svg:
-        svg(rows, methods, a.svg)
+        svg(rows, methods, a.svg, domain_name(train_domain(a.train_domain)))
 
 
 if __name__ == "__main__":
