@@ -437,6 +437,106 @@ TEST_F(PipelineTest, NoProvisionalWhenThePolicyDeclinesOrTheMonitorHasNoPrefixMo
   }
 }
 
+// A monitor with a WindowPrefetch (window_prefetch.h) that logs its calls: "P<sets>", "R", "D".
+class PrefetchLog final : public MonitorPlugin, public WindowPrefetch {
+ public:
+  explicit PrefetchLog(std::shared_ptr<MonitorPlugin> inner) : inner_(std::move(inner)) {}
+  PluginInfo Info() const override { return inner_->Info(); }
+  absl::Status Configure(std::string_view json, const TaskModel& task) override {
+    return inner_->Configure(json, task);
+  }
+  absl::StatusOr<TrainReport> Train(const TrainingSet& set) override { return inner_->Train(set); }
+  bool trained() const override { return inner_->trained(); }
+  RecognizeCode Recognize(const EventWindow& window, std::span<const int> admissible,
+                          Recognition& out) const override {
+    log += "R";
+    same_window = same_window && window.samples.data() == samples && window.features.data == features;
+    return inner_->Recognize(window, admissible, out);
+  }
+  absl::StatusOr<std::string> SaveModel() const override { return inner_->SaveModel(); }
+  absl::Status LoadModel(std::string_view bytes) override { return inner_->LoadModel(bytes); }
+  void Prefetch(const EventWindow& window,
+                std::span<const std::span<const int>> sets) const override {
+    log += "P" + std::to_string(sets.size());
+    samples = window.samples.data();
+    features = window.features.data;
+    for (auto set : sets) prefetched.emplace_back(set.begin(), set.end());
+  }
+  void DropPrefetch() const override { log += "D"; }
+
+  mutable std::string log;
+  mutable std::vector<std::vector<int>> prefetched;
+  mutable bool same_window = true;
+  mutable const Sample* samples = nullptr;
+  mutable const double* features = nullptr;
+
+ private:
+  std::shared_ptr<MonitorPlugin> inner_;
+};
+
+// Scores every window in `extra` too and moves to the verdict's target.
+class FixedExtra final : public StateTracker {
+ public:
+  explicit FixedExtra(std::vector<int> extra) : extra_(std::move(extra)) {}
+  std::uint32_t AlwaysRun(const MonitorSet&) const override { return 0; }
+  std::span<const int> ExtraStates(int) override { return extra_; }
+  int Update(PipelineVerdict& v, std::span<const PipelineVerdict> extra) override {
+    EXPECT_EQ(extra.size(), extra_.size());
+    extra_answers += extra.size();
+    return v.new_state;
+  }
+  void SetCertain(int) override {}
+  std::size_t extra_answers = 0;
+
+ private:
+  std::vector<int> extra_;
+};
+
+TEST_F(PipelineTest, AWindowInSeveralStatesIsOnePrefetchPerMonitor) {
+  // The window's state and each extra state's admissible events go to the monitor in one
+  // Prefetch, before any of its Recognize calls for that window (the same buffers), and are
+  // dropped after them; the verdicts are the ones without a tracker.
+  const int approach = task_->initial_state();
+  auto run = [&](StateTracker* tracker, std::shared_ptr<MonitorPlugin> plugin) {
+    auto set = std::make_shared<MonitorSet>();
+    set->monitors.push_back({"centroid", plugin});
+    std::shared_ptr<const MonitorSet> current = set;
+    auto p = Pipeline::Create(
+        task_.get(), Detector(), MakeStage(), [&] { return current; }, &fusion_, approach, tracker);
+    EXPECT_TRUE(p.ok()) << p.status();
+    std::vector<int> events;
+    Pipeline::Sink sink{nullptr, [&](PipelineVerdict&& v) {
+                          events.push_back(v.event);
+                          ASSERT_TRUE((*p)->SetState(approach).ok());
+                        }};
+    for (std::size_t i = 0; i < stream_.size(); i += 25) {
+      (*p)->Push(std::span(stream_).subspan(i, std::min<std::size_t>(25, stream_.size() - i)),
+                 sink);
+    }
+    return events;
+  };
+  const std::vector<int> plain = run(nullptr, plugins_[0]);
+  ASSERT_GT(plain.size(), 20u);
+  auto logged = std::make_shared<PrefetchLog>(plugins_[0]);
+  FixedExtra tracker({approach, task_->StateIndex("collision")});
+  EXPECT_EQ(run(&tracker, logged), plain);
+  EXPECT_EQ(tracker.extra_answers, 2 * plain.size());
+  std::string expected;
+  for (std::size_t i = 0; i < plain.size(); ++i) expected += "P3RRD";  // collision has no events
+  EXPECT_EQ(logged->log, expected);
+  EXPECT_TRUE(logged->same_window);
+  ASSERT_EQ(logged->prefetched.size(), 3 * plain.size());
+  const auto adm = task_->Admissible(approach);
+  EXPECT_EQ(logged->prefetched[0], std::vector<int>(adm.begin(), adm.end()));
+  EXPECT_EQ(logged->prefetched[1], logged->prefetched[0]);
+  EXPECT_TRUE(logged->prefetched[2].empty());
+  // Without extra states there is nothing to batch: no Prefetch.
+  auto alone = std::make_shared<PrefetchLog>(plugins_[0]);
+  FixedExtra none({});
+  EXPECT_EQ(run(&none, alone), plain);
+  EXPECT_EQ(alone->log.find('P'), std::string::npos);
+}
+
 TEST_F(PipelineTest, RejectsHoldoffShorterThanTheWindow) {
   DetectorConfig c = Detector();
   c.holdoff_samples = 10;

@@ -14,7 +14,8 @@ const char* LifecycleName(Lifecycle s) {
   return "?";
 }
 
-GuardedMonitor::GuardedMonitor(std::shared_ptr<MonitorPlugin> plugin) : plugin_(std::move(plugin)) {
+GuardedMonitor::GuardedMonitor(std::shared_ptr<MonitorPlugin> plugin)
+    : plugin_(std::move(plugin)), prefetch_(dynamic_cast<const WindowPrefetch*>(plugin_.get())) {
   try {
     info_ = plugin_->Info();
   } catch (...) {
@@ -105,6 +106,23 @@ RecognizeCode GuardedMonitor::Recognize(const EventWindow& window, std::span<con
     Fault("Recognize threw a non-standard exception");
   }
   return RecognizeCode::kInternal;
+}
+
+}  // namespace pmon
+
+namespace pmon {
+
+void GuardedMonitor::Prefetch(const EventWindow& window,
+                              std::span<const std::span<const int>> sets) const {
+  if (!prefetch_ || faulted_ || state_ != Lifecycle::kTrained) return;
+  try {
+    prefetch_->Prefetch(window, sets);
+  } catch (...) {  // never thrown by the contract; a failed prefetch only costs round trips
+  }
+}
+
+void GuardedMonitor::DropPrefetch() const {
+  if (prefetch_) prefetch_->DropPrefetch();
 }
 
 }  // namespace pmon

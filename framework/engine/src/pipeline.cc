@@ -208,7 +208,7 @@ void RecognizeWindow(const TaskModel& task, int state, std::span<const Sample> w
                      int onset_index, double sample_rate_hz, FeatureStage& stage,
                      std::span<const std::shared_ptr<GuardedMonitor>> monitors,
                      const Fusion& fusion, std::span<double> features, PipelineVerdict& out,
-                     std::uint32_t always_run) {
+                     std::uint32_t always_run, std::span<const std::span<const int>> prefetch) {
   // A state without events still gets its features (a StateTracker may score other states).
   const bool has_events = StartVerdict(task, state, window, fusion, out);
   const int needed = stage.samples_needed();
@@ -244,6 +244,11 @@ void RecognizeWindow(const TaskModel& task, int state, std::span<const Sample> w
   ew.onset_index = onset_index;
   ew.sample_rate_hz = sample_rate_hz;
   ew.features = FeatureView{features.data(), frames, dim};
+  if (!prefetch.empty()) {
+    for (const auto& g : monitors) {
+      if (g) g->Prefetch(ew, prefetch);
+    }
+  }
   RunMonitors(task, state, ew, monitors, fusion, always_run, t1, out);
 }
 
@@ -348,7 +353,9 @@ Pipeline::Pipeline(const TaskModel* task, DetectorConfig detector,
             std::llround(1e9 / detector.sample_rate_hz)),
       window_(static_cast<std::size_t>(detector.pretrigger_samples + stage_->samples_needed())),
       features_(static_cast<std::size_t>(stage_->frames()) * stage_->dim()),
-      state_(initial_state) {}
+      state_(initial_state) {
+  prefetch_sets_.reserve(extra_.size());
+}
 
 void Pipeline::SetEarlyPolicy(const EarlyPolicy* policy) { early_next_ = policy; }
 
@@ -466,8 +473,20 @@ void Pipeline::CloseWindow(const Sink& sink) {
   // compute); only the extra states the tracker asks for also run what it reads (AlwaysRun: may
   // change between windows with a new calibration, so asked per window).
   const std::uint32_t always_run = tracker_ && set_ ? tracker_->AlwaysRun(*set_) : 0;
+  // The tracker's extra states are known before the window is scored: with them, the window's
+  // state and theirs go to each out-of-process monitor as one request (window_prefetch.h).
+  std::span<const int> extra_states;
+  prefetch_sets_.clear();
+  if (tracker_) {
+    extra_states = tracker_->ExtraStates(window_state_);
+    extra_states = extra_states.first(std::min(extra_states.size(), extra_.size()));
+    if (!extra_states.empty()) {
+      prefetch_sets_.push_back(task_->Admissible(window_state_));
+      for (int s : extra_states) prefetch_sets_.push_back(task_->Admissible(s));
+    }
+  }
   RecognizeWindow(*task_, window_state_, window, onset_in_window_, detector_config_.sample_rate_hz,
-                  *stage_, guards_, *fusion_, features_, v);
+                  *stage_, guards_, *fusion_, features_, v, 0, prefetch_sets_);
   int next = v.event >= 0 ? v.new_state : -1;
   if (tracker_) {
     bool features_ok = true;  // RecognizeWindow computed them (the window is always complete)
@@ -479,12 +498,17 @@ void Pipeline::CloseWindow(const Sink& sink) {
       ew.onset_index = onset_in_window_;
       ew.sample_rate_hz = detector_config_.sample_rate_hz;
       ew.features = FeatureView{features_.data(), stage_->frames(), stage_->dim()};
-      for (int s : tracker_->ExtraStates(window_state_)) {
+      for (int s : extra_states) {
         if (n_extra >= extra_.size()) break;
         RecognizeInState(*task_, s, ew, guards_, *fusion_, always_run, extra_[n_extra++]);
       }
     }
     next = tracker_->Update(v, std::span<const PipelineVerdict>(extra_.data(), n_extra));
+  }
+  if (!prefetch_sets_.empty()) {
+    for (const auto& g : guards_) {
+      if (g) g->DropPrefetch();
+    }
   }
   // A state set while the window was open (e.g. the controller's ground truth) is newer than this
   // verdict and stands.

@@ -254,6 +254,7 @@ absl::Status PluginProxy::Down(std::string_view what) const {
 PluginProxy::CallResult PluginProxy::Call(const std::shared_ptr<Process>& p, Channel& ch,
                                           std::int64_t deadline_ns, std::int64_t budget_ms,
                                           std::string_view what) const {
+  round_trips_.fetch_add(1, std::memory_order_relaxed);
   const Op sent = [&] {
     std::uint32_t o = 0;
     std::memcpy(&o, ch.out.data() + 4, 4);
@@ -400,26 +401,155 @@ absl::StatusOr<TrainReport> PluginProxy::Train(const TrainingSet& set) {
   return report;
 }
 
+PluginProxy::Channel* PluginProxy::Acquire(const std::shared_ptr<Process>& p,
+                                           std::int64_t deadline_ns) const {
+  thread_local const std::size_t hint = std::hash<std::thread::id>{}(std::this_thread::get_id());
+  const std::size_t n = p->ch.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    Channel* c = p->ch[(hint + i) % n].get();
+    if (c->mu.try_lock()) return c;
+  }
+  Channel* c = p->ch[hint % n].get();
+  if (!c->mu.try_lock_until(
+          std::chrono::steady_clock::time_point(std::chrono::nanoseconds(deadline_ns)))) {
+    return nullptr;
+  }
+  return c;
+}
+
+namespace {
+
+// The answers one Prefetch left for this thread, per proxy (window_prefetch.h). The window is
+// known by its buffers, onset and stamps: an answer is given only for the very window it was
+// computed on, and DropPrefetch ends it in any case.
+struct Prefetched {
+  struct Answer {
+    std::vector<int> set;
+    std::int32_t code = 0, best = -1;
+    double confidence = 0;
+    std::int64_t compute_ns = 0, cpu_ns = 0;
+    std::vector<double> scores;
+    bool used = false;
+  };
+  const void* owner = nullptr;
+  const Sample* samples = nullptr;
+  std::size_t size = 0;
+  int onset = 0;
+  const double* features = nullptr;
+  std::int64_t first_ns = 0, last_ns = 0;
+  std::size_t count = 0;  // answers[0, count) are this window's
+  std::vector<Answer> answers;
+
+  bool Same(const EventWindow& w) const {
+    return w.samples.data() == samples && w.samples.size() == size && w.onset_index == onset &&
+           w.features.data == features && !w.samples.empty() &&
+           w.samples.front().stamp_ns == first_ns && w.samples.back().stamp_ns == last_ns;
+  }
+};
+
+// This thread's slot for `owner`; made (reusing a dropped one) when `make`.
+Prefetched* PrefetchSlot(const void* owner, bool make) {
+  thread_local std::vector<Prefetched> slots;
+  Prefetched* free = nullptr;
+  for (Prefetched& s : slots) {
+    if (s.owner == owner) return &s;
+    if (s.count == 0 && !free) free = &s;
+  }
+  if (!make) return nullptr;
+  if (!free) {
+    if (slots.size() >= 64) slots.clear();  // proxies long gone; only costs round trips
+    free = &slots.emplace_back();
+  }
+  free->owner = owner;
+  free->count = 0;
+  return free;
+}
+
+}  // namespace
+
+void PluginProxy::Prefetch(const EventWindow& window,
+                           std::span<const std::span<const int>> sets) const {
+  Prefetched* slot = PrefetchSlot(this, true);
+  slot->count = 0;
+  if (sets.empty() || sets.size() > plugin_host::kMaxRecognizeSets || window.samples.empty()) {
+    return;
+  }
+  const std::shared_ptr<Process> p = Current();
+  if (!p || p->dead) return;
+  const std::int64_t deadline = SteadyNs() + options_.recognize_deadline_ms * kMs;
+  Channel* ch = Acquire(p, deadline);
+  if (!ch) return;
+  std::lock_guard l(ch->mu, std::adopt_lock);
+  Writer w(&ch->out, Op::kRecognizeMany);
+  plugin_host::PutWindow(w, window);
+  w.Put(static_cast<std::uint32_t>(sets.size()));
+  for (std::span<const int> set : sets) {
+    w.Span(set);
+    w.Put(static_cast<std::uint32_t>(set.size()));
+  }
+  // A deadline or a dead host marks the process down here; the Recognize calls then answer
+  // kUnavailable at once, as after any fault.
+  if (Call(p, *ch, deadline, options_.recognize_deadline_ms, "Recognize") != CallResult::kOk) {
+    return;
+  }
+  Reader r(ch->in);
+  if (r.Get<std::uint8_t>() != plugin_host::kReplied) return;  // threw: Recognize meets it again
+  if (r.Get<std::uint32_t>() != sets.size()) return;
+  if (slot->answers.size() < sets.size()) slot->answers.resize(sets.size());
+  for (std::size_t i = 0; i < sets.size(); ++i) {
+    Prefetched::Answer& a = slot->answers[i];
+    a.set.assign(sets[i].begin(), sets[i].end());
+    a.code = r.Get<std::int32_t>();
+    a.best = r.Get<std::int32_t>();
+    a.confidence = r.Get<double>();
+    a.compute_ns = r.Get<std::int64_t>();
+    a.cpu_ns = r.Get<std::int64_t>();
+    const std::uint32_t k = r.Count(sizeof(double));
+    if (!r.ok() || k != sets[i].size() || a.code < 0 ||
+        a.code > static_cast<int>(RecognizeCode::kInternal)) {
+      return;  // not kept: the Recognize calls ask one at a time (and meet the fault)
+    }
+    a.scores.resize(k);
+    r.Raw(a.scores.data(), k * sizeof(double));
+    a.used = false;
+  }
+  if (!r.done()) return;
+  slot->samples = window.samples.data();
+  slot->size = window.samples.size();
+  slot->onset = window.onset_index;
+  slot->features = window.features.data;
+  slot->first_ns = window.samples.front().stamp_ns;
+  slot->last_ns = window.samples.back().stamp_ns;
+  slot->count = sets.size();
+}
+
+void PluginProxy::DropPrefetch() const {
+  if (Prefetched* slot = PrefetchSlot(this, false)) slot->count = 0;
+}
+
 RecognizeCode PluginProxy::Recognize(const EventWindow& window, std::span<const int> admissible,
                                      Recognition& out) const {
+  if (Prefetched* slot = PrefetchSlot(this, false); slot && slot->count && slot->Same(window)) {
+    for (std::size_t i = 0; i < slot->count; ++i) {
+      Prefetched::Answer& a = slot->answers[i];
+      if (a.used || a.scores.size() != out.log_scores.size() ||
+          !std::equal(a.set.begin(), a.set.end(), admissible.begin(), admissible.end())) {
+        continue;
+      }
+      a.used = true;
+      std::copy(a.scores.begin(), a.scores.end(), out.log_scores.begin());
+      out.best = a.best;
+      out.confidence = a.confidence;
+      out.compute_ns = a.compute_ns;
+      RemoteCpuNs() = a.cpu_ns;
+      return static_cast<RecognizeCode>(a.code);
+    }
+  }
   const std::shared_ptr<Process> p = Current();
   if (!p || p->dead) return RecognizeCode::kUnavailable;
   const std::int64_t deadline = SteadyNs() + options_.recognize_deadline_ms * kMs;
-  thread_local const std::size_t hint = std::hash<std::thread::id>{}(std::this_thread::get_id());
-  const std::size_t n = p->ch.size();
-  Channel* ch = nullptr;
-  for (std::size_t i = 0; i < n && !ch; ++i) {
-    Channel* c = p->ch[(hint + i) % n].get();
-    if (c->mu.try_lock()) ch = c;
-  }
-  if (!ch) {
-    Channel* c = p->ch[hint % n].get();
-    if (!c->mu.try_lock_until(
-            std::chrono::steady_clock::time_point(std::chrono::nanoseconds(deadline)))) {
-      return RecognizeCode::kDeadlineExceeded;
-    }
-    ch = c;
-  }
+  Channel* ch = Acquire(p, deadline);
+  if (!ch) return RecognizeCode::kDeadlineExceeded;
   std::lock_guard l(ch->mu, std::adopt_lock);
   Writer w(&ch->out, Op::kRecognize);
   plugin_host::PutWindow(w, window);
@@ -560,6 +690,7 @@ IsolationReport PluginProxy::Report() const {
   r.restarts = restarts_;
   r.last_fault = down_ && last_fault_.empty() ? down_why_ : last_fault_;
   r.last_recovery_ms = last_recovery_ms_;
+  r.round_trips = round_trips_.load(std::memory_order_relaxed);
   return r;
 }
 

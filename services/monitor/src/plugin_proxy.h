@@ -20,6 +20,10 @@
 // whether the process is up right now: a guard made while the host restarts must still start in
 // "trained" (GuardedMonitor), or it would answer kNotTrained after the plugin came back.
 //
+// Belief states in one trip. Prefetch (window_prefetch.h) sends one window with several admissible
+// sets as one kRecognizeMany; the host scores each as Recognize would, and this thread's next
+// Recognize calls for that window and those sets answer from the reply without a round trip.
+//
 // Threading: as monitor_plugin.h. Recognize runs concurrently over `channels` sockets (one
 // thread each in the host); a caller takes a free channel, or waits for one within its
 // deadline (a wait that times out returns kDeadlineExceeded without killing the host: the
@@ -46,12 +50,13 @@
 #include <vector>
 
 #include "pmon/framework/monitor_plugin.h"
+#include "pmon/framework/window_prefetch.h"
 #include "pmon/monitor/plugin_isolation.h"
 #include "pmon/plugin_host/wire.h"
 
 namespace pmon::monitor {
 
-class PluginProxy final : public MonitorPlugin {
+class PluginProxy final : public MonitorPlugin, public WindowPrefetch {
  public:
   static absl::StatusOr<std::shared_ptr<PluginProxy>> Start(
       std::filesystem::path file, std::vector<std::filesystem::path> plugin_dirs,
@@ -66,6 +71,11 @@ class PluginProxy final : public MonitorPlugin {
                           Recognition& out) const override;
   absl::StatusOr<std::string> SaveModel() const override;
   absl::Status LoadModel(std::string_view bytes) override;
+  // One kRecognizeMany round trip for all of `sets`; the Recognize calls of this thread for the
+  // same window and those sets then answer from it (window_prefetch.h).
+  void Prefetch(const EventWindow& window,
+                std::span<const std::span<const int>> sets) const override;
+  void DropPrefetch() const override;
 
   IsolationReport Report() const;
 
@@ -76,6 +86,9 @@ class PluginProxy final : public MonitorPlugin {
   enum class CallResult { kOk, kDown, kDeadline };
   CallResult Call(const std::shared_ptr<Process>& p, Channel& ch, std::int64_t deadline_ns,
                   std::int64_t budget_ms, std::string_view what) const;
+  // A free channel of `p`, locked (the caller adopts the lock); nullptr if none frees up by the
+  // deadline.
+  Channel* Acquire(const std::shared_ptr<Process>& p, std::int64_t deadline_ns) const;
   // A new host process, its Hello read; `info` receives the plugin's.
   absl::StatusOr<std::shared_ptr<Process>> Spawn(PluginInfo* info = nullptr);
   std::shared_ptr<Process> Current() const;
@@ -107,6 +120,7 @@ class PluginProxy final : public MonitorPlugin {
   const TaskModel* task_ = nullptr;
   std::string model_;
   std::atomic<bool> trained_{false};
+  mutable std::atomic<std::uint64_t> round_trips_{0};  // requests sent, every op (Report)
 
   // The process, its fault and the supervisor's state. Under mu_.
   mutable std::mutex mu_;

@@ -147,27 +147,35 @@ class Served {
       case Op::kRecognize: {
         thread_local WindowStorage storage;
         thread_local std::vector<int> admissible;
-        thread_local std::vector<double> scores;
         EventWindow window;
         GetWindow(in, &storage, &window);
         in.CopyTo(&admissible);
-        scores.assign(in.Get<std::uint32_t>(), 0.0);
+        const std::uint32_t size = in.Get<std::uint32_t>();
         Writer w = Reply(&out, op);
-        Recognition rec{scores};
-        RecognizeCode code = RecognizeCode::kBadInput;
-        std::int64_t cpu_ns = 0;
-        if (in.done()) {
-          const std::int64_t t0 = SteadyNs(), c0 = ThreadCpuNs();
-          code = plugin_->Recognize(window, admissible, rec);
-          cpu_ns = ThreadCpuNs() - c0;
-          if (rec.compute_ns == 0) rec.compute_ns = SteadyNs() - t0;
+        RecognizeInto(window, admissible, size, in.done(), w);
+        return;
+      }
+      case Op::kRecognizeMany: {
+        thread_local WindowStorage storage;
+        thread_local std::vector<std::vector<int>> sets;
+        thread_local std::vector<std::uint32_t> sizes;
+        EventWindow window;
+        GetWindow(in, &storage, &window);
+        const std::uint32_t k = in.Get<std::uint32_t>();
+        if (k > kMaxRecognizeSets) in.Fail();
+        if (sets.size() < k && in.ok()) sets.resize(k);
+        sizes.clear();
+        for (std::uint32_t i = 0; i < k && in.ok(); ++i) {
+          in.CopyTo(&sets[i]);
+          sizes.push_back(in.Get<std::uint32_t>());
         }
-        w.Put(static_cast<std::int32_t>(code));
-        w.Put(static_cast<std::int32_t>(rec.best));
-        w.Put(rec.confidence);
-        w.Put(rec.compute_ns);
-        w.Put(cpu_ns);
-        w.Span(std::span<const double>(scores));
+        Writer w = Reply(&out, op);
+        if (!in.done()) {  // malformed: no answers (the proxy then asks one set at a time)
+          w.Put(std::uint32_t{0});
+          return;
+        }
+        w.Put(k);
+        for (std::uint32_t i = 0; i < k; ++i) RecognizeInto(window, sets[i], sizes[i], true, w);
         return;
       }
       case Op::kSaveModel: {
@@ -193,6 +201,30 @@ class Served {
     Writer w = Reply(&out, op);
     PutStatus(w, absl::InvalidArgumentError("plugin host: unknown op " +
                                             std::to_string(static_cast<std::uint32_t>(op))));
+  }
+
+  // One Recognize of the plugin (when `valid`: the request decoded whole; else kBadInput) and its
+  // answer as the kRecognize reply has it after the u8: code, best, confidence, compute_ns, cpu_ns,
+  // log_scores[size].
+  void RecognizeInto(const EventWindow& window, std::span<const int> admissible, std::uint32_t size,
+                     bool valid, Writer& w) {
+    thread_local std::vector<double> scores;
+    scores.assign(size, 0.0);
+    Recognition rec{scores};
+    RecognizeCode code = RecognizeCode::kBadInput;
+    std::int64_t cpu_ns = 0;
+    if (valid) {
+      const std::int64_t t0 = SteadyNs(), c0 = ThreadCpuNs();
+      code = plugin_->Recognize(window, admissible, rec);
+      cpu_ns = ThreadCpuNs() - c0;
+      if (rec.compute_ns == 0) rec.compute_ns = SteadyNs() - t0;
+    }
+    w.Put(static_cast<std::int32_t>(code));
+    w.Put(static_cast<std::int32_t>(rec.best));
+    w.Put(rec.confidence);
+    w.Put(rec.compute_ns);
+    w.Put(cpu_ns);
+    w.Span(std::span<const double>(scores));
   }
 
   static Writer Reply(std::vector<char>* out, Op op) {

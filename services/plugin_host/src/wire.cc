@@ -16,6 +16,7 @@ const char* OpName(Op op) {
     case Op::kConfigure: return "Configure";
     case Op::kTrain: return "Train";
     case Op::kRecognize: return "Recognize";
+    case Op::kRecognizeMany: return "RecognizeMany";
     case Op::kSaveModel: return "SaveModel";
     case Op::kLoadModel: return "LoadModel";
   }

@@ -143,6 +143,69 @@ TEST(PluginProxyTest, AnswersBitForBitAsInProcessAndKeepsTheLifecycle) {
   EXPECT_TRUE(proxy->LoadModel(*blob).ok());
 }
 
+TEST(PluginProxyTest, APrefetchScoresSeveralSetsInOneTripAndAnswersAsOneAtATime) {
+  // "steady" in process beside its proxy, both trained alike.
+  auto local = PluginLoader({kDir}).LoadByName("steady");
+  ASSERT_TRUE(local.ok()) << local.status();
+  auto proxy = StartProxy("steady");
+  ASSERT_TRUE(proxy);
+  for (MonitorPlugin* m : {local->plugin.get(), static_cast<MonitorPlugin*>(proxy.get())}) {
+    ASSERT_TRUE(m->Configure("{}", Task()).ok());
+    ASSERT_TRUE(TrainIt(*m).ok());
+  }
+  const std::vector<std::vector<int>> sets = {{0, 1, 2}, {1}, {2, 0}, {0, 1, 2}};
+  const std::vector<std::span<const int>> views(sets.begin(), sets.end());
+  auto ask = [](const MonitorPlugin& m, const Window& w, const std::vector<int>& set) {
+    Answer a{RecognizeCode::kInternal, std::vector<double>(set.size(), 0.0), -1, 0};
+    Recognition r{a.scores};
+    a.code = m.Recognize(w.view, set, r);
+    a.best = r.best;
+    a.confidence = r.confidence;
+    return a;
+  };
+  Window w(2.7, 0);
+  const std::uint64_t before = proxy->Report().round_trips;
+  proxy->Prefetch(w.view, views);
+  for (const auto& set : sets) {
+    const Answer a = ask(*local->plugin, w, set), b = ask(*proxy, w, set);
+    EXPECT_EQ(b.code, RecognizeCode::kOk);
+    EXPECT_EQ(b.scores, a.scores);
+    EXPECT_EQ(b.best, a.best);
+    EXPECT_EQ(b.confidence, a.confidence);
+  }
+  EXPECT_EQ(proxy->Report().round_trips - before, 1u) << "one kRecognizeMany for four sets";
+  // Each answer is given once: the same set again is a round trip of its own.
+  ask(*proxy, w, sets[1]);
+  EXPECT_EQ(proxy->Report().round_trips - before, 2u);
+  // Another window (same buffer, other stamps) is never answered from the prefetch.
+  proxy->Prefetch(w.view, views);
+  Window v(-4.0, 0);
+  std::copy(v.samples.begin(), v.samples.end(), w.samples.begin());
+  for (Sample& s : w.samples) s.stamp_ns += 1'000'000'000;
+  const Answer fresh = ask(*proxy, w, sets[0]);
+  EXPECT_EQ(fresh.scores, ask(*local->plugin, w, sets[0]).scores);
+  EXPECT_EQ(proxy->Report().round_trips - before, 4u);
+  // Dropped answers are gone.
+  proxy->Prefetch(w.view, views);
+  proxy->DropPrefetch();
+  ask(*proxy, w, sets[0]);
+  EXPECT_EQ(proxy->Report().round_trips - before, 6u);
+}
+
+TEST(PluginProxyTest, APrefetchThatMeetsACrashKeepsNothingAndTheCallsFailAsUsual) {
+  auto proxy = StartProxy("crashy");
+  ASSERT_TRUE(proxy);
+  ASSERT_TRUE(proxy->Configure(R"({"recognize_fault":"SEGV"})", Task()).ok());
+  ASSERT_TRUE(TrainIt(*proxy).ok());
+  const std::vector<int> set = {0, 1, 2};
+  const std::vector<std::span<const int>> views = {set, set};
+  Window poisoned(2.5, 5000);
+  proxy->Prefetch(poisoned.view, views);  // the host dies in it
+  EXPECT_EQ(Ask(*proxy, poisoned).code, RecognizeCode::kUnavailable);
+  EXPECT_LT(WaitBack(*proxy, 0), kBackWithin);
+  EXPECT_EQ(Ask(*proxy, Window(2.5, 0)).code, RecognizeCode::kOk);
+}
+
 TEST(PluginProxyTest, ConcurrentRecognizeOverSeveralChannels) {
   IsolationOptions o = Options();
   o.channels = 3;

@@ -32,6 +32,7 @@
 
 #include "absl/status/statusor.h"
 #include "pmon/framework/monitor_plugin.h"
+#include "pmon/framework/window_prefetch.h"
 
 namespace pmon {
 
@@ -52,6 +53,10 @@ class GuardedMonitor {
   absl::StatusOr<TrainReport> Train(const TrainingSet& set);
   RecognizeCode Recognize(const EventWindow& window, std::span<const int> admissible,
                           Recognition& out) const;
+  // The plugin's WindowPrefetch (window_prefetch.h), when it has one and is trained and not
+  // faulted; otherwise nothing (its Recognize calls then answer as always).
+  void Prefetch(const EventWindow& window, std::span<const std::span<const int>> sets) const;
+  void DropPrefetch() const;
   absl::StatusOr<std::string> SaveModel() const;
   absl::Status LoadModel(std::string_view bytes);
 
@@ -61,6 +66,7 @@ class GuardedMonitor {
   void Fault(std::string what) const;
   absl::Status OutOfOrder(std::string_view call, std::string_view needs) const;
   std::shared_ptr<MonitorPlugin> plugin_;
+  const WindowPrefetch* prefetch_ = nullptr;  // plugin_'s, if it is one
   PluginInfo info_;
   Lifecycle state_ = Lifecycle::kCreated;
   mutable bool faulted_ = false;

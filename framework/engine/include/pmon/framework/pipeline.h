@@ -218,12 +218,16 @@ struct EventNotice {
 // stream pipeline and of one-shot recognition. `window` must hold the stage's samples_needed()
 // samples from window.onset_index on; `features` receives stage.frames()·stage.dim() values.
 // Checks the samples the stage reads are finite (else the verdict's error says which sample and
-// axis, and no monitor runs). `always_run`: as for RecognizeInState below.
+// axis, and no monitor runs). `always_run`: as for RecognizeInState below. `prefetch`: the
+// admissible sets this window will also be scored against on this thread (RecognizeInState with
+// the same features), handed to each monitor's Prefetch once the features are ready
+// (window_prefetch.h); the caller drops them when done.
 void RecognizeWindow(const TaskModel& task, int state, std::span<const Sample> window,
                      int onset_index, double sample_rate_hz, FeatureStage& stage,
                      std::span<const std::shared_ptr<GuardedMonitor>> monitors,
                      const Fusion& fusion, std::span<double> features, PipelineVerdict& out,
-                     std::uint32_t always_run = 0);
+                     std::uint32_t always_run = 0,
+                     std::span<const std::span<const int>> prefetch = {});
 
 // The same core for a window whose features are computed already (`window.features` valid):
 // the verdict of `state`'s admissible events. `always_run` (bit m: monitor m of `monitors`) names
@@ -341,6 +345,9 @@ class Pipeline {
   const Fusion* fusion_;
   StateTracker* tracker_;
   std::vector<PipelineVerdict> extra_;  // one per state: reused, so their buffers are kept
+  // The admissible events of the window's state and the extra states: one Prefetch per monitor
+  // (window_prefetch.h), so an out-of-process monitor scores them all in one round trip.
+  std::vector<std::span<const int>> prefetch_sets_;
   std::shared_ptr<const MonitorSet> set_;
   std::vector<std::shared_ptr<GuardedMonitor>> guards_;
   // prefix_guards_[t][m]: what scores monitor m with t frames complete (RecognizePrefix).

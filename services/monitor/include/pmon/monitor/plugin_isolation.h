@@ -76,6 +76,7 @@ struct IsolationReport {
   std::uint64_t restarts = 0;
   std::string last_fault;  // e.g. "plugin host (pid 123) died on signal 11 (Segmentation fault)"
   double last_recovery_ms = 0;  // fault detected → serving again, for the last restart
+  std::uint64_t round_trips = 0;  // requests sent to its hosts so far, every op
 };
 std::optional<IsolationReport> Isolation(const MonitorPlugin& plugin);
 

@@ -20,6 +20,9 @@
 //   kTrain     n, n × (event, window)                    status, [TrainReport], trained
 //   kRecognize window, admissible[], out size            code, best, confidence, compute_ns,
 //                                                        cpu_ns (the host thread's), log_scores[]
+//   kRecognizeMany window, k, k × (admissible[], out size) k, k × (the kRecognize reply after its
+//              (window_prefetch.h: one window, the       u8): each set scored as by kRecognize,
+//              belief's states)                          in order
 //   kSaveModel —                                         status, [bytes]
 //   kLoadModel bytes                                     status, trained
 // Every reply but the Hello starts with a u8: kReplied, then the reply above; or what the plugin
@@ -55,7 +58,7 @@
 
 namespace pmon::plugin_host {
 
-inline constexpr std::uint32_t kWireVersion = 1;
+inline constexpr std::uint32_t kWireVersion = 2;  // 2: kRecognizeMany
 // Largest frame either end accepts (a training set of a few thousand windows fits easily).
 inline constexpr std::uint32_t kMaxFrameBytes = 1u << 30;
 inline constexpr std::size_t kHeaderBytes = 8;
@@ -67,7 +70,10 @@ enum class Op : std::uint32_t {
   kRecognize = 4,
   kSaveModel = 5,
   kLoadModel = 6,
+  kRecognizeMany = 7,
 };
+// Most admissible sets one kRecognizeMany carries (a task's states).
+inline constexpr std::uint32_t kMaxRecognizeSets = 1024;
 const char* OpName(Op op);
 
 inline constexpr std::uint8_t kReplied = 0;
