@@ -537,6 +537,35 @@ TEST_F(PipelineTest, AWindowInSeveralStatesIsOnePrefetchPerMonitor) {
   EXPECT_EQ(alone->log.find('P'), std::string::npos);
 }
 
+TEST_F(PipelineTest, TheDetectorFollowsThePipelinesState) {
+  // A threshold per state: the outcome states never trigger. Left in the state its first verdict
+  // moved to, the stream has one event; set back to the approach after each verdict, it has
+  // every trigger of the plain detector.
+  DetectorConfig c = Detector();
+  for (int s = 0; s < task_->num_states(); ++s) {
+    if (s != task_->initial_state()) c.delta_f_by_state.push_back({task_->state(s).name(), 1e12});
+  }
+  auto set = std::make_shared<MonitorSet>();
+  set->monitors.push_back({"centroid", plugins_[0]});
+  std::shared_ptr<const MonitorSet> current = set;
+  EventDetector reference(Detector());
+  std::size_t triggers = 0;
+  for (const Sample& s : stream_) triggers += reference.Push(s) ? 1 : 0;
+  ASSERT_GT(triggers, 20u);
+  for (bool reset : {false, true}) {
+    auto p = Pipeline::Create(
+        task_.get(), c, MakeStage(), [&] { return current; }, &fusion_, task_->initial_state());
+    ASSERT_TRUE(p.ok()) << p.status();
+    std::size_t events = 0;
+    Pipeline::Sink sink{[&](const EventNotice&) { ++events; }, [&](PipelineVerdict&& v) {
+                          EXPECT_NE(v.new_state, task_->initial_state());
+                          if (reset) ASSERT_TRUE((*p)->SetState(task_->initial_state()).ok());
+                        }};
+    (*p)->Push(stream_, sink);
+    EXPECT_EQ(events, reset ? triggers : 1u) << "reset " << reset;
+  }
+}
+
 TEST_F(PipelineTest, RejectsHoldoffShorterThanTheWindow) {
   DetectorConfig c = Detector();
   c.holdoff_samples = 10;

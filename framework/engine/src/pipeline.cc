@@ -355,6 +355,7 @@ Pipeline::Pipeline(const TaskModel* task, DetectorConfig detector,
       features_(static_cast<std::size_t>(stage_->frames()) * stage_->dim()),
       state_(initial_state) {
   prefetch_sets_.reserve(extra_.size());
+  detector_.SetContactState(task_->state(state_).name());
 }
 
 void Pipeline::SetEarlyPolicy(const EarlyPolicy* policy) { early_next_ = policy; }
@@ -364,6 +365,7 @@ absl::Status Pipeline::SetState(int state) {
     return InvalidField("state", state, "0 <= state < " + std::to_string(task_->num_states()));
   }
   state_ = state;
+  detector_.SetContactState(task_->state(state_).name());
   state_set_while_open_ = open_;
   if (tracker_) tracker_->SetCertain(state);
   return absl::OkStatus();
@@ -512,7 +514,10 @@ void Pipeline::CloseWindow(const Sink& sink) {
   }
   // A state set while the window was open (e.g. the controller's ground truth) is newer than this
   // verdict and stands.
-  if (next >= 0 && !state_set_while_open_) state_ = next;
+  if (next >= 0 && !state_set_while_open_) {
+    state_ = next;
+    detector_.SetContactState(task_->state(state_).name());  // its delta_f_by_state
+  }
   if (sink.on_verdict) sink.on_verdict(std::move(v));
 }
 

@@ -313,7 +313,8 @@ class Pipeline {
   void Push(std::span<const Sample> samples, const Sink& sink);
 
   // Sets the contact state (e.g. the controller's ground truth or a reset). INVALID_ARGUMENT if out
-  // of range. A window already open is scored against the state it was opened in, and its verdict
+  // of range. The detector follows the pipeline's state, set here or moved by a verdict
+  // (EventDetector::SetContactState: its delta_f_by_state and channels_by_state). A window already open is scored against the state it was opened in, and its verdict
   // then leaves the state as set here (the newer information).
   absl::Status SetState(int state);
   int state() const { return state_; }
