@@ -1,6 +1,6 @@
 # pmon-plugin-host — one monitor plugin in a process of its own, served to the monitor server's
 # PluginProxy over a Unix socket (docs/isolation.md). pmon::plugin_wire is the wire both ends use.
-add_library(pmon_plugin_wire STATIC src/wire.cc)
+add_library(pmon_plugin_wire STATIC src/wire.cc src/address_space.cc)
 add_library(pmon::plugin_wire ALIAS pmon_plugin_wire)
 target_include_directories(pmon_plugin_wire PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(pmon_plugin_wire PUBLIC pmon::sdk PRIVATE pmon::flags)

@@ -30,7 +30,6 @@
 #include <atomic>
 #include <cstdlib>
 #include <deque>
-#include <fstream>
 #include <iostream>
 #include <memory>
 #include <mutex>
@@ -40,6 +39,7 @@
 #include <vector>
 
 #include "pmon/framework/plugin_loader.h"
+#include "pmon/plugin_host/address_space.h"
 #include "pmon/plugin_host/wire.h"
 
 namespace pmon::plugin_host {
@@ -249,23 +249,15 @@ class Served {
   }
 }
 
-// This process's virtual size in bytes (/proc/self/statm, first field in pages); 0 if unknown.
-unsigned long long VirtualBytes() {
-  std::ifstream statm("/proc/self/statm");
-  unsigned long long pages = 0;
-  statm >> pages;
-  return pages * static_cast<unsigned long long>(sysconf(_SC_PAGESIZE));
-}
-
 void ApplyLimits(long long memory_limit_mb) {
   const rlimit no_core{0, 0};
   setrlimit(RLIMIT_CORE, &no_core);
   prctl(PR_SET_NO_NEW_PRIVS, 1, 0, 0, 0);
   if (memory_limit_mb <= 0) return;
   const auto limit = static_cast<rlim_t>(memory_limit_mb) << 20;
-  if (VirtualBytes() >= limit) {
+  if (MappedBytes() >= limit) {
     std::cerr << "pmon-plugin-host: memory limit " << memory_limit_mb
-              << " MiB not applied: the process already maps " << (VirtualBytes() >> 20)
+              << " MiB not applied: the process already maps " << (MappedBytes() >> 20)
               << " MiB (a sanitizer build)\n";
     return;
   }

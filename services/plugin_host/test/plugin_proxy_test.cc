@@ -16,6 +16,7 @@
 
 #include "pmon/framework/guarded_monitor.h"
 #include "pmon/monitor/plugin_isolation.h"
+#include "pmon/plugin_host/address_space.h"
 
 namespace pmon::monitor {
 namespace {
@@ -324,12 +325,7 @@ TEST(PluginProxyTest, HangInTrainIsDeadlineExceededAndAThrowIsInternal) {
 
 // A sanitizer build maps terabytes of shadow memory at start, so no address-space limit can
 // apply (the host says so and leaves it off); the test process is built with the same flags.
-bool SanitizerShadowMapped() {
-  std::ifstream statm("/proc/self/statm");
-  unsigned long long pages = 0;
-  statm >> pages;
-  return pages * static_cast<unsigned long long>(sysconf(_SC_PAGESIZE)) > (1ull << 40);
-}
+bool SanitizerShadowMapped() { return plugin_host::MappedBytes() > (std::uint64_t{1} << 40); }
 
 TEST(PluginProxyTest, AnAllocationPastTheMemoryLimitFailsThatCallNotTheHost) {
   if (SanitizerShadowMapped()) GTEST_SKIP() << "sanitizer build: no address-space limit applies";
