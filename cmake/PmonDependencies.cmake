@@ -21,6 +21,8 @@ pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
 pkg_check_modules(NETTLE REQUIRED IMPORTED_TARGET nettle)
 # elfutils' libelf: the plugin loader checks a library file before dlopen (framework/engine).
 pkg_check_modules(LIBELF REQUIRED IMPORTED_TARGET libelf)
+# libseccomp: the plugin host's system-call filter (services/plugin_host/src/syscall_filter.h).
+pkg_check_modules(LIBSECCOMP REQUIRED IMPORTED_TARGET libseccomp)
 # FFTW's thread-safe planner switch (report/: spectrograms plan beside the feature stages).
 find_library(FFTW3_THREADS_LIBRARY fftw3_threads REQUIRED)
 if(PMON_BUILD_TESTS)

@@ -5,9 +5,9 @@ add_library(pmon::plugin_wire ALIAS pmon_plugin_wire)
 target_include_directories(pmon_plugin_wire PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(pmon_plugin_wire PUBLIC pmon::sdk PRIVATE pmon::flags)
 
-add_executable(pmon-plugin-host src/main.cc)
+add_executable(pmon-plugin-host src/main.cc src/syscall_filter.cc)
 target_link_libraries(pmon-plugin-host PRIVATE pmon::framework pmon::plugin_wire pmon::flags
-                      Threads::Threads)
+                      PkgConfig::LIBSECCOMP Threads::Threads)
 target_compile_definitions(pmon-plugin-host PRIVATE PMON_VERSION="${PROJECT_VERSION}")
 
 if(PMON_BUILD_TESTS)

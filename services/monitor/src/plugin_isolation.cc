@@ -37,6 +37,13 @@ void AddIsolationFlags(CLI::App& app, IsolationOptions* o) {
                  "plugin allocating past it fails that call, not the server (default " +
                      std::to_string(o->memory_limit_mb) + ")")
       ->check(CLI::NonNegativeNumber);
+  const std::map<std::string, bool> on_off = {{"on", true}, {"off", false}};
+  app.add_option("--plugin-syscall-filter", o->syscall_filter,
+                 std::string("Process isolation: a seccomp filter on each plugin host once its "
+                             "plugin is loaded, so that opening files, starting processes or "
+                             "programs and opening sockets answer EPERM (on|off, default ") +
+                     (o->syscall_filter ? "on" : "off") + ")")
+      ->transform(CLI::CheckedTransformer(on_off, CLI::ignore_case));
 }
 
 absl::StatusOr<LoadedPlugin> LoadPluginInstance(const PluginLoader& loader, std::string_view name,

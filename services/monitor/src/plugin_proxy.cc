@@ -155,6 +155,7 @@ absl::StatusOr<std::shared_ptr<PluginProxy::Process>> PluginProxy::Spawn(PluginI
   for (int i = 0; i < channels_; ++i) args.insert(args.end(), {"--fd", std::to_string(3 + i)});
   args.insert(args.end(), {"--parent", std::to_string(::getpid())});
   args.insert(args.end(), {"--memory-limit-mb", std::to_string(options_.memory_limit_mb)});
+  args.insert(args.end(), {"--syscall-filter", options_.syscall_filter ? "on" : "off"});
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);

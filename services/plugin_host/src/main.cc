@@ -41,6 +41,7 @@
 #include "pmon/framework/plugin_loader.h"
 #include "pmon/plugin_host/address_space.h"
 #include "pmon/plugin_host/wire.h"
+#include "syscall_filter.h"
 
 namespace pmon::plugin_host {
 namespace {
@@ -51,6 +52,7 @@ struct Args {
   std::vector<int> fds;
   pid_t parent = 0;
   long long memory_limit_mb = 0;
+  bool syscall_filter = true;
 };
 
 bool ParseArgs(int argc, char** argv, Args* a) {
@@ -67,6 +69,9 @@ bool ParseArgs(int argc, char** argv, Args* a) {
     } else if (k == "--memory-limit-mb") {
       a->memory_limit_mb = std::atoll(v.c_str());
       if (a->memory_limit_mb < 0) return false;
+    } else if (k == "--syscall-filter") {
+      if (v != "on" && v != "off") return false;
+      a->syscall_filter = v == "on";
     } else {
       return false;
     }
@@ -267,7 +272,7 @@ void ApplyLimits(long long memory_limit_mb) {
 
 constexpr char kUsage[] =
     "usage: pmon-plugin-host --plugin FILE --plugin-dir DIR… --fd N… --parent PID "
-    "[--memory-limit-mb N] "
+    "[--memory-limit-mb N] [--syscall-filter on|off] "
     "(started by pmon-monitor --plugin-isolation process, docs/isolation.md)\n";
 
 int Main(int argc, char** argv) {
@@ -295,13 +300,17 @@ int Main(int argc, char** argv) {
   ApplyLimits(args.memory_limit_mb);
   PluginLoader loader(args.dirs);
   absl::StatusOr<LoadedPlugin> loaded = loader.LoadFile(args.plugin);
+  // Loaded (dlopen has read what it needs): from here no file, process or socket of the plugin's
+  // own (syscall_filter.h).
+  absl::Status ready = loaded.status();
+  if (ready.ok() && args.syscall_filter) ready = InstallSyscallFilter();
   std::vector<char> hello;
   Writer w(&hello, Op::kHello);
-  PutStatus(w, loaded.status());
+  PutStatus(w, ready);
   w.Put(kWireVersion);
   w.Put(kMonitorApiVersion);
   w.Put(static_cast<std::uint32_t>(sizeof(Sample)));
-  if (!loaded.ok()) {
+  if (!ready.ok()) {
     WriteFrame(args.fds[0], hello, 0);
     return 3;
   }

@@ -348,6 +348,39 @@ TEST(PluginProxyTest, AnAllocationPastTheMemoryLimitFailsThatCallNotTheHost) {
   EXPECT_EQ(Ask(*proxy, Window(2.5, 0)).code, RecognizeCode::kOk);
 }
 
+TEST(PluginProxyTest, TheSyscallFilterRefusesFilesAndProcessesAndTheHostServesOn) {
+  // crashy tries, in Recognize, to open a file by name or to start a process, and throws what
+  // happened. With the filter (the default) both are EPERM; without it both work.
+  struct Case {
+    const char* fault;
+    const char* refused;
+    const char* allowed;
+  };
+  for (const Case& c : {Case{"OPEN", "open /proc/self/status: Operation not permitted",
+                             "open /proc/self/status: opened"},
+                        Case{"SPAWN", "fork: Operation not permitted", "fork: started"}}) {
+    for (bool filter : {true, false}) {
+      IsolationOptions o = Options();
+      o.syscall_filter = filter;
+      EXPECT_TRUE(Options().syscall_filter);
+      auto proxy = StartProxy("crashy", o);
+      ASSERT_TRUE(proxy);
+      ASSERT_TRUE(
+          proxy->Configure(std::string(R"({"recognize_fault":")") + c.fault + "\"}", Task()).ok());
+      ASSERT_TRUE(TrainIt(*proxy).ok());
+      const int pid = proxy->Report().pid;
+      GuardedMonitor g(proxy);
+      EXPECT_EQ(Ask(g, Window(2.5, 5000)).code, RecognizeCode::kInternal);
+      EXPECT_EQ(g.fault(), std::string("Recognize threw: ") + (filter ? c.refused : c.allowed))
+          << c.fault << " filter " << filter;
+      // The plugin saw an error; its process is the same and answers the next window.
+      EXPECT_EQ(Ask(*proxy, Window(2.5, 0)).code, RecognizeCode::kOk);
+      EXPECT_EQ(proxy->Report().pid, pid);
+      EXPECT_EQ(proxy->Report().restarts, 0u);
+    }
+  }
+}
+
 TEST(PluginProxyTest, AConstructorThatAbortsFailsTheLoadNotTheServer) {
   PluginLoader loader({kDir});
   const auto t0 = std::chrono::steady_clock::now();

@@ -1,7 +1,7 @@
 // The isolation tests' plugin, built twice: "crashy" and "steady" (PMON_TEST_PLUGIN_NAME). It
 // behaves (a tiny trained model: the mean fx of the training windows) until told to fault
-// (crashy_options.proto): a segfault, an abort, a bus error, a hang, a throw or a runaway
-// allocation, in Recognize when
+// (crashy_options.proto): a segfault, an abort, a bus error, a hang, a throw, a runaway
+// allocation, or an attempt to open a file or start a process, in Recognize when
 // a window holds a sample with fz above trigger_fz, or in Train.
 //
 // Model bytes: "crashy-model 1 <mean fx>". Scores of admissible event i: −|mean fx of the window
@@ -10,10 +10,12 @@
 // protobuf: they can share a server only out of process.
 #include <fcntl.h>
 #include <sys/mman.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <cmath>
+#include <cerrno>
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
@@ -34,14 +36,30 @@ using Fault = pmon::crashy::v1::CrashyOptions::Fault;
 constexpr std::string_view kMagic = "crashy-model 1 ";
 
 [[noreturn]] void BusError() {
-  char path[] = "/tmp/pmon_crashy_bus_XXXXXX";
-  const int fd = mkstemp(path);
+  // A memory file, not a named one: the host's syscall filter forbids opening files by name.
+  const int fd = memfd_create("pmon_crashy_bus", 0);
   if (fd < 0 || ftruncate(fd, 4096) != 0) std::abort();
   auto* p = static_cast<volatile char*>(mmap(nullptr, 4096, PROT_READ, MAP_SHARED, fd, 0));
-  unlink(path);
   if (p == MAP_FAILED || ftruncate(fd, 0) != 0) std::abort();
   (void)p[0];  // the page is past the end of the file now: SIGBUS
   std::abort();
+}
+
+// What a plugin could do to reach past its process; the outcome is thrown, so the caller sees
+// it in the fault: "open /proc/self/status: opened" or "...: Operation not permitted".
+[[noreturn]] void OpenByName() {
+  const int fd = open("/proc/self/status", O_RDONLY | O_CLOEXEC);
+  const std::string what = fd >= 0 ? "opened" : std::strerror(errno);
+  if (fd >= 0) close(fd);
+  throw std::runtime_error("open /proc/self/status: " + what);
+}
+
+[[noreturn]] void Spawn() {
+  const pid_t pid = fork();
+  if (pid == 0) _exit(0);
+  const std::string what = pid > 0 ? "started" : std::strerror(errno);
+  if (pid > 0) waitpid(pid, nullptr, 0);
+  throw std::runtime_error("fork: " + what);
 }
 
 // 64 MiB blocks, each written, up to 4 GiB: under the host's memory limit the allocation throws
@@ -71,6 +89,10 @@ void Act(Fault f) {
     case pmon::crashy::v1::CrashyOptions::ALLOC:
       Allocate();
       return;
+    case pmon::crashy::v1::CrashyOptions::OPEN:
+      OpenByName();
+    case pmon::crashy::v1::CrashyOptions::SPAWN:
+      Spawn();
     default:
       return;
   }

@@ -54,6 +54,9 @@ struct IsolationOptions {
   // plugins are untouched) instead of taking the machine's memory. Every host also runs with
   // core dumps off and no_new_privs set (docs/isolation.md).
   std::int64_t memory_limit_mb = 4096;
+  // A seccomp filter on the host once its plugin is loaded: opening files by name, new processes,
+  // programs and sockets answer EPERM (services/plugin_host/src/syscall_filter.h).
+  bool syscall_filter = true;
   // Channels (threads of the host) for concurrent Recognize; 0: the number of cores, 2…8.
   int channels = 0;
   // Restart back-off: first wait, doubling per failed or quick restart, up to the maximum.
@@ -62,7 +65,7 @@ struct IsolationOptions {
 };
 
 // --plugin-isolation process|in-process, --plugin-deadline-ms, --plugin-train-deadline-s,
-// --plugin-memory-limit-mb.
+// --plugin-memory-limit-mb, --plugin-syscall-filter.
 void AddIsolationFlags(CLI::App& app, IsolationOptions* options);
 
 // One fresh instance of plugin `name` from the loader's directories, in or out of process.
