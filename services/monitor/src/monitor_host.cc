@@ -344,7 +344,8 @@ PluginReport MonitorHost::Report(const HostedPlugin& h) const {
     r.last_fault = h.last_fault;
   }
   r.trained = GuardedMonitor(plugin).trained();
-  if (auto iso = plugin ? Isolation(*plugin) : std::nullopt; iso && !iso->last_fault.empty()) {
+  r.isolation = plugin ? Isolation(*plugin) : std::nullopt;
+  if (const auto& iso = r.isolation; iso && !iso->last_fault.empty()) {
     r.last_fault = iso->last_fault + " (" + (iso->up ? "up" : "down") + ", restarts " +
                    std::to_string(iso->restarts) + ", last back after " +
                    std::to_string(static_cast<int>(iso->last_recovery_ms)) + " ms)";

@@ -29,6 +29,15 @@ void ToProto(const PluginReport& r, v1::PluginStatus* s) {
   s->set_recognitions(r.recognitions);
   s->set_faults(r.faults);
   s->set_last_fault(r.last_fault);
+  if (const auto& iso = r.isolation) {
+    v1::PluginIsolation* i = s->mutable_isolation();
+    i->set_up(iso->up);
+    i->set_pid(iso->pid);
+    i->set_restarts(iso->restarts);
+    i->set_last_fault(iso->last_fault);
+    i->set_last_recovery_ms(iso->last_recovery_ms);
+    i->set_round_trips(iso->round_trips);
+  }
 }
 
 void ToProto(const FusionReport& f, v1::FusionStatus* s) {

@@ -25,6 +25,7 @@ TEST_P(MonitorServerTest, PluginsLoadUnloadAndErrorCodes) {
   ASSERT_TRUE(Load("centroid", "{}", &st).ok());
   EXPECT_EQ(st.name(), "centroid");
   EXPECT_FALSE(st.trained());
+  EXPECT_FALSE(st.has_isolation());  // in process (the default)
   EXPECT_EQ(Load("centroid", "{}", &st).error_code(), grpc::StatusCode::ALREADY_EXISTS);
   EXPECT_EQ(Load("no_such_plugin", "{}", &st).error_code(), grpc::StatusCode::NOT_FOUND);
   EXPECT_EQ(Load("../centroid", "{}", &st).error_code(), grpc::StatusCode::INVALID_ARGUMENT);

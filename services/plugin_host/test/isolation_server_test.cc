@@ -207,12 +207,26 @@ TEST_P(IsolatedServerTest, TheServerStaysUpTheGoodPluginAnswersTheCrashedOneCome
     auto ctx = Ctx();
     ASSERT_TRUE(server.stub().ListPlugins(ctx.get(), {}, &list).ok());
   }
+  ASSERT_EQ(list.loaded_size(), 2);
   for (const auto& p : list.loaded()) {
-    if (p.name() != "crashy") continue;
+    // Both out of process: the host's state as fields.
+    ASSERT_TRUE(p.has_isolation()) << p.name();
+    EXPECT_TRUE(p.isolation().up()) << p.name();
+    EXPECT_GT(p.isolation().pid(), 0) << p.name();
+    EXPECT_GT(p.isolation().round_trips(), 0u) << p.name();
+    if (p.name() != "crashy") {
+      EXPECT_EQ(p.isolation().restarts(), 0u);
+      EXPECT_EQ(p.isolation().last_fault(), "");
+      continue;
+    }
     RecordProperty("crashy_last_fault", p.last_fault());
     EXPECT_NE(p.last_fault().find(GetParam().in_fault), std::string::npos) << p.last_fault();
     EXPECT_NE(p.last_fault().find("restarts 1"), std::string::npos) << p.last_fault();
     EXPECT_GE(p.faults(), 1u);
+    EXPECT_EQ(p.isolation().restarts(), 1u);
+    EXPECT_NE(p.isolation().last_fault().find(GetParam().in_fault), std::string::npos)
+        << p.isolation().last_fault();
+    EXPECT_GT(p.isolation().last_recovery_ms(), 0.0);
   }
   EXPECT_EQ(server.WaitExit(0ms), -1);  // still running
 }
@@ -257,6 +271,7 @@ TEST(LoadPluginProcessTest, AConstructorAbortFailsTheLoadAndTheServerServesOn) {
   ASSERT_TRUE(server.stub().ListPlugins(ctx2.get(), {}, &list).ok());
   ASSERT_EQ(list.loaded_size(), 1);
   EXPECT_EQ(list.loaded(0).name(), "steady");
+  EXPECT_TRUE(list.loaded(0).has_isolation());
 }
 
 }  // namespace

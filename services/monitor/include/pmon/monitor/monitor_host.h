@@ -72,6 +72,7 @@ struct PluginReport {
   std::filesystem::path model_path;  // empty when none is saved
   std::uint64_t recognitions = 0, faults = 0;
   std::string last_fault;
+  std::optional<IsolationReport> isolation;  // out of process only (plugin_isolation.h)
 };
 
 struct StreamReport {
