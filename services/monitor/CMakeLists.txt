@@ -15,6 +15,7 @@ add_library(pmon_monitor_server STATIC
   src/slice_scheduler.cc
   src/plugin_isolation.cc
   src/plugin_proxy.cc
+  src/prefetch_answers.cc
   src/proto_convert.cc
   src/server_config.cc
   src/status_page.cc

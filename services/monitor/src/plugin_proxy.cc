@@ -1,3 +1,7 @@
+// One idea at some length (~650 lines): the proxy of plugin_proxy.h — spawning a host, the calls
+// of MonitorPlugin over the wire with their deadlines, and the supervisor that restarts and
+// replays. They share the Process and Channel state defined here; the answers a Prefetch keeps are
+// in prefetch_answers.h.
 #include "plugin_proxy.h"
 
 #include <fcntl.h>
@@ -16,6 +20,7 @@
 #include "pmon/framework/fusion_calibration.h"
 #include "pmon/framework/status.h"
 #include "pmon/paths/paths.h"
+#include "prefetch_answers.h"
 
 extern char** environ;
 
@@ -417,56 +422,6 @@ PluginProxy::Channel* PluginProxy::Acquire(const std::shared_ptr<Process>& p,
   }
   return c;
 }
-
-namespace {
-
-// The answers one Prefetch left for this thread, per proxy (window_prefetch.h). The window is
-// known by its buffers, onset and stamps: an answer is given only for the very window it was
-// computed on, and DropPrefetch ends it in any case.
-struct Prefetched {
-  struct Answer {
-    std::vector<int> set;
-    std::int32_t code = 0, best = -1;
-    double confidence = 0;
-    std::int64_t compute_ns = 0, cpu_ns = 0;
-    std::vector<double> scores;
-    bool used = false;
-  };
-  const void* owner = nullptr;
-  const Sample* samples = nullptr;
-  std::size_t size = 0;
-  int onset = 0;
-  const double* features = nullptr;
-  std::int64_t first_ns = 0, last_ns = 0;
-  std::size_t count = 0;  // answers[0, count) are this window's
-  std::vector<Answer> answers;
-
-  bool Same(const EventWindow& w) const {
-    return w.samples.data() == samples && w.samples.size() == size && w.onset_index == onset &&
-           w.features.data == features && !w.samples.empty() &&
-           w.samples.front().stamp_ns == first_ns && w.samples.back().stamp_ns == last_ns;
-  }
-};
-
-// This thread's slot for `owner`; made (reusing a dropped one) when `make`.
-Prefetched* PrefetchSlot(const void* owner, bool make) {
-  thread_local std::vector<Prefetched> slots;
-  Prefetched* free = nullptr;
-  for (Prefetched& s : slots) {
-    if (s.owner == owner) return &s;
-    if (s.count == 0 && !free) free = &s;
-  }
-  if (!make) return nullptr;
-  if (!free) {
-    if (slots.size() >= 64) slots.clear();  // proxies long gone; only costs round trips
-    free = &slots.emplace_back();
-  }
-  free->owner = owner;
-  free->count = 0;
-  return free;
-}
-
-}  // namespace
 
 void PluginProxy::Prefetch(const EventWindow& window,
                            std::span<const std::span<const int>> sets) const {
