@@ -566,6 +566,41 @@ TEST_F(PipelineTest, TheDetectorFollowsThePipelinesState) {
   }
 }
 
+TEST_F(PipelineTest, AMotionStartBlanksTheDetectorForItsBlank) {
+  // The controller announces a motion 20 samples before the plain detector's first trigger: with
+  // a blank of 200 samples that trigger is not taken, and the first event comes after the blank;
+  // with no blank (the default) the announcement changes nothing.
+  auto set = std::make_shared<MonitorSet>();
+  set->monitors.push_back({"centroid", plugins_[0]});
+  std::shared_ptr<const MonitorSet> current = set;
+  EventDetector reference(Detector());
+  std::int64_t first = -1;
+  for (std::size_t k = 0; k < stream_.size() && first < 0; ++k) {
+    if (auto t = reference.Push(stream_[k])) first = t->sample_index;
+  }
+  ASSERT_GT(first, 20);
+  const std::size_t at = static_cast<std::size_t>(first - 20);
+  for (int blank : {0, 200}) {
+    DetectorConfig c = Detector();
+    c.motion_blank_samples = blank;
+    auto p = Pipeline::Create(
+        task_.get(), c, MakeStage(), [&] { return current; }, &fusion_, task_->initial_state());
+    ASSERT_TRUE(p.ok()) << p.status();
+    std::vector<std::int64_t> triggers;
+    Pipeline::Sink sink{[&](const EventNotice& e) { triggers.push_back(e.trigger.sample_index); },
+                        [](PipelineVerdict&&) {}};
+    (*p)->Push(std::span(stream_).first(at), sink);
+    (*p)->NotifyMotionStart();
+    (*p)->Push(std::span(stream_).subspan(at), sink);
+    ASSERT_FALSE(triggers.empty()) << "blank " << blank;
+    if (blank == 0) {
+      EXPECT_EQ(triggers.front(), first);
+    } else {
+      EXPECT_GE(triggers.front(), static_cast<std::int64_t>(at) + blank);
+    }
+  }
+}
+
 TEST_F(PipelineTest, RejectsHoldoffShorterThanTheWindow) {
   DetectorConfig c = Detector();
   c.holdoff_samples = 10;

@@ -473,7 +473,10 @@ int PlaceWindow(const pmon::v1::EventExample& e, std::span<const Sample> all,
                           static_cast<int>(all.size()) - samples_needed);
   const int motion = e.motion_start_index();
   for (int k = 0; k < static_cast<int>(all.size()) && k <= hi; ++k) {
-    if (k == motion && motion > 0) detector.ReleaseHoldoff();
+    if (k == motion && motion > 0) {
+      detector.ReleaseHoldoff();
+      detector.NotifyMotionStart();  // as the DEC's MotionStart on line (motion_blank_samples)
+    }
     if (auto t = detector.Push(all[k]); t && k >= lo && k >= motion) return k;
   }
   return -1;

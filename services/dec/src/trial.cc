@@ -142,6 +142,12 @@ void Trial::SetMonitorState() {
   session_->Write(m);
 }
 
+void Trial::SendMotionStart(const std::string& what) {
+  v1::MonitorRequest m;
+  m.mutable_motion()->set_primitive(what);
+  session_->Write(m);
+}
+
 // --- kPrepare: servo, homing, reset, the Monitor stream.
 TrialState Trial::Prepare() {
   DriverLink& d = *ctx_.driver;
@@ -328,11 +334,13 @@ TrialState Trial::Transfer() {
   std::int64_t hold_from = 0;
   int pending = 0;
   bool arrived = false;
+  SendMotionStart("transfer");
   while (true) {
     if (auto s = CheckAbort()) return StopWith(s->code, s->reason);
     if (!arrived && geometry::TransferArrived(pose_, target, o_.transfer)) {
       arrived = true;
       hold_from = last_stamp_;
+      SendMotionStart("press");
     }
     geometry::Twist t;
     if (!arrived) {
@@ -394,6 +402,7 @@ TrialState Trial::Primitive() {
   twist.set_vy(prim.vy());
   twist.set_wz(prim.wz());
   step_start_ = last_stamp_ + sample_ns_;
+  SendMotionStart(EventName(task_, desired_));
   const double timeout_s =
       (prim.timeout_s() > 0 ? prim.timeout_s() : 5.0) * plan_.event_timeout_factor;
   bool triggered = false;

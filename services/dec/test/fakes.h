@@ -63,6 +63,12 @@ class FakeCell {
   std::int64_t samples = 0;
   std::int64_t rest_samples = 0;  // streamed with no twist (settle, holds)
   std::vector<std::string> state_updates;  // ContactStateUpdate.state, in order
+  // MotionStart.primitive, in order, with the samples streamed before it (all, and at rest).
+  struct MotionStartSeen {
+    std::string what;
+    std::int64_t samples = 0, rest_samples = 0;
+  };
+  std::vector<MotionStartSeen> motion_starts;
   int triggers = 0;
 
   // --- driver side
@@ -137,6 +143,10 @@ class FakeCell {
   bool Write(const v1::MonitorRequest& r) {
     if (r.has_state()) {
       state_updates.push_back(r.state().state());
+      return true;
+    }
+    if (r.has_motion()) {
+      motion_starts.push_back({r.motion().primitive(), samples, rest_samples});
       return true;
     }
     const auto& stamps = r.batch().stamp_ns();

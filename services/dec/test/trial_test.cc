@@ -97,6 +97,35 @@ TEST_F(TrialTest, SuccessPathWithTransfersReachesTheGoal) {
   EXPECT_EQ(cell_->state_updates.back(), "g10");
 }
 
+TEST_F(TrialTest, EveryCommandedMotionIsAnnouncedToTheMonitorBeforeItsFirstSample) {
+  options_.transfer.max_speed = 0.01;
+  options_.transfer.press = 0;
+  options_.quiet_s = 0.1;
+  Make();
+  const TrialResult r = Run();
+  ASSERT_EQ(r.stop.code, StopCode::kNone) << r.stop.reason;
+  // Per step: the transfer (not before the first primitive), its press on arrival, the primitive.
+  std::vector<std::string> want;
+  for (std::size_t i = 0; i < task_->trajectory().size(); ++i) {
+    if (i > 0) {
+      want.push_back("transfer");
+      want.push_back("press");
+    }
+    want.push_back(task_->event(task_->trajectory()[i]).name());
+  }
+  std::vector<std::string> got;
+  for (const auto& m : cell_->motion_starts) got.push_back(m.what);
+  EXPECT_EQ(got, want);
+  // The first primitive is announced after the settle and before it moves: every sample streamed
+  // before it was at rest. Each later one comes after samples of the motion before it.
+  ASSERT_FALSE(cell_->motion_starts.empty());
+  EXPECT_GT(cell_->motion_starts.front().samples, 0);
+  EXPECT_EQ(cell_->motion_starts.front().samples, cell_->motion_starts.front().rest_samples);
+  for (std::size_t i = 1; i < cell_->motion_starts.size(); ++i) {
+    EXPECT_GT(cell_->motion_starts[i].samples, cell_->motion_starts[i - 1].samples) << i;
+  }
+}
+
 TEST_F(TrialTest, MismatchReplansFromTheRecognisedState) {
   Make();
   // Desired e1 (g1 → g2); the monitor says e3 (g1 → g6): replan g6 → g10, then the replanned

@@ -456,6 +456,7 @@ HostStats MonitorHost::Stats() const {
       r.queued = c->queued;
       r.unknown = c->unknown;
       r.worst_novelty = c->worst_novelty;
+      r.motion_starts = c->motion_starts;
       s.streams.push_back(std::move(r));
     }
   }

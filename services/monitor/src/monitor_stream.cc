@@ -7,6 +7,10 @@
 #include "proto_convert.h"
 
 namespace pmon::monitor {
+namespace {
+constexpr std::size_t kMaxMotionName = 64;  // MotionStart.primitive, bytes
+}  // namespace
+
 MonitorStream::MonitorStream(MonitorHost* host, SliceScheduler* slices,
                              grpc::CallbackServerContext* ctx)
     : host_(host), slices_(slices), ctx_(ctx) {
@@ -172,6 +176,16 @@ absl::Status MonitorStream::Handle() {
     }
     PMON_RETURN_IF_ERROR(pipeline_->SetState(st));
     counters_->state = st;
+    return absl::OkStatus();
+  }
+  if (request_.has_motion()) {
+    if (request_.motion().primitive().size() > kMaxMotionName) {
+      return InvalidField("motion.primitive",
+                          std::to_string(request_.motion().primitive().size()) + " bytes",
+                          "at most " + std::to_string(kMaxMotionName) + " bytes");
+    }
+    pipeline_->NotifyMotionStart();
+    counters_->motion_starts.fetch_add(1);
     return absl::OkStatus();
   }
   if (!request_.has_batch()) return absl::InvalidArgumentError("empty MonitorRequest");

@@ -21,7 +21,9 @@
 // naming batch, sample and field), the frame against the task's (INVALID_ARGUMENT naming both,
 // proto_convert.h CheckBatchFrame), stamps after the previous batch's (INVALID_ARGUMENT), stamps
 // at the server's rate (FAILED_PRECONDITION naming both rates, proto_convert.h CheckStampRate),
-// a known contact state (INVALID_ARGUMENT).
+// a known contact state (INVALID_ARGUMENT), a MotionStart's primitive of at most 64 bytes
+// (INVALID_ARGUMENT). A MotionStart tells the pipeline's detector (Pipeline::NotifyMotionStart)
+// and is counted in the stream's motion_starts.
 //
 // Tracking (docs/standalone.md): each stream keeps a belief::WindowBelief — the belief over the
 // contact states from the fused verdicts and the installed novelty calibration — which chooses

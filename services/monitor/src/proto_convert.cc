@@ -70,6 +70,7 @@ void ToProto(const HostStats& in, const TaskModel& task, v1::Stats* s) {
     st->set_queued_responses(c.queued);
     st->set_unknown_verdicts(c.unknown);
     st->set_worst_novelty(c.worst_novelty);
+    st->set_motion_starts(c.motion_starts);
   }
   ToProto(in.fusion, s->mutable_fusion());
   s->set_verdicts_total(in.verdicts_total);

@@ -3,7 +3,9 @@
 // 4.0, Seabra Lopes & Camarinha-Matos), 88 windows of 15 F/T samples (47.6 Hz) after a failure on
 // an approach to grasp, as a small task whose events are the four outcomes. The fixture is
 // server_fixture.h; Calibrate, the edge checks and the shutdown path are monitor_edge_test.cc.
+#include <condition_variable>
 #include <iterator>
+#include <mutex>
 
 #include "server_fixture.h"
 
@@ -253,6 +255,78 @@ TEST_P(MonitorServerTest, MonitorStreamGivesOneVerdictPerEvent) {
   ASSERT_EQ(stats.plugins_size(), 1);
   EXPECT_EQ(stats.plugins(0).recognitions(), r.verdicts.size());
   EXPECT_EQ(stats.server_latency().count(), r.verdicts.size());
+}
+
+TEST_P(MonitorServerTest, AMotionStartBlanksTheDetectorAndIsCounted) {
+  constexpr int kBlank = 40;  // samples; > kBatch, so the announced batch's trigger is blanked
+  config_.detector.set_motion_blank_samples(kBlank);
+  StartServer();
+  v1::PluginStatus st;
+  ASSERT_TRUE(Load("centroid", "{}", &st).ok());
+  std::vector<v1::TrainProgress> progress;
+  ASSERT_TRUE(TrainFromFile("centroid", false, &progress).ok());
+  const std::vector<Trigger> expected = ExpectedTriggers();
+  ASSERT_GT(expected.size(), 3u);
+  // The motion is announced at the start of the batch that holds the third trigger.
+  const std::int64_t at = expected[2].sample_index / kBatch * kBatch;
+  auto ctx = Ctx();
+  auto call = stub_->Monitor(ctx.get());
+  std::mutex mu;
+  std::condition_variable cv;
+  std::vector<std::int64_t> events;
+  std::thread reader([&] {
+    v1::MonitorResponse resp;
+    while (call->Read(&resp)) {
+      if (!resp.has_event()) continue;
+      std::lock_guard<std::mutex> l(mu);
+      events.push_back(resp.event().sample_index());
+      cv.notify_all();
+    }
+  });
+  v1::MonitorRequest q;
+  for (std::int64_t i = 0; i < static_cast<std::int64_t>(data_->stream.size()); i += kBatch) {
+    if (i == at) {
+      q.mutable_motion()->set_primitive("e5");
+      EXPECT_TRUE(call->Write(q));
+    }
+    q.mutable_state()->set_state("approach");
+    EXPECT_TRUE(call->Write(q));
+    *q.mutable_batch() = Batch(std::span(data_->stream)
+                                   .subspan(i, std::min<std::size_t>(kBatch, data_->stream.size() - i)));
+    EXPECT_TRUE(call->Write(q));
+  }
+  // The stream is still open (no WritesDone yet): its counters are in GetStats once an event
+  // after the announcement is back.
+  {
+    std::unique_lock<std::mutex> l(mu);
+    EXPECT_TRUE(cv.wait_for(l, kDeadline, [&] { return events.size() >= 3; }));
+  }
+  v1::Stats stats;
+  auto sctx = Ctx();
+  EXPECT_TRUE(stub_->GetStats(sctx.get(), {}, &stats).ok());
+  EXPECT_EQ(stats.streams_size(), 1);
+  if (stats.streams_size() == 1) EXPECT_EQ(stats.streams(0).motion_starts(), 1u);
+  call->WritesDone();
+  reader.join();
+  ASSERT_TRUE(call->Finish().ok());
+  v1::MonitorResponse resp;
+  ASSERT_GE(events.size(), 3u);
+  EXPECT_EQ(events[0], expected[0].sample_index);
+  EXPECT_EQ(events[1], expected[1].sample_index);
+  EXPECT_NE(events[2], expected[2].sample_index);
+  EXPECT_GE(events[2], at + kBlank);
+
+  // A primitive name over 64 bytes ends the stream naming the field.
+  auto ctx2 = Ctx();
+  auto call2 = stub_->Monitor(ctx2.get());
+  q.mutable_motion()->set_primitive(std::string(65, 'x'));
+  call2->Write(q);
+  call2->WritesDone();
+  while (call2->Read(&resp)) {
+  }
+  grpc::Status s = call2->Finish();
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(s.error_message().find("motion.primitive"), std::string::npos) << s.error_message();
 }
 
 TEST_P(MonitorServerTest, ThrowingPluginIsMarkedFaultedAndTheServerCarriesOn) {

@@ -140,7 +140,9 @@ absl::StatusOr<WindowSet> BuildWindows(const Dataset& dataset, const TaskModel& 
 // An example whose record holds the start of the commanded motion (motion_start_index > 0, e.g.
 // pmon simulate --record-hold) is treated as the on-line monitor sees it: the samples before the
 // motion fill the detector's history, triggers there are ignored and their hold-off ends at the
-// motion's start (the DEC starts a primitive only once the detector has been quiet).
+// motion's start (the DEC starts a primitive only once the detector has been quiet), where the
+// detector is also told of the motion (NotifyMotionStart, as the DEC's MotionStart message on
+// line: its motion_blank_samples apply).
 struct WindowPlacement {
   const DetectorConfig* detector = nullptr;  // not owned; nullptr = at the labelled onset
   int max_early_samples = 250;               // 0.5 s at 500 Hz

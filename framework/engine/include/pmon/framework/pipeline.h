@@ -318,6 +318,10 @@ class Pipeline {
   // then leaves the state as set here (the newer information).
   absl::Status SetState(int state);
   int state() const { return state_; }
+  // The controller commands a motion now, before the Push of its first sample
+  // (EventDetector::NotifyMotionStart: no trigger for the detector's motion_blank_samples). An
+  // open window stays open.
+  void NotifyMotionStart() { detector_.NotifyMotionStart(); }
   // Early verdicts from the next window on (nullptr: none). `policy` must outlive its use.
   void SetEarlyPolicy(const EarlyPolicy* policy);
 

@@ -178,6 +178,10 @@ class Trial {
                    double* wall_ms) const;
   Decision DecideVerdict() const;
   void SetMonitorState();
+  // Tells the monitor a commanded motion starts with the next batch (MotionStart: the server's
+  // detector blanks its transient for its motion_blank_s): each primitive, each transfer, and
+  // the press that follows a transfer's arrival.
+  void SendMotionStart(const std::string& what);
   std::int64_t Ns(double s) const { return static_cast<std::int64_t>(s * 1e9); }
   int Samples(double s) const;
 

@@ -83,6 +83,7 @@ struct StreamReport {
                 queued = 0;
   std::uint64_t unknown = 0;  // verdicts that came out `unknown`
   double worst_novelty = 0;
+  std::uint64_t motion_starts = 0;  // MotionStart messages
 };
 
 struct FusionReport {
@@ -169,6 +170,7 @@ struct StreamCounters {
   std::atomic<int> state{0};
   std::atomic<std::uint64_t> unknown{0};
   std::atomic<double> worst_novelty{0.0};
+  std::atomic<std::uint64_t> motion_starts{0};
 };
 
 // The fusion as installed (immutable once built).
