@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
 
 #include "pmon/framework/pipeline.h"
@@ -154,6 +155,29 @@ TEST(EventDetectorTest, MotionStartBlanksItsTransient) {
     if (auto t = blanked.Push(At(i, i >= 100 ? 10.0 : 0.0, 0.0))) after.push_back(t->sample_index);
   }
   EXPECT_EQ(after, (std::vector<std::int64_t>{100}));
+}
+
+TEST(EventDetectorTest, RearmBelowTakesALongRampForOneEvent) {
+  // A ramp: fx rises by 0.2 N per sample from 200 to 500 (H = 100 N/s once ΔT is inside it),
+  // then holds, and steps by 10 N at 700. ΔF 45, hold-off 100: the paper's rule triggers as H
+  // passes ΔF (222), again each time the hold-off ends while H is still at or above ΔF (323, 424, 525), and at
+  // the step; with rearm_below only the ramp's start and the step — H is below ΔF between them.
+  DetectorConfig c = Config(45.0);
+  EventDetector plain(c);
+  c.rearm_below = true;
+  EventDetector edge(c);
+  std::vector<std::int64_t> a, b;
+  for (int i = 0; i < 900; ++i) {
+    const double ramp = 0.2 * std::clamp(i - 199, 0, 301);
+    const Sample s = At(i, ramp + (i >= 700 ? 10.0 : 0.0), 0.0);
+    if (auto t = plain.Push(s)) a.push_back(t->sample_index);
+    if (auto t = edge.Push(s)) b.push_back(t->sample_index);
+  }
+  EXPECT_EQ(a, (std::vector<std::int64_t>{222, 323, 424, 525, 700}));
+  EXPECT_EQ(b, (std::vector<std::int64_t>{222, 700}));
+  auto parsed = ParseDetectorConfig(R"({"rearm_below": true})", DetectorConfig{});
+  ASSERT_TRUE(parsed.ok()) << parsed.status();
+  EXPECT_TRUE(parsed->rearm_below);
 }
 
 TEST(EventDetectorTest, ThresholdPerContactState) {

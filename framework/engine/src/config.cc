@@ -141,6 +141,19 @@ const OptionTable& ServerRules() {
   return t;
 }
 
+const OptionTable& IsolationRules() {
+  static const OptionTable t = {
+      PMON_OPTION_IN(recognize_deadline_ms, 1, 3'600'000),
+      PMON_OPTION_IN(train_deadline_s, 0.001, 7 * 86400),
+      PMON_OPTION_IN(call_deadline_ms, 1, 3'600'000),
+      PMON_OPTION_GE(memory_limit_mb, 0),
+      PMON_OPTION_IN(channels, 0, 8),
+      PMON_OPTION_IN(restart_backoff_min_ms, 1, 600'000),
+      PMON_OPTION_IN(restart_backoff_max_ms, 1, 600'000),
+  };
+  return t;
+}
+
 }  // namespace
 
 absl::StatusOr<std::string> YamlToJson(std::string_view yaml) {
@@ -195,6 +208,7 @@ absl::StatusOr<DetectorConfig> DetectorFromMessage(const v1::DetectorConfig& m, 
   if (m.has_channel_x()) c.channel_x = m.channel_x();
   if (m.has_channel_y()) c.channel_y = m.channel_y();
   if (m.has_force_norm()) c.force_norm = m.force_norm();
+  if (m.has_rearm_below()) c.rearm_below = m.rearm_below();
   PMON_RETURN_IF_ERROR(Time(w, "motion_blank", m.has_motion_blank_s(), m.motion_blank_s(),
                             m.has_motion_blank_samples(), m.motion_blank_samples(), rate,
                             c.motion_blank_samples));
@@ -394,6 +408,17 @@ absl::Status ValidateServerConfig(const v1::ServerConfig& c) {
   }
   if (c.train_windows() != "onset" && c.train_windows() != "trigger") {
     return InvalidOption("", "train_windows", "'" + c.train_windows() + "'", "onset or trigger");
+  }
+  const v1::IsolationConfig& iso = c.isolation();
+  PMON_RETURN_IF_ERROR(CheckOptions(iso, "isolation", IsolationRules()));
+  if (iso.mode() != "process" && iso.mode() != "in-process") {
+    return InvalidOption("isolation", "mode", "'" + iso.mode() + "'", "process or in-process");
+  }
+  if (iso.restart_backoff_max_ms() < iso.restart_backoff_min_ms()) {
+    return InvalidOption("isolation", "restart_backoff_max_ms",
+                         std::to_string(iso.restart_backoff_max_ms()),
+                         ">= restart_backoff_min_ms (" +
+                             std::to_string(iso.restart_backoff_min_ms()) + ")");
   }
   DetectorConfig d;
   d.sample_rate_hz = c.sample_rate_hz();

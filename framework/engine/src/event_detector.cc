@@ -24,6 +24,7 @@ v1::DetectorConfig DetectorToMessage(const DetectorConfig& c) {
   m.set_channel_y(static_cast<v1::WrenchAxis::Name>(c.channel_y));
   m.set_force_norm(c.force_norm);
   m.set_motion_blank_samples(c.motion_blank_samples);
+  m.set_rearm_below(c.rearm_below);
   return m;
 }
 
@@ -98,6 +99,7 @@ void EventDetector::Reset() {
   count_ = 0;
   holdoff_until_ = -1;
   blank_until_ = 0;
+  armed_ = true;
   last_h2_ = 0.0;
   SetContactState("");
 }
@@ -135,9 +137,12 @@ std::optional<Trigger> EventDetector::Push(const Sample& s) {
     const double hx = (fx - ring(cx_)) / dt;
     const double hy = config_.force_norm ? 0.0 : (fy - ring(cy_)) / dt;
     last_h2_ = hx * hx + hy * hy;
-    if (last_h2_ >= threshold2_ && i > holdoff_until_ && i >= blank_until_) {
+    if (last_h2_ < threshold2_) armed_ = true;
+    if (last_h2_ >= threshold2_ && i > holdoff_until_ && i >= blank_until_ &&
+        (armed_ || !config_.rearm_below)) {
       trigger = Trigger{i, s.stamp_ns, last_h2_};
       holdoff_until_ = i + config_.holdoff_samples;
+      armed_ = false;
     }
   }
   for (int a = 0; a < kWrenchAxes; ++a) ring(a) = s.wrench[a];

@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 #include <iostream>
 
+#include "pmon/framework/config.h"
 #include "pmon/framework/options.h"
 #include "pmon/monitor/early_flags.h"
 #include "pmon/monitor/limit_flags.h"
@@ -130,8 +131,8 @@ int main(int argc, char** argv) {
   pmon::service::AddLoggingFlags(app, &log);
   pmon::service::AddQuietFlag(app, &log);
   pmon::service::AddMetricsFlags(app, &metrics);
-  pmon::monitor::IsolationOptions isolation;
-  pmon::monitor::AddIsolationFlags(app, &isolation);
+  pmon::v1::IsolationConfig isolation_flags;  // the fields the flags give
+  pmon::monitor::AddIsolationFlags(app, &isolation_flags);
   pmon::monitor::MonitorLimits limits;
   pmon::monitor::AddLimitFlags(app, &limits);
   pmon::monitor::EarlyOptions early;
@@ -192,8 +193,11 @@ int main(int argc, char** argv) {
       }
     }
   }
+  m.mutable_isolation()->MergeFrom(isolation_flags);
+  if (auto s = pmon::ValidateServerConfig(m); !s.ok()) {
+    return Usage("--config " + config_file + " with the flags", s);
+  }
   monitor::ServerConfig config = monitor::FromMessage(m);
-  config.isolation = isolation;  // flags only (plugin_isolation.h)
   config.limits = limits;        // flags only (limit_flags.h)
   config.early = early;          // flags only (early_flags.h)
   if (auto s = monitor::ValidateServerConfig(config); !s.ok()) {

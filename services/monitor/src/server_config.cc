@@ -63,6 +63,7 @@ ServerConfig FromMessage(const v1::ServerConfig& m) {
   c.fusion_policy = m.policy();
   c.train_windows = m.train_windows();
   c.train_window_offsets.assign(m.train_window_offsets().begin(), m.train_window_offsets().end());
+  c.isolation = IsolationFromMessage(m.isolation());
   return c;
 }
 
@@ -87,6 +88,7 @@ v1::ServerConfig ToMessage(const ServerConfig& c) {
   if (!c.fusion_policy.empty()) m.set_policy(c.fusion_policy);
   m.set_train_windows(c.train_windows);
   for (int o : c.train_window_offsets) m.add_train_window_offsets(o);
+  *m.mutable_isolation() = IsolationToMessage(c.isolation);
   return m;
 }
 

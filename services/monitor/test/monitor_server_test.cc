@@ -7,6 +7,9 @@
 #include <iterator>
 #include <mutex>
 
+#include <CLI/CLI.hpp>
+
+#include "pmon/framework/config.h"
 #include "server_fixture.h"
 
 namespace pmon::monitor {
@@ -326,7 +329,10 @@ TEST_P(MonitorServerTest, AMotionStartBlanksTheDetectorAndIsCounted) {
   }
   grpc::Status s = call2->Finish();
   EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
-  EXPECT_NE(s.error_message().find("motion.primitive"), std::string::npos) << s.error_message();
+  EXPECT_NE(s.error_message().find(
+                "motion.primitive = 65 bytes. Violated constraint: at most 64 bytes"),
+            std::string::npos)
+      << s.error_message();
 }
 
 TEST_P(MonitorServerTest, ThrowingPluginIsMarkedFaultedAndTheServerCarriesOn) {
@@ -632,6 +638,62 @@ TEST(ServerConfigTest, MessageRoundTrip) {
   EXPECT_EQ(d.max_streams, ServerConfig().max_streams);
   EXPECT_EQ(d.max_message_bytes, ServerConfig().max_message_bytes);
   EXPECT_EQ(d.train_windows, ServerConfig().train_windows);
+  const IsolationOptions di = d.isolation, want;
+  EXPECT_EQ(di.mode, want.mode);
+  EXPECT_EQ(di.recognize_deadline_ms, want.recognize_deadline_ms);
+  EXPECT_EQ(di.train_deadline_ms, want.train_deadline_ms);
+  EXPECT_EQ(di.call_deadline_ms, want.call_deadline_ms);
+  EXPECT_EQ(di.memory_limit_mb, want.memory_limit_mb);
+  EXPECT_EQ(di.syscall_filter, want.syscall_filter);
+  EXPECT_EQ(di.channels, want.channels);
+  EXPECT_EQ(di.restart_backoff_min_ms, want.restart_backoff_min_ms);
+  EXPECT_EQ(di.restart_backoff_max_ms, want.restart_backoff_max_ms);
+}
+
+TEST(ServerConfigTest, IsolationFromTheFileWithTheFlagsOverIt) {
+  v1::ServerConfig m;
+  ASSERT_TRUE(ParseJsonMessage(
+                  R"({"plugin_dirs": ["."], "isolation": {"mode": "process",
+                      "recognize_deadline_ms": 100, "memory_limit_mb": 512,
+                      "syscall_filter": false, "train_deadline_s": 2.5}})",
+                  "", &m)
+                  .ok());
+  ASSERT_TRUE(pmon::ValidateServerConfig(m).ok()) << pmon::ValidateServerConfig(m);
+  ServerConfig c = FromMessage(m);
+  EXPECT_EQ(c.isolation.mode, IsolationMode::kProcess);
+  EXPECT_EQ(c.isolation.recognize_deadline_ms, 100);
+  EXPECT_EQ(c.isolation.memory_limit_mb, 512);
+  EXPECT_FALSE(c.isolation.syscall_filter);
+  EXPECT_EQ(c.isolation.train_deadline_ms, 2500);
+  EXPECT_EQ(c.isolation.call_deadline_ms, IsolationOptions().call_deadline_ms);  // unset
+  // The flags override what they give and keep the rest.
+  CLI::App app;
+  v1::IsolationConfig given;
+  AddIsolationFlags(app, &given);
+  const char* argv[] = {"pmon-monitor", "--plugin-deadline-ms", "80", "--plugin-syscall-filter",
+                        "ON"};
+  app.parse(5, const_cast<char**>(argv));
+  m.mutable_isolation()->MergeFrom(given);
+  c = FromMessage(m);
+  EXPECT_EQ(c.isolation.mode, IsolationMode::kProcess);
+  EXPECT_EQ(c.isolation.recognize_deadline_ms, 80);
+  EXPECT_EQ(c.isolation.memory_limit_mb, 512);
+  EXPECT_TRUE(c.isolation.syscall_filter);
+  // Bad values name the field.
+  for (const auto& [json, field] : std::vector<std::pair<std::string, std::string>>{
+           {R"({"mode": "container"})", "isolation.mode"},
+           {R"({"channels": 9})", "isolation.channels"},
+           {R"({"recognize_deadline_ms": 0})", "isolation.recognize_deadline_ms"},
+           {R"({"memory_limit_mb": -1})", "isolation.memory_limit_mb"},
+           {R"({"restart_backoff_min_ms": 500, "restart_backoff_max_ms": 100})",
+            "isolation.restart_backoff_max_ms"}}) {
+    v1::ServerConfig bad;
+    bad.add_plugin_dirs(".");
+    ASSERT_TRUE(ParseJsonMessage(json, "isolation", bad.mutable_isolation()).ok()) << json;
+    const absl::Status st = pmon::ValidateServerConfig(bad);
+    EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument) << json;
+    EXPECT_NE(st.message().find(field), std::string::npos) << st;
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Channels, MonitorServerTest, ::testing::Values(false, true),

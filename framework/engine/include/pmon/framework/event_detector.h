@@ -10,7 +10,10 @@
 // it sees a contact made or lost whatever its direction, and ignores a force that only turns.
 //
 // After a trigger the detector holds off for `holdoff_samples` (the event window fills meanwhile:
-// one event → one window → one verdict).
+// one event → one window → one verdict). With `rearm_below` it triggers again only after H has
+// been below ΔF at least once since the last trigger (a rising edge), so that a force still
+// changing when the hold-off ends — the same event's long transient, a transfer's ramp — is not
+// taken for a new event; by default (the paper) any sample past the hold-off at or above ΔF is.
 //
 // Two inputs the controller has and the force does not (both optional, both off by default):
 //  - NotifyMotionStart(): the controller commands a new motion. For `motion_blank_samples` from
@@ -49,6 +52,7 @@ struct DetectorConfig {
   int channel_y = kFy;
   bool force_norm = false;  // watch ‖(fx, fy, fz)‖ instead of channel_x, channel_y
   int motion_blank_samples = 0;  // no trigger for this long after NotifyMotionStart()
+  bool rearm_below = false;      // a new trigger needs H below ΔF since the last one
   struct StateThreshold {
     std::string state;  // a contact state's name (TaskModel)
     double delta_f = 0;
@@ -106,6 +110,7 @@ class EventDetector {
   std::int64_t count_ = 0;               // valid samples pushed
   std::int64_t holdoff_until_ = -1;
   std::int64_t blank_until_ = 0;  // samples with count < this do not trigger
+  bool armed_ = true;             // rearm_below: H was below ΔF since the last trigger
   double last_h2_ = 0.0;
 };
 

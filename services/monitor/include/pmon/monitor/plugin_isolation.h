@@ -12,12 +12,18 @@
 // Either way the library file is checked (directories, ELF, symbols, API version) in the server
 // before anything of it runs.
 //
+// Configuration: the server config's `isolation` (config.proto pmon.v1.IsolationConfig, checked
+// by its rule table in ValidateServerConfig), with pmon-monitor's --plugin-* flags overriding the
+// fields they give; IsolationFromMessage turns it into the IsolationOptions below.
+//
 // Threading: LoadPluginInstance may be called from any thread. Errors: those of PluginLoader, and
 // for process mode UNAVAILABLE when the plugin host cannot be started or dies while loading (the
 // reason names the signal), DEADLINE_EXCEEDED when it does not answer in time.
 //
-//   IsolationOptions iso;                            // mode and deadlines from the flags
-//   AddIsolationFlags(app, &iso);
+//   v1::IsolationConfig given;                       // the fields the flags give
+//   AddIsolationFlags(app, &given);
+//   … m.mutable_isolation()->MergeFrom(given);       // over the config file's
+//   IsolationOptions iso = IsolationFromMessage(m.isolation());
 //   PMON_ASSIGN_OR_RETURN(LoadedPlugin lp, LoadPluginInstance(loader, "hmm", iso));
 
 #include <cstdint>
@@ -27,6 +33,7 @@
 
 #include "absl/status/statusor.h"
 #include "pmon/framework/plugin_loader.h"
+#include "pmon/v1/config.pb.h"
 
 namespace CLI {
 class App;
@@ -37,6 +44,7 @@ namespace pmon::monitor {
 enum class IsolationMode { kProcess, kInProcess };
 const char* IsolationModeName(IsolationMode m);
 
+// Its defaults are IsolationConfig's (config.proto); ServerConfigTest asserts they agree.
 struct IsolationOptions {
   // The default by measurement (docs/isolation.md, bench/plugin_ipc_bench): a proxied Recognize
   // costs ~22 µs more (p50), 5–7× the hmm and qualitative monitors' own 3–4 µs, which moves the
@@ -65,8 +73,14 @@ struct IsolationOptions {
 };
 
 // --plugin-isolation process|in-process, --plugin-deadline-ms, --plugin-train-deadline-s,
-// --plugin-memory-limit-mb, --plugin-syscall-filter.
-void AddIsolationFlags(CLI::App& app, IsolationOptions* options);
+// --plugin-memory-limit-mb, --plugin-syscall-filter, --plugin-channels: each sets its field of
+// `given` when given (the rest stay unset, so that a MergeFrom keeps the config file's).
+void AddIsolationFlags(CLI::App& app, v1::IsolationConfig* given);
+
+// The message's values (its defaults where unset). `m` must be valid (ValidateServerConfig);
+// host_binary stays empty (the one beside the executable).
+IsolationOptions IsolationFromMessage(const v1::IsolationConfig& m);
+v1::IsolationConfig IsolationToMessage(const IsolationOptions& o);
 
 // One fresh instance of plugin `name` from the loader's directories, in or out of process.
 absl::StatusOr<LoadedPlugin> LoadPluginInstance(const PluginLoader& loader, std::string_view name,

@@ -81,7 +81,8 @@ struct ServerConfig {
   // Train only (not Calibrate): one more window per example at each offset (samples) from the
   // placed one — augmentation for an on-line trigger whose position varies (WindowPlacement).
   std::vector<int> train_window_offsets;
-  // In or out of process, and the per-call deadlines (plugin_isolation.h; flags only).
+  // In or out of process, the per-call deadlines, the host's limits (plugin_isolation.h; the
+  // message's `isolation` and the --plugin-* flags).
   IsolationOptions isolation;
   MonitorLimits limits;  // flags only (limit_flags.h), not in the file
   EarlyOptions early;    // flags only (early_flags.h): early verdicts
