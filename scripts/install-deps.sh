@@ -14,7 +14,7 @@ packages=(
   clang libclang-rt-14-dev
   libcli11-dev libspdlog-dev nlohmann-json3-dev libyaml-cpp-dev
   prometheus-cpp-dev libcivetweb-dev chromium-headless-shell libelf-dev libseccomp-dev
-  python3-grpcio python3-grpc-tools python3-protobuf python3-numpy
+  python3-grpcio python3-grpc-tools python3-protobuf python3-numpy python3-sklearn
   python3-setuptools python3-wheel python3-venv python3-pip
 )
 # The Node.js client (clients/node) needs node and npm; a node installed another way (e.g. from
