@@ -25,6 +25,7 @@
 #include "pmon/framework/plugin_loader.h"
 #include "pmon/framework/status.h"
 #include "pmon/framework/task_model.h"
+#include "pmon/novelty/novelty_gate.h"
 #include "sim_eval_standalone.h"
 
 namespace pmon::eval {
@@ -113,7 +114,7 @@ void Count(MethodStats& s, int truth, int predicted, double compute_us, int runs
 TestResult Score(const std::string& file, const TaskModel& task, const Windows& w,
                  const std::vector<std::string>& names, const std::vector<Answers>& answers,
                  FusionModel& fusion, const std::vector<double>& sweep,
-                 const BaselinePredictions& baselines) {
+                 const BaselinePredictions& baselines, const novelty::NoveltyGate* gate) {
   TestResult t;
   t.file = file;
   const int n = static_cast<int>(w.event.size());
@@ -132,12 +133,20 @@ TestResult Score(const std::string& file, const TaskModel& task, const Windows& 
     }
     t.monitors.push_back(std::move(s));
   }
-  auto run_policy = [&](const Policy& p) {
-    MethodStats s = NewStats(p.Name(fusion.monitors()), events);
+  // With `gated`, a monitor the novelty gate leaves out of a window reads as "no answer" (its
+  // compute still counted: the gate needed its answer).
+  std::vector<const MonitorAnswer*> window(names.size());
+  std::vector<MonitorAnswer> none(names.size());
+  auto run_policy = [&](const Policy& p, bool gated = false) {
+    MethodStats s = NewStats(p.Name(fusion.monitors()) + (gated ? "+gate" : ""), events);
     for (int i = 0; i < n; ++i) {
       const auto adm = task.Admissible(w.state[i]);
-      const Decision d = fusion.Decide(
-          p, w.state[i], [&](int m) -> const MonitorAnswer& { return answers[m].a[i]; });
+      for (std::size_t m = 0; m < names.size(); ++m) window[m] = &answers[m].a[i];
+      const Decision d = fusion.Decide(p, w.state[i], [&](int m) -> const MonitorAnswer& {
+        if (!gated || !gate->LeavesOut(m, window, adm)) return *window[m];
+        none[m].compute_ns = window[m]->compute_ns;
+        return none[m];
+      });
       Count(s, w.event[i], d.best >= 0 ? adm[d.best] : -1, d.compute_us, std::popcount(d.ran));
     }
     return s;
@@ -145,6 +154,12 @@ TestResult Score(const std::string& file, const TaskModel& task, const Windows& 
   for (const Policy& p : fusion.Policies()) {
     if (p.kind == PolicyKind::kSingle) continue;
     t.fusion.push_back(run_policy(p));
+  }
+  if (gate != nullptr) {
+    for (const Policy& p : fusion.Policies()) {
+      if (p.kind == PolicyKind::kSingle) continue;
+      t.fusion.push_back(run_policy(p, true));
+    }
   }
   const double lambda = fusion.options().lambda_us;
   for (double l : sweep) {
@@ -386,12 +401,28 @@ absl::StatusOr<SimEvalResult> SimEvaluate(const SimEvalOptions& o) {
   auto baselines = [&](const Windows& w) {
     return PredictBaselines(task, train_windows, w.set.windows, stage->samples_needed());
   };
+  // The novelty gate (novelty_gate.h): each monitor's own novelty model on the calibration
+  // windows; the "+gate" policies leave a monitor out of a window it finds novel.
+  std::vector<int> calib_state, calib_event;
+  for (int i : calib_idx) {
+    calib_state.push_back(calib->state[i]);
+    calib_event.push_back(calib->event[i]);
+  }
+  auto gate = novelty::NoveltyGate::Fit(task, r.monitors, calib_answers, calib_state, calib_event,
+                                        {.false_alarm_rate = novelty::kDefaultFalseAlarmRate});
+  if (gate.ok()) {
+    r.gate = gate->Describe();
+    Say(o, "novelty " + r.gate);
+  } else {
+    r.gate = "gate: " + std::string(gate.status().message());
+  }
+  const novelty::NoveltyGate* g = gate.ok() ? &*gate : nullptr;
   r.test = Score(o.test.string(), task, test, r.monitors, test_ans, fusion, cfg.lambda_sweep,
-                 baselines(test));
+                 baselines(test), g);
   if (!o.robust_test.empty()) {
     r.has_robust = true;
     r.robust = Score(o.robust_test.string(), task, robust, r.monitors, robust_ans, fusion,
-                     cfg.lambda_sweep, baselines(robust));
+                     cfg.lambda_sweep, baselines(robust), g);
   }
 
   // The monitor on its own: novelty, then whole trials with no state updates.
@@ -545,6 +576,8 @@ std::string SimEvalTable(const SimEvalResult& r) {
   }
   for (const auto& [n, s] : r.train_seconds)
     os << "  " << n << ": trained in " << Fmt("%.2f", s) << " s\n";
+  os << "  fusion policies \"+gate\": a monitor whose answer is novel by its own model is left "
+        "out (" << r.gate << ")\n";
   TableOf(os, r, r.test);
   if (r.has_robust) {
     os << "\nrobustness (models trained on the training set above):\n";
@@ -574,6 +607,7 @@ std::string SimEvalJson(const SimEvalResult& r) {
   head["config"] = r.config.source;
   head["train_seconds"] = r.train_seconds;
   head["skipped"] = r.skipped;
+  head["gate"] = r.gate;
   for (auto it = j.begin(); it != j.end(); ++it) head[it.key()] = it.value();
   if (r.has_robust) head["robustness"] = TestJson(r, r.robust);
   head["novelty"] = internal::NoveltyJson(r.novelty);

@@ -50,8 +50,10 @@ TEST(SimEval, TrainCalibrateTestThroughRealPlugins) {
   EXPECT_EQ(hmm.n, 2 * kPerEvent);
   EXPECT_GE(hmm.accuracy(), kMinHmmAccuracy);
   EXPECT_GT(hmm.mean_compute_us(), 0.0);
-  // Every policy answered every window; the controller never runs more than all monitors.
-  ASSERT_EQ(r->test.fusion.size(), 6u);
+  // Every policy answered every window, each also with the novelty gate (the gate has a model
+  // for at least the hmm); the controller never runs more than all monitors.
+  EXPECT_NE(r->gate.find("hmm τ"), std::string::npos) << r->gate;
+  ASSERT_EQ(r->test.fusion.size(), 12u);
   for (const auto& f : r->test.fusion) {
     EXPECT_EQ(f.n, 2 * kPerEvent) << f.name;
     EXPECT_LE(f.mean_runs, static_cast<double>(r->monitors.size()) + 1e-12) << f.name;
@@ -66,6 +68,7 @@ TEST(SimEval, TrainCalibrateTestThroughRealPlugins) {
                         "fixed_order", "controller"}) {
     EXPECT_TRUE(j["fusion"].contains(p)) << p;
     EXPECT_TRUE(j["fusion"][p].contains("mean_compute_us")) << p;
+    EXPECT_TRUE(j["fusion"].contains(std::string(p) + "+gate")) << p;
   }
   // The fusion model written for the server loads back against the task.
   EXPECT_TRUE(FusionModel::FromJson(r->fusion_json, *task).ok());

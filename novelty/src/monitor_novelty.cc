@@ -114,6 +114,12 @@ double MonitorNovelty::Score(std::span<const MonitorAnswer> answers,
                          });
 }
 
+double MonitorNovelty::ScoreWith(std::size_t j, const MonitorAnswer& a,
+                                 std::span<const int> admissible) const {
+  if (a.code != RecognizeCode::kOk || a.log_scores.size() != admissible.size()) return kNaN;
+  return models_[j].Score(admissible, a.log_scores);
+}
+
 double MonitorNovelty::Shortfall(std::span<const MonitorAnswer> answers,
                                  std::span<const int> admissible) const {
   return MaxOverMonitors(names_, answers, admissible,

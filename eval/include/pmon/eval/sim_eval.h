@@ -185,6 +185,9 @@ struct SimEvalResult {
   TestResult robust;
   std::map<std::string, std::vector<CurvePoint>> curve;  // monitor → n = 1 … curve_max
   std::string fusion_json;
+  // The novelty gate of the "+gate" fusion policies (pmon/novelty/novelty_gate.h): which monitors
+  // it can leave out and their thresholds, or why there is none.
+  std::string gate;
   SimEvalConfig config;
   NoveltyEval novelty;
   StandaloneEval standalone;

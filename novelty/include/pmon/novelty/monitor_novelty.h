@@ -47,6 +47,10 @@ class MonitorNovelty {
   // Max over `answers` (matched to the models by name; only usable ones: code kOk, one score per
   // admissible event) of each model's novelty over `admissible`; NaN when none has a model.
   double Score(std::span<const MonitorAnswer> answers, std::span<const int> admissible) const;
+  // Model j's novelty of one answer, whatever its name (NaN when the answer is not usable: code
+  // kOk and one score per admissible event). j < monitors().size().
+  double ScoreWith(std::size_t j, const MonitorAnswer& answer,
+                   std::span<const int> admissible) const;
   bool IsUnknown(double novelty) const { return novelty > threshold_; }  // NaN: false
   // The same max over the monitors of NoveltyModel::Shortfall (σ units; NaN when none has a
   // model): the statistic the no-change model (no_change.h) reads.
