@@ -29,7 +29,7 @@ TEST(ParseOptionsTest, RejectsUnknownKeysAndWrongTypesWithTheFieldsPath) {
        "detector.delta_ff = 1. Violated constraint: a field of pmon.v1.DetectorConfig "
        "(sample_rate_hz delta_t_s delta_t_samples delta_f holdoff_samples holdoff_s "
        "pretrigger_samples pretrigger_s channel_x channel_y force_norm motion_blank_s "
-       "motion_blank_samples delta_f_by_state channels_by_state)"},
+       "motion_blank_samples delta_f_by_state channels_by_state rearm_below)"},
       {R"({"delta_f": "3"})", "detector.delta_f = \"3\". Violated constraint: a number"},
       {R"({"holdoff_samples": 2.5})",
        "detector.holdoff_samples = 2.5. Violated constraint: an integer"},
