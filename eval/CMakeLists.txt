@@ -16,6 +16,7 @@ add_library(pmon_eval
   src/sim_eval.cc
   src/sim_eval_novelty.cc
   src/sim_eval_pictures.cc
+  src/sim_eval_report.cc
   src/sim_eval_standalone.cc
   src/sim_eval_standalone_picture.cc
   src/standardiser.cc
