@@ -117,7 +117,10 @@ std::string CommandLine(const DemoOptions& a, std::size_t monitors) {
       a.train_window_offsets.empty() ? std::string()
                                      : " --train-window-offsets=" + a.train_window_offsets,
       a.record_hold ? " --record-hold" : " --no-record-hold", " --record-after ", a.post_s,
-      " --train-hold ", a.train_hold_s);
+      " --train-hold ", a.train_hold_s, " --min-confidence ", a.min_confidence,
+      a.recheck_min_confidence >= 0 ? absl::StrCat(" --recheck-min-confidence ",
+                                                   a.recheck_min_confidence)
+                                    : std::string());
 }
 
 std::string ReportMarkdown(const DemoSetup& setup, const DemoRun& run, const DemoScore& sc,

@@ -267,6 +267,8 @@ absl::StatusOr<DemoRun> RunDemo(const DemoSetup& setup, const DemoCallbacks& cb)
                                           absl::StrCat(a.pace),
                                           "--min-confidence",
                                           absl::StrCat(a.min_confidence),
+                                          "--recheck-min-confidence",
+                                          absl::StrCat(a.recheck_min_confidence),
                                           "--after-trigger",
                                           a.after_trigger,
                                           "--chunk",

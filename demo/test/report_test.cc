@@ -69,7 +69,7 @@ TEST(DemoReport, CommandLineReproducesTheOptions) {
             "pmon demo --trials 10 --examples-per-event 20 --seed 1 --pace 0 --chunk 4 "
             "--monitors hmm,qualitative,energy --fusion controller --train-windows trigger "
             "--train-window-offsets=-75,-50,-25,25,50,75 --record-hold --record-after 1 "
-            "--train-hold 0.7");
+            "--train-hold 0.7 --min-confidence 0.6");
   o.disturbances = false;
   o.record_hold = false;
   o.train_window_offsets.clear();
@@ -77,7 +77,12 @@ TEST(DemoReport, CommandLineReproducesTheOptions) {
   EXPECT_EQ(CommandLine(o, 1),
             "pmon demo --trials 10 --examples-per-event 20 --seed 1 --no-disturbances --pace 0 "
             "--chunk 4 --monitors hmm --train-windows trigger --no-record-hold --record-after 1 "
-            "--train-hold 0.7");
+            "--train-hold 0.7 --min-confidence 0.6");
+  o.min_confidence = 0.8;
+  o.recheck_min_confidence = 0.6;
+  EXPECT_NE(CommandLine(o, 1).find("--min-confidence 0.8 --recheck-min-confidence 0.6"),
+            std::string::npos)
+      << CommandLine(o, 1);
 }
 
 TEST(DemoReport, WritesMarkdownPictureAndTrace) {

@@ -87,6 +87,9 @@ void AddDemoCommands(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--min-confidence", a->min_confidence, "the DEC's confidence threshold")
       ->capture_default_str();
+  sub->add_option("--recheck-min-confidence", a->recheck_min_confidence,
+                  "the DEC's threshold for a re-checked event (-1: --min-confidence)")
+      ->capture_default_str();
   sub->add_option("--detector", a->detector, "the monitor's detector JSON")->capture_default_str();
   sub->add_option("--plugin-config", a->plugin_config, "the first monitor's plugin config JSON")
       ->capture_default_str();

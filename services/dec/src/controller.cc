@@ -29,6 +29,9 @@ absl::Status ValidateOptions(const ControllerOptions& o, bool need_addresses) {
   if (!(o.pace >= 0) || !std::isfinite(o.pace)) return bad("pace", o.pace, ">= 0");
   if (!(o.min_confidence >= 0 && o.min_confidence <= 1))
     return bad("min_confidence", o.min_confidence, "in [0, 1]");
+  if (!(o.recheck_min_confidence <= 1) ||
+      (o.recheck_min_confidence < 0 && o.recheck_min_confidence != -1.0))
+    return bad("recheck_min_confidence", o.recheck_min_confidence, "-1 (min_confidence) or in [0, 1]");
   if (o.max_replans < 0) return bad("max_replans", o.max_replans, ">= 0");
   if (o.after_trigger != "continue" && o.after_trigger != "translate" && o.after_trigger != "stop")
     return bad("after_trigger", o.after_trigger, "continue, translate or stop");
@@ -107,6 +110,8 @@ absl::StatusOr<TrialPlan> Controller::Resolve(const v1::RunTaskRequest& req) con
     return absl::InvalidArgumentError(absl::StrCat(
         "RunTaskRequest.min_confidence = ", p.min_confidence, ". Violated constraint: <= 1"));
   }
+  p.recheck_min_confidence = options_.recheck_min_confidence < 0 ? p.min_confidence
+                                                                 : options_.recheck_min_confidence;
   p.event_timeout_factor =
       req.event_timeout_factor() > 0 ? req.event_timeout_factor() : options_.event_timeout_factor;
   for (int i = 0; i < req.disturbances_size(); ++i) {

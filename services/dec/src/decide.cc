@@ -20,8 +20,10 @@ std::string StateName(const TaskModel& task, int s) {
 Decision Decide(const TaskModel& task, int from, int desired, int goal, int recognised,
                 double confidence, const std::vector<int>& admissible,
                 const std::vector<double>& log_posterior, int mismatches, int max_replans,
-                double min_confidence, const Unknown& unknown) {
+                double min_confidence, const Unknown& unknown,
+                double recheck_min_confidence) {
   Decision d;
+  const double accept = recheck_min_confidence < 0 ? min_confidence : recheck_min_confidence;
   d.confidence = confidence;
   const int desired_to = task.event_to(desired);
   if (recognised < 0 || confidence < min_confidence || unknown.unknown) {
@@ -59,13 +61,13 @@ Decision Decide(const TaskModel& task, int from, int desired, int goal, int reco
           ", not the planned ", EventName(task, desired));
       return d;
     }
-    if (best < 0 || best_p < min_confidence) {
+    if (best < 0 || best_p < accept) {
       d.new_state = from;
       d.stop = true;
       d.code = StopCode::kLowConfidence;
       d.reason = absl::StrCat("low confidence ", confidence, " (re-check with the plan prior: ",
                               best < 0 ? std::string("no posterior") : absl::StrCat(best_p), " < ",
-                              min_confidence, ")");
+                              accept, ")");
       return d;
     }
     d.note = absl::StrCat("re-check: ", EventName(task, best), " at ", best_p,

@@ -50,6 +50,10 @@ int main(int argc, char** argv) {
                  "verdicts below this confidence bring a safe hold and a re-check")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
+  app.add_option("--recheck-min-confidence", o.recheck_min_confidence,
+                 "a re-checked event (the verdict with the plan prior) is accepted at this "
+                 "posterior, else a safe stop; -1: --min-confidence")
+      ->capture_default_str();
   app.add_option("--max-replans", o.max_replans, "mismatches before a safe stop")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();

@@ -489,7 +489,8 @@ Decision Trial::DecideVerdict() const {
                          verdict_->fused().log_posterior().end());
   return Decide(task_, belief_, desired_, plan_.goal, recognised, verdict_->confidence(), adm, lp,
                 mismatches_, plan_.max_replans, plan_.min_confidence,
-                {verdict_->unknown(), verdict_->novelty(), verdict_->novelty_threshold()});
+                {verdict_->unknown(), verdict_->novelty(), verdict_->novelty_threshold()},
+                plan_.recheck_min_confidence);
 }
 
 // --- kVerdict: the step's record (timings, evaluation-only truth), then the decision.

@@ -72,6 +72,25 @@ TEST_F(DecideTest, LowConfidenceRecheckFailsSafeStop) {
   EXPECT_EQ(d.new_state, S("g1"));
 }
 
+TEST_F(DecideTest, TheRecheckHasItsOwnThreshold) {
+  // The same verdict (0.697 after the plan prior): min_confidence 0.9 sends a verdict of 0.75 to
+  // the re-check; the re-check accepts at recheck_min_confidence 0.6 and stops at 0.7; -1 uses
+  // min_confidence (0.9: a stop, as above).
+  std::vector<int> adm = {E("e1"), E("e2"), E("e3")};
+  std::vector<double> lp = {std::log(0.33), std::log(0.34), std::log(0.33)};
+  Decision d = Decide(*task_, S("g1"), E("e1"), S("g10"), E("e2"), 0.75, adm, lp, 0, 4, 0.9, {},
+                      0.6);
+  EXPECT_EQ(d.outcome, v1::STEP_OUTCOME_LOW_CONFIDENCE);
+  EXPECT_FALSE(d.stop) << d.reason;
+  EXPECT_EQ(d.new_state, S("g2"));
+  d = Decide(*task_, S("g1"), E("e1"), S("g10"), E("e2"), 0.75, adm, lp, 0, 4, 0.9, {}, 0.7);
+  EXPECT_TRUE(d.stop);
+  EXPECT_NE(d.reason.find("< 0.7"), std::string::npos) << d.reason;
+  d = Decide(*task_, S("g1"), E("e1"), S("g10"), E("e2"), 0.75, adm, lp, 0, 4, 0.9, {}, -1);
+  EXPECT_TRUE(d.stop);
+  EXPECT_NE(d.reason.find("< 0.9"), std::string::npos) << d.reason;
+}
+
 TEST_F(DecideTest, NoVerdictEventWithoutPosteriorStops) {
   Decision d = Decide(*task_, S("g1"), E("e1"), S("g10"), -1, 0.0, {}, {}, 0, 4, 0.6);
   EXPECT_TRUE(d.stop);

@@ -43,6 +43,7 @@ struct DemoOptions {
   double pace = 0.0;
   int chunk = 4;
   double min_confidence = 0.6;
+  double recheck_min_confidence = -1.0;  // pmon-dec --recheck-min-confidence; -1: min_confidence
   // ΔF = 20 N/s (the sliding calibration gives ≈ 24; a little below it catches the soft events
   // e5 and e10), hold-off 340 samples (the window plus a margin); the window starts 150 samples
   // (0.3 s) before the trigger, so that it holds the contact before the event for the

@@ -9,7 +9,8 @@
 //   * confidence < min_confidence (or no event) → LOW_CONFIDENCE: the re-check combines the
 //     verdict's fused posterior with the plan's prior (kPlanPrior on the desired event, the rest
 //     spread evenly over the other admissible events); the re-checked best event is accepted when
-//     its posterior reaches min_confidence (then as above: match or mismatch), else a safe stop;
+//     its posterior reaches recheck_min_confidence (< 0: min_confidence; then as above: match or
+//     mismatch), else a safe stop;
 //   * an `unknown` verdict (the monitor's novelty passed its threshold: none of the events it
 //     knows) is treated like low confidence — hold, re-check, then safe stop — with one more rule:
 //     the re-check accepts it only as the planned event (the plan prior is the DEC's own
@@ -55,7 +56,8 @@ struct Unknown {
 Decision Decide(const TaskModel& task, int from, int desired, int goal, int recognised,
                 double confidence, const std::vector<int>& admissible,
                 const std::vector<double>& log_posterior, int mismatches, int max_replans,
-                double min_confidence, const Unknown& unknown = {});
+                double min_confidence, const Unknown& unknown = {},
+                double recheck_min_confidence = -1.0);
 
 // Names for messages ("" for -1).
 std::string EventName(const TaskModel& task, int event);

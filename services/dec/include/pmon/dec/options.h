@@ -77,6 +77,10 @@ struct ControllerOptions {
   bool transfer_events = false;
   int max_replans = 4;
   double min_confidence = 0.6;
+  // A re-checked event (verdict and plan prior) is accepted at this posterior; < 0 (the default):
+  // min_confidence. Apart from it, a higher min_confidence sends more verdicts to the re-check
+  // without stopping on the ones the plan prior settles (docs/demo.md).
+  double recheck_min_confidence = -1.0;
   double event_timeout_factor = 1.5;
   double trial_deadline_s = 120.0;  // the Monitor stream's deadline
 };

@@ -38,7 +38,7 @@
 //               | mismatch limit / no path to the goal                   | kSafeStop (MISMATCH)
 //   kHold       | hold_s at zero velocity streamed                       | kRecheck
 //               | stream failure / driver fault                          | kSafeStop
-//   kRecheck    | plan-prior posterior ≥ min_confidence (match/replan)   | kAdvance
+//   kRecheck    | plan-prior posterior ≥ recheck_min_confidence (match/replan) | kAdvance
 //               | else, `unknown`, or mismatch limit / no path            | kSafeStop
 //   kAdvance    | plan done (belief = goal), an awaited final agreeing   | kDone
 //               | plan done, the awaited final contradicting             | kHold (re-check)
@@ -110,6 +110,7 @@ struct TrialPlan {
   int goal = -1;
   int max_replans = 4;
   double min_confidence = 0.6;
+  double recheck_min_confidence = 0.6;  // ControllerOptions::recheck_min_confidence, resolved
   double event_timeout_factor = 1.5;
 };
 
