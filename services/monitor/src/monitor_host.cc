@@ -176,7 +176,8 @@ absl::StatusOr<PluginReport> MonitorHost::Load(const std::string& name,
        {"version", report.version},
        {"path", report.path.string()},
        {"trained", report.trained},
-       {"model", report.model_path.string()}});
+       {"model", report.model_path.string()},
+       {"isolation", IsolationModeName(config_.isolation.mode)}});
   return report;
 }
 

@@ -52,6 +52,13 @@ void AddIsolationFlags(CLI::App& app, v1::IsolationConfig* given) {
                      "sockets answer EPERM (on|off, default ") +
              (d.syscall_filter() ? "on" : "off") + "; isolation.syscall_filter)")
       ->transform(CLI::CheckedTransformer(on_off, CLI::ignore_case));
+  app.add_option_function<bool>(
+         "--plugin-namespaces", [given](bool v) { given->set_namespaces(v); },
+         std::string("Process isolation: each plugin host in a user namespace with an empty "
+                     "network namespace and an IPC namespace of its own, where the kernel allows "
+                     "it (on|off, default ") +
+             (d.namespaces() ? "on" : "off") + "; isolation.namespaces)")
+      ->transform(CLI::CheckedTransformer(on_off, CLI::ignore_case));
   app.add_option_function<int>(
          "--plugin-channels", [given](int v) { given->set_channels(v); },
          "Process isolation: threads (and sockets) per plugin host for concurrent Recognize "
@@ -67,6 +74,7 @@ IsolationOptions IsolationFromMessage(const v1::IsolationConfig& m) {
   o.call_deadline_ms = m.call_deadline_ms();
   o.memory_limit_mb = m.memory_limit_mb();
   o.syscall_filter = m.syscall_filter();
+  o.namespaces = m.namespaces();
   o.channels = m.channels();
   o.restart_backoff_min_ms = m.restart_backoff_min_ms();
   o.restart_backoff_max_ms = m.restart_backoff_max_ms();
@@ -81,6 +89,7 @@ v1::IsolationConfig IsolationToMessage(const IsolationOptions& o) {
   m.set_call_deadline_ms(o.call_deadline_ms);
   m.set_memory_limit_mb(o.memory_limit_mb);
   m.set_syscall_filter(o.syscall_filter);
+  m.set_namespaces(o.namespaces);
   m.set_channels(o.channels);
   m.set_restart_backoff_min_ms(o.restart_backoff_min_ms);
   m.set_restart_backoff_max_ms(o.restart_backoff_max_ms);

@@ -65,6 +65,7 @@ struct PluginProxy::Process {
   std::int64_t started_ns = 0;
   std::vector<std::unique_ptr<Channel>> ch;
   std::atomic<bool> dead{false};
+  std::string namespaces;  // from its Hello
 
   // kill and waitpid never race: a reaped pid may belong to another process.
   std::mutex reap_mu;
@@ -161,6 +162,7 @@ absl::StatusOr<std::shared_ptr<PluginProxy::Process>> PluginProxy::Spawn(PluginI
   args.insert(args.end(), {"--parent", std::to_string(::getpid())});
   args.insert(args.end(), {"--memory-limit-mb", std::to_string(options_.memory_limit_mb)});
   args.insert(args.end(), {"--syscall-filter", options_.syscall_filter ? "on" : "off"});
+  args.insert(args.end(), {"--namespaces", options_.namespaces ? "on" : "off"});
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
@@ -218,6 +220,7 @@ absl::StatusOr<std::shared_ptr<PluginProxy::Process>> PluginProxy::Spawn(PluginI
   }
   PluginInfo got = plugin_host::GetInfo(in);
   in.Get<std::uint8_t>();  // trained: a fresh instance is configured and trained by the caller
+  proc->namespaces = in.Str();
   if (!in.done() || wire != plugin_host::kWireVersion || api != kMonitorApiVersion ||
       sample != sizeof(Sample)) {
     proc->Kill();
@@ -647,6 +650,7 @@ IsolationReport PluginProxy::Report() const {
   r.last_fault = down_ && last_fault_.empty() ? down_why_ : last_fault_;
   r.last_recovery_ms = last_recovery_ms_;
   r.round_trips = round_trips_.load(std::memory_order_relaxed);
+  if (current_) r.namespaces = current_->namespaces;
   return r;
 }
 

@@ -37,6 +37,7 @@ void ToProto(const PluginReport& r, v1::PluginStatus* s) {
     i->set_last_fault(iso->last_fault);
     i->set_last_recovery_ms(iso->last_recovery_ms);
     i->set_round_trips(iso->round_trips);
+    i->set_namespaces(iso->namespaces);
   }
 }
 

@@ -645,6 +645,7 @@ TEST(ServerConfigTest, MessageRoundTrip) {
   EXPECT_EQ(di.call_deadline_ms, want.call_deadline_ms);
   EXPECT_EQ(di.memory_limit_mb, want.memory_limit_mb);
   EXPECT_EQ(di.syscall_filter, want.syscall_filter);
+  EXPECT_EQ(di.namespaces, want.namespaces);
   EXPECT_EQ(di.channels, want.channels);
   EXPECT_EQ(di.restart_backoff_min_ms, want.restart_backoff_min_ms);
   EXPECT_EQ(di.restart_backoff_max_ms, want.restart_backoff_max_ms);

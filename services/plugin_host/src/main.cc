@@ -2,7 +2,8 @@
 // monitor server's PluginProxy, never by hand:
 //
 //   pmon-plugin-host --plugin FILE --plugin-dir DIR [--plugin-dir DIR…] --fd 3 [--fd 4…]
-//                    --parent PID [--memory-limit-mb N]
+//                    --parent PID [--memory-limit-mb N] [--syscall-filter on|off]
+//                    [--namespaces on|off]
 //
 // It loads FILE with the engine's PluginLoader (the same directory and ELF checks as in process),
 // sends a Hello on the first fd (the plugin's info, or why it could not be loaded), then serves
@@ -18,17 +19,28 @@
 // terabytes of shadow at start: then the address-space limit cannot work and is left off, with a
 // line on stderr.
 //
+// Namespaces (EnterNamespaces, `--namespaces on`, the default): first of all, while the process
+// has one thread, the host unshares a user namespace and in it a network and an IPC namespace of
+// its own. The network namespace is empty (a loopback that is down), so whatever a plugin opens
+// reaches no one, filter or not; the IPC namespace holds no System V object of the machine's. Where the kernel
+// or a container forbids it (unshare fails), the host serves without them; the Hello says which
+// it has ("user, net, ipc", or "none: unshare: …"), and the server reports it
+// (PluginStatus.isolation.namespaces).
+//
 // It exits when any fd reaches end of stream (the server closed it, or died) and when its parent
 // is no longer PID (checked every 200 ms, so a host stuck in a hung plugin does not outlive the
 // server). Exit codes: 0 on end of stream, 2 bad arguments, 3 the plugin could not be loaded.
 // `pmon-plugin-host --version` and `--help` print a line and exit 0, as every pmon binary does.
+#include <sched.h>
 #include <sys/prctl.h>
 #include <sys/resource.h>
 #include <time.h>
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
 #include <cstdlib>
+#include <cstring>
 #include <deque>
 #include <iostream>
 #include <memory>
@@ -53,6 +65,7 @@ struct Args {
   pid_t parent = 0;
   long long memory_limit_mb = 0;
   bool syscall_filter = true;
+  bool namespaces = true;
 };
 
 bool ParseArgs(int argc, char** argv, Args* a) {
@@ -72,6 +85,9 @@ bool ParseArgs(int argc, char** argv, Args* a) {
     } else if (k == "--syscall-filter") {
       if (v != "on" && v != "off") return false;
       a->syscall_filter = v == "on";
+    } else if (k == "--namespaces") {
+      if (v != "on" && v != "off") return false;
+      a->namespaces = v == "on";
     } else {
       return false;
     }
@@ -254,6 +270,14 @@ class Served {
   }
 }
 
+// The namespaces the host could enter (see the top), for the Hello. Must run while the process
+// has one thread (unshare(CLONE_NEWUSER) refuses a threaded one).
+std::string EnterNamespaces(bool on) {
+  if (!on) return "off";
+  if (unshare(CLONE_NEWUSER | CLONE_NEWNET | CLONE_NEWIPC) == 0) return "user, net, ipc";
+  return std::string("none: unshare: ") + std::strerror(errno);
+}
+
 void ApplyLimits(long long memory_limit_mb) {
   const rlimit no_core{0, 0};
   setrlimit(RLIMIT_CORE, &no_core);
@@ -272,7 +296,7 @@ void ApplyLimits(long long memory_limit_mb) {
 
 constexpr char kUsage[] =
     "usage: pmon-plugin-host --plugin FILE --plugin-dir DIR… --fd N… --parent PID "
-    "[--memory-limit-mb N] [--syscall-filter on|off] "
+    "[--memory-limit-mb N] [--syscall-filter on|off] [--namespaces on|off] "
     "(started by pmon-monitor --plugin-isolation process, docs/isolation.md)\n";
 
 int Main(int argc, char** argv) {
@@ -289,6 +313,7 @@ int Main(int argc, char** argv) {
     std::cerr << kUsage;
     return 2;
   }
+  const std::string namespaces = EnterNamespaces(args.namespaces);  // before any thread
   // Die with the server even when every thread here is stuck in the plugin.
   std::thread([parent = args.parent] {
     for (;;) {
@@ -322,6 +347,7 @@ int Main(int argc, char** argv) {
   } catch (...) {
   }
   w.Put(static_cast<std::uint8_t>(trained));
+  w.Str(namespaces);
   if (WriteFrame(args.fds[0], hello, 0) != IoResult::kOk) return 0;
   for (std::size_t i = 1; i < args.fds.size(); ++i) {
     std::thread([fd = args.fds[i], s = served.get()] { Serve(fd, s); }).detach();

@@ -5,7 +5,10 @@
 // figures are bench/plugin_ipc_bench's.
 #include "plugin_proxy.h"
 
+#include <arpa/inet.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -379,6 +382,53 @@ TEST(PluginProxyTest, TheSyscallFilterRefusesFilesAndProcessesAndTheHostServesOn
       EXPECT_EQ(proxy->Report().restarts, 0u);
     }
   }
+}
+
+TEST(PluginProxyTest, AHostInItsOwnNetworkNamespaceReachesNoListener) {
+  // A listener of this process on 127.0.0.1. crashy, with the syscall filter off so that its
+  // socket opens, connects to it in Recognize: from the host's own network namespace (the
+  // default) the loopback is down; with namespaces off it connects. Where the kernel or a
+  // container forbids the namespaces, the report says so and the host connects like without.
+  const int l = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  ASSERT_GE(l, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(::bind(l, reinterpret_cast<const sockaddr*>(&a), sizeof a), 0);
+  ASSERT_EQ(::listen(l, 8), 0);
+  socklen_t len = sizeof a;
+  ASSERT_EQ(::getsockname(l, reinterpret_cast<sockaddr*>(&a), &len), 0);
+  const int port = ntohs(a.sin_port);
+  const std::string where = "connect 127.0.0.1:" + std::to_string(port) + ": ";
+  EXPECT_TRUE(Options().namespaces);
+  for (bool namespaces : {true, false}) {
+    IsolationOptions o = Options();
+    o.syscall_filter = false;
+    o.namespaces = namespaces;
+    auto proxy = StartProxy("crashy", o);
+    ASSERT_TRUE(proxy);
+    const std::string ns = proxy->Report().namespaces;
+    ASSERT_TRUE(proxy
+                    ->Configure(R"({"recognize_fault":"CONNECT","connect_port":)" +
+                                    std::to_string(port) + "}",
+                                Task())
+                    .ok());
+    ASSERT_TRUE(TrainIt(*proxy).ok());
+    GuardedMonitor g(proxy);
+    EXPECT_EQ(Ask(g, Window(2.5, 5000)).code, RecognizeCode::kInternal);
+    if (!namespaces) {
+      EXPECT_EQ(ns, "off");
+      EXPECT_EQ(g.fault(), "Recognize threw: " + where + "connected");
+    } else if (ns == "user, net, ipc") {
+      EXPECT_EQ(g.fault(), "Recognize threw: " + where + "Network is unreachable");
+    } else {
+      EXPECT_EQ(ns.rfind("none: unshare: ", 0), 0u) << ns;
+      EXPECT_EQ(g.fault(), "Recognize threw: " + where + "connected");
+      std::cerr << "namespaces not available here: " << ns << "\n";
+    }
+    EXPECT_EQ(Ask(*proxy, Window(2.5, 0)).code, RecognizeCode::kOk);  // and it serves on
+  }
+  ::close(l);
 }
 
 TEST(PluginProxyTest, AConstructorThatAbortsFailsTheLoadNotTheServer) {

@@ -2,13 +2,16 @@
 // behaves (a tiny trained model: the mean fx of the training windows) until told to fault
 // (crashy_options.proto): a segfault, an abort, a bus error, a hang, a throw, a runaway
 // allocation, or an attempt to open a file or start a process, in Recognize when
-// a window holds a sample with fz above trigger_fz, or in Train.
+// a window holds a sample with fz above trigger_fz, or in Train; or an attempt to connect a socket.
 //
 // Model bytes: "crashy-model 1 <mean fx>". Scores of admissible event i: −|mean fx of the window
 // − mean fx of the model − i|, so answers depend on the input and the model, and an untrained
 // instance is visible (kNotTrained). Both builds register pmon.crashy.v1.CrashyOptions with
 // protobuf: they can share a server only out of process.
+#include <arpa/inet.h>
 #include <fcntl.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <sys/mman.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -62,6 +65,21 @@ constexpr std::string_view kMagic = "crashy-model 1 ";
   throw std::runtime_error("fork: " + what);
 }
 
+// "socket: Operation not permitted" (the filter), "connect 127.0.0.1:P: Network is unreachable"
+// (a network namespace of its own: its loopback is down), or "connected".
+[[noreturn]] void Connect(int port) {
+  const int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  if (fd < 0) throw std::runtime_error(std::string("socket: ") + std::strerror(errno));
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(static_cast<std::uint16_t>(port));
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  const int rc = connect(fd, reinterpret_cast<const sockaddr*>(&a), sizeof a);
+  const std::string what = rc == 0 ? "connected" : std::strerror(errno);
+  close(fd);
+  throw std::runtime_error("connect 127.0.0.1:" + std::to_string(port) + ": " + what);
+}
+
 // 64 MiB blocks, each written, up to 4 GiB: under the host's memory limit the allocation throws
 // std::bad_alloc part way (and the blocks held so far are freed as it unwinds).
 void Allocate() {
@@ -73,7 +91,7 @@ void Allocate() {
   }
 }
 
-void Act(Fault f) {
+void Act(Fault f, int port) {
   switch (f) {
     case pmon::crashy::v1::CrashyOptions::SEGV:
       *reinterpret_cast<volatile int*>(std::uintptr_t{16}) = 1;
@@ -93,6 +111,8 @@ void Act(Fault f) {
       OpenByName();
     case pmon::crashy::v1::CrashyOptions::SPAWN:
       Spawn();
+    case pmon::crashy::v1::CrashyOptions::CONNECT:
+      Connect(port);
     default:
       return;
   }
@@ -119,7 +139,7 @@ class Crashy final : public pmon::MonitorPlugin {
   }
 
   absl::StatusOr<pmon::TrainReport> Train(const pmon::TrainingSet& set) override {
-    Act(options_.train_fault());
+    Act(options_.train_fault(), options_.connect_port());
     double s = 0;
     for (const auto& ex : set.examples) s += MeanFx(ex.window);
     mean_ = set.examples.empty() ? 0.0 : s / static_cast<double>(set.examples.size());
@@ -136,7 +156,7 @@ class Crashy final : public pmon::MonitorPlugin {
                                 pmon::Recognition& out) const override {
     for (const auto& x : w.samples) {
       if (x.wrench[pmon::kFz] > options_.trigger_fz()) {
-        Act(options_.recognize_fault());
+        Act(options_.recognize_fault(), options_.connect_port());
         break;
       }
     }

@@ -65,6 +65,10 @@ struct IsolationOptions {
   // A seccomp filter on the host once its plugin is loaded: opening files by name, new processes,
   // programs and sockets answer EPERM (services/plugin_host/src/syscall_filter.h).
   bool syscall_filter = true;
+  // A user namespace and in it an empty network namespace and an IPC namespace for the host
+  // (services/plugin_host/src/main.cc EnterNamespaces); where they cannot be made the host serves
+  // without them and IsolationReport::namespaces says why.
+  bool namespaces = true;
   // Channels (threads of the host) for concurrent Recognize; 0: the number of cores, 2…8.
   int channels = 0;
   // Restart back-off: first wait, doubling per failed or quick restart, up to the maximum.
@@ -73,7 +77,8 @@ struct IsolationOptions {
 };
 
 // --plugin-isolation process|in-process, --plugin-deadline-ms, --plugin-train-deadline-s,
-// --plugin-memory-limit-mb, --plugin-syscall-filter, --plugin-channels: each sets its field of
+// --plugin-memory-limit-mb, --plugin-syscall-filter, --plugin-namespaces, --plugin-channels: each
+// sets its field of
 // `given` when given (the rest stay unset, so that a MergeFrom keeps the config file's).
 void AddIsolationFlags(CLI::App& app, v1::IsolationConfig* given);
 
@@ -94,6 +99,7 @@ struct IsolationReport {
   std::string last_fault;  // e.g. "plugin host (pid 123) died on signal 11 (Segmentation fault)"
   double last_recovery_ms = 0;  // fault detected → serving again, for the last restart
   std::uint64_t round_trips = 0;  // requests sent to its hosts so far, every op
+  std::string namespaces;  // its host's Hello: "user, net, ipc", "off" or "none: unshare: …"
 };
 std::optional<IsolationReport> Isolation(const MonitorPlugin& plugin);
 

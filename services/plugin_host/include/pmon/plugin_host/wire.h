@@ -15,7 +15,7 @@
 //   op         request                                   reply
 //   ---------- ----------------------------------------- -------------------------------------
 //   kHello     (sent by the host once loaded, unasked)   status, wire/api version, sizeof(Sample),
-//                                                        PluginInfo, trained
+//                                                        PluginInfo, trained, namespaces (text)
 //   kConfigure json, task (pmon.v1.Task bytes)           status, trained
 //   kTrain     n, n × (event, window)                    status, [TrainReport], trained
 //   kRecognize window, admissible[], out size            code, best, confidence, compute_ns,
@@ -58,7 +58,7 @@
 
 namespace pmon::plugin_host {
 
-inline constexpr std::uint32_t kWireVersion = 2;  // 2: kRecognizeMany
+inline constexpr std::uint32_t kWireVersion = 3;  // 2: kRecognizeMany; 3: Hello's namespaces
 // Largest frame either end accepts (a training set of a few thousand windows fits easily).
 inline constexpr std::uint32_t kMaxFrameBytes = 1u << 30;
 inline constexpr std::size_t kHeaderBytes = 8;
