@@ -214,6 +214,10 @@ TEST_P(IsolatedServerTest, TheServerStaysUpTheGoodPluginAnswersTheCrashedOneCome
     EXPECT_TRUE(p.isolation().up()) << p.name();
     EXPECT_GT(p.isolation().pid(), 0) << p.name();
     EXPECT_GT(p.isolation().round_trips(), 0u) << p.name();
+    // The host's namespaces, or why it has none (a container may forbid them).
+    EXPECT_TRUE(p.isolation().namespaces() == "user, net, ipc" ||
+                p.isolation().namespaces().rfind("none: unshare: ", 0) == 0)
+        << p.isolation().namespaces();
     if (p.name() != "crashy") {
       EXPECT_EQ(p.isolation().restarts(), 0u);
       EXPECT_EQ(p.isolation().last_fault(), "");
