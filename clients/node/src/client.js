@@ -196,7 +196,7 @@ class MonitorClient {
   }
 
   // The Monitor stream: `requests` (an iterable or async iterable of MonitorRequest objects,
-  // {batch} or {state: {state}}) is written with back-pressure; the returned async iterable
+  // {batch}, {state: {state}} or {motion: {primitive}}) is written with back-pressure; the returned async iterable
   // yields MonitorResponse objects ({event} or {verdict}).
   async* monitor(requests, { timeoutMs = 600000 } = {}) {
     const call = this.stub.Monitor({ deadline: this.deadline(timeoutMs) });
@@ -215,6 +215,11 @@ class MonitorClient {
 
   static stateRequest(state) {
     return { state: { state } };
+  }
+
+  // A commanded motion starts with the next batch (the server detector's motion_blank_s).
+  static motionRequest(primitive = '') {
+    return { motion: { primitive } };
   }
 }
 

@@ -163,6 +163,7 @@ test('the client against a live pmon-monitor', async (t) => {
     for (const ex of examples) {
       const requests = function* () {
         yield MonitorClient.stateRequest(ex.from_state);
+        yield MonitorClient.motionRequest(ex.event);  // accepted; the server has no blank
         for (const b of batches(ex.samples, BATCH)) yield MonitorClient.batchRequest(b);
       };
       const events = new Map();

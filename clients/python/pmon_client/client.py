@@ -161,7 +161,7 @@ class MonitorClient:
 
     def monitor(self, requests, timeout=600.0):
         """Opens a Monitor stream. `requests` yields MonitorRequest messages (use batch_request /
-        state_request); returns the iterator of MonitorResponse messages."""
+        state_request / motion_request); returns the iterator of MonitorResponse messages."""
         return self.stub.Monitor(requests, timeout=timeout)
 
     @staticmethod
@@ -171,3 +171,8 @@ class MonitorClient:
     @staticmethod
     def state_request(state):
         return monitor_pb2.MonitorRequest(state=monitor_pb2.ContactStateUpdate(state=state))
+
+    @staticmethod
+    def motion_request(primitive=""):
+        """A commanded motion starts with the next batch (the detector's motion_blank_s)."""
+        return monitor_pb2.MonitorRequest(motion=monitor_pb2.MotionStart(primitive=primitive))

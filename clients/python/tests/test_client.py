@@ -163,6 +163,7 @@ class ClientTest(unittest.TestCase):
         n = len(stream.stamp_ns)
 
         def requests():
+            yield c.motion_request("approach")  # counted by the server; no blank configured
             for i in range(0, n, BATCH):
                 yield c.state_request("approach")
                 yield c.batch_request(samples_to_batch(stream, i, min(n, i + BATCH)))
