@@ -71,6 +71,7 @@ fi
 cmake --build "$dir" -j "${PMON_JOBS:-$(nproc)}" "${targets[@]}"
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+export LSAN_OPTIONS="suppressions=$PWD/scripts/lsan.supp"
 export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$PWD/scripts/tsan.supp"
 cd "$dir"
 exec ctest --output-on-failure -j "${PMON_JOBS:-$(nproc)}" --timeout 1200 "${select[@]}" "$@"

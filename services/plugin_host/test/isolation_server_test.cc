@@ -17,6 +17,7 @@
 #include <thread>
 #include <vector>
 
+#include "crash_signals.h"
 #include "pmon/framework/sensor_batch.h"
 #include "pmon/v1/monitor.grpc.pb.h"
 

@@ -17,6 +17,7 @@
 #include <iterator>
 #include <thread>
 
+#include "crash_signals.h"
 #include "pmon/framework/guarded_monitor.h"
 #include "pmon/monitor/plugin_isolation.h"
 #include "pmon/plugin_host/address_space.h"
