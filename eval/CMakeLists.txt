@@ -59,39 +59,38 @@ if(PMON_BUILD_TESTS AND TARGET pmon_sim AND TARGET pmon_hmm)
       add_dependencies(eval_sim_test ${p})
     endif()
   endforeach()
-  add_test(NAME eval_cli_sim_json
-    COMMAND $<TARGET_FILE:pmon> eval --train ${_sim_eval_data}/s101.pmds
-            --calibration ${_sim_eval_data}/s202.pmds --test ${_sim_eval_data}/s303.pmds
-            --task ${CMAKE_SOURCE_DIR}/tasks/l_shape_planar.textproto
-            --config ${CMAKE_SOURCE_DIR}/eval/configs/sim_default.json
-            --plugin-dir ${CMAKE_BINARY_DIR}/plugins --json --quiet)
-  set_tests_properties(eval_cli_sim_json PROPERTIES FIXTURES_REQUIRED sim_eval_data
-    PASS_REGULAR_EXPRESSION "monitors....hmm....accuracy..[01]"
-    FAIL_REGULAR_EXPRESSION "pmon eval:")
+  # `pmon eval --json` on the three sets above (s101 trains, s202 calibrates, s303 tests), the
+  # shipped default config and plugins, with EXTRA arguments: passes when the output matches PASS
+  # and pmon eval reports no error.
+  function(pmon_eval_cli_test name pass)
+    add_test(NAME ${name}
+      COMMAND $<TARGET_FILE:pmon> eval --train ${_sim_eval_data}/s101.pmds
+              --calibration ${_sim_eval_data}/s202.pmds --test ${_sim_eval_data}/s303.pmds
+              ${ARGN}
+              --task ${CMAKE_SOURCE_DIR}/tasks/l_shape_planar.textproto
+              --config ${CMAKE_SOURCE_DIR}/eval/configs/sim_default.json
+              --plugin-dir ${CMAKE_BINARY_DIR}/plugins --json --quiet)
+    set_tests_properties(${name} PROPERTIES FIXTURES_REQUIRED sim_eval_data
+      PASS_REGULAR_EXPRESSION "${pass}" FAIL_REGULAR_EXPRESSION "pmon eval:")
+  endfunction()
+  pmon_eval_cli_test(eval_cli_sim_json
+    "monitors....hmm....accuracy..[01]")
   # The monitor on its own (docs/standalone.md): novelty (a fault set: s303 stands in, only the
   # keys are checked here) and one whole trial streamed with no state updates.
-  add_test(NAME eval_cli_sim_standalone_json
-    COMMAND $<TARGET_FILE:pmon> eval --train ${_sim_eval_data}/s101.pmds
-            --calibration ${_sim_eval_data}/s202.pmds --test ${_sim_eval_data}/s303.pmds
-            --fault jam=${_sim_eval_data}/s303.pmds --standalone-trials 1
-            --task ${CMAKE_SOURCE_DIR}/tasks/l_shape_planar.textproto
-            --config ${CMAKE_SOURCE_DIR}/eval/configs/sim_default.json
-            --plugin-dir ${CMAKE_BINARY_DIR}/plugins --json --quiet)
-  set_tests_properties(eval_cli_sim_standalone_json PROPERTIES FIXTURES_REQUIRED sim_eval_data
-    PASS_REGULAR_EXPRESSION "\"auc_left_out_event\":[0-9.e-]+.*\"auc_faults\":{\"jam\":[0-9.e-]+.*\"standalone\":{\"ran\":true,\"accuracy\":[0-9.e-]+"
-    FAIL_REGULAR_EXPRESSION "pmon eval:")
+  pmon_eval_cli_test(eval_cli_sim_standalone_json
+    "\"auc_left_out_event\":[0-9.e-]+.*\"auc_faults\":{\"jam\":[0-9.e-]+.*\"standalone\":{\"ran\":true,\"accuracy\":[0-9.e-]+"
+    --fault jam=${_sim_eval_data}/s303.pmds --standalone-trials 1)
+  # Chained trials added to the standalone monitors' training (--standalone-chain-training): the
+  # events of one chained trial each of the training and calibration seeds are cut into examples
+  # (the trajectory's seven, all named in these sets' headers).
+  pmon_eval_cli_test(eval_cli_sim_standalone_chain_json
+    "\"standalone\":{\"ran\":true.*\"chain_training\":{\"trials\":1,\"train_examples\":7,\"calibration_examples\":7}"
+    --standalone-trials 1 --standalone-chain-training 1)
   # #16's contract: --robust-test keeps robustness.monitors.<name>.accuracy and
   # robustness.fusion.<policy>.accuracy, adds the baselines, and the shipped default chooses λ.
-  add_test(NAME eval_cli_sim_robust_json
-    COMMAND $<TARGET_FILE:pmon> eval --train ${_sim_eval_data}/s101.pmds
-            --calibration ${_sim_eval_data}/s202.pmds --test ${_sim_eval_data}/s303.pmds
-            --robust-test ${_sim_eval_data}/s101.pmds
-            --task ${CMAKE_SOURCE_DIR}/tasks/l_shape_planar.textproto
-            --config ${CMAKE_SOURCE_DIR}/eval/configs/sim_default.json
-            --plugin-dir ${CMAKE_BINARY_DIR}/plugins --json --quiet)
-  set_tests_properties(eval_cli_sim_robust_json PROPERTIES FIXTURES_REQUIRED sim_eval_data
-    PASS_REGULAR_EXPRESSION "\"robustness\":{\"test\":[^}]*\"monitors\":{\"hmm\":{\"accuracy\":[01].*\"fusion\":{\"product\":{\"accuracy\":[01].*\"baselines\":{\"majority\":{\"accuracy\":[01].*\"lambda_choice\":{\"lambda_us\":[0-9]"
-    FAIL_REGULAR_EXPRESSION "pmon eval:")
+  pmon_eval_cli_test(eval_cli_sim_robust_json
+    "\"robustness\":{\"test\":[^}]*\"monitors\":{\"hmm\":{\"accuracy\":[01].*\"fusion\":{\"product\":{\"accuracy\":[01].*\"baselines\":{\"majority\":{\"accuracy\":[01].*\"lambda_choice\":{\"lambda_us\":[0-9]"
+    --robust-test ${_sim_eval_data}/s101.pmds)
 endif()
 
 # `pmon detector calibrate` on the simulator's own events: whole record-hold trials of all 25

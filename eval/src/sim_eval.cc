@@ -461,13 +461,22 @@ absl::StatusOr<SimEvalResult> SimEvaluate(const SimEvalOptions& o) {
     const std::uint64_t calibration_seed =
         cd.examples.empty() ? seed + 1 : cd.examples.front().scenario().seed();
     Say(o, "standalone: training the monitors on trigger-placed windows (as pmon-monitor does)");
-    auto online = internal::TrainOnline(task, cfg, rate, train.data, cd, r.monitors, loader, fo,
-                                        r.has_lambda_choice ? r.lambda_choice.lambda_us : 0.0);
+    const std::uint64_t train_seed =
+        train.data.examples.empty() ? seed + 2 : train.data.examples.front().scenario().seed();
+    auto online = internal::TrainOnline(
+        task, cfg, rate, train.data, cd, r.monitors, loader, fo,
+        r.has_lambda_choice ? r.lambda_choice.lambda_us : 0.0,
+        {.trials = o.standalone_chain_training,
+         .train_seed = train_seed,
+         .calibration_seed = calibration_seed});
     if (!online.ok()) {
       r.standalone.note = "on-line training: " + std::string(online.status().message());
     } else {
       r.standalone = internal::RunStandalone(task, cfg, rate, seed, calibration_seed,
                                              o.standalone_trials, *online, o.progress);
+      r.standalone.chain_trials = o.standalone_chain_training;
+      r.standalone.chain_train_examples = online->chain_train_examples;
+      r.standalone.chain_calibration_examples = online->chain_calibration_examples;
     }
   }
   return r;

@@ -13,6 +13,7 @@
 #include "pmon/belief/window_belief.h"
 #include "pmon/eval/augment.h"
 #include "pmon/framework/features.h"
+#include "pmon/framework/sensor_batch.h"
 #include "pmon/framework/fusion_calibration.h"
 #include "pmon/framework/status.h"
 #include "pmon/geometry/transfer.h"
@@ -67,14 +68,16 @@ namespace {
 struct Trial {
   std::vector<Sample> samples;
   std::vector<int> labels;  // the labelled contact state per sample (−1: not a task state)
+  std::vector<sim::ChainStep> steps;
   bool reached = false;
 };
 
 // Whole runs of the task's trajectory, recorded. Like the DEC (kTransfer), the recorder holds each
 // transfer until the detector has been quiet for ChainOptions::quiet_s, so that the primitive's
 // event finds the streamed detector armed.
+// Scenarios first_trial, first_trial + 1, … of `seed`.
 absl::StatusOr<std::vector<Trial>> Simulate(const TaskModel& task, const DetectorConfig& det,
-                                            std::uint64_t seed, int trials) {
+                                            std::uint64_t seed, int trials, int first_trial = 0) {
   sim::GeneratorOptions go;
   go.seed = seed;
   go.approach_angle_rad = 0;
@@ -92,14 +95,62 @@ absl::StatusOr<std::vector<Trial>> Simulate(const TaskModel& task, const Detecto
       tr.samples.push_back(s);
       tr.labels.push_back(state);
     };
-    auto params = sim::DrawScenario(go, 0, t, 0);
+    auto params = sim::DrawScenario(go, 0, first_trial + t, 0);
     params.set_speed_scale(1.0);
     auto chain =
         sim::RunChain(**cell, plan, geometry::PrimitiveStartPose(task, plan.front()), params, co);
     if (!chain.ok()) return chain.status();
     tr.reached = chain->reached;
+    tr.steps = std::move(chain->steps);
   }
   return out;
+}
+
+// Each provoked event of each trial as a record-hold example (pmon simulate --record-hold): from
+// kChainHoldS before the primitive's start (the end of the transfer's press) to kChainPostS after
+// the labelled onset, motion_start_index at the primitive's start. So the monitors learn the
+// windows a controller that moves like the chain sees (its transfers, its stop of the rotation at
+// the contact), not only those of the generator's single primitives.
+constexpr double kChainHoldS = 0.7, kChainPostS = 1.0;
+constexpr int kChainFirstTrial = 1000;  // chained training scenarios: apart from the scored ones
+
+void AppendChainExamples(const TaskModel& task, const std::vector<Trial>& trials, double rate_hz,
+                         const std::string& tag, Dataset* d) {
+  const auto hold = static_cast<std::size_t>(std::lround(kChainHoldS * rate_hz));
+  const auto post = static_cast<std::size_t>(std::lround(kChainPostS * rate_hz));
+  for (std::size_t t = 0; t < trials.size(); ++t) {
+    const Trial& tr = trials[t];
+    const std::size_t n = tr.samples.size();
+    for (std::size_t k = 0; k < tr.steps.size(); ++k) {
+      const sim::ChainStep& st = tr.steps[k];
+      if (st.event < 0 || st.primitive_start_s < 0) continue;
+      const std::string& name = task.event(st.event).name();
+      if (std::find(d->header.event_names().begin(), d->header.event_names().end(), name) ==
+          d->header.event_names().end())
+        continue;  // an event the dataset does not cover
+      const auto start_ns = static_cast<std::int64_t>(std::llround(st.primitive_start_s * 1e9));
+      const auto it = std::lower_bound(
+          tr.samples.begin(), tr.samples.end(), start_ns,
+          [](const Sample& a, std::int64_t ns) { return a.stamp_ns < ns; });
+      const auto ms = static_cast<std::size_t>(it - tr.samples.begin());
+      std::size_t on = ms;
+      while (on < n && tr.labels[on] == st.from_state) ++on;
+      if (on >= n || tr.labels[on] != task.event_to(st.event) || ms < hold) continue;
+      const std::size_t first = ms - hold, last = std::min(n, on + post);
+      pmon::v1::EventExample ex;
+      ex.set_event(name);
+      ex.set_from_state(task.state(task.event_from(st.event)).name());
+      ex.set_to_state(task.state(task.event_to(st.event)).name());
+      ex.set_onset_index(static_cast<int>(on - first));
+      ex.set_motion_start_index(static_cast<int>(ms - first));
+      ex.set_id(tag + "-trial" + std::to_string(t) + "-step" + std::to_string(k));
+      ex.set_trial(tag + "-trial" + std::to_string(t));
+      auto* b = ex.mutable_samples();
+      b->set_frame_id(task.proto().wrench_frame());
+      AppendSamples(std::span<const Sample>(tr.samples.data() + first, last - first), b);
+      d->examples.push_back(std::move(ex));
+    }
+  }
 }
 
 // The labelled contact changes of a trial.
@@ -320,16 +371,35 @@ absl::StatusOr<OnlineMonitors> TrainOnline(const TaskModel& task, const SimEvalC
                                            const Dataset& calibration,
                                            const std::vector<std::string>& monitors,
                                            const PluginLoader& loader,
-                                           const FusionOptions& fusion_options, double lambda_us) {
+                                           const FusionOptions& fusion_options, double lambda_us,
+                                           const ChainTraining& chain) {
   const DetectorConfig det = Detector(config, rate_hz);
   PMON_ASSIGN_OR_RETURN(auto stage, MakeFeatureStage(config.features_json, rate_hz));
+  OnlineMonitors out;
+  Dataset train_plus, calibration_plus;
+  const Dataset* train_set = &train;
+  const Dataset* calibration_set = &calibration;
+  if (chain.trials > 0) {
+    train_plus = train;
+    calibration_plus = calibration;
+    PMON_ASSIGN_OR_RETURN(auto tt, Simulate(task, det, chain.train_seed, chain.trials,
+                                            kChainFirstTrial));
+    PMON_ASSIGN_OR_RETURN(auto ct, Simulate(task, det, chain.calibration_seed, chain.trials,
+                                            kChainFirstTrial));
+    AppendChainExamples(task, tt, rate_hz, "chain-train", &train_plus);
+    AppendChainExamples(task, ct, rate_hz, "chain-calibration", &calibration_plus);
+    out.chain_train_examples = static_cast<int>(train_plus.examples.size() - train.examples.size());
+    out.chain_calibration_examples =
+        static_cast<int>(calibration_plus.examples.size() - calibration.examples.size());
+    train_set = &train_plus;
+    calibration_set = &calibration_plus;
+  }
   WindowPlacement train_placement{
       .detector = &det,
       .extra_offsets = {kOnlineWindowOffsets.begin(), kOnlineWindowOffsets.end()}};
-  OnlineMonitors out;
-  PMON_ASSIGN_OR_RETURN(WindowSet tw, BuildWindows(train, task, *stage, config.pretrigger,
+  PMON_ASSIGN_OR_RETURN(WindowSet tw, BuildWindows(*train_set, task, *stage, config.pretrigger,
                                                    train_placement, &out.train_at_onset));
-  PMON_ASSIGN_OR_RETURN(WindowSet cw, BuildWindows(calibration, task, *stage, config.pretrigger,
+  PMON_ASSIGN_OR_RETURN(WindowSet cw, BuildWindows(*calibration_set, task, *stage, config.pretrigger,
                                                    WindowPlacement{.detector = &det}));
   out.train_windows = static_cast<int>(tw.windows.size());
   out.calibration_windows = static_cast<int>(cw.windows.size());
@@ -528,6 +598,9 @@ nlohmann::ordered_json StandaloneJson(const StandaloneEval& s) {
   j["calibration_false_triggers"] = s.calibration_false_triggers;
   j["calibration_told_state_right"] = s.calibration_told_right;
   j["calibration_told_state_events"] = s.calibration_told_events;
+  j["chain_training"] = {{"trials", s.chain_trials},
+                         {"train_examples", s.chain_train_examples},
+                         {"calibration_examples", s.chain_calibration_examples}};
   return j;
 }
 
@@ -539,6 +612,10 @@ std::string StandaloneTable(const StandaloneEval& s) {
        << "), hard state right " << Fmt("%.1f %%", 100 * s.state_accuracy()) << ", "
        << s.false_triggers << " false triggers (" << s.false_trigger_moved << " moved the state), "
        << s.recovered << " of " << s.wrong << " wrong recovered at the next change\n";
+    if (s.chain_trials > 0) {
+      os << "  trained with " << s.chain_trials << " chained trials: " << s.chain_train_examples
+         << " training and " << s.chain_calibration_examples << " calibration examples added\n";
+    }
     for (const auto& l : s.trial_lines) os << "  " << l << "\n";
   }
   return os.str();

@@ -50,13 +50,23 @@ struct OnlineMonitors {
   std::shared_ptr<const novelty::MonitorNovelty> novelty;  // null when none could be fitted
   int train_windows = 0, calibration_windows = 0;
   int train_at_onset = 0;  // training examples with no trigger near the onset (kept there)
+  int chain_train_examples = 0, chain_calibration_examples = 0;  // ChainTraining's additions
+};
+// Chained trials added to the training and calibration sets (their events cut as record-hold
+// examples; only events the dataset's header names), scenarios apart from the scored trials':
+// `trials` of `train_seed` to train, as many of `calibration_seed` to calibrate. 0 trials: the
+// datasets alone.
+struct ChainTraining {
+  int trials = 0;
+  std::uint64_t train_seed = 0, calibration_seed = 0;
 };
 absl::StatusOr<OnlineMonitors> TrainOnline(const TaskModel& task, const SimEvalConfig& config,
                                            double rate_hz, const Dataset& train,
                                            const Dataset& calibration,
                                            const std::vector<std::string>& monitors,
                                            const PluginLoader& loader,
-                                           const FusionOptions& fusion_options, double lambda_us);
+                                           const FusionOptions& fusion_options, double lambda_us,
+                                           const ChainTraining& chain);
 
 // Simulates `trials` whole runs of the task's trajectory (sim/chain.h, scenarios drawn from
 // `seed`; the recorder waits for a quiet detector before each primitive, as the DEC does),

@@ -58,6 +58,10 @@ struct SimEvalOptions {
   // 0 = none (`pmon eval` runs 5 unless told otherwise).
   int standalone_trials = 0;
   std::uint64_t standalone_seed = 0;  // 0: the seed of the test set's first example
+  // Chained trials of the training set's seed (and as many of the calibration set's) whose events
+  // are added to the standalone monitors' training (and calibration) windows, scenarios apart
+  // from the scored trials (sim_eval_standalone.h ChainTraining); 0 = the datasets alone.
+  int standalone_chain_training = 0;
 };
 
 // The configuration file (pmon.v1.SimEvalConfig, docs/config.md): every key optional.
@@ -157,6 +161,9 @@ struct StandaloneEval {
   // The calibration trials streamed with the state told (the supervised monitor on the same
   // windows): changes answered in their source state, and how many of them were named right.
   int calibration_told_events = 0, calibration_told_right = 0;
+  // --standalone-chain-training: the chained trials and the examples their events added to the
+  // training and calibration sets.
+  int chain_trials = 0, chain_train_examples = 0, chain_calibration_examples = 0;
   // The first test trial, for the picture (standalone_belief.svg): the F/T trace (every 5th
   // sample), the labelled changes, and per verdict its window end, its belief (per state, the
   // verdict's top states; 0 for the rest) and whether it answered a change.
