@@ -59,7 +59,10 @@ absl::StatusOr<LambdaChoice> ChooseLambda(const TaskModel& task,
             cal.model.Decide({PolicyKind::kController}, state,
                              [&](int m) -> const MonitorAnswer& { return answers[m][i]; });
         hits[l] += d.best >= 0 && adm[d.best] == windows[i].event;
-        compute[l] += d.compute_us;
+        // The model's cost of each monitor run (pinned or the calibration's mean), not this
+        // window's measured time: the choice must not follow the machine's load.
+        for (std::size_t m = 0; m < monitors.size(); ++m)
+          if (d.ran & (1u << m)) compute[l] += cal.model.cost_us()[m];
       }
     }
     n += static_cast<int>(held.size());

@@ -191,7 +191,14 @@ absl::StatusOr<SimEvalConfig> ParseSimEvalConfig(std::string_view text) {
   for (const auto& [name, config] : m.monitors()) c.monitor_config[name] = MessageToJson(config);
   v1::FusionOptions fusion = m.fusion();
   fusion.clear_order();  // names, resolved against the monitors once they are known
+  fusion.clear_cost_us();
   PMON_ASSIGN_OR_RETURN(c.fusion, FusionOptionsFromMessage(fusion, {}));
+  for (const auto& [name, us] : m.fusion().cost_us()) {
+    if (!(std::isfinite(us) && us > 0))
+      return InvalidOption("", "fusion.cost_us[\"" + name + "\"]", std::to_string(us),
+                           "finite and > 0 µs");
+    c.fusion_cost_us[name] = us;
+  }
   c.fusion_order.assign(m.fusion().order().begin(), m.fusion().order().end());
   c.augment_noise.assign(m.augment_noise().begin(), m.augment_noise().end());
   c.choose_lambda = m.choose_lambda();
@@ -376,6 +383,17 @@ absl::StatusOr<SimEvalResult> SimEvaluate(const SimEvalOptions& o) {
     if (it != r.monitors.end()) fo.order.push_back(static_cast<int>(it - r.monitors.begin()));
   }
   if (!fo.order.empty() && fo.order.size() != r.monitors.size()) fo.order.clear();
+  fo.cost_us.clear();
+  if (!cfg.fusion_cost_us.empty()) {
+    std::string measured;
+    for (const std::string& n : r.monitors) {
+      const auto it = cfg.fusion_cost_us.find(n);
+      fo.cost_us.push_back(it == cfg.fusion_cost_us.end() ? 0.0 : it->second);
+      if (it == cfg.fusion_cost_us.end()) measured += " " + n;
+    }
+    Say(o, "fusion: compute costs pinned by the config" +
+               (measured.empty() ? std::string() : "; measured for" + measured));
+  }
   std::vector<LabelledWindow> calib_windows;
   for (int i : calib_idx) calib_windows.push_back(calib->set.windows[i]);
   std::vector<std::vector<MonitorAnswer>> calib_answers;

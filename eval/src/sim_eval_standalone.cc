@@ -69,8 +69,21 @@ struct Trial {
   std::vector<Sample> samples;
   std::vector<int> labels;  // the labelled contact state per sample (−1: not a task state)
   std::vector<sim::ChainStep> steps;
+  // The samples at which a commanded motion starts (each transfer and each primitive; the DEC
+  // sends a MotionStart for each, and one for the transfer's press, which the chain's steps do
+  // not time), ascending.
+  std::vector<std::size_t> motion_starts;
   bool reached = false;
 };
+
+// The first sample at or after `t_s` (cell time, s).
+std::size_t SampleAt(const std::vector<Sample>& samples, double t_s) {
+  const auto ns = static_cast<std::int64_t>(std::llround(t_s * 1e9));
+  return static_cast<std::size_t>(
+      std::lower_bound(samples.begin(), samples.end(), ns,
+                       [](const Sample& a, std::int64_t v) { return a.stamp_ns < v; }) -
+      samples.begin());
+}
 
 // Whole runs of the task's trajectory, recorded. Like the DEC (kTransfer), the recorder holds each
 // transfer until the detector has been quiet for ChainOptions::quiet_s, so that the primitive's
@@ -102,6 +115,11 @@ absl::StatusOr<std::vector<Trial>> Simulate(const TaskModel& task, const Detecto
     if (!chain.ok()) return chain.status();
     tr.reached = chain->reached;
     tr.steps = std::move(chain->steps);
+    for (const sim::ChainStep& st : tr.steps) {
+      if (st.primitive_start_s < 0) continue;
+      tr.motion_starts.push_back(SampleAt(tr.samples, st.primitive_start_s - st.transfer_s));
+      tr.motion_starts.push_back(SampleAt(tr.samples, st.primitive_start_s));
+    }
   }
   return out;
 }
@@ -128,11 +146,7 @@ void AppendChainExamples(const TaskModel& task, const std::vector<Trial>& trials
       if (std::find(d->header.event_names().begin(), d->header.event_names().end(), name) ==
           d->header.event_names().end())
         continue;  // an event the dataset does not cover
-      const auto start_ns = static_cast<std::int64_t>(std::llround(st.primitive_start_s * 1e9));
-      const auto it = std::lower_bound(
-          tr.samples.begin(), tr.samples.end(), start_ns,
-          [](const Sample& a, std::int64_t ns) { return a.stamp_ns < ns; });
-      const auto ms = static_cast<std::size_t>(it - tr.samples.begin());
+      const std::size_t ms = SampleAt(tr.samples, st.primitive_start_s);
       std::size_t on = ms;
       while (on < n && tr.labels[on] == st.from_state) ++on;
       if (on >= n || tr.labels[on] != task.event_to(st.event) || ms < hold) continue;
@@ -189,10 +203,11 @@ std::vector<int> Match(const std::vector<Change>& changes,
   return hit;
 }
 
-// Streams one trial through a fresh pipeline with `tracker` (may be null). `told_lag` ≥ 0: before
-// every batch the pipeline is told the labelled state of `told_lag` samples earlier (so a window
-// opened by a change's trigger, early or up to kAfterS late, is scored in the change's source
-// state); < 0: never told.
+// Streams one trial through a fresh pipeline with `tracker` (may be null), announcing each of the
+// trial's motion starts before the batch that holds it (Pipeline::NotifyMotionStart, as the DEC's
+// MotionStart). `told_lag` ≥ 0: before every batch the pipeline is told the labelled state of
+// `told_lag` samples earlier (so a window opened by a change's trigger, early or up to kAfterS
+// late, is scored in the change's source state); < 0: never told.
 absl::StatusOr<std::vector<PipelineVerdict>> Stream(const TaskModel& task,
                                                     const SimEvalConfig& config, double rate_hz,
                                                     const Trial& trial,
@@ -208,7 +223,12 @@ absl::StatusOr<std::vector<PipelineVerdict>> Stream(const TaskModel& task,
   Pipeline::Sink sink;
   sink.on_verdict = [&](PipelineVerdict&& v) { verdicts.push_back(std::move(v)); };
   const std::vector<Sample>& samples = trial.samples;
+  std::size_t next_motion = 0;
   for (std::size_t i = 0; i < samples.size(); i += kBatch) {
+    for (; next_motion < trial.motion_starts.size() &&
+           trial.motion_starts[next_motion] < i + kBatch;
+         ++next_motion)
+      pipe->NotifyMotionStart();
     if (told_lag >= 0) {
       const int told = trial.labels[i >= static_cast<std::size_t>(told_lag) ? i - told_lag : 0];
       if (told >= 0 && told != pipe->state()) PMON_RETURN_IF_ERROR(pipe->SetState(told));

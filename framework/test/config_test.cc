@@ -97,6 +97,24 @@ TEST(FusionOptionsConfigTest, RangesAndOrder) {
   EXPECT_FALSE(ParseFusionOptions(R"({"order": ["hmm"]})", monitors).ok());
 }
 
+TEST(FusionOptionsConfigTest, PinnedCostsNameLoadedMonitors) {
+  const std::vector<std::string> monitors = {"energy", "hmm"};
+  auto o = ParseFusionOptions(R"({"cost_us": {"hmm": 8, "energy": 230}})", monitors);
+  ASSERT_TRUE(o.ok()) << o.status();
+  EXPECT_EQ(o->cost_us, (std::vector<double>{230.0, 8.0}));  // the monitors' order
+  EXPECT_TRUE(ParseFusionOptions("{}", monitors)->cost_us.empty());  // measured
+  EXPECT_EQ(ParseFusionOptions(R"({"cost_us": {"hmm": 8}})", monitors)->cost_us,
+            (std::vector<double>{0.0, 8.0}));  // energy: measured
+  EXPECT_EQ(ParseFusionOptions(R"({"cost_us": {"hmm": 8, "energy": -1}})", monitors)
+                .status()
+                .message(),
+            "fusion.cost_us[\"energy\"] = -1. Violated constraint: finite and > 0 µs");
+  EXPECT_EQ(ParseFusionOptions(R"({"cost_us": {"hmm": 8, "svm": 1}})", monitors)
+                .status()
+                .message(),
+            "fusion.cost_us[\"svm\"] = \"svm\". Violated constraint: names of the loaded monitors");
+}
+
 class ServerConfigTest : public ::testing::Test {
  protected:
   fs::path Write(const std::string& name, const std::string& text) {

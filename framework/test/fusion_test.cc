@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "pmon/framework/fusion_calibration.h"
 #include "pmon/framework/task_model.h"
 
 // Counts this thread's heap allocations while `g_counting` is set (the allocation-free contract
@@ -487,6 +488,39 @@ TEST_F(FusionToy, PolicyDecisionsDoNotAllocate) {
   PolicyFusion ctl(model, {PolicyKind::kController});
   ctl.Decide(g2_, 2, run, v);
   EXPECT_EQ(v.monitors_used, 2);
+}
+
+// The costs the model runs on: the measured mean of each monitor's compute over the windows, or
+// the pinned ones of FusionOptions::cost_us whatever the windows measured (a loaded machine must
+// not move the controller's decisions).
+TEST_F(FusionToy, CalibrationCostsAreMeasuredUnlessPinned) {
+  std::vector<LabelledWindow> windows;
+  std::vector<std::vector<MonitorAnswer>> answers(2);
+  for (const CalibrationExample& ex : examples_) {
+    LabelledWindow w;
+    w.event = task().Admissible(g2_)[ex.truth];
+    windows.push_back(w);
+    answers[0].push_back(ex.answers[0]);
+    answers[1].push_back(ex.answers[1]);
+  }
+  answers[1][0].compute_ns = 30'000;  // one slow window: B's mean is (19 · 10 + 30) / 20 µs
+  FusionOptions o;
+  auto measured = CalibrateFusion(task(), {"A", "B"}, answers, windows, o);
+  ASSERT_TRUE(measured.ok()) << measured.status();
+  EXPECT_DOUBLE_EQ(measured->cost_us[0], 1.0);
+  EXPECT_DOUBLE_EQ(measured->cost_us[1], 11.0);
+  o.cost_us = {2.0, 7.0};
+  auto pinned = CalibrateFusion(task(), {"A", "B"}, answers, windows, o);
+  ASSERT_TRUE(pinned.ok()) << pinned.status();
+  EXPECT_EQ(pinned->cost_us, (std::vector<double>{2.0, 7.0}));
+  EXPECT_EQ(pinned->model.cost_us(), (std::vector<double>{2.0, 7.0}));
+  o.cost_us = {0.0, 7.0};  // A measured
+  auto partly = CalibrateFusion(task(), {"A", "B"}, answers, windows, o);
+  ASSERT_TRUE(partly.ok()) << partly.status();
+  EXPECT_EQ(partly->cost_us, (std::vector<double>{1.0, 7.0}));
+  o.cost_us = {2.0};
+  EXPECT_EQ(CalibrateFusion(task(), {"A", "B"}, answers, windows, o).status().code(),
+            absl::StatusCode::kInvalidArgument);
 }
 
 }  // namespace

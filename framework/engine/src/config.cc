@@ -382,6 +382,19 @@ absl::StatusOr<FusionOptions> FusionOptionsFromMessage(const v1::FusionOptions& 
   if (!o.order.empty() && o.order.size() != monitors.size())
     return InvalidOption(where, "order", std::to_string(o.order.size()) + " names",
                          "every monitor, once each");
+  if (!m.cost_us().empty()) {
+    o.cost_us.assign(monitors.size(), 0.0);
+    for (const auto& [name, us] : m.cost_us()) {
+      const auto it = std::find(monitors.begin(), monitors.end(), name);
+      if (it == monitors.end())
+        return InvalidOption(where, "cost_us[\"" + name + "\"]", "\"" + name + "\"",
+                             "names of the loaded monitors");
+      if (!(std::isfinite(us) && us > 0))
+        return InvalidOption(where, "cost_us[\"" + name + "\"]", (std::ostringstream() << us).str(),
+                             "finite and > 0 µs");
+      o.cost_us[static_cast<std::size_t>(it - monitors.begin())] = us;
+    }
+  }
   return o;
 }
 

@@ -81,6 +81,12 @@ absl::StatusOr<FusionCalibration> CalibrateFusion(
     cost[j] /= static_cast<double>(examples.size());
     right[j] /= static_cast<double>(examples.size());
   }
+  if (!options.cost_us.empty()) {
+    if (options.cost_us.size() != m)
+      return InvalidField("options.cost_us.size", options.cost_us.size(), "one cost per monitor");
+    for (std::size_t j = 0; j < m; ++j)  // pinned (FusionOptions::cost_us); 0: measured
+      if (options.cost_us[j] > 0) cost[j] = options.cost_us[j];
+  }
   c.cost_us = cost;
   c.accuracy = right;
   PMON_ASSIGN_OR_RETURN(c.model,

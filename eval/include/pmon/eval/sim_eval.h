@@ -78,6 +78,9 @@ struct SimEvalConfig {
   std::map<std::string, std::string> monitor_config;  // plugin name → JSON object text
   FusionOptions fusion;
   std::vector<std::string> fusion_order;  // names; resolved into fusion.order
+  // fusion.cost_us by name (pinned costs, config.proto FusionOptions); resolved into
+  // fusion.cost_us against the monitors run (one not named is measured). Empty: measured.
+  std::map<std::string, double> fusion_cost_us;
   std::vector<double> lambda_sweep = {30, 100, 300, 1000, 3000, 10000, 30000, 100000, 1000000};
   std::vector<double> augment_noise;  // noise-injection scales (augment.h); empty: none
   bool choose_lambda = false;         // λ from the calibration windows (lambda_choice.h)

@@ -69,6 +69,9 @@ struct FusionOptions {
   double lambda_us = 20000.0;  // misclassification cost, in µs of compute (> 0)
   double tau = 0.9;            // the fixed-order rule's confidence threshold, in (0, 1]
   std::vector<int> order;      // fixed-order rule's monitor order; empty: cheapest first
+  // Per monitor (the calibration's order), µs per window, used instead of the measured mean
+  // (config.proto FusionOptions.cost_us says why); 0 for a monitor, or empty: measured.
+  std::vector<double> cost_us;
 };
 
 // One held-out window: the state it happened in, the true event as an index into that state's
