@@ -74,12 +74,13 @@ if(PMON_BUILD_TESTS AND TARGET pmon_sim AND TARGET pmon_hmm)
       PASS_REGULAR_EXPRESSION "${pass}" FAIL_REGULAR_EXPRESSION "pmon eval:")
   endfunction()
   pmon_eval_cli_test(eval_cli_sim_json
-    "monitors....hmm....accuracy..[01]")
+    "monitors....hmm....accuracy..[01]"
+    --standalone-trials 0)
   # The monitor on its own (docs/standalone.md): novelty (a fault set: s303 stands in, only the
   # keys are checked here) and one whole trial streamed with no state updates.
   pmon_eval_cli_test(eval_cli_sim_standalone_json
     "\"auc_left_out_event\":[0-9.e-]+.*\"auc_faults\":{\"jam\":[0-9.e-]+.*\"standalone\":{\"ran\":true,\"accuracy\":[0-9.e-]+"
-    --fault jam=${_sim_eval_data}/s303.pmds --standalone-trials 1)
+    --fault jam=${_sim_eval_data}/s303.pmds --standalone-trials 1 --standalone-chain-training 0)
   # Chained trials added to the standalone monitors' training (--standalone-chain-training): the
   # events of one chained trial each of the training and calibration seeds are cut into examples
   # (the trajectory's seven, all named in these sets' headers).
@@ -90,7 +91,7 @@ if(PMON_BUILD_TESTS AND TARGET pmon_sim AND TARGET pmon_hmm)
   # robustness.fusion.<policy>.accuracy, adds the baselines, and the shipped default chooses λ.
   pmon_eval_cli_test(eval_cli_sim_robust_json
     "\"robustness\":{\"test\":[^}]*\"monitors\":{\"hmm\":{\"accuracy\":[01].*\"fusion\":{\"product\":{\"accuracy\":[01].*\"baselines\":{\"majority\":{\"accuracy\":[01].*\"lambda_choice\":{\"lambda_us\":[0-9]"
-    --robust-test ${_sim_eval_data}/s101.pmds)
+    --robust-test ${_sim_eval_data}/s101.pmds --standalone-trials 0)
 endif()
 
 # `pmon detector calibrate` on the simulator's own events: whole record-hold trials of all 25

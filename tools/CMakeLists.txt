@@ -144,10 +144,10 @@ if(PMON_BUILD_TESTS)
     set(_sim ${CMAKE_BINARY_DIR}/sim_eval_data)
     pmon_cli_test(pmon_cli_eval_default_config eval --train ${_sim}/s101.pmds
                   --calibration ${_sim}/s202.pmds --test ${_sim}/s303.pmds --monitors hmm --json
-                  --quiet EXIT 0 MATCH "\"config\":\"[^\"]*/eval/configs/sim_default.json\"")
+                  --standalone-trials 0 --quiet EXIT 0 MATCH "\"config\":\"[^\"]*/eval/configs/sim_default.json\"")
     pmon_cli_test(pmon_cli_eval_config_by_name eval --train ${_sim}/s101.pmds
                   --calibration ${_sim}/s202.pmds --test ${_sim}/s303.pmds --monitors hmm
-                  --config paper --json --quiet EXIT 0
+                  --config paper --standalone-trials 0 --json --quiet EXIT 0
                   MATCH "\"config\":\"[^\"]*/eval/configs/paper.json\"")
     set_tests_properties(pmon_cli_eval_default_config pmon_cli_eval_config_by_name PROPERTIES
                          FIXTURES_REQUIRED sim_eval_data)

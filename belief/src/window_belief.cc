@@ -9,6 +9,7 @@
 namespace pmon::belief {
 namespace {
 constexpr double kNegInf = -std::numeric_limits<double>::infinity();
+constexpr double kMaxAfterChange = 1e6;
 }  // namespace
 
 absl::StatusOr<WindowBelief> WindowBelief::Create(const TaskModel& task,
@@ -17,6 +18,10 @@ absl::StatusOr<WindowBelief> WindowBelief::Create(const TaskModel& task,
   if (!(window_options.none_evidence >= 0 && window_options.none_evidence <= 1))
     return InvalidField("WindowBeliefOptions.none_evidence", window_options.none_evidence,
                         "in [0, 1]");
+  if (!(window_options.after_change_none_evidence >= 0 &&
+        window_options.after_change_none_evidence <= kMaxAfterChange))
+    return InvalidField("WindowBeliefOptions.after_change_none_evidence",
+                        window_options.after_change_none_evidence, "in [0, 1e6]");
   absl::StatusOr<BeliefTracker> t = BeliefTracker::Create(task, options);
   if (!t.ok()) return t.status();
   return WindowBelief(task, *std::move(t), window_options);
@@ -79,11 +84,30 @@ void WindowBelief::SetNoChange(std::shared_ptr<const novelty::NoChangeModel> no_
   no_change_ = std::move(no_change);
 }
 
+void WindowBelief::MotionStarted(std::int64_t after_stamp_ns, bool primitive) {
+  if (!primitive) return;  // a transfer belongs to the primitive before it
+  motion_after_ns_[static_cast<std::size_t>(motions_ % kMotions)] = after_stamp_ns;
+  ++motions_;
+}
+
+bool WindowBelief::MotionOf(std::int64_t trigger_ns, std::int64_t* start) const {
+  bool found = false;
+  for (int i = 0; i < std::min(motions_, kMotions); ++i) {
+    const std::int64_t s = motion_after_ns_[static_cast<std::size_t>(i)];
+    if (s < trigger_ns && (!found || s > *start)) {
+      *start = s;
+      found = true;
+    }
+  }
+  return found;
+}
+
 int WindowBelief::Update(PipelineVerdict& verdict, std::span<const PipelineVerdict> extra) {
   std::fill(loglik_.begin(), loglik_.end(), kNegInf);
   const double nov = AddState(verdict);
   for (const PipelineVerdict& v : extra) AddState(v);
-  const double log_none =
+  const int before = tracker_.HardState();
+  double log_none =
       !novelty_ ? tracker_.options().log_likelihood_none
       : no_change_ && !std::isnan(nov)
           ? std::log(novelty_->Evidence(nov)) +
@@ -91,7 +115,15 @@ int WindowBelief::Update(PipelineVerdict& verdict, std::span<const PipelineVerdi
                     verdict.monitors, task_->Admissible(verdict.from_state)))
       : window_options_.none_evidence > 0.0 ? std::log(window_options_.none_evidence)
                                              : std::log(novelty_->Evidence(novelty_->threshold()));
+  std::int64_t motion = 0;
+  if (window_options_.after_change_none_evidence > 0.0 && changed_ &&
+      MotionOf(verdict.trigger_stamp_ns, &motion) && last_change_trigger_ns_ > motion)
+    log_none = std::max(log_none, std::log(window_options_.after_change_none_evidence));
   tracker_.Update(loglik_, log_none);
+  if (tracker_.HardState() != before) {
+    last_change_trigger_ns_ = verdict.trigger_stamp_ns;
+    changed_ = true;
+  }
 
   BeliefSummary& b = verdict.belief;
   b.tracked = true;

@@ -108,6 +108,44 @@ initial_state: "A" goal_state: "B")");
   EXPECT_FALSE(b.unknown);
 }
 
+// One change per primitive (after_change_none_evidence): a second trigger after the same
+// primitive start (or during the transfer after it) needs that much more evidence; the next
+// primitive's first trigger does not. Without the rule the second trigger moves the state back.
+TEST(WindowBeliefTest, ASecondTriggerOfOnePrimitiveKeepsTheStateUnderTheRule) {
+  const TaskModel task = Task(R"(name: "two" states { name: "A" } states { name: "B" }
+events { name: "e1" from: "A" to: "B" } events { name: "e2" from: "B" to: "A" }
+initial_state: "A" goal_state: "B")");
+  // The window of a trigger at `t_ns`, scored in `state` (its one event, posterior 1) and in the
+  // other state (the tracker's extra state): both changes explained equally well.
+  auto update = [&](WindowBelief& wb, int state, std::int64_t t_ns) {
+    PipelineVerdict v = Scored(task, state, {1.0}, {});
+    v.trigger_stamp_ns = t_ns;
+    const std::vector<PipelineVerdict> extra = {Scored(task, 1 - state, {1.0}, {})};
+    return wb.Update(v, extra);
+  };
+  for (const double after : {0.0, 100.0}) {
+    auto wb = WindowBelief::Create(task, {.p_false_alarm = 0.1, .p_missed = 0.05, .floor = 0.0},
+                                   {.after_change_none_evidence = after});
+    ASSERT_TRUE(wb.ok()) << wb.status();
+    SCOPED_TRACE(after);
+    wb->MotionStarted(1'000, /*primitive=*/true);
+    EXPECT_EQ(update(*wb, 0, 2'000), 1);  // the primitive's change: A → B
+    const int second = update(*wb, 1, 3'000);
+    wb->MotionStarted(3'500, /*primitive=*/false);  // a transfer: still the same primitive's
+    const int in_transfer = update(*wb, second, 4'000);
+    if (after > 0) {
+      EXPECT_EQ(second, 1);  // kept in B
+      EXPECT_EQ(in_transfer, 1);
+    } else {
+      EXPECT_EQ(second, 0);  // back to A
+      EXPECT_EQ(in_transfer, 1);
+    }
+    wb->MotionStarted(5'000, /*primitive=*/true);
+    EXPECT_EQ(update(*wb, in_transfer, 6'000), 1 - in_transfer);  // the next primitive's change
+  }
+  EXPECT_FALSE(WindowBelief::Create(task, {}, {.after_change_none_evidence = -1}).ok());
+}
+
 TEST(WindowBeliefTest, NoveltyWeighsTheStatesAndFlagsUnknown) {
   const TaskModel task = Task(kThree);
   auto wb = WindowBelief::Create(task, {.p_false_alarm = 0.1, .p_missed = 0.05, .floor = 0.0});

@@ -69,10 +69,10 @@ struct Trial {
   std::vector<Sample> samples;
   std::vector<int> labels;  // the labelled contact state per sample (−1: not a task state)
   std::vector<sim::ChainStep> steps;
-  // The samples at which a commanded motion starts (each transfer and each primitive; the DEC
-  // sends a MotionStart for each, and one for the transfer's press, which the chain's steps do
-  // not time), ascending.
-  std::vector<std::size_t> motion_starts;
+  // The samples at which a commanded motion starts, ascending, and whether it is a primitive
+  // (else a transfer; the DEC sends a MotionStart for each, and one for the transfer's press,
+  // which the chain's steps do not time).
+  std::vector<std::pair<std::size_t, bool>> motion_starts;
   bool reached = false;
 };
 
@@ -117,8 +117,8 @@ absl::StatusOr<std::vector<Trial>> Simulate(const TaskModel& task, const Detecto
     tr.steps = std::move(chain->steps);
     for (const sim::ChainStep& st : tr.steps) {
       if (st.primitive_start_s < 0) continue;
-      tr.motion_starts.push_back(SampleAt(tr.samples, st.primitive_start_s - st.transfer_s));
-      tr.motion_starts.push_back(SampleAt(tr.samples, st.primitive_start_s));
+      tr.motion_starts.push_back({SampleAt(tr.samples, st.primitive_start_s - st.transfer_s), false});
+      tr.motion_starts.push_back({SampleAt(tr.samples, st.primitive_start_s), true});
     }
   }
   return out;
@@ -226,9 +226,9 @@ absl::StatusOr<std::vector<PipelineVerdict>> Stream(const TaskModel& task,
   std::size_t next_motion = 0;
   for (std::size_t i = 0; i < samples.size(); i += kBatch) {
     for (; next_motion < trial.motion_starts.size() &&
-           trial.motion_starts[next_motion] < i + kBatch;
+           trial.motion_starts[next_motion].first < i + kBatch;
          ++next_motion)
-      pipe->NotifyMotionStart();
+      pipe->NotifyMotionStart(trial.motion_starts[next_motion].second);
     if (told_lag >= 0) {
       const int told = trial.labels[i >= static_cast<std::size_t>(told_lag) ? i - told_lag : 0];
       if (told >= 0 && told != pipe->state()) PMON_RETURN_IF_ERROR(pipe->SetState(told));
@@ -518,25 +518,30 @@ StandaloneEval RunStandalone(const TaskModel& task, const SimEvalConfig& config,
   struct Candidate {
     double p_fa, p_miss, none;
     bool model;
+    double after_change;  // WindowBeliefOptions::after_change_none_evidence
   };
+  // Every setting without the one-change-per-motion rule first (a tie keeps it off).
   std::vector<Candidate> grid;
-  for (double p_fa : {0.02, 0.1, 0.3, 0.5}) {
-    for (double p_miss : {0.01, 0.1, 0.3}) {
-      for (double none : {0.0, 0.05, 0.2}) grid.push_back({p_fa, p_miss, none, false});
+  for (double after : {0.0, 1.0, 10.0, 100.0}) {
+    for (double p_fa : {0.02, 0.1, 0.3, 0.5}) {
+      for (double p_miss : {0.01, 0.1, 0.3}) {
+        for (double none : {0.0, 0.05, 0.2}) grid.push_back({p_fa, p_miss, none, false, after});
+      }
     }
-  }
-  if (no_change) {
-    // The measured false-trigger share (capped so that one change keeps some prior) and two
-    // smaller priors.
-    for (double p_fa : {0.3, 0.5, std::min(measured_p_fa, 0.8)}) {
-      for (double p_miss : {0.01, 0.1, 0.3}) grid.push_back({p_fa, p_miss, 0.0, true});
+    if (no_change) {
+      // The measured false-trigger share (capped so that one change keeps some prior) and two
+      // smaller priors.
+      for (double p_fa : {0.3, 0.5, std::min(measured_p_fa, 0.8)}) {
+        for (double p_miss : {0.01, 0.1, 0.3}) grid.push_back({p_fa, p_miss, 0.0, true, after});
+      }
     }
   }
   double best = -1;
   for (const Candidate& g : grid) {
     StandaloneEval c;
     const belief::BeliefOptions bo{.p_false_alarm = g.p_fa, .p_missed = g.p_miss};
-    const belief::WindowBeliefOptions wo{.none_evidence = g.none};
+    const belief::WindowBeliefOptions wo{.none_evidence = g.none,
+                                         .after_change_none_evidence = g.after_change};
     if (auto s = Score(task, config, rate_hz, *cal, set, fusion, novelty,
                        g.model ? no_change : nullptr, bo, wo, &c);
         !s.ok()) {
@@ -545,9 +550,11 @@ StandaloneEval RunStandalone(const TaskModel& task, const SimEvalConfig& config,
     }
     char buf[200];
     std::snprintf(buf, sizeof buf,
-                  "  p_false_alarm %.2f, p_missed %.2f, %s: %.1f %% right, hard state %.1f %%",
+                  "  p_false_alarm %.2f, p_missed %.2f, %s, after a change in the motion %.0f: "
+                  "%.1f %% right, hard state %.1f %%",
                   g.p_fa, g.p_miss,
                   g.model ? "no-change model" : Fmt("none_evidence %.2f", g.none).c_str(),
+                  g.after_change,
                   100 * c.accuracy(), 100 * c.state_accuracy());
     say(buf);
     if (c.accuracy() > best) {
@@ -556,6 +563,7 @@ StandaloneEval RunStandalone(const TaskModel& task, const SimEvalConfig& config,
       r.p_missed = g.p_miss;
       r.none_evidence = g.none;
       r.no_change_used = g.model;
+      r.after_change_none_evidence = g.after_change;
       r.calibration_accuracy = c.accuracy();
     }
   }
@@ -568,22 +576,24 @@ StandaloneEval RunStandalone(const TaskModel& task, const SimEvalConfig& config,
   if (auto s = Score(task, config, rate_hz, *test, set, fusion, novelty,
                      r.no_change_used ? no_change : nullptr,
                      {.p_false_alarm = r.p_false_alarm, .p_missed = r.p_missed},
-                     {.none_evidence = r.none_evidence}, &r);
+                     {.none_evidence = r.none_evidence,
+                      .after_change_none_evidence = r.after_change_none_evidence},
+                     &r);
       !s.ok()) {
     r.note = "trials: " + std::string(s.message());
     return r;
   }
   r.ran = true;
   for (const auto& l : r.trial_lines) say(l);
-  char buf[240];
+  char buf[320];
   std::snprintf(buf, sizeof buf,
                 "standalone: %d trials (seed %llu), %d changes, %d right (%.1f %%), %d false "
-                "triggers; p_false_alarm %.2f p_missed %.2f none_evidence %.2f chosen on seed %llu "
-                "(%.1f %%)",
+                "triggers; p_false_alarm %.2f p_missed %.2f none_evidence %.2f after a change in "
+                "the motion %.0f chosen on seed %llu (%.1f %%)",
                 r.trials, static_cast<unsigned long long>(seed), r.events, r.right,
                 100.0 * r.accuracy(), r.false_triggers, r.p_false_alarm, r.p_missed,
-                r.none_evidence, static_cast<unsigned long long>(calibration_seed),
-                100 * r.calibration_accuracy);
+                r.none_evidence, r.after_change_none_evidence,
+                static_cast<unsigned long long>(calibration_seed), 100 * r.calibration_accuracy);
   say(buf);
   return r;
 }
@@ -611,6 +621,7 @@ nlohmann::ordered_json StandaloneJson(const StandaloneEval& s) {
   j["p_false_alarm"] = s.p_false_alarm;
   j["p_missed"] = s.p_missed;
   j["none_evidence"] = s.none_evidence;
+  j["after_change_none_evidence"] = s.after_change_none_evidence;
   j["calibration_accuracy"] = s.calibration_accuracy;
   j["no_change_model"] = s.no_change;
   j["no_change_model_used"] = s.no_change_used;

@@ -468,10 +468,11 @@ void AddEvalCommands(CLI::App& app) {
       ->check(CLI::NonNegativeNumber);
   ev->add_option("--standalone-seed", so->standalone_seed,
                  "Sim mode: their scenario seed (0: the test set's first example's)");
+  so->standalone_chain_training = 20;
   ev->add_option("--standalone-chain-training", so->standalone_chain_training,
                  "Sim mode: chained trials of the training set's seed (and as many of the "
                  "calibration set's) whose events are added to the standalone monitors' training "
-                 "and calibration windows (0: the datasets alone)")
+                 "and calibration windows (0: the datasets alone; docs/standalone.md §4.2)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   AddEvalDataOptions(ev);

@@ -184,7 +184,8 @@ absl::Status MonitorStream::Handle() {
                           std::to_string(request_.motion().primitive().size()) + " bytes",
                           "at most " + std::to_string(kMaxMotionName) + " bytes");
     }
-    pipeline_->NotifyMotionStart();
+    // A primitive is named by its event (pmon-dec sends "transfer" and "press" for the others).
+    pipeline_->NotifyMotionStart(host_->task().EventIndex(request_.motion().primitive()) >= 0);
     counters_->motion_starts.fetch_add(1);
     return absl::OkStatus();
   }

@@ -32,6 +32,7 @@
 //   auto pipeline = Pipeline::Create(&task, det, std::move(stage), source, &fusion,
 //                                    task.initial_state(), &*wb);
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <span>
@@ -51,6 +52,15 @@ namespace pmon::belief {
 // BeliefOptions::log_likelihood_none is used.
 struct WindowBeliefOptions {
   double none_evidence = 0.0;
+  // One contact change per primitive: when the window's trigger follows the same primitive start
+  // (MotionStarted with primitive, the DEC's MotionStart naming an event; the transfer after a
+  // primitive counts as part of it) as the trigger of the last window that moved the hard state,
+  // L_none is at least this (same scale, in [0, 1e6]; a one-change branch's L(e) is at most K,
+  // the state's admissible events), so that a second trigger of one primitive (e19's primitive
+  // loads the contact, then P1 meets the bottom 0.34 s later and the detector triggers again at
+  // the end of its hold-off) or of the transfer after it needs that much more evidence to move
+  // the state again. 0 (the default): off; also off for triggers before the first primitive.
+  double after_change_none_evidence = 0.0;
 };
 
 class WindowBelief final : public StateTracker {
@@ -72,6 +82,7 @@ class WindowBelief final : public StateTracker {
   std::span<const int> ExtraStates(int window_state) override;
   int Update(PipelineVerdict& verdict, std::span<const PipelineVerdict> extra) override;
   void SetCertain(int state) override { tracker_.SetCertain(state); }
+  void MotionStarted(std::int64_t after_stamp_ns, bool primitive) override;
 
   const BeliefTracker& tracker() const { return tracker_; }
   std::uint64_t unknown_count() const { return unknown_; }
@@ -92,6 +103,16 @@ class WindowBelief final : public StateTracker {
   std::vector<char> marked_;       // per state
   std::uint64_t unknown_ = 0;
   double worst_ = 0.0;
+  // The last kMotions primitive starts (MotionStarted's stamps, a ring) and the trigger stamp of
+  // the last window that moved the hard state.
+  static constexpr int kMotions = 8;
+  std::array<std::int64_t, kMotions> motion_after_ns_{};
+  int motions_ = 0;  // seen, in all
+  std::int64_t last_change_trigger_ns_ = 0;
+  bool changed_ = false;  // last_change_trigger_ns_ is set
+  // The stamp of the primitive start that `trigger_ns` belongs to (the latest one before it);
+  // false when none kept is before it.
+  bool MotionOf(std::int64_t trigger_ns, std::int64_t* start) const;
 };
 
 }  // namespace pmon::belief

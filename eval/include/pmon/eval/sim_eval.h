@@ -156,6 +156,8 @@ struct StandaloneEval {
   // The filter's options, chosen on trials of the calibration set's seed.
   std::uint64_t calibration_seed = 0;
   double p_false_alarm = 0, p_missed = 0, none_evidence = 0, calibration_accuracy = 0;
+  // WindowBeliefOptions::after_change_none_evidence (one change per commanded motion; 0 = off).
+  double after_change_none_evidence = 0;
   // The no-change model (novelty/no_change.h) fitted on the calibration trials, and whether the
   // chosen setting uses it (else L_none is none_evidence's level).
   std::string no_change;

@@ -35,6 +35,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <functional>
 #include <memory>
 #include <span>
@@ -287,6 +288,13 @@ class StateTracker {
   virtual int Update(PipelineVerdict& verdict, std::span<const PipelineVerdict> extra) = 0;
   // A state given from outside (ContactStateUpdate): certainty.
   virtual void SetCertain(int state) = 0;
+  // The controller commands a motion now (Pipeline::NotifyMotionStart): the samples stamped after
+  // `after_stamp_ns` (the last one pushed; INT64_MIN before any) belong to it; `primitive`: one
+  // of the task's event primitives (else a transfer or its press). Default: nothing.
+  virtual void MotionStarted(std::int64_t after_stamp_ns, bool primitive) {
+    (void)after_stamp_ns;
+    (void)primitive;
+  }
 };
 
 class Pipeline {
@@ -319,9 +327,16 @@ class Pipeline {
   absl::Status SetState(int state);
   int state() const { return state_; }
   // The controller commands a motion now, before the Push of its first sample
-  // (EventDetector::NotifyMotionStart: no trigger for the detector's motion_blank_samples). An
+  // (EventDetector::NotifyMotionStart: no trigger for the detector's motion_blank_samples; the
+  // tracker's MotionStarted). `primitive`: an event's primitive, not a transfer or its press. An
   // open window stays open.
-  void NotifyMotionStart() { detector_.NotifyMotionStart(); }
+  void NotifyMotionStart(bool primitive = true) {
+    detector_.NotifyMotionStart();
+    if (tracker_)
+      tracker_->MotionStarted(
+          ring_.size() > 0 ? ring_.back().stamp_ns : std::numeric_limits<std::int64_t>::min(),
+          primitive);
+  }
   // Early verdicts from the next window on (nullptr: none). `policy` must outlive its use.
   void SetEarlyPolicy(const EarlyPolicy* policy);
 
