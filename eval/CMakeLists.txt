@@ -18,6 +18,7 @@ add_library(pmon_eval
   src/sim_eval_pictures.cc
   src/sim_eval_report.cc
   src/sim_eval_standalone.cc
+  src/sim_eval_standalone_report.cc
   src/sim_eval_standalone_picture.cc
   src/standardiser.cc
   src/uci.cc)
